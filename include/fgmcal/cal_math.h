@@ -1,0 +1,86 @@
+// Calibration math of THM_SOC_113 section 2.2/3: kr, Mfilter and the fold
+//   Bssl = Mfilter (Mcal kr Bfs - Ocal)   ->   Bssl = A Bfs - o
+// with A = Mfilter Mcal diag(kr) and o = Mfilter Ocal, one Affine3 per
+// (cal record, rate, filter state, range).
+// Thread-safety: pure functions.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "fgmcal/cal_file.h"
+#include "fgmcal/fgm_header.h"
+
+namespace fgmcal {
+
+enum class FilterModel : uint8_t {
+  // The document's amplitude 1/d and delay rotation, with the rotation sense of
+  // the document authors' implementation (thm_cal_fgm.pro before 2007-05-21:
+  // delaym[0,1] = -sin a, delaym[1,0] = sin a in IDL's [column,row] order),
+  // i.e. R = [[cos a, sin a],[-sin a, cos a]], a = -pi f_spin / f_s.
+  kSeed,
+  // Same amplitude, rotation as printed in CALIBRATION.md:
+  // R = [[cos a, -sin a],[sin a, cos a]]. Offered because the two sources differ.
+  kSeedCalmd,
+  // The flight-data processing: amplitude only, normalised to the 128 Hz stage.
+  kSpedas,
+  // No filter correction.
+  kNone,
+};
+std::optional<FilterModel> parse_filter_model(std::string_view s);
+const char* filter_model_name(FilterModel m);
+
+enum class KrMode : uint8_t {
+  kHeader,  // kr = 50000 / 2^(16+range) per axis (the document)
+  kFixed,   // kr = 25000 / 2^23 for every sample (the flight-data processing)
+};
+std::optional<KrMode> parse_kr_mode(std::string_view s);
+
+struct CalOptions {
+  FilterModel filter_model = FilterModel::kSeed;
+  KrMode kr_mode = KrMode::kHeader;
+  // Header filter mode whose data were averaged on board (SPEDAS: 2).
+  unsigned averaging_mode = 2;
+};
+
+// Per-sample (or per-frame) acquisition state, from the header or the input.
+struct SampleParams {
+  DataType type = DataType::kFgl;
+  double rate_hz = 0.0;        // REQUIRES: > 0 and finite
+  uint8_t range[3] = {8, 8, 8};
+  uint8_t mode = 0;            // != 0: non-standard, output NaN
+  uint8_t filter = 0;          // header filter mode
+  double spin_period = 0.0;    // > 0 overrides the cal record's
+};
+
+constexpr double kFixedKr = 25000.0 / 8388608.0;  // 25000 / 2^23
+
+// kr = 50000 / 2^(16+range) nT per count.
+double kr_for_range(unsigned range);
+
+// The document's 1/d, d = sin(pi f_spin/f_s) / (pi f_spin/f_s).
+double seed_amplitude_factor(double rate_hz, double spin_period);
+// SPEDAS dfilt = (128/f_s) sin(pi/(128 T)) / sin(pi/(f_s T)).
+double spedas_amplitude_factor(double rate_hz, double spin_period);
+
+// Returns true iff Mfilter is applied: model != none, mode standard, filter
+// mode == averaging mode, f_s < 128 Hz and the data type is not FGE.
+bool filter_applies(const CalOptions& opts, const SampleParams& p);
+
+// Mfilter of `model` (identity for kNone).
+Eigen::Matrix3d filter_matrix(FilterModel model, double rate_hz, double spin_period);
+
+// out = m * counts - o, m row-major. 64-byte aligned so the kernel's
+// broadcasts come from one cache line.
+struct alignas(64) Affine3 {
+  double m[9];
+  double o[3];
+};
+
+// Folds record, kr and Mfilter. spin period: p.spin_period if > 0, else the
+// record's.
+Affine3 fold(const CalRecord& rec, const SampleParams& p, const CalOptions& opts);
+
+}  // namespace fgmcal

@@ -1,0 +1,76 @@
+// CsvSampleReader: streams raw FGM samples from CSV, as `fgmcal apply` reads them.
+//
+// Header row required; columns by name, any order, unknown columns ignored:
+//   time,b1,b2,b3            required: unix seconds UTC (or ISO time), raw counts
+//   datatype                 fgl|fgh|fge (default fgl)
+//   rate_hz                  Hz > 0 (empty: the reader's default rate, else by type)
+//   range, mode, filter      header fields (defaults 8, 0, 0)
+//   spin_period              seconds (empty or 0: from the cal record)
+// CRLF line ends and blank lines are tolerated. Errors read
+// "<name>:<line>: column '<col>': <what> '<text>'".
+// Thread-safety: one reader per thread.
+#pragma once
+
+#include <cstdint>
+#include <istream>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fgmcal/cal_math.h"
+#include "fgmcal/status.h"
+
+namespace fgmcal {
+
+struct CsvSample {
+  double time = 0.0;
+  int32_t b[3] = {0, 0, 0};
+  SampleParams params;
+};
+
+struct CsvDefaults {
+  double rate_hz = 0.0;  // 0: FGL needs a rate_hz column value
+};
+
+class CsvColumns {
+ public:
+  // Parses the header row; error iff a required column is missing or a name repeats.
+  static Result<CsvColumns> parse(std::string_view header, const std::string& name);
+  // Parses one data row (no line end). `line_no` is used in messages.
+  Result<CsvSample> parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
+                              size_t line_no) const;
+  size_t count() const { return ncols_; }
+
+ private:
+  enum Col { kTime, kB1, kB2, kB3, kType, kRate, kRange, kMode, kFilter, kSpin, kNumCols };
+  int index_[kNumCols] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
+  size_t ncols_ = 0;
+};
+
+class CsvSampleReader {
+ public:
+  // Opens `path` ("-" = stdin) and reads its header.
+  static Result<std::unique_ptr<CsvSampleReader>> open(const std::string& path, CsvDefaults d);
+  static Result<std::unique_ptr<CsvSampleReader>> from_stream(std::unique_ptr<std::istream> in, std::string name,
+                                                              CsvDefaults d);
+
+  // Appends up to `max` samples to `out`. Returns the number appended (0 at
+  // end of input) or the first row error.
+  Result<size_t> read(std::vector<CsvSample>& out, size_t max);
+
+  size_t line() const { return line_no_; }
+  uint64_t bytes_read() const { return bytes_; }
+
+ private:
+  CsvSampleReader() = default;
+  std::unique_ptr<std::istream> in_;
+  std::string name_;
+  CsvDefaults defaults_;
+  CsvColumns cols_;
+  size_t line_no_ = 0;
+  uint64_t bytes_ = 0;
+  std::string buf_;
+};
+
+}  // namespace fgmcal

@@ -1,0 +1,40 @@
+// The apply kernel: out = A * counts - o over structure-of-arrays batches.
+//
+// apply_affine is compiled for AVX-512, AVX2 and baseline x86-64 and picked at
+// load time (GCC target_clones); apply_affine_scalar is the plain loop kept as
+// the test oracle. The project builds with -ffp-contract=off, so every clone
+// performs the same IEEE operations in the same order as the scalar loop and
+// the results are bit-identical (no FMA contraction).
+// Thread-safety: pure functions; no allocation.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "fgmcal/cal_math.h"
+
+namespace fgmcal {
+
+struct CountsView {
+  std::span<const int32_t> b1, b2, b3;  // REQUIRES: equal sizes
+  size_t size() const { return b1.size(); }
+  CountsView subview(size_t off, size_t n) const {
+    return {b1.subspan(off, n), b2.subspan(off, n), b3.subspan(off, n)};
+  }
+};
+
+struct SslView {
+  std::span<double> x, y, z;  // REQUIRES: equal sizes
+  size_t size() const { return x.size(); }
+  SslView subview(size_t off, size_t n) const { return {x.subspan(off, n), y.subspan(off, n), z.subspan(off, n)}; }
+};
+
+// REQUIRES: out.size() >= in.size(); in and out do not overlap.
+void apply_affine(const Affine3& f, const CountsView& in, const SslView& out);
+void apply_affine_scalar(const Affine3& f, const CountsView& in, const SslView& out);
+
+// Writes quiet NaN to the first n elements of every component.
+void fill_nan(const SslView& out, size_t n);
+
+}  // namespace fgmcal

@@ -1,0 +1,24 @@
+# Layer 1: the calibration core. Eigen only: no ZeroMQ, protobuf or spdlog.
+add_library(fgmcal_core
+  core/cal_builder.cpp
+  core/cal_file.cpp
+  core/cal_math.cpp
+  core/calibrator.cpp
+  core/fgm_header.cpp
+  core/iso_time.cpp
+  core/kernel.cpp)
+add_library(fgmcal::core ALIAS fgmcal_core)
+target_include_directories(fgmcal_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE fgmcal::options)
+
+# Layer 2: file formats and offline pipelines (CSV, component TOML).
+add_library(fgmcal_io
+  io/components_toml.cpp
+  io/csv_apply.cpp
+  io/csv_samples.cpp)
+add_library(fgmcal::io ALIAS fgmcal_io)
+target_link_libraries(fgmcal_io PUBLIC fgmcal::core PRIVATE tomlplusplus::tomlplusplus fgmcal::options)
+
+add_executable(fgmcal tool/fgmcal_main.cpp)
+target_link_libraries(fgmcal PRIVATE fgmcal::io CLI11::CLI11 fgmcal::options)
+install(TARGETS fgmcal RUNTIME DESTINATION bin)

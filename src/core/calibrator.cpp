@@ -1,0 +1,111 @@
+#include "fgmcal/calibrator.h"
+
+namespace fgmcal {
+namespace {
+
+// First index in [lo, n) whose time is >= limit (n if none). Times are
+// non-decreasing within a batch, so a binary search is exact.
+size_t first_at_or_after(const TimeAxis& t, size_t lo, size_t n, double limit) {
+  size_t hi = n;
+  while (lo < hi) {
+    const size_t mid = lo + (hi - lo) / 2;
+    if (t.at(mid) >= limit) hi = mid; else lo = mid + 1;
+  }
+  return lo;
+}
+
+void add_bz_drift(const CalFile& cal, size_t rec, const TimeAxis& t, size_t off, size_t n, const SslView& out) {
+  for (size_t i = off; i < off + n; ++i) out.z[i] += cal.bz_correction(rec, t.at(i));
+}
+
+}  // namespace
+
+Calibrator::Calibrator(CalOptions opts) : opts_(opts) {}
+
+const Affine3& Calibrator::lookup(const CalFile& cal, uint64_t version, size_t record, const SampleParams& p) {
+  // The spin period only matters when the filter applies; normalising it
+  // keeps one entry per record for unfiltered data with varying spin input.
+  const bool filt = filter_applies(opts_, p);
+  const double spin = filt ? (p.spin_period > 0.0 ? p.spin_period : cal[record].spin_period) : 0.0;
+  const uint8_t filter = filt ? 1 : 0;
+  for (Entry& e : cache_) {
+    if (e.valid && e.version == version && e.record == record && e.rate == p.rate_hz && e.spin == spin &&
+        e.range[0] == p.range[0] && e.range[1] == p.range[1] && e.range[2] == p.range[2] &&
+        e.type == p.type && e.filter == filter) {
+      ++hits_;
+      return e.affine;
+    }
+  }
+  ++misses_;
+  Entry& e = cache_[next_slot_];
+  next_slot_ = (next_slot_ + 1) % kCacheSize;
+  e.valid = true;
+  e.version = version;
+  e.record = record;
+  e.rate = p.rate_hz;
+  e.spin = spin;
+  for (int i = 0; i < 3; ++i) e.range[i] = p.range[i];
+  e.type = p.type;
+  e.filter = filter;
+  e.affine = fold(cal[record], p, opts_);
+  return e.affine;
+}
+
+ApplyReport Calibrator::apply(const CalFile& cal, uint64_t version, const SampleParams& p, const TimeAxis& t,
+                              const CountsView& in, const SslView& out) {
+  ApplyReport rep;
+  const size_t n = in.size();
+  if (n == 0) return rep;
+  rep.first_record = cal.select(t.at(0));
+  if (t.at(0) < cal[0].time) rep.flags |= kFlagBeforeFirstRecord;
+  if (p.mode != 0) {
+    fill_nan(out, n);
+    rep.nan_samples = n;
+    rep.records_used = 1;
+    rep.flags |= kFlagNonStandardMode;
+    return rep;
+  }
+  if (filter_applies(opts_, p)) rep.flags |= kFlagFilterCorrected;
+  size_t off = 0;
+  while (off < n) {
+    const size_t rec = off == 0 ? rep.first_record : cal.select(t.at(off));
+    // Searching from off + 1 guarantees progress even for unsorted times.
+    const size_t end = first_at_or_after(t, off + 1, n, cal.next_change(rec));
+    const size_t len = end - off;
+    apply_affine(lookup(cal, version, rec, p), in.subview(off, len), out.subview(off, len));
+    if (cal[rec].has_bz_drift) {
+      add_bz_drift(cal, rec, t, off, len, out);
+      rep.flags |= kFlagBzDrift;
+    }
+    ++rep.records_used;
+    off = end;
+  }
+  if (rep.records_used > 1) rep.flags |= kFlagRecordChange;
+  return rep;
+}
+
+ApplyReport Calibrator::apply_reference(const CalFile& cal, const CalOptions& opts, const SampleParams& p,
+                                        const TimeAxis& t, const CountsView& in, const SslView& out) {
+  ApplyReport rep;
+  const size_t n = in.size();
+  if (n == 0) return rep;
+  rep.first_record = cal.select(t.at(0));
+  size_t last = static_cast<size_t>(-1);
+  for (size_t i = 0; i < n; ++i) {
+    const size_t rec = cal.select(t.at(i));
+    if (rec != last) ++rep.records_used;
+    last = rec;
+    const SslView one = out.subview(i, 1);
+    if (p.mode != 0) {
+      fill_nan(one, 1);
+      ++rep.nan_samples;
+      continue;
+    }
+    const Affine3 f = fold(cal[rec], p, opts);
+    apply_affine_scalar(f, in.subview(i, 1), one);
+    one.z[0] += cal.bz_correction(rec, t.at(i));
+  }
+  return rep;
+}
+
+}  // namespace fgmcal

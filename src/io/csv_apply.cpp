@@ -1,0 +1,101 @@
+#include "fgmcal/csv_apply.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+namespace fgmcal {
+namespace {
+
+constexpr size_t kBatch = 4096;
+
+bool same_state(const SampleParams& a, const SampleParams& b) {
+  return a.type == b.type && a.rate_hz == b.rate_hz && a.range[0] == b.range[0] && a.range[1] == b.range[1] &&
+         a.range[2] == b.range[2] && a.mode == b.mode && a.filter == b.filter && a.spin_period == b.spin_period;
+}
+
+char* put_double(char* p, double v) {
+  if (std::isnan(v)) {
+    std::memcpy(p, "nan", 3);
+    return p + 3;
+  }
+  return std::to_chars(p, p + 32, v).ptr;
+}
+
+}  // namespace
+
+Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
+                     CsvApplyStats* stats, const ProgressFn& progress) {
+  Calibrator calib(opts);
+  std::vector<CsvSample> rows;
+  rows.reserve(kBatch);
+  std::vector<int32_t> b1(kBatch), b2(kBatch), b3(kBatch);
+  std::vector<double> t(kBatch), x(kBatch), y(kBatch), z(kBatch), cal_time(kBatch);
+  std::vector<uint32_t> flags(kBatch);
+  std::vector<char> text(kBatch * 160);
+  CsvApplyStats st;
+  if (std::fputs("time,bx,by,bz,flags,cal_time\n", out) < 0) return Status::io_error("output: write failed");
+  while (true) {
+    rows.clear();
+    auto got = in.read(rows, kBatch);
+    if (!got.is_ok()) {
+      if (stats) *stats = st;
+      return got.status();
+    }
+    const size_t n = got.value();
+    if (n == 0) break;
+    for (size_t i = 0; i < n; ++i) {
+      b1[i] = rows[i].b[0];
+      b2[i] = rows[i].b[1];
+      b3[i] = rows[i].b[2];
+      t[i] = rows[i].time;
+    }
+    size_t off = 0;
+    while (off < n) {
+      size_t end = off + 1;
+      while (end < n && same_state(rows[end].params, rows[off].params) && rows[end].time >= rows[end - 1].time) ++end;
+      const size_t len = end - off;
+      const SampleParams& p = rows[off].params;
+      TimeAxis axis;
+      axis.times = std::span<const double>(t.data() + off, len);
+      CountsView cv{std::span<const int32_t>(b1.data() + off, len), std::span<const int32_t>(b2.data() + off, len),
+                    std::span<const int32_t>(b3.data() + off, len)};
+      SslView sv{std::span<double>(x.data() + off, len), std::span<double>(y.data() + off, len),
+                 std::span<double>(z.data() + off, len)};
+      const ApplyReport rep = calib.apply(cal, 1, p, axis, cv, sv);
+      for (size_t i = off; i < end; ++i) {
+        flags[i] = rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected | kFlagBzDrift);
+        const size_t rec = cal.select(t[i]);
+        cal_time[i] = cal[rec].time;
+        if (t[i] < cal[0].time) flags[i] |= kFlagBeforeFirstRecord;
+      }
+      st.nan_samples += rep.nan_samples;
+      if (rep.flags & kFlagFilterCorrected) st.filter_corrected += len;
+      off = end;
+    }
+    char* p = text.data();
+    for (size_t i = 0; i < n; ++i) {
+      p = put_double(p, t[i]);
+      *p++ = ',';
+      p = put_double(p, x[i]);
+      *p++ = ',';
+      p = put_double(p, y[i]);
+      *p++ = ',';
+      p = put_double(p, z[i]);
+      *p++ = ',';
+      p = std::to_chars(p, p + 12, flags[i]).ptr;
+      *p++ = ',';
+      p = put_double(p, cal_time[i]);
+      *p++ = '\n';
+    }
+    const size_t bytes = static_cast<size_t>(p - text.data());
+    if (std::fwrite(text.data(), 1, bytes, out) != bytes) return Status::io_error("output: write failed");
+    st.samples += n;
+    if (progress) progress(st, in.bytes_read());
+  }
+  if (stats) *stats = st;
+  return Status::ok();
+}
+
+}  // namespace fgmcal

@@ -1,0 +1,195 @@
+#include "fgmcal/csv_samples.h"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+
+#include "fgmcal/iso_time.h"
+
+namespace fgmcal {
+namespace {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+bool to_double(std::string_view s, double* v) {
+  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
+  if (s.empty()) return false;
+  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), *v);
+  return ec == std::errc() && p == s.data() + s.size();
+}
+
+bool to_int64(std::string_view s, long long* v) {
+  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
+  if (s.empty()) return false;
+  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), *v);
+  return ec == std::errc() && p == s.data() + s.size();
+}
+
+std::string shown(std::string_view s) {
+  std::string r(s.substr(0, 40));
+  if (s.size() > 40) r += "...";
+  return "'" + r + "'";
+}
+
+}  // namespace
+
+Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string& name) {
+  static const char* const kNames[kNumCols] = {"time", "b1", "b2", "b3", "datatype", "rate_hz",
+                                               "range", "mode", "filter", "spin_period"};
+  CsvColumns c;
+  header = trim(header);
+  if (header.size() >= 3 && header.substr(0, 3) == "\xEF\xBB\xBF") header.remove_prefix(3);  // UTF-8 BOM
+  size_t col = 0, pos = 0;
+  while (true) {
+    const size_t comma = header.find(',', pos);
+    const std::string_view f = trim(header.substr(pos, comma == std::string_view::npos ? std::string_view::npos
+                                                                                         : comma - pos));
+    for (int k = 0; k < kNumCols; ++k) {
+      if (f == kNames[k]) {
+        if (c.index_[k] >= 0) return Status::parse_error(name + ":1: column '" + std::string(f) + "' appears twice");
+        c.index_[k] = static_cast<int>(col);
+      }
+    }
+    ++col;
+    if (comma == std::string_view::npos) break;
+    pos = comma + 1;
+  }
+  for (int k = kTime; k <= kB3; ++k) {
+    if (c.index_[k] < 0) {
+      return Status::parse_error(name + ":1: header lacks required column '" + kNames[k] +
+                                 "' (need time,b1,b2,b3)");
+    }
+  }
+  c.ncols_ = col;
+  return c;
+}
+
+Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
+                                        size_t line_no) const {
+  static const char* const kNames[kNumCols] = {"time", "b1", "b2", "b3", "datatype", "rate_hz",
+                                               "range", "mode", "filter", "spin_period"};
+  std::string_view f[64];
+  const size_t maxcols = 64;
+  size_t n = 0, pos = 0;
+  while (true) {
+    const size_t comma = row.find(',', pos);
+    if (n < maxcols) f[n] = trim(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
+    ++n;
+    if (comma == std::string_view::npos) break;
+    pos = comma + 1;
+  }
+  const std::string where = name + ":" + std::to_string(line_no) + ": ";
+  if (n != ncols_) {
+    return Status::parse_error(where + "expected " + std::to_string(ncols_) + " fields, found " + std::to_string(n));
+  }
+  auto field = [&](int k) -> std::string_view { return index_[k] >= 0 ? f[index_[k]] : std::string_view(); };
+  auto bad = [&](int k, const std::string& what) {
+    return Status::parse_error(where + "column '" + kNames[k] + "': " + what + " " + shown(field(k)));
+  };
+  CsvSample s;
+  const std::string_view tf = field(kTime);
+  if (!to_double(tf, &s.time)) {
+    const auto iso = parse_iso_time(tf);
+    if (!iso) return bad(kTime, "not a unix time or ISO time");
+    s.time = *iso;
+  }
+  if (!std::isfinite(s.time)) return bad(kTime, "not finite");
+  for (int k = kB1; k <= kB3; ++k) {
+    long long v;
+    if (!to_int64(field(k), &v)) return bad(k, "not an integer count");
+    if (v < INT32_MIN || v > INT32_MAX) return bad(k, "count out of int32 range");
+    s.b[k - kB1] = static_cast<int32_t>(v);
+  }
+  SampleParams& p = s.params;
+  if (!field(kType).empty()) {
+    const auto t = parse_data_type(field(kType));
+    if (!t) return bad(kType, "not fgl, fgh or fge");
+    p.type = *t;
+  }
+  p.rate_hz = 0.0;
+  if (!field(kRate).empty()) {
+    if (!to_double(field(kRate), &p.rate_hz) || !std::isfinite(p.rate_hz) || !(p.rate_hz > 0.0)) {
+      return bad(kRate, "not a rate > 0 Hz");
+    }
+  }
+  if (p.rate_hz == 0.0) {
+    if (p.type == DataType::kFgl) {
+      if (!(d.rate_hz > 0.0)) {
+        return Status::parse_error(where + "no sample rate for fgl data (give a rate_hz column value or --rate)");
+      }
+      p.rate_hz = d.rate_hz;
+    } else {
+      p.rate_hz = sample_rate_for(p.type, 0);
+    }
+  }
+  auto small = [&](int k, long long maxv, uint8_t* out) -> bool {
+    if (field(k).empty()) return true;
+    long long v;
+    if (!to_int64(field(k), &v) || v < 0 || v > maxv) return false;
+    *out = static_cast<uint8_t>(v);
+    return true;
+  };
+  uint8_t range = 8;
+  if (!small(kRange, 15, &range)) return bad(kRange, "not an integer 0..15");
+  p.range[0] = p.range[1] = p.range[2] = range;
+  if (!small(kMode, 3, &p.mode)) return bad(kMode, "not an integer 0..3");
+  if (!small(kFilter, 3, &p.filter)) return bad(kFilter, "not an integer 0..3");
+  if (!field(kSpin).empty()) {
+    if (!to_double(field(kSpin), &p.spin_period) || !std::isfinite(p.spin_period) || p.spin_period < 0.0) {
+      return bad(kSpin, "not a spin period >= 0 s");
+    }
+  }
+  return s;
+}
+
+Result<std::unique_ptr<CsvSampleReader>> CsvSampleReader::open(const std::string& path, CsvDefaults d) {
+  if (path == "-") {
+    struct StdinView : std::istream {
+      StdinView() : std::istream(std::cin.rdbuf()) {}
+    };
+    return from_stream(std::make_unique<StdinView>(), "<stdin>", d);
+  }
+  auto f = std::make_unique<std::ifstream>(path, std::ios::binary);
+  if (!*f) return Status::io_error(path + ": cannot open input");
+  return from_stream(std::move(f), path, d);
+}
+
+Result<std::unique_ptr<CsvSampleReader>> CsvSampleReader::from_stream(std::unique_ptr<std::istream> in,
+                                                                      std::string name, CsvDefaults d) {
+  std::unique_ptr<CsvSampleReader> r(new CsvSampleReader());
+  r->in_ = std::move(in);
+  r->name_ = std::move(name);
+  r->defaults_ = d;
+  while (std::getline(*r->in_, r->buf_)) {
+    ++r->line_no_;
+    r->bytes_ += r->buf_.size() + 1;
+    if (!trim(r->buf_).empty()) break;
+  }
+  if (trim(r->buf_).empty()) return Status::parse_error(r->name_ + ": empty input (no header row)");
+  auto cols = CsvColumns::parse(r->buf_, r->name_);
+  if (!cols.is_ok()) return cols.status();
+  r->cols_ = cols.value();
+  return r;
+}
+
+Result<size_t> CsvSampleReader::read(std::vector<CsvSample>& out, size_t max) {
+  size_t got = 0;
+  while (got < max && std::getline(*in_, buf_)) {
+    ++line_no_;
+    bytes_ += buf_.size() + 1;
+    if (trim(buf_).empty()) continue;
+    auto s = cols_.parse_row(buf_, defaults_, name_, line_no_);
+    if (!s.is_ok()) return s.status();
+    out.push_back(s.value());
+    ++got;
+  }
+  if (in_->bad()) return Status::io_error(name_ + ": read error after line " + std::to_string(line_no_));
+  return got;
+}
+
+}  // namespace fgmcal

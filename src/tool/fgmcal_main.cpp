@@ -1,0 +1,178 @@
+// fgmcal: create cal files from pre-flight components and calibrate recorded
+// samples offline. A thin shell over fgmcal::core and fgmcal::io.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "fgmcal/cal_file.h"
+#include "fgmcal/components_toml.h"
+#include "fgmcal/csv_apply.h"
+#include "fgmcal/iso_time.h"
+#include "fgmcal/version.h"
+
+namespace {
+
+int fail(const std::string& msg) {
+  std::fprintf(stderr, "fgmcal: error: %s\n", msg.c_str());
+  return 1;
+}
+
+struct BuildArgs {
+  std::string components, boom = "deployed", time, out = "-";
+  std::vector<std::string> sets, overlays;
+};
+
+int run_build(const BuildArgs& a) {
+  fgmcal::ComponentSources src;
+  src.path = a.components;
+  src.overlays = a.overlays;
+  src.sets = a.sets;
+  src.boom = a.boom == "stowed" ? fgmcal::Boom::kStowed : fgmcal::Boom::kDeployed;
+  if (!a.time.empty()) {
+    const auto t = fgmcal::parse_iso_time(a.time);
+    if (!t) return fail("--time '" + a.time + "' is not an ISO time (YYYY-MM-DDThh:mm:ss[.sss]Z)");
+    src.has_time = true;
+    src.time = *t;
+  }
+  auto loaded = fgmcal::load_components(src);
+  if (!loaded.is_ok()) return fail(loaded.status().message());
+  const fgmcal::CalRecord rec = fgmcal::build_record(loaded.value().components);
+  std::string text = "# " + loaded.value().probe + " cal record built by fgmcal " FGMCAL_VERSION " from " +
+                     a.components + " (boom " + a.boom + ")\n";
+  for (const std::string& p : loaded.value().provenance) text += "#   " + p + "\n";
+  text += fgmcal::format_cal_record(rec) + "\n";
+  // The printed record must parse back; a failure here is a builder bug.
+  auto back = fgmcal::CalFile::parse(text, "<built record>");
+  if (!back.is_ok()) return fail("built record does not parse back: " + back.status().message());
+  if (a.out == "-") {
+    std::fputs(text.c_str(), stdout);
+    return 0;
+  }
+  std::FILE* f = std::fopen(a.out.c_str(), "wb");
+  if (!f) return fail(a.out + ": cannot open for writing");
+  const bool ok = std::fputs(text.c_str(), f) >= 0;
+  if (std::fclose(f) != 0 || !ok) return fail(a.out + ": write failed");
+  return 0;
+}
+
+struct ApplyArgs {
+  std::string cal, in, out, filter_model = "seed", kr = "header";
+  double rate = 0.0;
+  unsigned averaging_mode = 2;
+};
+
+int run_apply(const ApplyArgs& a) {
+  auto cal = fgmcal::CalFile::load(a.cal);
+  if (!cal.is_ok()) return fail(cal.status().message());
+  fgmcal::CalOptions opts;
+  opts.filter_model = *fgmcal::parse_filter_model(a.filter_model);
+  opts.kr_mode = *fgmcal::parse_kr_mode(a.kr);
+  opts.averaging_mode = a.averaging_mode;
+  auto reader = fgmcal::CsvSampleReader::open(a.in, fgmcal::CsvDefaults{a.rate});
+  if (!reader.is_ok()) return fail(reader.status().message());
+
+  // Write to a temporary next to the target and rename on success, so a
+  // failed run never leaves a half-written file under the requested name.
+  const bool to_stdout = a.out == "-";
+  const std::string tmp = to_stdout ? std::string() : a.out + ".part";
+  std::FILE* out = to_stdout ? stdout : std::fopen(tmp.c_str(), "wb");
+  if (!out) return fail(tmp + ": cannot open for writing");
+  std::vector<char> obuf(1 << 20);
+  std::setvbuf(out, obuf.data(), _IOFBF, obuf.size());
+
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto last = t0;
+  fgmcal::ProgressFn progress;
+  if (tty) {
+    progress = [&](const fgmcal::CsvApplyStats& s, uint64_t bytes) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last < std::chrono::milliseconds(250)) return;
+      last = now;
+      const double secs = std::chrono::duration<double>(now - t0).count();
+      std::fprintf(stderr, "\rfgmcal apply: %llu samples, %.1f MB read, %.0f samples/s   ",
+                   static_cast<unsigned long long>(s.samples), bytes / 1e6, s.samples / (secs > 0 ? secs : 1));
+    };
+  }
+  fgmcal::CsvApplyStats stats;
+  fgmcal::Status st = fgmcal::calibrate_csv(cal.value(), opts, *reader.value(), out, &stats, progress);
+  if (tty) std::fputc('\n', stderr);
+  const bool flushed = std::fflush(out) == 0;
+  if (!to_stdout) {
+    const bool closed = std::fclose(out) == 0;
+    if (st.is_ok() && (!flushed || !closed)) st = fgmcal::Status::io_error(tmp + ": write failed");
+    if (!st.is_ok()) {
+      std::remove(tmp.c_str());
+      return fail(st.message() + "; no output written to " + a.out);
+    }
+    if (std::rename(tmp.c_str(), a.out.c_str()) != 0) {
+      std::remove(tmp.c_str());
+      return fail(a.out + ": cannot rename " + tmp);
+    }
+  } else if (!st.is_ok()) {
+    return fail(st.message() + "; output on stdout is incomplete (" + std::to_string(stats.samples) +
+                " samples written before the error)");
+  }
+  std::fprintf(stderr, "fgmcal apply: %llu samples calibrated (%llu NaN for non-standard mode, %llu filter-corrected)\n",
+               static_cast<unsigned long long>(stats.samples), static_cast<unsigned long long>(stats.nan_samples),
+               static_cast<unsigned long long>(stats.filter_corrected));
+  return 0;
+}
+
+int run_check(const std::string& path) {
+  auto cal = fgmcal::CalFile::load(path);
+  if (!cal.is_ok()) return fail(cal.status().message());
+  const auto& f = cal.value();
+  std::printf("%s: %zu records, %s .. %s\n", path.c_str(), f.size(), fgmcal::format_iso_time(f[0].time).c_str(),
+              fgmcal::format_iso_time(f[f.size() - 1].time).c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgmcal " FGMCAL_VERSION ": THEMIS FGM calibration (THM_SOC_113) - build cal files, calibrate samples"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", FGMCAL_VERSION);
+
+  BuildArgs b;
+  auto* build = app.add_subcommand("build", "Compose a cal record from pre-flight components and print it");
+  build->add_option("--components", b.components, "Component file (deploy/preflight/th?.toml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  build->add_option("--boom", b.boom, "Boom state")->check(CLI::IsMember({"stowed", "deployed"}));
+  build->add_option("--time", b.time, "Record time, ISO UTC (default: the file's `time`)");
+  build->add_option("--set", b.sets, "Override a component: KEY=TOML value (e.g. ofgm.z=-4)");
+  build->add_option("--overlay", b.overlays, "TOML file merged over the components")->check(CLI::ExistingFile);
+  build->add_option("--out", b.out, "Output file ('-' = stdout)");
+
+  ApplyArgs a;
+  auto* apply = app.add_subcommand("apply", "Calibrate raw samples (CSV) into nT in SSL");
+  apply->add_option("--cal", a.cal, "Cal file (th?_fgmcal.txt)")->required()->check(CLI::ExistingFile);
+  apply->add_option("--in", a.in, "Raw CSV: time,b1,b2,b3[,datatype,rate_hz,range,mode,filter,spin_period]")
+      ->required();
+  apply->add_option("--out", a.out, "SSL CSV ('-' = stdout)")->required();
+  apply->add_option("--filter-model", a.filter_model, "Mfilter model")
+      ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
+  apply->add_option("--kr", a.kr, "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23)")
+      ->check(CLI::IsMember({"header", "fixed"}));
+  apply->add_option("--rate", a.rate, "Sample rate for fgl rows without rate_hz (Hz)")
+      ->check(CLI::PositiveNumber);
+  apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
+      ->check(CLI::Range(0, 3));
+
+  std::string check_path;
+  auto* check = app.add_subcommand("check", "Parse a cal file and report its records or the first error");
+  check->add_option("cal", check_path, "Cal file")->required();
+
+  CLI11_PARSE(app, argc, argv);
+  if (build->parsed()) return run_build(b);
+  if (apply->parsed()) return run_apply(a);
+  if (check->parsed()) return run_check(check_path);
+  return 2;
+}

@@ -1,0 +1,93 @@
+#include "fgmcal/csv_samples.h"
+
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+namespace fgmcal {
+namespace {
+
+Result<std::unique_ptr<CsvSampleReader>> reader(const std::string& text, double rate = 0.0) {
+  return CsvSampleReader::from_stream(std::make_unique<std::istringstream>(text), "raw.csv", CsvDefaults{rate});
+}
+
+std::string first_error(const std::string& text, double rate = 0.0) {
+  auto r = reader(text, rate);
+  if (!r.is_ok()) return r.status().message();
+  std::vector<CsvSample> v;
+  auto n = r.value()->read(v, 100);
+  return n.is_ok() ? std::string("no error") : n.status().message();
+}
+
+TEST(CsvSamples, ReadsColumnsByNameWithDefaults) {
+  auto r = reader("b3,time,b1,b2,extra\r\n3,100.5,1,2,zz\r\n\r\n-3,1.7e9,-1,-2,\r\n", 4.0);
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  std::vector<CsvSample> v;
+  auto n = r.value()->read(v, 10);
+  ASSERT_TRUE(n.is_ok()) << n.status().message();
+  ASSERT_EQ(n.value(), 2u);
+  EXPECT_EQ(v[0].time, 100.5);
+  EXPECT_EQ(v[0].b[0], 1);
+  EXPECT_EQ(v[0].b[2], 3);
+  EXPECT_EQ(v[1].b[1], -2);
+  EXPECT_EQ(v[0].params.type, DataType::kFgl);
+  EXPECT_EQ(v[0].params.rate_hz, 4.0);
+  EXPECT_EQ(v[0].params.range[2], 8);
+  EXPECT_EQ(v[0].params.mode, 0);
+  EXPECT_EQ(v[0].params.spin_period, 0.0);
+}
+
+TEST(CsvSamples, OptionalColumns) {
+  auto r = reader(
+      "time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period\n"
+      "2007-03-01T00:00:00Z,1,2,3,fgh,,7,1,2,3.1\n"
+      "1,1,2,3,fge,,,,,0\n"
+      "1,1,2,3,fgl,16,,,,\n");
+  ASSERT_TRUE(r.is_ok());
+  std::vector<CsvSample> v;
+  ASSERT_EQ(r.value()->read(v, 10).value(), 3u);
+  EXPECT_EQ(v[0].time, 1172707200.0);
+  EXPECT_EQ(v[0].params.type, DataType::kFgh);
+  EXPECT_EQ(v[0].params.rate_hz, 128.0);
+  EXPECT_EQ(v[0].params.range[0], 7);
+  EXPECT_EQ(v[0].params.mode, 1);
+  EXPECT_EQ(v[0].params.filter, 2);
+  EXPECT_EQ(v[0].params.spin_period, 3.1);
+  EXPECT_EQ(v[1].params.rate_hz, 8.0);
+  EXPECT_EQ(v[2].params.rate_hz, 16.0);
+}
+
+TEST(CsvSamples, ErrorsNameTheRowAndColumn) {
+  EXPECT_EQ(first_error("time,b1,b2\n"), "raw.csv:1: header lacks required column 'b3' (need time,b1,b2,b3)");
+  EXPECT_EQ(first_error(""), "raw.csv: empty input (no header row)");
+  EXPECT_EQ(first_error("time,b1,b2,b3,b1\n"), "raw.csv:1: column 'b1' appears twice");
+  const std::string h = "time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period\n";
+  const std::string ok = "1,1,2,3,fgl,4,8,0,0,\n";
+  EXPECT_EQ(first_error(h + ok + "1,1,2\n"), "raw.csv:3: expected 10 fields, found 3");
+  EXPECT_EQ(first_error(h + ok + "x,1,2,3,,4,,,,\n"), "raw.csv:3: column 'time': not a unix time or ISO time 'x'");
+  EXPECT_EQ(first_error(h + "nan,1,2,3,,4,,,,\n"), "raw.csv:2: column 'time': not finite 'nan'");
+  EXPECT_EQ(first_error(h + "1,1.5,2,3,,4,,,,\n"), "raw.csv:2: column 'b1': not an integer count '1.5'");
+  EXPECT_EQ(first_error(h + "1,1,2,9999999999,,4,,,,\n"),
+            "raw.csv:2: column 'b3': count out of int32 range '9999999999'");
+  EXPECT_EQ(first_error(h + "1,1,2,3,fgx,4,,,,\n"), "raw.csv:2: column 'datatype': not fgl, fgh or fge 'fgx'");
+  EXPECT_EQ(first_error(h + "1,1,2,3,,-4,,,,\n"), "raw.csv:2: column 'rate_hz': not a rate > 0 Hz '-4'");
+  EXPECT_EQ(first_error(h + "1,1,2,3,,,,,,\n"),
+            "raw.csv:2: no sample rate for fgl data (give a rate_hz column value or --rate)");
+  EXPECT_EQ(first_error(h + "1,1,2,3,,4,16,,,\n"), "raw.csv:2: column 'range': not an integer 0..15 '16'");
+  EXPECT_EQ(first_error(h + "1,1,2,3,,4,,4,,\n"), "raw.csv:2: column 'mode': not an integer 0..3 '4'");
+  EXPECT_EQ(first_error(h + "1,1,2,3,,4,,,-1,\n"), "raw.csv:2: column 'filter': not an integer 0..3 '-1'");
+  EXPECT_EQ(first_error(h + "1,1,2,3,,4,,,,-3\n"), "raw.csv:2: column 'spin_period': not a spin period >= 0 s '-3'");
+}
+
+TEST(CsvSamples, GoodRowsBeforeABadOneAreDelivered) {
+  auto r = reader("time,b1,b2,b3\n1,1,1,1\n2,2,2,2\n3,x,3,3\n", 4.0);
+  ASSERT_TRUE(r.is_ok());
+  std::vector<CsvSample> v;
+  EXPECT_EQ(r.value()->read(v, 2).value(), 2u);
+  auto e = r.value()->read(v, 2);
+  ASSERT_FALSE(e.is_ok());
+  EXPECT_EQ(e.status().message(), "raw.csv:4: column 'b1': not an integer count 'x'");
+}
+
+}  // namespace
+}  // namespace fgmcal
