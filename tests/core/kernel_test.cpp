@@ -33,6 +33,7 @@ TEST(Kernel, SimdIsBitIdenticalToScalarAtEveryLengthAndAlignment) {
                            std::span<double>(z).subspan(off)});
       apply_affine_scalar(f, in, {std::span<double>(xs).subspan(off), std::span<double>(ys).subspan(off),
                                   std::span<double>(zs).subspan(off)});
+      if (x.empty()) continue;  // memcmp on a null vector buffer is undefined even for size 0
       ASSERT_EQ(0, std::memcmp(x.data(), xs.data(), x.size() * sizeof(double))) << n << "/" << off;
       ASSERT_EQ(0, std::memcmp(y.data(), ys.data(), y.size() * sizeof(double))) << n << "/" << off;
       ASSERT_EQ(0, std::memcmp(z.data(), zs.data(), z.size() * sizeof(double))) << n << "/" << off;
