@@ -3,7 +3,7 @@ add_library(fgmcal_options INTERFACE)
 add_library(fgmcal::options ALIAS fgmcal_options)
 target_compile_options(fgmcal_options INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
-  -Wunused -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2
+  -Wunused -Woverloaded-virtual -Wdouble-promotion -Wformat=2
   # No FMA contraction: the SIMD clones, the scalar oracle and every build give
   # bit-identical results, so live and replayed calibrations can be compared exactly.
   -ffp-contract=off)

@@ -22,3 +22,21 @@ target_link_libraries(fgmcal_io PUBLIC fgmcal::core PRIVATE tomlplusplus::tomlpl
 add_executable(fgmcal tool/fgmcal_main.cpp)
 target_link_libraries(fgmcal PRIVATE fgmcal::io CLI11::CLI11 fgmcal::options)
 install(TARGETS fgmcal RUNTIME DESTINATION bin)
+
+if(FGMCAL_BUILD_DAEMON)
+  # Layer 3: ZeroMQ transport (cppzmq).
+  add_library(fgmcal_transport transport/zmq_transport.cpp)
+  add_library(fgmcal::transport ALIAS fgmcal_transport)
+  target_link_libraries(fgmcal_transport PUBLIC fgmcal::core cppzmq PRIVATE fgmcal::options)
+
+  # Layer 4: the daemon pipeline (threads, ring, hot reload, counters, config).
+  add_library(fgmcal_pipeline
+    pipeline/cal_registry.cpp
+    pipeline/daemon_config.cpp
+    pipeline/daemon_counters.cpp
+    pipeline/pipeline.cpp)
+  add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)
+  target_link_libraries(fgmcal_pipeline
+    PUBLIC fgmcal::core fgmcal::transport
+    PRIVATE fgmcal::proto tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
+endif()

@@ -1,0 +1,143 @@
+// fgmcald: the streaming calibration daemon. A thin shell: parse the
+// configuration, build the pipeline, run, stop on SIGINT/SIGTERM.
+#include <signal.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "fgmcal/daemon_config.h"
+#include "fgmcal/pipeline.h"
+#include "fgmcal/version.h"
+
+namespace {
+
+void write_stats(const std::string& path, const std::string& json) {
+  if (path.empty()) return;
+  // Write-then-rename: a reader never sees a half-written file.
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::trunc);
+    f << json << "\n";
+    if (!f) return;
+  }
+  std::rename(tmp.c_str(), path.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgmcald " FGMCAL_VERSION ": THEMIS FGM streaming calibration daemon (RawFrame in, SslFrame out)"};
+  app.set_version_flag("--version", FGMCAL_VERSION);
+  std::string config_path, input, output, cal_dir, filter_model, kr, log_level, policy, stats_file;
+  bool input_bind = false, print_default = false;
+  double stats_interval = 0;
+  size_t ring_slots = 0, max_samples = 0;
+  app.add_option("--config", config_path, "TOML configuration (default: the embedded one)")->check(CLI::ExistingFile);
+  app.add_option("--input", input, "Input endpoint (SUB), e.g. tcp://127.0.0.1:7600");
+  app.add_flag("--input-bind", input_bind, "Bind the input socket instead of connecting");
+  app.add_option("--output", output, "Output endpoint (PUB, binds)");
+  app.add_option("--cal-dir", cal_dir, "Directory holding th?_fgmcal.txt");
+  app.add_option("--filter-model", filter_model, "seed | seed-calmd | spedas | none")
+      ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
+  app.add_option("--kr", kr, "header | fixed")->check(CLI::IsMember({"header", "fixed"}));
+  app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  app.add_option("--policy", policy, "Full-ring policy: block | drop-oldest | drop-newest")
+      ->check(CLI::IsMember({"block", "drop-oldest", "drop-newest"}));
+  app.add_option("--stats-file", stats_file, "Write JSON counters here every interval and at exit");
+  app.add_option("--stats-interval", stats_interval, "Seconds between counter lines")->check(CLI::PositiveNumber);
+  app.add_option("--ring-slots", ring_slots, "Frames the ring holds")->check(CLI::Range(1, 65536));
+  app.add_option("--max-samples", max_samples, "Largest frame accepted (samples)")->check(CLI::Range(1, 1 << 22));
+  app.add_flag("--print-default-config", print_default, "Print the embedded default configuration and exit");
+  CLI11_PARSE(app, argc, argv);
+  if (print_default) {
+    std::fputs(std::string(fgmcal::default_config_toml()).c_str(), stdout);
+    return 0;
+  }
+
+  auto cfg = fgmcal::parse_daemon_config(fgmcal::default_config_toml(), "<embedded default>");
+  if (cfg.is_ok() && !config_path.empty()) {
+    std::ifstream f(config_path);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    cfg = fgmcal::parse_daemon_config(ss.str(), config_path, cfg.value());
+  }
+  if (!cfg.is_ok()) {
+    std::fprintf(stderr, "fgmcald: error: %s\n", cfg.status().message().c_str());
+    return 2;
+  }
+  fgmcal::DaemonConfig c = cfg.value();
+  if (!input.empty()) c.input_endpoint = input;
+  if (input_bind) c.input_bind = true;
+  if (!output.empty()) c.output_endpoint = output;
+  if (!cal_dir.empty()) c.cal_dir = cal_dir;
+  if (!filter_model.empty()) c.cal.filter_model = *fgmcal::parse_filter_model(filter_model);
+  if (!kr.empty()) c.cal.kr_mode = *fgmcal::parse_kr_mode(kr);
+  if (!log_level.empty()) c.log_level = log_level;
+  if (!policy.empty()) {
+    c.policy = policy == "block" ? fgmcal::OverflowPolicy::kBlock
+               : policy == "drop-oldest" ? fgmcal::OverflowPolicy::kDropOldest
+                                         : fgmcal::OverflowPolicy::kDropNewest;
+  }
+  if (!stats_file.empty()) c.stats_file = stats_file;
+  if (stats_interval > 0) c.stats_interval_s = stats_interval;
+  if (ring_slots) c.ring_slots = ring_slots;
+  if (max_samples) c.max_samples = max_samples;
+  if (auto st = fgmcal::validate_daemon_config(c); !st.is_ok()) {
+    std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
+    return 2;
+  }
+
+  auto log = spdlog::stderr_color_mt("fgmcald");
+  log->set_level(spdlog::level::from_str(c.log_level));
+  log->set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ [%n] %v");
+  log->flush_on(spdlog::level::info);
+
+  // Signals are taken synchronously by this thread (sigtimedwait), so no
+  // handler runs inside the pipeline threads, which inherit the blocked mask.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGINT);
+  sigaddset(&sigs, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+  fgmcal::Pipeline pipeline(c);
+  if (auto st = pipeline.start(); !st.is_ok()) {
+    log->critical("start-up failed: {}", st.message());
+    return 1;
+  }
+  log->info("fgmcald {} started: input {} ({}), output {} (bind), cal dir {} ({} of 5 probes loaded), filter model {}, "
+            "kr {}, ring {} slots x {} samples, policy {}",
+            FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint, c.cal_dir,
+            pipeline.cal_files_loaded(), fgmcal::filter_model_name(c.cal.filter_model),
+            c.cal.kr_mode == fgmcal::KrMode::kFixed ? "fixed" : "header", c.ring_slots, c.max_samples,
+            fgmcal::overflow_policy_name(c.policy));
+
+  const auto period = std::chrono::duration<double>(c.stats_interval_s);
+  auto next = std::chrono::steady_clock::now() + period;
+  int sig = 0;
+  while (true) {
+    const auto left = next - std::chrono::steady_clock::now();
+    const double secs = std::max(0.0, std::min(1.0, std::chrono::duration<double>(left).count()));
+    timespec ts{static_cast<time_t>(secs), static_cast<long>((secs - static_cast<double>(static_cast<time_t>(secs))) * 1e9)};
+    sig = sigtimedwait(&sigs, nullptr, &ts);
+    if (sig == SIGINT || sig == SIGTERM) break;
+    if (std::chrono::steady_clock::now() >= next) {
+      log->info("counters: {}", pipeline.counters().summary_line());
+      write_stats(c.stats_file, pipeline.counters().to_json());
+      next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+    }
+  }
+  log->info("{} received: stopping input, draining the ring", sig == SIGINT ? "SIGINT" : "SIGTERM");
+  pipeline.request_stop();
+  pipeline.wait();
+  log->info("final counters: {}", pipeline.counters().summary_line());
+  write_stats(c.stats_file, pipeline.counters().to_json());
+  log->info("stopped cleanly");
+  return 0;
+}

@@ -1,0 +1,61 @@
+// DaemonConfig: fgmcald's configuration, from TOML (embedded default, or
+// --config FILE) plus command-line overrides. See docs/CONFIG.md.
+// Thread-safety: value type.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "fgmcal/cal_math.h"
+#include "fgmcal/status.h"
+
+namespace fgmcal {
+
+enum class OverflowPolicy : uint8_t {
+  kBlock,       // never lose data: stop reading input, back-pressure through ZeroMQ
+  kDropOldest,  // live quicklook: discard the oldest queued frame, counted
+  kDropNewest,  // live quicklook: discard the incoming frame, counted
+};
+const char* overflow_policy_name(OverflowPolicy p);
+
+struct DaemonConfig {
+  // [input]
+  std::string input_endpoint = "tcp://127.0.0.1:7600";
+  bool input_bind = false;
+  int input_hwm = 1000;
+  // [output]
+  std::string output_endpoint = "tcp://127.0.0.1:7601";
+  int output_hwm = 1000;
+  bool output_nodrop = true;  // slow subscribers back-pressure instead of losing frames
+  int output_linger_ms = 5000;
+  // [calibration]
+  std::string cal_dir = "cal";
+  CalOptions cal;
+  int reload_poll_ms = 100;
+  // [ring]
+  size_t ring_slots = 64;
+  size_t max_samples = 16384;  // per frame; larger frames are rejected as oversized
+  OverflowPolicy policy = OverflowPolicy::kBlock;
+  // [log]
+  std::string log_level = "info";
+  double stats_interval_s = 10.0;
+  std::string stats_file;      // JSON counters written every interval and at exit
+
+  // Largest accepted ZeroMQ payload: the samples plus protobuf overhead.
+  int64_t max_message_bytes() const { return static_cast<int64_t>(max_samples) * 3 * 4 + 4096; }
+};
+
+// The embedded default configuration (TOML text, documented in docs/CONFIG.md).
+std::string_view default_config_toml();
+
+// Parses TOML text over `base`. Errors name `name`, the key and the problem;
+// unknown keys are errors (a typo must not be silently ignored).
+Result<DaemonConfig> parse_daemon_config(std::string_view toml_text, const std::string& name,
+                                         DaemonConfig base = {});
+
+// Checks cross-field constraints (endpoints, sizes); error names the key.
+Status validate_daemon_config(const DaemonConfig& c);
+
+}  // namespace fgmcal

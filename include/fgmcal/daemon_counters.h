@@ -1,0 +1,58 @@
+// DaemonCounters: every event fgmcald counts (F Prime style: bad telemetry is
+// a counted event, never a crash). Relaxed atomics: each counter is written
+// by one thread and read by the stats reporter; no ordering is implied.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+namespace fgmcal {
+
+inline constexpr std::array<const char*, 5> kProbeNames = {"tha", "thb", "thc", "thd", "the"};
+inline constexpr size_t kNumProbes = kProbeNames.size();
+// Index of "tha".."the", or -1.
+int probe_index(const std::string& name);
+
+enum class Reject : uint8_t {
+  kMalformed,       // payload is not a RawFrame
+  kTooManyParts,    // more than [topic, payload]
+  kUnknownProbe,    // probe not tha..the
+  kNoCal,           // no cal file loaded for the probe
+  kLengthMismatch,  // b1/b2/b3 differ in length
+  kEmpty,           // zero samples
+  kBadTime,         // start_time not finite
+  kBadRate,         // sample_rate negative/non-finite, or none derivable
+  kBadHeader,       // header present but not 16 bytes
+  kBadField,        // range > 15, mode/filter > 3, spin_period < 0 or non-finite
+  kOversized,       // more samples than a ring slot holds
+  kCount
+};
+const char* reject_name(Reject r);
+
+struct DaemonCounters {
+  using C = std::atomic<uint64_t>;
+  C messages_in{0}, frames_in{0}, samples_in{0}, frames_out{0}, samples_out{0}, bytes_in{0};
+  std::array<C, static_cast<size_t>(Reject::kCount)> rejects{};
+  C dropped_oldest{0}, dropped_newest{0}, ring_full_waits{0}, output_waits{0}, output_errors{0};
+  C ring_high_water{0};
+  C reloads_ok{0}, reloads_failed{0};
+  C peer_disconnects{0};
+  std::array<C, kNumProbes> frames_per_probe{};
+  std::array<C, kNumProbes> seq_gaps{};         // frames missing according to sequence numbers
+  std::array<C, kNumProbes> seq_gap_events{};   // number of gaps
+  std::array<C, kNumProbes> seq_resets{};       // sequence went backwards (source restart)
+  std::array<C, kNumProbes> cal_version{};
+
+  void add_reject(Reject r) { rejects[static_cast<size_t>(r)].fetch_add(1, std::memory_order_relaxed); }
+  uint64_t rejects_total() const;
+  void note_ring_depth(uint64_t depth);
+
+  // One line for the periodic log: nonzero drops/rejects only.
+  std::string summary_line() const;
+  // All counters as one JSON object.
+  std::string to_json() const;
+};
+
+}  // namespace fgmcal

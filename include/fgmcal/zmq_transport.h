@@ -1,0 +1,51 @@
+// ZeroMQ transport helpers over cppzmq: socket set-up and the two-part
+// [topic, payload] framing of the wire contract.
+//
+// Errors at set-up are Status values naming the endpoint; per-message results
+// are enums ("timeout" and "would block" are values, not errors). cppzmq
+// exceptions never leave this layer.
+// Thread-safety: a socket belongs to one thread (ZeroMQ's rule).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <zmq.hpp>
+
+#include "fgmcal/status.h"
+
+namespace fgmcal::transport {
+
+struct SocketOptions {
+  int hwm = 1000;               // ZMQ_SNDHWM / ZMQ_RCVHWM (messages)
+  int linger_ms = 0;            // ZMQ_LINGER
+  int64_t max_message_bytes = -1;  // ZMQ_MAXMSGSIZE (SUB); -1 = unlimited
+  bool nodrop = false;          // ZMQ_XPUB_NODROP (PUB): back-pressure instead of dropping at HWM
+  bool bind = false;            // bind instead of connect
+  std::string subscribe;        // SUB: subscription prefix ("" = everything)
+};
+
+// Returns true iff `endpoint` has a transport ZeroMQ can use here (tcp://, ipc://, inproc://).
+bool valid_endpoint(std::string_view endpoint);
+
+// A SUB socket connected (or bound) to `endpoint`, or an error naming it.
+Result<zmq::socket_t> make_socket(zmq::context_t& ctx, zmq::socket_type type, const std::string& endpoint,
+                                  const SocketOptions& opts);
+
+enum class RecvStatus { kMessage, kTimeout, kTooManyParts, kError };
+
+// Receives one message of one or two parts into `payload` (and `topic` when
+// two parts). Waits at most `timeout_ms` (0 = do not wait).
+RecvStatus recv_frame(zmq::socket_t& s, zmq::message_t& topic, zmq::message_t& payload, bool* has_topic,
+                      int timeout_ms);
+
+enum class SendStatus { kSent, kWouldBlock, kError };
+
+// Sends [topic, payload] without blocking. kWouldBlock iff the first part
+// could not be queued (HWM with nodrop); once the first part is queued the
+// second is retried until it is, so a message is never half sent.
+SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, const void* data, size_t size);
+
+}  // namespace fgmcal::transport

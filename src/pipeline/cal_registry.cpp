@@ -1,0 +1,152 @@
+#include "fgmcal/cal_registry.h"
+
+#include <poll.h>
+#include <sys/inotify.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <sstream>
+
+namespace fgmcal {
+
+std::shared_ptr<const CalSnapshot> CalRegistry::get(size_t probe) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return snaps_[probe];
+}
+
+void CalRegistry::set(size_t probe, std::shared_ptr<const CalSnapshot> snap) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    snaps_[probe] = std::move(snap);
+  }
+  // release: a reader that sees the new generation also sees the new pointer.
+  generation_.fetch_add(1, std::memory_order_release);
+}
+
+CalWatcher::CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCounters& counters, CalLogFn log)
+    : dir_(std::move(dir)), poll_ms_(poll_ms), reg_(reg), counters_(counters), log_(std::move(log)) {}
+
+CalWatcher::~CalWatcher() { stop(); }
+
+CalWatcher::Sig CalWatcher::stat_file(size_t probe) const {
+  Sig s;
+  struct stat st {};
+  const std::string path = dir_ + "/" + kProbeNames[probe] + "_fgmcal.txt";
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return s;
+  s.exists = true;
+  s.mtime_ns = static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  s.size = static_cast<int64_t>(st.st_size);
+  s.ino = static_cast<uint64_t>(st.st_ino);
+  return s;
+}
+
+void CalWatcher::try_load(size_t probe, const Sig& sig) {
+  const std::string name = std::string(kProbeNames[probe]) + "_fgmcal.txt";
+  const std::string path = dir_ + "/" + name;
+  handled_[probe] = sig;
+  const auto current = reg_.get(probe);
+  const std::string keep =
+      current ? "; keeping version " + std::to_string(current->version) + " in service" : "; probe has no cal file";
+  if (!sig.exists) {
+    if (current) {
+      counters_.reloads_failed.fetch_add(1, std::memory_order_relaxed);
+      log_(true, path + ": deleted" + keep);
+    }
+    return;
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  std::string err;
+  if (!in) {
+    err = path + ": cannot read";
+  } else if (text.empty()) {
+    err = path + ": empty file";
+  } else if (text.back() != '\n') {
+    err = path + ": no final newline (incomplete or still being written)";
+  } else {
+    auto parsed = CalFile::parse(text, path);
+    if (!parsed.is_ok()) {
+      err = parsed.status().message();
+    } else {
+      auto snap = std::make_shared<CalSnapshot>();
+      snap->file = std::move(parsed.value());
+      snap->version = ++version_[probe];
+      snap->file_name = name;
+      const size_t n = snap->file.size();
+      const uint64_t ver = snap->version;
+      reg_.set(probe, std::move(snap));
+      counters_.cal_version[probe].store(ver, std::memory_order_relaxed);
+      if (ver > 1) counters_.reloads_ok.fetch_add(1, std::memory_order_relaxed);
+      log_(false, path + ": version " + std::to_string(ver) + " in service, " + std::to_string(n) + " records");
+      return;
+    }
+  }
+  counters_.reloads_failed.fetch_add(1, std::memory_order_relaxed);
+  log_(true, err + keep);
+}
+
+size_t CalWatcher::initial_load() {
+  size_t loaded = 0;
+  for (size_t p = 0; p < kNumProbes; ++p) {
+    const Sig s = stat_file(p);
+    pending_[p] = s;
+    if (s.exists) try_load(p, s);
+    handled_[p] = s;
+    if (reg_.get(p)) ++loaded;
+  }
+  return loaded;
+}
+
+void CalWatcher::poll_once() {
+  for (size_t p = 0; p < kNumProbes; ++p) {
+    const Sig s = stat_file(p);
+    // Act only on a signature that is new and was already seen on the
+    // previous poll: the file has been stable for one period.
+    if (!(s == handled_[p]) && s == pending_[p]) try_load(p, s);
+    pending_[p] = s;
+  }
+}
+
+void CalWatcher::start() {
+  stop_.store(false);
+  inotify_fd_ = inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  if (inotify_fd_ >= 0 &&
+      inotify_add_watch(inotify_fd_, dir_.c_str(),
+                        IN_CLOSE_WRITE | IN_MOVED_TO | IN_MOVED_FROM | IN_CREATE | IN_DELETE | IN_MODIFY | IN_ATTRIB) < 0) {
+    ::close(inotify_fd_);
+    inotify_fd_ = -1;  // polling fallback (e.g. directory missing or no inotify)
+  }
+  thread_ = std::thread([this] { run(); });
+}
+
+void CalWatcher::stop() {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
+  if (inotify_fd_ >= 0) ::close(inotify_fd_);
+  inotify_fd_ = -1;
+}
+
+void CalWatcher::run() {
+  char buf[4096];
+  while (!stop_.load()) {
+    if (inotify_fd_ >= 0) {
+      // An event only shortens the wait; the stat-based poll decides.
+      struct pollfd pfd{inotify_fd_, POLLIN, 0};
+      if (::poll(&pfd, 1, poll_ms_) > 0) {
+        while (::read(inotify_fd_, buf, sizeof buf) > 0) {
+        }
+      }
+    } else {
+      usleep(static_cast<useconds_t>(poll_ms_) * 1000);
+    }
+    poll_once();
+    // A change needs two consecutive equal stats; poll again soon.
+    usleep(static_cast<useconds_t>(poll_ms_ / 4 + 1) * 1000);
+    poll_once();
+  }
+}
+
+}  // namespace fgmcal

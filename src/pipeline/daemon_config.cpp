@@ -1,0 +1,159 @@
+#include "fgmcal/daemon_config.h"
+
+#include <set>
+#include <toml++/toml.h>
+
+#include "fgmcal/zmq_transport.h"
+
+namespace fgmcal {
+
+const char* overflow_policy_name(OverflowPolicy p) {
+  switch (p) {
+    case OverflowPolicy::kBlock: return "block";
+    case OverflowPolicy::kDropOldest: return "drop-oldest";
+    case OverflowPolicy::kDropNewest: return "drop-newest";
+  }
+  return "?";
+}
+
+std::string_view default_config_toml() {
+  return R"(# fgmcald embedded default configuration: runs out of the box on loopback.
+[input]
+endpoint = "tcp://127.0.0.1:7600"   # raw RawFrame feed (SUB)
+bind = false                        # connect (default) or bind
+hwm = 1000                          # receive high-water mark, messages
+
+[output]
+endpoint = "tcp://127.0.0.1:7601"   # SslFrame publisher (PUB, always binds)
+hwm = 1000
+nodrop = true                       # a slow subscriber back-pressures instead of losing frames
+linger_ms = 5000                    # time to flush queued frames at shutdown
+
+[calibration]
+cal_dir = "cal"                     # holds tha_fgmcal.txt .. the_fgmcal.txt
+filter_model = "seed"               # seed | seed-calmd | spedas | none
+kr = "header"                       # header | fixed
+averaging_mode = 2                  # header filter mode of on-board averaged data
+reload_poll_ms = 100                # cal-file change detection period
+
+[ring]
+slots = 64                          # frames queued between receiver and worker
+max_samples = 16384                 # per frame; larger frames are rejected (oversized)
+policy = "block"                    # block | drop-oldest | drop-newest
+
+[log]
+level = "info"                      # trace | debug | info | warn | error
+stats_interval_s = 10               # periodic one-line counters
+stats_file = ""                     # JSON counters, rewritten every interval and at exit
+)";
+}
+
+namespace {
+
+struct Reader {
+  const toml::table& root;
+  const std::string& name;
+  std::string err;
+
+  template <typename T>
+  bool get(std::string_view section, std::string_view key, T* out) {
+    const toml::node* n = root.at_path(std::string(section) + "." + std::string(key)).node();
+    if (!n) return true;
+    auto v = n->value<T>();
+    if (!v) {
+      err = name + ": " + std::string(section) + "." + std::string(key) + " has the wrong type";
+      return false;
+    }
+    *out = *v;
+    return true;
+  }
+};
+
+}  // namespace
+
+Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::string& name, DaemonConfig c) {
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    return Status::parse_error(name + ":" + std::to_string(e.source().begin.line) + ": " +
+                               std::string(e.description()));
+  }
+  static const std::set<std::string> kKnown = {
+      "input.endpoint", "input.bind", "input.hwm", "output.endpoint", "output.hwm", "output.nodrop",
+      "output.linger_ms", "calibration.cal_dir", "calibration.filter_model", "calibration.kr",
+      "calibration.averaging_mode", "calibration.reload_poll_ms", "ring.slots", "ring.max_samples", "ring.policy",
+      "log.level", "log.stats_interval_s", "log.stats_file"};
+  for (const auto& [sec, node] : root) {
+    const toml::table* t = node.as_table();
+    if (!t) return Status::invalid_argument(name + ": top-level key '" + std::string(sec.str()) + "' is not a section");
+    for (const auto& [key, v] : *t) {
+      (void)v;
+      const std::string full = std::string(sec.str()) + "." + std::string(key.str());
+      if (!kKnown.count(full)) return Status::invalid_argument(name + ": unknown key '" + full + "'");
+    }
+  }
+  Reader r{root, name, {}};
+  int64_t hwm_in = c.input_hwm, hwm_out = c.output_hwm, linger = c.output_linger_ms, avg = c.cal.averaging_mode,
+          poll = c.reload_poll_ms, slots = static_cast<int64_t>(c.ring_slots),
+          maxs = static_cast<int64_t>(c.max_samples);
+  std::string fm = filter_model_name(c.cal.filter_model), kr = c.cal.kr_mode == KrMode::kFixed ? "fixed" : "header",
+              pol = overflow_policy_name(c.policy);
+  bool ok = r.get("input", "endpoint", &c.input_endpoint) && r.get("input", "bind", &c.input_bind) &&
+            r.get("input", "hwm", &hwm_in) && r.get("output", "endpoint", &c.output_endpoint) &&
+            r.get("output", "hwm", &hwm_out) && r.get("output", "nodrop", &c.output_nodrop) &&
+            r.get("output", "linger_ms", &linger) && r.get("calibration", "cal_dir", &c.cal_dir) &&
+            r.get("calibration", "filter_model", &fm) && r.get("calibration", "kr", &kr) &&
+            r.get("calibration", "averaging_mode", &avg) && r.get("calibration", "reload_poll_ms", &poll) &&
+            r.get("ring", "slots", &slots) && r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
+            r.get("log", "level", &c.log_level) && r.get("log", "stats_interval_s", &c.stats_interval_s) &&
+            r.get("log", "stats_file", &c.stats_file);
+  if (!ok) return Status::invalid_argument(r.err);
+  auto range = [&](const char* key, int64_t v, int64_t lo, int64_t hi) -> Status {
+    if (v < lo || v > hi) {
+      return Status::invalid_argument(name + ": " + key + " = " + std::to_string(v) + " is outside " +
+                                      std::to_string(lo) + ".." + std::to_string(hi));
+    }
+    return Status::ok();
+  };
+  for (Status s : {range("input.hwm", hwm_in, 1, 10000000), range("output.hwm", hwm_out, 1, 10000000),
+                   range("output.linger_ms", linger, 0, 600000), range("calibration.averaging_mode", avg, 0, 3),
+                   range("calibration.reload_poll_ms", poll, 10, 10000), range("ring.slots", slots, 1, 65536),
+                   range("ring.max_samples", maxs, 1, 1 << 22)}) {
+    if (!s.is_ok()) return s;
+  }
+  c.input_hwm = static_cast<int>(hwm_in);
+  c.output_hwm = static_cast<int>(hwm_out);
+  c.output_linger_ms = static_cast<int>(linger);
+  c.cal.averaging_mode = static_cast<unsigned>(avg);
+  c.reload_poll_ms = static_cast<int>(poll);
+  c.ring_slots = static_cast<size_t>(slots);
+  c.max_samples = static_cast<size_t>(maxs);
+  const auto m = parse_filter_model(fm);
+  if (!m) return Status::invalid_argument(name + ": calibration.filter_model '" + fm + "' is not seed, seed-calmd, spedas or none");
+  c.cal.filter_model = *m;
+  const auto k = parse_kr_mode(kr);
+  if (!k) return Status::invalid_argument(name + ": calibration.kr '" + kr + "' is not header or fixed");
+  c.cal.kr_mode = *k;
+  if (pol == "block") c.policy = OverflowPolicy::kBlock;
+  else if (pol == "drop-oldest") c.policy = OverflowPolicy::kDropOldest;
+  else if (pol == "drop-newest") c.policy = OverflowPolicy::kDropNewest;
+  else return Status::invalid_argument(name + ": ring.policy '" + pol + "' is not block, drop-oldest or drop-newest");
+  return c;
+}
+
+Status validate_daemon_config(const DaemonConfig& c) {
+  if (!transport::valid_endpoint(c.input_endpoint)) {
+    return Status::invalid_argument("input.endpoint '" + c.input_endpoint + "' is not tcp://, ipc:// or inproc://");
+  }
+  if (!transport::valid_endpoint(c.output_endpoint)) {
+    return Status::invalid_argument("output.endpoint '" + c.output_endpoint + "' is not tcp://, ipc:// or inproc://");
+  }
+  if (c.cal_dir.empty()) return Status::invalid_argument("calibration.cal_dir is empty");
+  static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error", "critical", "off"};
+  if (!kLevels.count(c.log_level)) return Status::invalid_argument("log.level '" + c.log_level + "' is not trace|debug|info|warn|error");
+  if (!(c.stats_interval_s > 0)) return Status::invalid_argument("log.stats_interval_s must be > 0");
+  return Status::ok();
+}
+
+}  // namespace fgmcal

@@ -1,0 +1,401 @@
+#include "fgmcal/pipeline.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <vector>
+#include <zmq.hpp>
+
+#include "fgm.pb.h"
+#include "fgmcal/calibrator.h"
+#include "fgmcal/fgm_header.h"
+#include "fgmcal/spsc_ring.h"
+#include "fgmcal/zmq_transport.h"
+
+namespace fgmcal {
+namespace {
+
+namespace pb = themis::fgm::v1;
+using Clock = std::chrono::steady_clock;
+
+struct FrameSlot {
+  uint8_t probe = 0;
+  uint64_t sequence = 0;
+  double start_time = 0.0;
+  SampleParams params;
+  size_t n = 0;
+  std::vector<int32_t> b1, b2, b3;  // capacity max_samples, reserved at start-up
+};
+
+// At most one log line per reason per period; the rest are counted only.
+class RateLimitedLog {
+ public:
+  explicit RateLimitedLog(std::shared_ptr<spdlog::logger> log) : log_(std::move(log)) {}
+  void warn(size_t key, const std::string& msg) {
+    const auto now = Clock::now();
+    Entry& e = entries_[key % entries_.size()];
+    if (e.last.time_since_epoch().count() != 0 && now - e.last < std::chrono::seconds(5)) {
+      ++e.suppressed;
+      return;
+    }
+    if (e.suppressed) log_->warn("{} ({} more like this suppressed)", msg, e.suppressed);
+    else log_->warn("{}", msg);
+    e.last = now;
+    e.suppressed = 0;
+  }
+
+ private:
+  struct Entry {
+    Clock::time_point last{};
+    uint64_t suppressed = 0;
+  };
+  std::shared_ptr<spdlog::logger> log_;
+  std::array<Entry, 32> entries_{};
+};
+
+}  // namespace
+
+struct Pipeline::Impl {
+  Impl(Pipeline& p, std::shared_ptr<spdlog::logger> l)
+      : owner(p), cfg(p.cfg_), counters(p.counters_), log(std::move(l)), limited(log), limited_worker(log),
+        ring(cfg.ring_slots, [&](FrameSlot& s) {
+          s.b1.resize(cfg.max_samples);
+          s.b2.resize(cfg.max_samples);
+          s.b3.resize(cfg.max_samples);
+        }),
+        calibrator(cfg.cal),
+        watcher(cfg.cal_dir, cfg.reload_poll_ms, p.registry_, p.counters_,
+                [this](bool err, const std::string& m) {
+                  if (err) log->error("cal: {}", m); else log->info("cal: {}", m);
+                }) {}
+
+  Pipeline& owner;
+  const DaemonConfig& cfg;
+  DaemonCounters& counters;
+  std::shared_ptr<spdlog::logger> log;
+  RateLimitedLog limited;         // receiver thread only
+  RateLimitedLog limited_worker;  // worker thread only
+  zmq::context_t ctx{1};
+  zmq::socket_t sub, pub;
+  SpscRing<FrameSlot> ring;
+  Calibrator calibrator;
+  CalWatcher watcher;
+  std::thread rx_thread, worker_thread;
+  std::atomic<bool> stop_rx{false};
+  std::atomic<bool> rx_done{false};
+  std::atomic<uint64_t> drop_oldest_requests{0};
+  std::array<bool, kNumProbes> have_seq{};
+  std::array<uint64_t, kNumProbes> last_seq{};
+
+  void reject(Reject r, const std::string& detail) {
+    counters.add_reject(r);
+    limited.warn(static_cast<size_t>(r), std::string("input rejected (") + reject_name(r) + "): " + detail);
+  }
+
+  // Validates `raw` and derives its acquisition state into `p`. Returns false
+  // (and counts the reason) iff the frame must be rejected.
+  bool validate(const pb::RawFrame& raw, SampleParams& p) {
+    const size_t n = static_cast<size_t>(raw.b1_size());
+    if (raw.b2_size() != raw.b1_size() || raw.b3_size() != raw.b1_size()) {
+      reject(Reject::kLengthMismatch, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": b1/b2/b3 lengths " +
+                                          std::to_string(raw.b1_size()) + "/" + std::to_string(raw.b2_size()) + "/" +
+                                          std::to_string(raw.b3_size()));
+      return false;
+    }
+    if (n == 0) {
+      reject(Reject::kEmpty, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": zero samples");
+      return false;
+    }
+    if (n > cfg.max_samples) {
+      reject(Reject::kOversized, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": " + std::to_string(n) +
+                                     " samples > ring.max_samples " + std::to_string(cfg.max_samples));
+      return false;
+    }
+    if (!std::isfinite(raw.start_time())) {
+      reject(Reject::kBadTime, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": start_time not finite");
+      return false;
+    }
+    p = SampleParams{};
+    p.type = static_cast<DataType>(raw.datatype() <= 2 ? raw.datatype() : 0);
+    if (raw.range() > 15 || raw.mode() > 3 || raw.filter() > 3 || !std::isfinite(raw.spin_period()) ||
+        raw.spin_period() < 0) {
+      reject(Reject::kBadField, raw.probe() + " seq " + std::to_string(raw.sequence()) +
+                                    ": range/mode/filter/spin_period out of bounds");
+      return false;
+    }
+    uint8_t range = static_cast<uint8_t>(raw.range());
+    if (raw.range() == 0 && raw.header().empty()) range = 8;  // proto3 default: unset means nominal range 8
+    p.range[0] = p.range[1] = p.range[2] = range;
+    p.mode = static_cast<uint8_t>(raw.mode());
+    p.filter = static_cast<uint8_t>(raw.filter());
+    p.spin_period = raw.spin_period();
+    double rate = raw.sample_rate();
+    if (!std::isfinite(rate) || rate < 0) {
+      reject(Reject::kBadRate, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": sample_rate not >= 0");
+      return false;
+    }
+    if (!raw.header().empty()) {
+      const auto* bytes = reinterpret_cast<const uint8_t*>(raw.header().data());
+      const auto h = FgmHeader::decode(std::span<const uint8_t>(bytes, raw.header().size()));
+      if (!h) {
+        reject(Reject::kBadHeader, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": header has " +
+                                       std::to_string(raw.header().size()) + " bytes, not 16");
+        return false;
+      }
+      // The header's fields win over the frame's.
+      for (int i = 0; i < 3; ++i) p.range[i] = h->range[i];
+      p.mode = h->mode;
+      p.filter = p.type == DataType::kFge ? 0 : h->filter_mode;
+      rate = sample_rate_for(p.type, h->rate_code);
+    }
+    if (rate == 0.0) {
+      if (p.type == DataType::kFgl) {
+        reject(Reject::kBadRate, raw.probe() + " seq " + std::to_string(raw.sequence()) +
+                                     ": FGL frame without sample_rate or header");
+        return false;
+      }
+      rate = sample_rate_for(p.type, 0);
+    }
+    p.rate_hz = rate;
+    return true;
+  }
+
+  static void fill(const pb::RawFrame& raw, int probe, const SampleParams& p, FrameSlot& slot) {
+    const size_t n = static_cast<size_t>(raw.b1_size());
+    slot.params = p;
+    slot.probe = static_cast<uint8_t>(probe);
+    slot.sequence = raw.sequence();
+    slot.start_time = raw.start_time();
+    slot.n = n;
+    std::memcpy(slot.b1.data(), raw.b1().data(), n * sizeof(int32_t));
+    std::memcpy(slot.b2.data(), raw.b2().data(), n * sizeof(int32_t));
+    std::memcpy(slot.b3.data(), raw.b3().data(), n * sizeof(int32_t));
+  }
+
+  void note_sequence(int probe, uint64_t seq) {
+    const size_t p = static_cast<size_t>(probe);
+    if (have_seq[p]) {
+      if (seq > last_seq[p] + 1) {
+        counters.seq_gaps[p].fetch_add(seq - last_seq[p] - 1, std::memory_order_relaxed);
+        counters.seq_gap_events[p].fetch_add(1, std::memory_order_relaxed);
+      } else if (seq <= last_seq[p]) {
+        counters.seq_resets[p].fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    have_seq[p] = true;
+    last_seq[p] = seq;
+  }
+
+  void receive_loop() {
+    // frames_in counts accepted frames that entered the ring; rejects and
+    // drop-newest are counted separately, so in = out + dropped_oldest + no_cal.
+    pb::RawFrame raw;
+    zmq::message_t topic, payload;
+    bool has_topic = false;
+    while (true) {
+      const bool stopping = stop_rx.load(std::memory_order_acquire);
+      // While stopping, take only what is already queued in the socket.
+      const auto st = transport::recv_frame(sub, topic, payload, &has_topic, stopping ? 0 : 100);
+      if (st == transport::RecvStatus::kTimeout) {
+        if (stopping) break;
+        continue;
+      }
+      if (st == transport::RecvStatus::kError) {
+        if (stopping) break;
+        continue;
+      }
+      counters.messages_in.fetch_add(1, std::memory_order_relaxed);
+      counters.bytes_in.fetch_add(payload.size(), std::memory_order_relaxed);
+      if (st == transport::RecvStatus::kTooManyParts) {
+        reject(Reject::kTooManyParts, "message with more than two parts");
+        continue;
+      }
+      if (!raw.ParseFromArray(payload.data(), static_cast<int>(payload.size()))) {
+        reject(Reject::kMalformed, "payload of " + std::to_string(payload.size()) + " bytes is not a RawFrame");
+        continue;
+      }
+      const int probe = probe_index(raw.probe());
+      if (probe < 0) {
+        reject(Reject::kUnknownProbe, "probe '" + raw.probe().substr(0, 32) + "'");
+        continue;
+      }
+      note_sequence(probe, raw.sequence());
+      SampleParams params;
+      if (!validate(raw, params)) continue;
+      FrameSlot* slot = acquire_slot();
+      if (!slot) continue;  // drop-newest (counted)
+      fill(raw, probe, params, *slot);
+      counters.frames_in.fetch_add(1, std::memory_order_relaxed);
+      counters.samples_in.fetch_add(slot->n, std::memory_order_relaxed);
+      counters.frames_per_probe[static_cast<size_t>(probe)].fetch_add(1, std::memory_order_relaxed);
+      ring.publish();
+      counters.note_ring_depth(ring.size_approx());
+    }
+    rx_done.store(true, std::memory_order_release);
+  }
+
+  // A free slot according to the overflow policy, or nullptr (drop-newest).
+  FrameSlot* acquire_slot() {
+    FrameSlot* s = ring.write_slot();
+    if (s) return s;
+    counters.ring_full_waits.fetch_add(1, std::memory_order_relaxed);
+    if (cfg.policy == OverflowPolicy::kDropNewest) {
+      counters.dropped_newest.fetch_add(1, std::memory_order_relaxed);
+      limited.warn(100, "ring full: dropping newest frames (ring.policy = drop-newest)");
+      return nullptr;
+    }
+    if (cfg.policy == OverflowPolicy::kDropOldest) {
+      // Only the consumer may pop: ask it to discard the oldest frame.
+      drop_oldest_requests.fetch_add(1, std::memory_order_release);
+      limited.warn(101, "ring full: dropping oldest frames (ring.policy = drop-oldest)");
+    }
+    // block: wait for the worker; meanwhile ZeroMQ queues and then pushes back.
+    while (!(s = ring.write_slot())) std::this_thread::sleep_for(std::chrono::microseconds(20));
+    return s;
+  }
+
+  void worker_loop() {
+    pb::SslFrame out;
+    out.mutable_bx()->Reserve(static_cast<int>(cfg.max_samples));
+    out.mutable_by()->Reserve(static_cast<int>(cfg.max_samples));
+    out.mutable_bz()->Reserve(static_cast<int>(cfg.max_samples));
+    std::vector<uint8_t> buf(cfg.max_samples * 3 * 9 + 4096);
+    std::array<std::shared_ptr<const CalSnapshot>, kNumProbes> snaps{};
+    uint64_t seen_gen = ~uint64_t{0};
+    const std::string model = filter_model_name(cfg.cal.filter_model);
+    int idle = 0;
+    while (true) {
+      FrameSlot* s = ring.front();
+      if (!s) {
+        if (rx_done.load(std::memory_order_acquire) && !ring.front()) break;
+        if (++idle < 64) std::this_thread::yield();
+        else std::this_thread::sleep_for(std::chrono::microseconds(50));
+        continue;
+      }
+      idle = 0;
+      if (drop_oldest_requests.load(std::memory_order_acquire) > 0) {
+        drop_oldest_requests.fetch_sub(1, std::memory_order_acq_rel);
+        counters.dropped_oldest.fetch_add(1, std::memory_order_relaxed);
+        ring.pop();
+        continue;
+      }
+      // One acquire load per frame; snapshots refresh only after a reload, and
+      // a frame is calibrated entirely with the snapshot taken here.
+      const uint64_t gen = owner.registry_.generation();
+      if (gen != seen_gen) {
+        for (size_t p = 0; p < kNumProbes; ++p) snaps[p] = owner.registry_.get(p);
+        seen_gen = gen;
+      }
+      const CalSnapshot* cal = snaps[s->probe].get();
+      if (!cal) {
+        counters.add_reject(Reject::kNoCal);
+        limited_worker.warn(0, std::string("input rejected (no_cal): ") + kProbeNames[s->probe] + ": no cal file in " +
+                                   cfg.cal_dir);
+        ring.pop();
+        continue;
+      }
+      publish(*s, *cal, model, out, buf);
+      ring.pop();
+    }
+  }
+
+  void publish(const FrameSlot& s, const CalSnapshot& cal, const std::string& model, pb::SslFrame& out,
+               std::vector<uint8_t>& buf) {
+    const int n = static_cast<int>(s.n);
+    out.mutable_bx()->Resize(n, 0.0);
+    out.mutable_by()->Resize(n, 0.0);
+    out.mutable_bz()->Resize(n, 0.0);
+    const CountsView in{std::span<const int32_t>(s.b1.data(), s.n), std::span<const int32_t>(s.b2.data(), s.n),
+                        std::span<const int32_t>(s.b3.data(), s.n)};
+    const SslView ov{std::span<double>(out.mutable_bx()->mutable_data(), s.n),
+                     std::span<double>(out.mutable_by()->mutable_data(), s.n),
+                     std::span<double>(out.mutable_bz()->mutable_data(), s.n)};
+    const ApplyReport rep =
+        calibrator.apply(cal.file, cal.version * kNumProbes + s.probe, s.params, TimeAxis{s.start_time, s.params.rate_hz, {}}, in, ov);
+    out.set_probe(kProbeNames[s.probe]);
+    out.set_datatype(static_cast<pb::DataType>(s.params.type));
+    out.set_sequence(s.sequence);
+    out.set_start_time(s.start_time);
+    out.set_sample_rate(s.params.rate_hz);
+    const CalRecord& rec = cal.file[rep.first_record];
+    out.set_cal_time(rec.time);
+    out.set_cal_version(cal.version);
+    out.set_cal_file(cal.file_name);
+    out.set_flags(rep.flags);
+    out.set_records_used(static_cast<uint32_t>(rep.records_used));
+    out.set_filter_model(model);
+    out.set_range(s.params.range[0]);
+    out.set_mode(s.params.mode);
+    out.set_filter(s.params.filter);
+    out.set_spin_period(s.params.spin_period > 0 ? s.params.spin_period : rec.spin_period);
+    const size_t size = out.ByteSizeLong();
+    if (size > buf.size()) buf.resize(size);  // cannot happen: buf sized for max_samples
+    out.SerializeWithCachedSizesToArray(buf.data());
+    const char* topic = kProbeNames[s.probe];
+    while (true) {
+      const auto st = transport::send_two_part(pub, topic, buf.data(), size);
+      if (st == transport::SendStatus::kSent) break;
+      if (st == transport::SendStatus::kError) {
+        counters.output_errors.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      // nodrop and a slow subscriber at its HWM: wait (this is the back-pressure).
+      counters.output_waits.fetch_add(1, std::memory_order_relaxed);
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    counters.frames_out.fetch_add(1, std::memory_order_relaxed);
+    counters.samples_out.fetch_add(s.n, std::memory_order_relaxed);
+  }
+};
+
+Pipeline::Pipeline(DaemonConfig cfg) : cfg_(std::move(cfg)) {}
+
+Pipeline::~Pipeline() {
+  if (impl_) {
+    request_stop();
+    wait();
+  }
+}
+
+Status Pipeline::start() {
+  auto log = spdlog::get("fgmcald");
+  if (!log) log = spdlog::default_logger();
+  impl_ = std::make_unique<Impl>(*this, log);
+  transport::SocketOptions in;
+  in.hwm = cfg_.input_hwm;
+  in.bind = cfg_.input_bind;
+  in.max_message_bytes = cfg_.max_message_bytes() * 2;  // ZeroMQ drops the peer above this; we count the rest
+  auto sub = transport::make_socket(impl_->ctx, zmq::socket_type::sub, cfg_.input_endpoint, in);
+  if (!sub.is_ok()) return Status::unavailable("input " + sub.status().message());
+  transport::SocketOptions out;
+  out.hwm = cfg_.output_hwm;
+  out.bind = true;
+  out.nodrop = cfg_.output_nodrop;
+  out.linger_ms = cfg_.output_linger_ms;
+  auto pub = transport::make_socket(impl_->ctx, zmq::socket_type::pub, cfg_.output_endpoint, out);
+  if (!pub.is_ok()) return Status::unavailable("output " + pub.status().message());
+  impl_->sub = std::move(sub.value());
+  impl_->pub = std::move(pub.value());
+  cal_loaded_ = impl_->watcher.initial_load();
+  impl_->watcher.start();
+  impl_->worker_thread = std::thread([this] { impl_->worker_loop(); });
+  impl_->rx_thread = std::thread([this] { impl_->receive_loop(); });
+  return Status::ok();
+}
+
+void Pipeline::request_stop() {
+  if (impl_) impl_->stop_rx.store(true, std::memory_order_release);
+}
+
+void Pipeline::wait() {
+  if (!impl_) return;
+  if (impl_->rx_thread.joinable()) impl_->rx_thread.join();
+  if (impl_->worker_thread.joinable()) impl_->worker_thread.join();
+  impl_->watcher.stop();
+  impl_->sub.close();
+  impl_->pub.close();  // linger flushes queued frames to subscribers
+  impl_->ctx.close();
+}
+
+}  // namespace fgmcal

@@ -1,0 +1,76 @@
+#include "fgmcal/zmq_transport.h"
+
+#include <thread>
+
+namespace fgmcal::transport {
+
+bool valid_endpoint(std::string_view e) {
+  for (std::string_view p : {"tcp://", "ipc://", "inproc://"}) {
+    if (e.size() > p.size() && e.substr(0, p.size()) == p) return true;
+  }
+  return false;
+}
+
+Result<zmq::socket_t> make_socket(zmq::context_t& ctx, zmq::socket_type type, const std::string& endpoint,
+                                  const SocketOptions& o) {
+  if (!valid_endpoint(endpoint)) {
+    return Status::invalid_argument("endpoint '" + endpoint + "': expected tcp://HOST:PORT, ipc://PATH or inproc://NAME");
+  }
+  try {
+    zmq::socket_t s(ctx, type);
+    s.set(zmq::sockopt::linger, o.linger_ms);
+    if (type == zmq::socket_type::sub || type == zmq::socket_type::xsub) {
+      s.set(zmq::sockopt::rcvhwm, o.hwm);
+      if (o.max_message_bytes > 0) s.set(zmq::sockopt::maxmsgsize, o.max_message_bytes);
+      if (type == zmq::socket_type::sub) s.set(zmq::sockopt::subscribe, o.subscribe);
+    } else {
+      s.set(zmq::sockopt::sndhwm, o.hwm);
+      if (o.nodrop && (type == zmq::socket_type::pub || type == zmq::socket_type::xpub)) {
+        s.set(zmq::sockopt::xpub_nodrop, 1);
+      }
+    }
+    if (o.bind) s.bind(endpoint); else s.connect(endpoint);
+    return s;
+  } catch (const zmq::error_t& e) {
+    return Status::unavailable("endpoint '" + endpoint + "': " + (o.bind ? "bind" : "connect") + " failed: " + e.what());
+  }
+}
+
+RecvStatus recv_frame(zmq::socket_t& s, zmq::message_t& topic, zmq::message_t& payload, bool* has_topic,
+                      int timeout_ms) {
+  try {
+    if (timeout_ms > 0) {
+      zmq::pollitem_t item{s.handle(), 0, ZMQ_POLLIN, 0};
+      if (zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms)) == 0) return RecvStatus::kTimeout;
+    }
+    if (!s.recv(payload, zmq::recv_flags::dontwait)) return RecvStatus::kTimeout;
+    *has_topic = false;
+    if (!payload.more()) return RecvStatus::kMessage;
+    // Two parts: the first was the topic.
+    topic.move(payload);
+    if (!s.recv(payload, zmq::recv_flags::none)) return RecvStatus::kError;
+    *has_topic = true;
+    if (!payload.more()) return RecvStatus::kMessage;
+    zmq::message_t rest;  // drain the remaining parts of the malformed message
+    do {
+      if (!s.recv(rest, zmq::recv_flags::none)) break;
+    } while (rest.more());
+    return RecvStatus::kTooManyParts;
+  } catch (const zmq::error_t&) {
+    return RecvStatus::kError;
+  }
+}
+
+SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, const void* data, size_t size) {
+  try {
+    if (!s.send(zmq::const_buffer(topic.data(), topic.size()), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+      return SendStatus::kWouldBlock;
+    }
+    while (!s.send(zmq::const_buffer(data, size), zmq::send_flags::dontwait)) std::this_thread::yield();
+    return SendStatus::kSent;
+  } catch (const zmq::error_t&) {
+    return SendStatus::kError;
+  }
+}
+
+}  // namespace fgmcal::transport

@@ -1,0 +1,5 @@
+add_executable(fgm-sim fgm_sim.cpp)
+target_link_libraries(fgm-sim PRIVATE fgmcal::core fgmcal::transport fgmcal::proto CLI11::CLI11 fgmcal::options)
+add_executable(fgm-sub fgm_sub.cpp)
+target_link_libraries(fgm-sub PRIVATE fgmcal::core fgmcal::transport fgmcal::proto CLI11::CLI11 fgmcal::options)
+install(TARGETS fgm-sim fgm-sub RUNTIME DESTINATION bin)

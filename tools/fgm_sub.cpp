@@ -1,0 +1,89 @@
+// fgm-sub: subscribes to fgmcald and prints SSL vectors or writes them as CSV
+// (time,bx,by,bz,flags,cal_time,probe,sequence; shortest round-trip numbers).
+#include <CLI/CLI.hpp>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <zmq.hpp>
+
+#include "fgm.pb.h"
+#include "fgmcal/cal_file.h"
+#include "fgmcal/zmq_transport.h"
+
+namespace pb = themis::fgm::v1;
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgm-sub: receive calibrated SSL frames (SslFrame) from fgmcald"};
+  std::string input = "tcp://127.0.0.1:7601", csv, probe;
+  size_t count = 0;
+  double duration = 0, idle_exit = 0;
+  bool quiet = false;
+  app.add_option("--input", input, "Endpoint to connect (fgmcald output)");
+  app.add_option("--probe", probe, "Subscribe to one probe's topic (default: all)");
+  app.add_option("--csv", csv, "Write every sample to this CSV file ('-' = stdout)");
+  app.add_option("--count", count, "Exit after this many frames");
+  app.add_option("--duration", duration, "Exit after this many seconds");
+  app.add_option("--idle-exit", idle_exit, "Exit after this many seconds without a frame (once one arrived)");
+  app.add_flag("--quiet", quiet, "No per-frame lines");
+  CLI11_PARSE(app, argc, argv);
+
+  zmq::context_t ctx(1);
+  fgmcal::transport::SocketOptions so;
+  so.subscribe = probe;
+  so.hwm = 100000;
+  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, input, so);
+  if (!sock.is_ok()) {
+    std::fprintf(stderr, "fgm-sub: error: %s\n", sock.status().message().c_str());
+    return 1;
+  }
+  std::FILE* out = nullptr;
+  if (!csv.empty()) {
+    out = csv == "-" ? stdout : std::fopen(csv.c_str(), "w");
+    if (!out) {
+      std::fprintf(stderr, "fgm-sub: error: %s: cannot open\n", csv.c_str());
+      return 1;
+    }
+    std::fputs("time,bx,by,bz,flags,cal_time,probe,sequence\n", out);
+  }
+  pb::SslFrame f;
+  zmq::message_t topic, payload;
+  bool has_topic = false;
+  size_t frames = 0;
+  const auto t_start = std::chrono::steady_clock::now();
+  auto last = t_start;
+  while (count == 0 || frames < count) {
+    const auto now = std::chrono::steady_clock::now();
+    if (duration > 0 && now - t_start > std::chrono::duration<double>(duration)) break;
+    if (idle_exit > 0 && frames > 0 && now - last > std::chrono::duration<double>(idle_exit)) break;
+    const auto st = fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100);
+    if (st != fgmcal::transport::RecvStatus::kMessage) continue;
+    if (!f.ParseFromArray(payload.data(), static_cast<int>(payload.size()))) {
+      std::fprintf(stderr, "fgm-sub: warning: a payload of %zu bytes is not an SslFrame\n", payload.size());
+      continue;
+    }
+    ++frames;
+    last = std::chrono::steady_clock::now();
+    const int n = f.bx_size();
+    if (out) {
+      for (int i = 0; i < n; ++i) {
+        const double t = f.start_time() + static_cast<double>(i) / f.sample_rate();
+        std::fprintf(out, "%s,%s,%s,%s,%u,%s,%s,%llu\n", fgmcal::format_double(t).c_str(),
+                     fgmcal::format_double(f.bx(i)).c_str(), fgmcal::format_double(f.by(i)).c_str(),
+                     fgmcal::format_double(f.bz(i)).c_str(), f.flags(), fgmcal::format_double(f.cal_time()).c_str(),
+                     f.probe().c_str(), static_cast<unsigned long long>(f.sequence()));
+      }
+    }
+    if (!quiet && csv != "-") {
+      const double b = n ? std::sqrt(f.bx(0) * f.bx(0) + f.by(0) * f.by(0) + f.bz(0) * f.bz(0)) : 0.0;
+      std::printf("%s seq %llu t0 %.3f n %d rate %g Hz  B[0] = (%.3f, %.3f, %.3f) nT  |B| %.3f  cal v%llu flags %u\n",
+                  f.probe().c_str(), static_cast<unsigned long long>(f.sequence()), f.start_time(), n,
+                  f.sample_rate(), n ? f.bx(0) : 0.0, n ? f.by(0) : 0.0, n ? f.bz(0) : 0.0, b,
+                  static_cast<unsigned long long>(f.cal_version()), f.flags());
+      std::fflush(stdout);
+    }
+  }
+  if (out && out != stdout) std::fclose(out);
+  std::fprintf(stderr, "fgm-sub: received %zu frames\n", frames);
+  return 0;
+}
