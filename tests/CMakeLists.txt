@@ -26,3 +26,28 @@ gtest_discover_tests(fgmcal_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS io)
 add_test(NAME tool.fgmcal_cli COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_fgmcal_cli.py
   $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
 set_tests_properties(tool.fgmcal_cli PROPERTIES LABELS tool TIMEOUT 300)
+
+if(FGMCAL_BUILD_DAEMON)
+  add_executable(fgmcal_pipeline_tests
+    pipeline/cal_registry_test.cpp
+    pipeline/daemon_config_test.cpp)
+  target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline GTest::gtest_main fgmcal::options)
+  gtest_discover_tests(fgmcal_pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
+
+  # End-to-end through the real daemon and tools (python3-zmq, python3-protobuf).
+  set(FGMCAL_DAEMON_TESTS
+    DaemonTest.test_output_equals_offline_apply_bit_for_bit
+    DaemonTest.test_topic_filtering_per_probe
+    DaemonTest.test_hot_reload
+    DaemonTest.test_bad_input_is_counted_and_good_frames_flow
+    DaemonTest.test_block_loses_nothing_under_a_burst_far_larger_than_the_ring
+    DaemonTest.test_sigterm_under_load_publishes_everything_received
+    DaemonTest.test_drop_policies_count_exactly
+    DaemonTest.test_sequence_gaps_are_counted
+    DaemonStartup)
+  foreach(t IN LISTS FGMCAL_DAEMON_TESTS)
+    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_fgmcald.py ${t})
+    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 240
+      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
+  endforeach()
+endif()

@@ -14,3 +14,23 @@ echo "== cal record ($OUT/tha_fgmcal.txt)"; cat "$OUT/tha_fgmcal.txt"
 echo "== first SSL vectors ($OUT/tha_ssl.csv)"; head -6 "$OUT/tha_ssl.csv"
 awk -F, 'NR>1 && $2!="nan" {b=sqrt($2*$2+$3*$3+$4*$4); n++; if(n==1||b<lo)lo=b; if(b>hi)hi=b}
   END {printf "== |B| over %d calibrated samples: %.4f .. %.4f nT (true field 53.6198 nT)\n", n, lo, hi}' "$OUT/tha_ssl.csv"
+
+# Streaming: fgmcald on the embedded default config (loopback tcp 7600 in, 7601 out),
+# fed by fgm-sim with counts from the inverse chain of the same cal file.
+mkdir -p "$OUT/cal"
+cp "$OUT/tha_fgmcal.txt" "$OUT/cal/tha_fgmcal.txt"
+echo "== fgmcald (embedded default config) <- fgm-sim, -> fgm-sub"
+"$BIN/daemon/fgmcald" --cal-dir "$OUT/cal" --stats-interval 1 >"$OUT/fgmcald.log" 2>&1 &
+DAEMON=$!
+trap 'kill $DAEMON 2>/dev/null || true' EXIT
+sleep 0.5
+"$BIN/tools/fgm-sub" --count 12 --duration 20 &
+SUB=$!
+sleep 0.5
+"$BIN/tools/fgm-sim" --probe tha --cal-dir "$OUT/cal" --rate 4 --filter 2 --samples-per-frame 16 \
+  --frames 12 --speed 40 --field -18.25 42.5 -27.125
+wait $SUB
+kill -TERM $DAEMON
+wait $DAEMON
+trap - EXIT
+echo "== fgmcald log"; cat "$OUT/fgmcald.log"

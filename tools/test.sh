@@ -1,6 +1,6 @@
 #!/bin/bash
 # The whole test suite: release build with warnings as errors + ctest, then the
-# ASan+UBSan build + ctest. Later stages (TSan, fuzz) are added by their issues.
+# ASan+UBSan build + ctest, the TSan build on the threaded parts, and the demo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
@@ -18,6 +18,12 @@ cmake --preset asan -DFGMCAL_WERROR=ON >/dev/null
 cmake --build --preset asan -j "$JOBS"
 stage "asan+ubsan tests"
 ctest --preset asan -j "$JOBS"
+
+stage "tsan build"
+cmake --preset tsan -DFGMCAL_WERROR=ON >/dev/null
+cmake --build --preset tsan -j "$JOBS" --target fgmcal_core_tests fgmcal_pipeline_tests fgmcald fgmcal fgm-sim fgm-sub fgmcal_proto_py
+stage "tsan tests: ring buffer, pipeline, daemon end-to-end"
+ctest --preset tsan -j "$JOBS" -R "SpscRing|CalWatcher|DaemonConfig|daemon\\."
 
 stage "demo (main job) on the release build"
 FGMCAL_DEMO_DIR=build/demo bash tools/demo.sh

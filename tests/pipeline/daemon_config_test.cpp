@@ -1,0 +1,49 @@
+#include "fgmcal/daemon_config.h"
+
+#include <gtest/gtest.h>
+
+namespace fgmcal {
+namespace {
+
+TEST(DaemonConfig, EmbeddedDefaultParsesToTheDocumentedDefaults) {
+  auto c = parse_daemon_config(default_config_toml(), "<default>");
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(c.value().input_endpoint, "tcp://127.0.0.1:7600");
+  EXPECT_FALSE(c.value().input_bind);
+  EXPECT_EQ(c.value().output_endpoint, "tcp://127.0.0.1:7601");
+  EXPECT_EQ(c.value().policy, OverflowPolicy::kBlock);
+  EXPECT_EQ(c.value().cal.filter_model, FilterModel::kSeed);
+  EXPECT_EQ(c.value().cal.kr_mode, KrMode::kHeader);
+  EXPECT_EQ(c.value().cal.averaging_mode, 2u);
+  EXPECT_EQ(c.value().ring_slots, 64u);
+  EXPECT_TRUE(validate_daemon_config(c.value()).is_ok());
+}
+
+TEST(DaemonConfig, OverridesAndErrorsNameTheKey) {
+  auto c = parse_daemon_config("[ring]\npolicy = \"drop-oldest\"\nslots = 8\n[calibration]\nkr = \"fixed\"\n", "x.toml");
+  ASSERT_TRUE(c.is_ok());
+  EXPECT_EQ(c.value().policy, OverflowPolicy::kDropOldest);
+  EXPECT_EQ(c.value().ring_slots, 8u);
+  EXPECT_EQ(c.value().cal.kr_mode, KrMode::kFixed);
+  EXPECT_EQ(parse_daemon_config("[ring]\npolicy = \"maybe\"\n", "x.toml").status().message(),
+            "x.toml: ring.policy 'maybe' is not block, drop-oldest or drop-newest");
+  EXPECT_EQ(parse_daemon_config("[ring]\nslots = \"4\"\n", "x.toml").status().message(),
+            "x.toml: ring.slots has the wrong type");
+  EXPECT_EQ(parse_daemon_config("[input]\nendpont = \"x\"\n", "x.toml").status().message(),
+            "x.toml: unknown key 'input.endpont'");
+  EXPECT_EQ(parse_daemon_config("[calibration]\naveraging_mode = 7\n", "x.toml").status().message(),
+            "x.toml: calibration.averaging_mode = 7 is outside 0..3");
+  EXPECT_EQ(parse_daemon_config("[calibration]\nfilter_model = \"best\"\n", "x.toml").status().message(),
+            "x.toml: calibration.filter_model 'best' is not seed, seed-calmd, spedas or none");
+  EXPECT_EQ(parse_daemon_config("x = 1\n", "x.toml").status().message(), "x.toml: top-level key 'x' is not a section");
+  EXPECT_EQ(parse_daemon_config("[ring\n", "x.toml").status().message().rfind("x.toml:1: ", 0), 0u);
+  DaemonConfig d;
+  d.output_endpoint = "udp://x";
+  EXPECT_EQ(validate_daemon_config(d).message(), "output.endpoint 'udp://x' is not tcp://, ipc:// or inproc://");
+  d = DaemonConfig{};
+  d.log_level = "loud";
+  EXPECT_EQ(validate_daemon_config(d).message(), "log.level 'loud' is not trace|debug|info|warn|error");
+}
+
+}  // namespace
+}  // namespace fgmcal
