@@ -34,6 +34,11 @@ if(FGMCAL_BUILD_DAEMON)
   target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline GTest::gtest_main fgmcal::options)
   gtest_discover_tests(fgmcal_pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
 
+  add_executable(fgmcal_pipeline_alloc_test pipeline/pipeline_alloc_test.cpp support/alloc_counter.cpp)
+  target_link_libraries(fgmcal_pipeline_alloc_test PRIVATE fgmcal::pipeline fgmcal::proto GTest::gtest_main
+    fgmcal::options)
+  gtest_discover_tests(fgmcal_pipeline_alloc_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
+
   # End-to-end through the real daemon and tools (python3-zmq, python3-protobuf).
   set(FGMCAL_DAEMON_TESTS
     DaemonTest.test_output_equals_offline_apply_bit_for_bit

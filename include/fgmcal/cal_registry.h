@@ -75,6 +75,7 @@ class CalWatcher {
   void run();
 
   std::string dir_;
+  std::array<std::string, kNumProbes> paths_;  // built once: polling allocates nothing
   int poll_ms_;
   CalRegistry& reg_;
   DaemonCounters& counters_;

@@ -25,15 +25,16 @@ void CalRegistry::set(size_t probe, std::shared_ptr<const CalSnapshot> snap) {
 }
 
 CalWatcher::CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCounters& counters, CalLogFn log)
-    : dir_(std::move(dir)), poll_ms_(poll_ms), reg_(reg), counters_(counters), log_(std::move(log)) {}
+    : dir_(std::move(dir)), poll_ms_(poll_ms), reg_(reg), counters_(counters), log_(std::move(log)) {
+  for (size_t p = 0; p < kNumProbes; ++p) paths_[p] = dir_ + "/" + kProbeNames[p] + "_fgmcal.txt";
+}
 
 CalWatcher::~CalWatcher() { stop(); }
 
 CalWatcher::Sig CalWatcher::stat_file(size_t probe) const {
   Sig s;
   struct stat st {};
-  const std::string path = dir_ + "/" + kProbeNames[probe] + "_fgmcal.txt";
-  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return s;
+  if (::stat(paths_[probe].c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return s;
   s.exists = true;
   s.mtime_ns = static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
   s.size = static_cast<int64_t>(st.st_size);
@@ -43,7 +44,7 @@ CalWatcher::Sig CalWatcher::stat_file(size_t probe) const {
 
 void CalWatcher::try_load(size_t probe, const Sig& sig) {
   const std::string name = std::string(kProbeNames[probe]) + "_fgmcal.txt";
-  const std::string path = dir_ + "/" + name;
+  const std::string& path = paths_[probe];
   handled_[probe] = sig;
   const auto current = reg_.get(probe);
   const std::string keep =

@@ -1,0 +1,97 @@
+// The daemon's per-frame path allocates nothing in steady state: a real
+// Pipeline on ipc:// sockets, counted with a global operator new. libzmq's
+// own message buffers use malloc and are outside what this counts.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+#include <zmq.hpp>
+
+#include "../support/alloc_counter.h"
+#include "fgm.pb.h"
+#include "fgmcal/pipeline.h"
+
+namespace fgmcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
+  const fs::path dir = fs::temp_directory_path() / ("fgmcal_alloc_" + std::to_string(::getpid()));
+  fs::create_directories(dir / "cal");
+  std::ofstream(dir / "cal" / "tha_fgmcal.txt")
+      << "2020-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 "
+         "-0.08448 3.0\n";
+  DaemonConfig cfg;
+  cfg.input_endpoint = "ipc://" + (dir / "in").string();
+  cfg.input_bind = true;
+  cfg.output_endpoint = "ipc://" + (dir / "out").string();
+  cfg.cal_dir = (dir / "cal").string();
+  cfg.ring_slots = 16;
+  cfg.max_samples = 4096;
+  Pipeline p(cfg);
+  ASSERT_TRUE(p.start().is_ok());
+
+  zmq::context_t ctx(1);
+  zmq::socket_t sub(ctx, zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "");
+  sub.set(zmq::sockopt::rcvhwm, 100000);
+  sub.connect(cfg.output_endpoint);
+  zmq::socket_t pub(ctx, zmq::socket_type::pub);
+  pub.set(zmq::sockopt::xpub_nodrop, 1);
+  pub.connect(cfg.input_endpoint);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+
+  // Payloads are serialised up front so this thread allocates nothing while measuring.
+  constexpr int kWarm = 200, kMeasured = 2000;
+  std::vector<std::string> payloads;
+  themis::fgm::v1::RawFrame f;
+  for (int i = 0; i < kWarm + kMeasured; ++i) {
+    f.Clear();
+    f.set_probe("tha");
+    f.set_sequence(static_cast<uint64_t>(i));
+    f.set_start_time(1.7e9 + i);
+    f.set_sample_rate(i % 2 ? 16.0 : 128.0);
+    f.set_filter(2);
+    f.set_datatype(i % 2 ? themis::fgm::v1::FGL : themis::fgm::v1::FGH);
+    const int n = 128 + (i % 7) * 500;  // varying sizes up to 3128
+    for (int k = 0; k < n; ++k) {
+      f.add_b1(k);
+      f.add_b2(-k);
+      f.add_b3(2 * k);
+    }
+    payloads.push_back(f.SerializeAsString());
+  }
+  auto send_recv = [&](int from, int to) {
+    zmq::message_t m;
+    int got = 0;
+    for (int i = from; i < to; ++i) {
+      while (!pub.send(zmq::buffer("tha", 3), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+        std::this_thread::yield();
+      }
+      pub.send(zmq::buffer(payloads[static_cast<size_t>(i)]), zmq::send_flags::none);
+      while (sub.recv(m, zmq::recv_flags::dontwait)) got += m.more() ? 0 : 1;
+    }
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (got < to - from && std::chrono::steady_clock::now() < deadline) {
+      if (sub.recv(m, zmq::recv_flags::dontwait)) got += m.more() ? 0 : 1;
+      else std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    return got;
+  };
+  ASSERT_EQ(send_recv(0, kWarm), kWarm);
+  const long before = test::allocation_count();
+  const int got = send_recv(kWarm, kWarm + kMeasured);
+  const long allocs = test::allocation_count() - before;
+  EXPECT_EQ(got, kMeasured);
+  EXPECT_EQ(allocs, 0) << allocs << " operator new calls for " << kMeasured << " frames";
+  p.request_stop();
+  p.wait();
+  EXPECT_EQ(p.counters().frames_out.load(), static_cast<uint64_t>(kWarm + kMeasured));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace fgmcal
