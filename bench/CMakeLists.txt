@@ -1,3 +1,7 @@
 find_package(benchmark REQUIRED)
 add_executable(fgmcal_kernel_bench kernel_bench.cpp)
 target_link_libraries(fgmcal_kernel_bench PRIVATE fgmcal::core benchmark::benchmark fgmcal::options)
+if(FGMCAL_BUILD_DAEMON)
+  add_executable(fgm-bench fgm_bench.cpp)
+  target_link_libraries(fgm-bench PRIVATE fgmcal::proto cppzmq CLI11::CLI11 fgmcal::options)
+endif()

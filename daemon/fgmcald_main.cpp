@@ -53,6 +53,9 @@ int main(int argc, char** argv) {
   app.add_option("--stats-interval", stats_interval, "Seconds between counter lines")->check(CLI::PositiveNumber);
   app.add_option("--ring-slots", ring_slots, "Frames the ring holds")->check(CLI::Range(1, 65536));
   app.add_option("--max-samples", max_samples, "Largest frame accepted (samples)")->check(CLI::Range(1, 1 << 22));
+  bool null_forwarder = false;
+  app.add_flag("--null-forwarder", null_forwarder,
+               "Benchmark baseline: same sockets/decode/encode, counts copied out uncalibrated");
   app.add_flag("--print-default-config", print_default, "Print the embedded default configuration and exit");
   CLI11_PARSE(app, argc, argv);
   if (print_default) {
@@ -88,6 +91,7 @@ int main(int argc, char** argv) {
   if (stats_interval > 0) c.stats_interval_s = stats_interval;
   if (ring_slots) c.ring_slots = ring_slots;
   if (max_samples) c.max_samples = max_samples;
+  if (null_forwarder) c.null_forwarder = true;
   if (auto st = fgmcal::validate_daemon_config(c); !st.is_ok()) {
     std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
     return 2;
@@ -111,6 +115,7 @@ int main(int argc, char** argv) {
     log->critical("start-up failed: {}", st.message());
     return 1;
   }
+  if (c.null_forwarder) log->warn("NULL FORWARDER (benchmark baseline): output is NOT calibrated");
   log->info("fgmcald {} started: input {} ({}), output {} (bind), cal dir {} ({} of 5 probes loaded), filter model {}, "
             "kr {}, ring {} slots x {} samples, policy {}",
             FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint, c.cal_dir,

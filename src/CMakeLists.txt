@@ -34,9 +34,10 @@ if(FGMCAL_BUILD_DAEMON)
     pipeline/cal_registry.cpp
     pipeline/daemon_config.cpp
     pipeline/daemon_counters.cpp
-    pipeline/pipeline.cpp)
+    pipeline/pipeline.cpp
+    pipeline/raw_frame_check.cpp)
   add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)
   target_link_libraries(fgmcal_pipeline
-    PUBLIC fgmcal::core fgmcal::transport
-    PRIVATE fgmcal::proto tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
+    PUBLIC fgmcal::core fgmcal::transport fgmcal::proto
+    PRIVATE tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
 endif()

@@ -25,6 +25,9 @@ cmake --build --preset tsan -j "$JOBS" --target fgmcal_core_tests fgmcal_pipelin
 stage "tsan tests: ring buffer, pipeline, daemon end-to-end"
 ctest --preset tsan -j "$JOBS" -R "SpscRing|CalWatcher|DaemonConfig|daemon\\."
 
+stage "fuzz: each libFuzzer target for ${FUZZ_SECONDS:-45}s"
+bash tools/fuzz.sh
+
 stage "demo (main job) on the release build"
 FGMCAL_DEMO_DIR=build/demo bash tools/demo.sh
 stage "all stages passed"

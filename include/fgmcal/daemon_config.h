@@ -42,6 +42,9 @@ struct DaemonConfig {
   std::string log_level = "info";
   double stats_interval_s = 10.0;
   std::string stats_file;      // JSON counters written every interval and at exit
+  // Benchmark baseline only (--null-forwarder): the same sockets, decode,
+  // validation, ring and encode, but bx,by,bz = raw counts, no calibration.
+  bool null_forwarder = false;
 
   // Largest accepted ZeroMQ payload: the samples plus protobuf overhead.
   int64_t max_message_bytes() const { return static_cast<int64_t>(max_samples) * 3 * 4 + 4096; }

@@ -10,6 +10,7 @@
 #include "fgm.pb.h"
 #include "fgmcal/calibrator.h"
 #include "fgmcal/fgm_header.h"
+#include "fgmcal/raw_frame_check.h"
 #include "fgmcal/spsc_ring.h"
 #include "fgmcal/zmq_transport.h"
 
@@ -93,72 +94,12 @@ struct Pipeline::Impl {
     limited.warn(static_cast<size_t>(r), std::string("input rejected (") + reject_name(r) + "): " + detail);
   }
 
-  // Validates `raw` and derives its acquisition state into `p`. Returns false
-  // (and counts the reason) iff the frame must be rejected.
   bool validate(const pb::RawFrame& raw, SampleParams& p) {
-    const size_t n = static_cast<size_t>(raw.b1_size());
-    if (raw.b2_size() != raw.b1_size() || raw.b3_size() != raw.b1_size()) {
-      reject(Reject::kLengthMismatch, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": b1/b2/b3 lengths " +
-                                          std::to_string(raw.b1_size()) + "/" + std::to_string(raw.b2_size()) + "/" +
-                                          std::to_string(raw.b3_size()));
-      return false;
-    }
-    if (n == 0) {
-      reject(Reject::kEmpty, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": zero samples");
-      return false;
-    }
-    if (n > cfg.max_samples) {
-      reject(Reject::kOversized, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": " + std::to_string(n) +
-                                     " samples > ring.max_samples " + std::to_string(cfg.max_samples));
-      return false;
-    }
-    if (!std::isfinite(raw.start_time())) {
-      reject(Reject::kBadTime, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": start_time not finite");
-      return false;
-    }
-    p = SampleParams{};
-    p.type = static_cast<DataType>(raw.datatype() <= 2 ? raw.datatype() : 0);
-    if (raw.range() > 15 || raw.mode() > 3 || raw.filter() > 3 || !std::isfinite(raw.spin_period()) ||
-        raw.spin_period() < 0) {
-      reject(Reject::kBadField, raw.probe() + " seq " + std::to_string(raw.sequence()) +
-                                    ": range/mode/filter/spin_period out of bounds");
-      return false;
-    }
-    uint8_t range = static_cast<uint8_t>(raw.range());
-    if (raw.range() == 0 && raw.header().empty()) range = 8;  // proto3 default: unset means nominal range 8
-    p.range[0] = p.range[1] = p.range[2] = range;
-    p.mode = static_cast<uint8_t>(raw.mode());
-    p.filter = static_cast<uint8_t>(raw.filter());
-    p.spin_period = raw.spin_period();
-    double rate = raw.sample_rate();
-    if (!std::isfinite(rate) || rate < 0) {
-      reject(Reject::kBadRate, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": sample_rate not >= 0");
-      return false;
-    }
-    if (!raw.header().empty()) {
-      const auto* bytes = reinterpret_cast<const uint8_t*>(raw.header().data());
-      const auto h = FgmHeader::decode(std::span<const uint8_t>(bytes, raw.header().size()));
-      if (!h) {
-        reject(Reject::kBadHeader, raw.probe() + " seq " + std::to_string(raw.sequence()) + ": header has " +
-                                       std::to_string(raw.header().size()) + " bytes, not 16");
-        return false;
-      }
-      // The header's fields win over the frame's.
-      for (int i = 0; i < 3; ++i) p.range[i] = h->range[i];
-      p.mode = h->mode;
-      p.filter = p.type == DataType::kFge ? 0 : h->filter_mode;
-      rate = sample_rate_for(p.type, h->rate_code);
-    }
-    if (rate == 0.0) {
-      if (p.type == DataType::kFgl) {
-        reject(Reject::kBadRate, raw.probe() + " seq " + std::to_string(raw.sequence()) +
-                                     ": FGL frame without sample_rate or header");
-        return false;
-      }
-      rate = sample_rate_for(p.type, 0);
-    }
-    p.rate_hz = rate;
-    return true;
+    std::string detail;
+    const Reject r = check_raw_frame(raw, cfg.max_samples, &p, &detail);
+    if (r == Reject::kCount) return true;
+    reject(r, detail);
+    return false;
   }
 
   static void fill(const pb::RawFrame& raw, int probe, const SampleParams& p, FrameSlot& slot) {
@@ -287,6 +228,11 @@ struct Pipeline::Impl {
         for (size_t p = 0; p < kNumProbes; ++p) snaps[p] = owner.registry_.get(p);
         seen_gen = gen;
       }
+      if (cfg.null_forwarder) {
+        publish_null(*s, out, buf);
+        ring.pop();
+        continue;
+      }
       const CalSnapshot* cal = snaps[s->probe].get();
       if (!cal) {
         counters.add_reject(Reject::kNoCal);
@@ -298,6 +244,48 @@ struct Pipeline::Impl {
       publish(*s, *cal, model, out, buf);
       ring.pop();
     }
+  }
+
+  // The benchmark baseline: identical path minus record lookup and kernel.
+  void publish_null(const FrameSlot& s, pb::SslFrame& out, std::vector<uint8_t>& buf) {
+    const int n = static_cast<int>(s.n);
+    out.mutable_bx()->Resize(n, 0.0);
+    out.mutable_by()->Resize(n, 0.0);
+    out.mutable_bz()->Resize(n, 0.0);
+    double* x = out.mutable_bx()->mutable_data();
+    double* y = out.mutable_by()->mutable_data();
+    double* z = out.mutable_bz()->mutable_data();
+    for (size_t i = 0; i < s.n; ++i) {
+      x[i] = s.b1[i];
+      y[i] = s.b2[i];
+      z[i] = s.b3[i];
+    }
+    out.set_probe(kProbeNames[s.probe]);
+    out.set_datatype(static_cast<pb::DataType>(s.params.type));
+    out.set_sequence(s.sequence);
+    out.set_start_time(s.start_time);
+    out.set_sample_rate(s.params.rate_hz);
+    send(s, out, buf);
+  }
+
+  void send(const FrameSlot& s, pb::SslFrame& out, std::vector<uint8_t>& buf) {
+    const size_t size = out.ByteSizeLong();
+    if (size > buf.size()) buf.resize(size);  // cannot happen: buf sized for max_samples
+    out.SerializeWithCachedSizesToArray(buf.data());
+    const char* topic = kProbeNames[s.probe];
+    while (true) {
+      const auto st = transport::send_two_part(pub, topic, buf.data(), size);
+      if (st == transport::SendStatus::kSent) break;
+      if (st == transport::SendStatus::kError) {
+        counters.output_errors.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      // nodrop and a slow subscriber at its HWM: wait (this is the back-pressure).
+      counters.output_waits.fetch_add(1, std::memory_order_relaxed);
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    counters.frames_out.fetch_add(1, std::memory_order_relaxed);
+    counters.samples_out.fetch_add(s.n, std::memory_order_relaxed);
   }
 
   void publish(const FrameSlot& s, const CalSnapshot& cal, const std::string& model, pb::SslFrame& out,
@@ -329,23 +317,7 @@ struct Pipeline::Impl {
     out.set_mode(s.params.mode);
     out.set_filter(s.params.filter);
     out.set_spin_period(s.params.spin_period > 0 ? s.params.spin_period : rec.spin_period);
-    const size_t size = out.ByteSizeLong();
-    if (size > buf.size()) buf.resize(size);  // cannot happen: buf sized for max_samples
-    out.SerializeWithCachedSizesToArray(buf.data());
-    const char* topic = kProbeNames[s.probe];
-    while (true) {
-      const auto st = transport::send_two_part(pub, topic, buf.data(), size);
-      if (st == transport::SendStatus::kSent) break;
-      if (st == transport::SendStatus::kError) {
-        counters.output_errors.fetch_add(1, std::memory_order_relaxed);
-        return;
-      }
-      // nodrop and a slow subscriber at its HWM: wait (this is the back-pressure).
-      counters.output_waits.fetch_add(1, std::memory_order_relaxed);
-      std::this_thread::sleep_for(std::chrono::microseconds(100));
-    }
-    counters.frames_out.fetch_add(1, std::memory_order_relaxed);
-    counters.samples_out.fetch_add(s.n, std::memory_order_relaxed);
+    send(s, out, buf);
   }
 };
 

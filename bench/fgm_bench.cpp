@@ -1,0 +1,134 @@
+// fgm-bench: load generator and meter for a running fgmcald (or its
+// --null-forwarder baseline). Publishes RawFrames to the daemon's bound input
+// and subscribes to its output.
+//   throughput: as fast as back-pressure allows, prints SSL samples/s out;
+//   latency:    paced at --frames-per-second, prints p50/p99/p99.9 of
+//               publish -> SslFrame received (same host, steady clock).
+// Prints one JSON line.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <thread>
+#include <vector>
+#include <zmq.hpp>
+
+#include "fgm.pb.h"
+
+namespace pb = themis::fgm::v1;
+using Clock = std::chrono::steady_clock;
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgm-bench: end-to-end throughput/latency of fgmcald"};
+  std::string input, output, mode = "throughput";
+  size_t samples = 1024, frames = 2000;
+  double fps = 5.0, seconds = 10.0;
+  int probes = 5;
+  app.add_option("--input", input, "Daemon input endpoint (the daemon binds it)")->required();
+  app.add_option("--output", output, "Daemon output endpoint")->required();
+  app.add_option("--mode", mode, "throughput | latency")->check(CLI::IsMember({"throughput", "latency"}));
+  app.add_option("--samples", samples, "Samples per frame");
+  app.add_option("--frames", frames, "Frames to send (throughput)");
+  app.add_option("--frames-per-second", fps, "Total frame rate (latency)");
+  app.add_option("--seconds", seconds, "Duration (latency)");
+  app.add_option("--probes", probes, "Probes to rotate over (1..5)")->check(CLI::Range(1, 5));
+  CLI11_PARSE(app, argc, argv);
+  static const char* kProbes[] = {"tha", "thb", "thc", "thd", "the"};
+
+  zmq::context_t ctx(2);
+  zmq::socket_t sub(ctx, zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "");
+  sub.set(zmq::sockopt::rcvhwm, 0);
+  sub.connect(output);
+  zmq::socket_t pub(ctx, zmq::socket_type::pub);
+  pub.set(zmq::sockopt::xpub_nodrop, 1);
+  pub.set(zmq::sockopt::sndhwm, 1000);
+  pub.set(zmq::sockopt::linger, 5000);
+  pub.connect(input);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+
+  const bool latency = mode == "latency";
+  const size_t total = latency ? static_cast<size_t>(fps * seconds) : frames;
+  std::vector<Clock::time_point> sent(total), recvd(total);
+  std::vector<std::string> payloads;
+  pb::RawFrame f;
+  auto make = [&](size_t seq) {
+    f.Clear();
+    f.set_probe(kProbes[seq % static_cast<size_t>(probes)]);
+    f.set_datatype(pb::FGH);
+    f.set_sequence(seq);
+    f.set_start_time(1.7e9 + static_cast<double>(seq));
+    f.set_sample_rate(128.0);
+    f.set_spin_period(3.0);
+    for (size_t i = 0; i < samples; ++i) {
+      f.add_b1(static_cast<int32_t>(i * 7 + seq));
+      f.add_b2(-static_cast<int32_t>(i * 3));
+      f.add_b3(static_cast<int32_t>(i + 1000));
+    }
+    return f.SerializeAsString();
+  };
+  if (!latency) {  // pre-serialise so the sender measures the daemon, not protobuf here
+    for (size_t i = 0; i < std::min<size_t>(total, 64); ++i) payloads.push_back(make(i));
+  }
+  std::atomic<size_t> received{0};
+  std::atomic<uint64_t> samples_out{0};
+  std::thread rx([&] {
+    zmq::message_t topic, msg;
+    pb::SslFrame out;
+    const auto deadline = Clock::now() + std::chrono::seconds(static_cast<long>(seconds) + 120);
+    while (received.load() < total && Clock::now() < deadline) {
+      zmq::pollitem_t it{sub.handle(), 0, ZMQ_POLLIN, 0};
+      if (zmq::poll(&it, 1, std::chrono::milliseconds(100)) == 0) continue;
+      if (!sub.recv(topic) || !sub.recv(msg)) continue;
+      const auto now = Clock::now();
+      if (latency) {
+        out.ParseFromArray(msg.data(), static_cast<int>(msg.size()));
+        if (out.sequence() < total) recvd[out.sequence()] = now;
+        samples_out += static_cast<uint64_t>(out.bx_size());
+      } else {
+        samples_out += samples;
+        recvd[received.load()] = now;
+      }
+      received.fetch_add(1);
+    }
+  });
+  const auto t0 = Clock::now();
+  for (size_t i = 0; i < total; ++i) {
+    if (latency) {
+      const std::string p = make(i);
+      std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(static_cast<double>(i) / fps)));
+      sent[i] = Clock::now();
+      while (!pub.send(zmq::buffer(kProbes[i % static_cast<size_t>(probes)], 3),
+                       zmq::send_flags::sndmore | zmq::send_flags::dontwait)) std::this_thread::yield();
+      pub.send(zmq::buffer(p), zmq::send_flags::none);
+    } else {
+      const std::string& p = payloads[i % payloads.size()];
+      sent[i] = Clock::now();
+      while (!pub.send(zmq::buffer(kProbes[i % static_cast<size_t>(probes)], 3),
+                       zmq::send_flags::sndmore | zmq::send_flags::dontwait)) std::this_thread::yield();
+      pub.send(zmq::buffer(p), zmq::send_flags::none);
+    }
+  }
+  rx.join();
+  const size_t got = received.load();
+  if (latency) {
+    std::vector<double> us;
+    for (size_t i = 0; i < total; ++i) {
+      if (recvd[i] > sent[i]) us.push_back(std::chrono::duration<double, std::micro>(recvd[i] - sent[i]).count());
+    }
+    std::sort(us.begin(), us.end());
+    auto pct = [&](double q) { return us.empty() ? 0.0 : us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))]; };
+    std::printf("{\"mode\":\"latency\",\"frames\":%zu,\"received\":%zu,\"fps\":%g,\"samples\":%zu,"
+                "\"p50_us\":%.1f,\"p99_us\":%.1f,\"p999_us\":%.1f,\"max_us\":%.1f}\n",
+                total, us.size(), fps, samples, pct(0.5), pct(0.99), pct(0.999), us.empty() ? 0.0 : us.back());
+  } else {
+    const double secs = got ? std::chrono::duration<double>(recvd[got - 1] - t0).count() : 0.0;
+    std::printf("{\"mode\":\"throughput\",\"frames\":%zu,\"received\":%zu,\"samples\":%zu,\"seconds\":%.4f,"
+                "\"samples_per_s\":%.0f,\"frames_per_s\":%.0f}\n",
+                total, got, samples, secs, secs > 0 ? static_cast<double>(samples_out.load()) / secs : 0.0,
+                secs > 0 ? static_cast<double>(got) / secs : 0.0);
+  }
+  return got == total ? 0 : 1;
+}

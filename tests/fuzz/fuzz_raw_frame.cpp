@@ -1,0 +1,30 @@
+// libFuzzer: RawFrame decode + validation + calibration of what is accepted.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "fgm.pb.h"
+#include "fgmcal/calibrator.h"
+#include "fgmcal/raw_frame_check.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const fgmcal::CalFile cal = [] {
+    auto r = fgmcal::CalFile::parse(
+        "2024-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 "
+        "-0.08448 3.0 0.5 0.2\n2024-01-01T00:00:10Z 1 2 3 1 0 0 0 1 0 0 0 1 2.5\n",
+        "fuzz");
+    return r.value();
+  }();
+  static fgmcal::Calibrator calib;
+  static std::vector<double> x(4096), y(4096), z(4096);
+  themis::fgm::v1::RawFrame raw;
+  if (!raw.ParseFromArray(data, static_cast<int>(size))) return 0;
+  fgmcal::SampleParams p;
+  std::string detail;
+  if (fgmcal::check_raw_frame(raw, 4096, &p, &detail) != fgmcal::Reject::kCount) return 0;
+  const size_t n = static_cast<size_t>(raw.b1_size());
+  const fgmcal::CountsView in{std::span<const int32_t>(raw.b1().data(), n), std::span<const int32_t>(raw.b2().data(), n),
+                              std::span<const int32_t>(raw.b3().data(), n)};
+  calib.apply(cal, 1, p, fgmcal::TimeAxis{raw.start_time(), p.rate_hz, {}}, in, {x, y, z});
+  return 0;
+}
