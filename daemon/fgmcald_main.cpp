@@ -1,5 +1,6 @@
 // fgmcald: the streaming calibration daemon. A thin shell: parse the
 // configuration, build the pipeline, run, stop on SIGINT/SIGTERM.
+#include <malloc.h>
 #include <signal.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -96,6 +97,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
     return 2;
   }
+
+  // libzmq mallocs every message; keeping freed memory in the heap (no trim,
+  // no per-message mmap) avoids first-touch page faults on each large frame.
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
 
   auto log = spdlog::stderr_color_mt("fgmcald");
   log->set_level(spdlog::level::from_str(c.log_level));
