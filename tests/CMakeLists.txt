@@ -50,6 +50,17 @@ if(FGMCAL_BUILD_DAEMON)
     DaemonTest.test_drop_policies_count_exactly
     DaemonTest.test_sequence_gaps_are_counted
     DaemonStartup)
+  foreach(t IN ITEMS FaultTest.test_input_publisher_restart_is_survived_and_the_gap_counted
+                     FaultTest.test_subscriber_restart FaultTest.test_cal_file_faults_while_frames_flow)
+    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_faults.py ${t})
+    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 240
+      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
+  endforeach()
+  # Bounded soak (60 s at 100x nominal): release only, since sanitizer quarantines grow RSS by design.
+  add_test(NAME soak.Soak COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_faults.py Soak)
+  set_tests_properties(soak.Soak PROPERTIES LABELS soak TIMEOUT 300
+    ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR};FGMCAL_SOAK_SECONDS=60")
+
   foreach(t IN LISTS FGMCAL_DAEMON_TESTS)
     add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_fgmcald.py ${t})
     set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 240

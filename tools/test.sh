@@ -17,7 +17,7 @@ stage "asan+ubsan build"
 cmake --preset asan -DFGMCAL_WERROR=ON >/dev/null
 cmake --build --preset asan -j "$JOBS"
 stage "asan+ubsan tests"
-ctest --preset asan -j "$JOBS"
+ctest --preset asan -j "$JOBS" -LE soak
 
 stage "tsan build"
 cmake --preset tsan -DFGMCAL_WERROR=ON >/dev/null

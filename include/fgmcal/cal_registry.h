@@ -5,11 +5,13 @@
 // version in atomically. A file that fails to parse, is empty, lacks its final
 // newline (still being written) or is deleted leaves the previous version in
 // service; the failure is logged once per change and counted. A change is
-// taken once the file's (mtime, size, inode) has been stable for one poll, so
-// a slow writer is not caught half-way.
+// taken once the file's (mtime, size, inode) has been unchanged for
+// `stable_ms`, so a slow writer is not caught half-way (writers that replace
+// the file by rename are never seen half-way at all).
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -48,7 +50,9 @@ using CalLogFn = std::function<void(bool, const std::string&)>;
 
 class CalWatcher {
  public:
-  CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCounters& counters, CalLogFn log);
+  // stable_ms < 0 means poll_ms; 0 means "unchanged since the previous poll".
+  CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCounters& counters, CalLogFn log,
+             int stable_ms = -1);
   ~CalWatcher();
 
   // Loads every present file immediately (no stability wait). Returns the
@@ -82,6 +86,8 @@ class CalWatcher {
   CalLogFn log_;
   std::array<Sig, kNumProbes> handled_{};  // signature last acted on
   std::array<Sig, kNumProbes> pending_{};  // signature seen on the previous poll
+  std::array<std::chrono::steady_clock::time_point, kNumProbes> pending_since_{};
+  int stable_ms_;
   std::array<uint64_t, kNumProbes> version_{};
   std::atomic<bool> stop_{false};
   std::thread thread_;

@@ -24,8 +24,10 @@ void CalRegistry::set(size_t probe, std::shared_ptr<const CalSnapshot> snap) {
   generation_.fetch_add(1, std::memory_order_release);
 }
 
-CalWatcher::CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCounters& counters, CalLogFn log)
-    : dir_(std::move(dir)), poll_ms_(poll_ms), reg_(reg), counters_(counters), log_(std::move(log)) {
+CalWatcher::CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCounters& counters, CalLogFn log,
+                       int stable_ms)
+    : dir_(std::move(dir)), poll_ms_(poll_ms), reg_(reg), counters_(counters), log_(std::move(log)),
+      stable_ms_(stable_ms < 0 ? poll_ms : stable_ms) {
   for (size_t p = 0; p < kNumProbes; ++p) paths_[p] = dir_ + "/" + kProbeNames[p] + "_fgmcal.txt";
 }
 
@@ -102,12 +104,16 @@ size_t CalWatcher::initial_load() {
 }
 
 void CalWatcher::poll_once() {
+  const auto now = std::chrono::steady_clock::now();
   for (size_t p = 0; p < kNumProbes; ++p) {
     const Sig s = stat_file(p);
-    // Act only on a signature that is new and was already seen on the
-    // previous poll: the file has been stable for one period.
-    if (!(s == handled_[p]) && s == pending_[p]) try_load(p, s);
-    pending_[p] = s;
+    if (!(s == pending_[p])) {
+      pending_[p] = s;  // changed (again): restart the stability clock
+      pending_since_[p] = now;
+      continue;
+    }
+    // Act only on a new signature that has been stable long enough.
+    if (!(s == handled_[p]) && now - pending_since_[p] >= std::chrono::milliseconds(stable_ms_)) try_load(p, s);
   }
 }
 
@@ -132,20 +138,20 @@ void CalWatcher::stop() {
 
 void CalWatcher::run() {
   char buf[4096];
+  // Half a period between polls: a change is taken between stable_ms and
+  // stable_ms + poll_ms/2 after the last write.
+  const int step = poll_ms_ / 2 > 0 ? poll_ms_ / 2 : 1;
   while (!stop_.load()) {
     if (inotify_fd_ >= 0) {
       // An event only shortens the wait; the stat-based poll decides.
       struct pollfd pfd{inotify_fd_, POLLIN, 0};
-      if (::poll(&pfd, 1, poll_ms_) > 0) {
+      if (::poll(&pfd, 1, step) > 0) {
         while (::read(inotify_fd_, buf, sizeof buf) > 0) {
         }
       }
     } else {
-      usleep(static_cast<useconds_t>(poll_ms_) * 1000);
+      usleep(static_cast<useconds_t>(step) * 1000);
     }
-    poll_once();
-    // A change needs two consecutive equal stats; poll again soon.
-    usleep(static_cast<useconds_t>(poll_ms_ / 4 + 1) * 1000);
     poll_once();
   }
 }

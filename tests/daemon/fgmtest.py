@@ -40,9 +40,9 @@ def write_cal(path, records):
 
 
 class Daemon:
-    def __init__(self, tmp, *extra, cal_dir=None, name="d"):
+    def __init__(self, tmp, *extra, cal_dir=None, name="d", bind_input=True, inp=None):
         self.tmp = tmp
-        self.inp = f"ipc://{tmp}/{name}_in"
+        self.inp = inp or f"ipc://{tmp}/{name}_in"
         self.out = f"ipc://{tmp}/{name}_out"
         self.stats = os.path.join(tmp, f"{name}_stats.json")
         self.cal_dir = cal_dir or os.path.join(tmp, "cal")
@@ -51,8 +51,8 @@ class Daemon:
         self.log = open(self.log_path, "w")
         interval = [] if "--stats-interval" in extra else ["--stats-interval", "0.2"]
         self.proc = subprocess.Popen(
-            [binary("fgmcald"), "--input", self.inp, "--input-bind", "--output", self.out, "--cal-dir",
-             self.cal_dir, "--stats-file", self.stats, *interval, *extra],
+            [binary("fgmcald"), "--input", self.inp, *(["--input-bind"] if bind_input else []), "--output", self.out,
+             "--cal-dir", self.cal_dir, "--stats-file", self.stats, *interval, *extra],
             stdout=self.log, stderr=subprocess.STDOUT)
         self._wait_for_log("started", 10)
 
@@ -88,6 +88,13 @@ class Daemon:
                 return c
             time.sleep(0.05)
         raise AssertionError(f"counter {key} = {c.get(key)} < {value} after {timeout}s: {c}")
+
+    def rss_kb(self):
+        with open(f"/proc/{self.proc.pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+        return 0
 
     def stop(self, timeout=30):
         if self.proc.poll() is None:

@@ -29,9 +29,10 @@ class CalWatcherTest : public ::testing::Test {
     return "2020-01-01T00:00:00Z " + std::to_string(ox) + " 0 0 1 0 0 0 1 0 0 0 1 3\n";
   }
   CalWatcher make() {
-    return CalWatcher(dir_.string(), 10, reg_, counters_, [this](bool err, const std::string& m) {
-      (err ? errors_ : infos_).push_back(m);
-    });
+    // stable_ms 0: a change is taken on the second poll that sees it (deterministic steps).
+    return CalWatcher(
+        dir_.string(), 10, reg_, counters_,
+        [this](bool err, const std::string& m) { (err ? errors_ : infos_).push_back(m); }, 0);
   }
   fs::path dir_;
   CalRegistry reg_;
