@@ -15,13 +15,12 @@ target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE fgmcal::options)
 add_library(fgmcal_io
   io/components_toml.cpp
   io/csv_apply.cpp
-  io/csv_samples.cpp)
+  io/csv_samples.cpp
+  io/recording.cpp)
 add_library(fgmcal::io ALIAS fgmcal_io)
 target_link_libraries(fgmcal_io PUBLIC fgmcal::core PRIVATE tomlplusplus::tomlplusplus fgmcal::options)
 
-add_executable(fgmcal tool/fgmcal_main.cpp)
-target_link_libraries(fgmcal PRIVATE fgmcal::io CLI11::CLI11 fgmcal::options)
-install(TARGETS fgmcal RUNTIME DESTINATION bin)
+
 
 if(FGMCAL_BUILD_DAEMON)
   # Layer 3: ZeroMQ transport (cppzmq).
@@ -29,15 +28,32 @@ if(FGMCAL_BUILD_DAEMON)
   add_library(fgmcal::transport ALIAS fgmcal_transport)
   target_link_libraries(fgmcal_transport PUBLIC fgmcal::core cppzmq PRIVATE fgmcal::options)
 
+  # Frames: RawFrame validation and RawFrame -> SslFrame, shared by the daemon
+  # and the offline tool (so live and offline are the same code).
+  add_library(fgmcal_frames
+    pipeline/daemon_counters.cpp
+    pipeline/frame_calibrator.cpp
+    pipeline/raw_frame_check.cpp)
+  add_library(fgmcal::frames ALIAS fgmcal_frames)
+  target_link_libraries(fgmcal_frames PUBLIC fgmcal::core fgmcal::proto PRIVATE fgmcal::options)
+
   # Layer 4: the daemon pipeline (threads, ring, hot reload, counters, config).
   add_library(fgmcal_pipeline
     pipeline/cal_registry.cpp
     pipeline/daemon_config.cpp
-    pipeline/daemon_counters.cpp
-    pipeline/pipeline.cpp
-    pipeline/raw_frame_check.cpp)
+    pipeline/pipeline.cpp)
   add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)
   target_link_libraries(fgmcal_pipeline
-    PUBLIC fgmcal::core fgmcal::transport fgmcal::proto
+    PUBLIC fgmcal::core fgmcal::transport fgmcal::proto fgmcal::frames
     PRIVATE tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
 endif()
+
+# The offline tool: CSV and (with the daemon layers) recordings.
+add_executable(fgmcal tool/fgmcal_main.cpp)
+target_link_libraries(fgmcal PRIVATE fgmcal::io CLI11::CLI11 fgmcal::options)
+if(FGMCAL_BUILD_DAEMON)
+  target_sources(fgmcal PRIVATE tool/recording_apply.cpp)
+  target_link_libraries(fgmcal PRIVATE fgmcal::frames)
+  target_compile_definitions(fgmcal PRIVATE FGMCAL_WITH_RECORDINGS=1)
+endif()
+install(TARGETS fgmcal RUNTIME DESTINATION bin)

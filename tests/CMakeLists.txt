@@ -16,7 +16,8 @@ gtest_discover_tests(fgmcal_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS co
 
 add_executable(fgmcal_io_tests
   io/components_toml_test.cpp
-  io/csv_samples_test.cpp)
+  io/csv_samples_test.cpp
+  io/recording_test.cpp)
 target_link_libraries(fgmcal_io_tests PRIVATE fgmcal::io GTest::gtest_main fgmcal::options)
 target_compile_definitions(fgmcal_io_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fgmcal_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS io)

@@ -22,14 +22,9 @@
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/daemon_counters.h"
+#include "fgmcal/frame_calibrator.h"
 
 namespace fgmcal {
-
-struct CalSnapshot {
-  CalFile file;
-  uint64_t version = 0;   // 1 for the first load, +1 per reload
-  std::string file_name;  // base name, e.g. tha_fgmcal.txt
-};
 
 // Thread-safety: set() and get() from any thread. Readers poll generation()
 // (one acquire load) per frame and take the mutex only when it changed.

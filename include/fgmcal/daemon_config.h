@@ -30,6 +30,8 @@ struct DaemonConfig {
   int output_hwm = 1000;
   bool output_nodrop = true;  // slow subscribers back-pressure instead of losing frames
   int output_linger_ms = 5000;
+  bool output_ssl = true;   // output.coordinates contains "ssl" (always, the primary product)
+  bool output_dsl = false;  // output.coordinates contains "dsl": despun frames on "dsl/<probe>"
   // [calibration]
   std::string cal_dir = "cal";
   CalOptions cal;

@@ -39,6 +39,7 @@ struct DaemonCounters {
   C ring_high_water{0};
   C reloads_ok{0}, reloads_failed{0};
   C peer_disconnects{0};
+  C dsl_frames_out{0}, dsl_no_phase{0};  // despin stage (output.coordinates has "dsl")
   std::array<C, kNumProbes> frames_per_probe{};
   std::array<C, kNumProbes> seq_gaps{};         // frames missing according to sequence numbers
   std::array<C, kNumProbes> seq_gap_events{};   // number of gaps

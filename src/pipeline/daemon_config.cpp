@@ -28,6 +28,7 @@ endpoint = "tcp://127.0.0.1:7601"   # SslFrame publisher (PUB, always binds)
 hwm = 1000
 nodrop = true                       # a slow subscriber back-pressures instead of losing frames
 linger_ms = 5000                    # time to flush queued frames at shutdown
+coordinates = ["ssl"]               # add "dsl" for despun frames on topic "dsl/<probe>" (needs sun_pulse_time)
 
 [calibration]
 cal_dir = "cal"                     # holds tha_fgmcal.txt .. the_fgmcal.txt
@@ -81,7 +82,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   }
   static const std::set<std::string> kKnown = {
       "input.endpoint", "input.bind", "input.hwm", "output.endpoint", "output.hwm", "output.nodrop",
-      "output.linger_ms", "calibration.cal_dir", "calibration.filter_model", "calibration.kr",
+      "output.linger_ms", "output.coordinates", "calibration.cal_dir", "calibration.filter_model", "calibration.kr",
       "calibration.averaging_mode", "calibration.reload_poll_ms", "ring.slots", "ring.max_samples", "ring.policy",
       "log.level", "log.stats_interval_s", "log.stats_file"};
   for (const auto& [sec, node] : root) {
@@ -109,6 +110,19 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
             r.get("log", "level", &c.log_level) && r.get("log", "stats_interval_s", &c.stats_interval_s) &&
             r.get("log", "stats_file", &c.stats_file);
   if (!ok) return Status::invalid_argument(r.err);
+  if (const toml::node* n = root.at_path("output.coordinates").node()) {
+    const toml::array* a = n->as_array();
+    if (!a) return Status::invalid_argument(name + ": output.coordinates must be an array of \"ssl\"/\"dsl\"");
+    c.output_dsl = false;
+    bool ssl = false;
+    for (const auto& e : *a) {
+      const std::string v = e.value_or(std::string());
+      if (v == "ssl") ssl = true;
+      else if (v == "dsl") c.output_dsl = true;
+      else return Status::invalid_argument(name + ": output.coordinates: '" + v + "' is not ssl or dsl");
+    }
+    if (!ssl) return Status::invalid_argument(name + ": output.coordinates must contain \"ssl\" (DSL is derived from it)");
+  }
   auto range = [&](const char* key, int64_t v, int64_t lo, int64_t hi) -> Status {
     if (v < lo || v > hi) {
       return Status::invalid_argument(name + ": " + key + " = " + std::to_string(v) + " is outside " +

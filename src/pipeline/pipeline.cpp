@@ -10,6 +10,7 @@
 #include "fgm.pb.h"
 #include "fgmcal/calibrator.h"
 #include "fgmcal/fgm_header.h"
+#include "fgmcal/frame_calibrator.h"
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/spsc_ring.h"
 #include "fgmcal/zmq_transport.h"
@@ -24,6 +25,7 @@ struct FrameSlot {
   uint8_t probe = 0;
   uint64_t sequence = 0;
   double start_time = 0.0;
+  double sun_pulse_time = 0.0;
   SampleParams params;
   size_t n = 0;
   std::vector<int32_t> b1, b2, b3;  // capacity max_samples, reserved at start-up
@@ -81,6 +83,8 @@ struct Pipeline::Impl {
   zmq::socket_t sub, pub;
   SpscRing<FrameSlot> ring;
   Calibrator calibrator;
+  pb::SslFrame dsl_out;  // worker only
+  std::array<std::string, kNumProbes> dsl_topics{"dsl/tha", "dsl/thb", "dsl/thc", "dsl/thd", "dsl/the"};
   CalWatcher watcher;
   std::thread rx_thread, worker_thread;
   std::atomic<bool> stop_rx{false};
@@ -108,6 +112,7 @@ struct Pipeline::Impl {
     slot.probe = static_cast<uint8_t>(probe);
     slot.sequence = raw.sequence();
     slot.start_time = raw.start_time();
+    slot.sun_pulse_time = raw.sun_pulse_time();
     slot.n = n;
     std::memcpy(slot.b1.data(), raw.b1().data(), n * sizeof(int32_t));
     std::memcpy(slot.b2.data(), raw.b2().data(), n * sizeof(int32_t));
@@ -265,14 +270,13 @@ struct Pipeline::Impl {
     out.set_sequence(s.sequence);
     out.set_start_time(s.start_time);
     out.set_sample_rate(s.params.rate_hz);
-    send(s, out, buf);
+    send(s, kProbeNames[s.probe], out, buf);
   }
 
-  void send(const FrameSlot& s, pb::SslFrame& out, std::vector<uint8_t>& buf) {
+  void send(const FrameSlot& s, const char* topic, pb::SslFrame& out, std::vector<uint8_t>& buf, bool count = true) {
     const size_t size = out.ByteSizeLong();
     if (size > buf.size()) buf.resize(size);  // cannot happen: buf sized for max_samples
     out.SerializeWithCachedSizesToArray(buf.data());
-    const char* topic = kProbeNames[s.probe];
     while (true) {
       const auto st = transport::send_two_part(pub, topic, buf.data(), size);
       if (st == transport::SendStatus::kSent) break;
@@ -284,40 +288,28 @@ struct Pipeline::Impl {
       counters.output_waits.fetch_add(1, std::memory_order_relaxed);
       std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
-    counters.frames_out.fetch_add(1, std::memory_order_relaxed);
-    counters.samples_out.fetch_add(s.n, std::memory_order_relaxed);
+    if (count) {
+      counters.frames_out.fetch_add(1, std::memory_order_relaxed);
+      counters.samples_out.fetch_add(s.n, std::memory_order_relaxed);
+    } else {
+      counters.dsl_frames_out.fetch_add(1, std::memory_order_relaxed);
+    }
   }
 
   void publish(const FrameSlot& s, const CalSnapshot& cal, const std::string& model, pb::SslFrame& out,
                std::vector<uint8_t>& buf) {
-    const int n = static_cast<int>(s.n);
-    out.mutable_bx()->Resize(n, 0.0);
-    out.mutable_by()->Resize(n, 0.0);
-    out.mutable_bz()->Resize(n, 0.0);
     const CountsView in{std::span<const int32_t>(s.b1.data(), s.n), std::span<const int32_t>(s.b2.data(), s.n),
                         std::span<const int32_t>(s.b3.data(), s.n)};
-    const SslView ov{std::span<double>(out.mutable_bx()->mutable_data(), s.n),
-                     std::span<double>(out.mutable_by()->mutable_data(), s.n),
-                     std::span<double>(out.mutable_bz()->mutable_data(), s.n)};
-    const ApplyReport rep =
-        calibrator.apply(cal.file, cal.version * kNumProbes + s.probe, s.params, TimeAxis{s.start_time, s.params.rate_hz, {}}, in, ov);
-    out.set_probe(kProbeNames[s.probe]);
-    out.set_datatype(static_cast<pb::DataType>(s.params.type));
-    out.set_sequence(s.sequence);
-    out.set_start_time(s.start_time);
-    out.set_sample_rate(s.params.rate_hz);
-    const CalRecord& rec = cal.file[rep.first_record];
-    out.set_cal_time(rec.time);
-    out.set_cal_version(cal.version);
-    out.set_cal_file(cal.file_name);
-    out.set_flags(rep.flags);
-    out.set_records_used(static_cast<uint32_t>(rep.records_used));
-    out.set_filter_model(model);
-    out.set_range(s.params.range[0]);
-    out.set_mode(s.params.mode);
-    out.set_filter(s.params.filter);
-    out.set_spin_period(s.params.spin_period > 0 ? s.params.spin_period : rec.spin_period);
-    send(s, out, buf);
+    calibrate_frame(calibrator, cal, FrameInfo{s.probe, s.sequence, s.start_time, s.params}, in, model, &out);
+    send(s, kProbeNames[s.probe], out, buf, true);
+    if (cfg.output_dsl) {
+      if (s.sun_pulse_time == 0.0 || !std::isfinite(s.sun_pulse_time) || !(out.spin_period() > 0)) {
+        counters.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      despin_frame(out, s.sun_pulse_time, out.spin_period(), &dsl_out);
+      send(s, dsl_topics[s.probe].c_str(), dsl_out, buf, false);
+    }
   }
 };
 

@@ -14,6 +14,10 @@
 #include "fgmcal/csv_apply.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/version.h"
+#if FGMCAL_WITH_RECORDINGS
+#include "fgmcal/recording.h"
+#include "recording_apply.h"
+#endif
 
 namespace {
 
@@ -61,12 +65,34 @@ int run_build(const BuildArgs& a) {
 }
 
 struct ApplyArgs {
-  std::string cal, in, out, filter_model = "seed", kr = "header";
+  std::string cal, cal_dir, in, out, filter_model = "seed", kr = "header", out_format;
   double rate = 0.0;
   unsigned averaging_mode = 2;
 };
 
 int run_apply(const ApplyArgs& a) {
+  if (a.cal.empty() == a.cal_dir.empty()) return fail("apply needs exactly one of --cal FILE or --cal-dir DIR");
+#if FGMCAL_WITH_RECORDINGS
+  if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
+    fgmcal::RecordingApplyArgs r;
+    r.in = a.in;
+    r.out = a.out;
+    r.cal_file = a.cal;
+    r.cal_dir = a.cal_dir;
+    r.out_recording = a.out_format == "recording" ||
+                      (a.out_format.empty() && a.out.size() > 7 && a.out.substr(a.out.size() - 7) == ".fgmrec");
+    r.opts.filter_model = *fgmcal::parse_filter_model(a.filter_model);
+    r.opts.kr_mode = *fgmcal::parse_kr_mode(a.kr);
+    r.opts.averaging_mode = a.averaging_mode;
+    const fgmcal::Status st = fgmcal::apply_recording(r);
+    if (!st.is_ok()) {
+      std::remove((a.out + ".part").c_str());
+      return fail(st.message() + "; no output written to " + a.out);
+    }
+    return 0;
+  }
+#endif
+  if (a.cal.empty()) return fail("--cal-dir is for recordings; CSV input needs --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal);
   if (!cal.is_ok()) return fail(cal.status().message());
   fgmcal::CalOptions opts;
@@ -153,10 +179,16 @@ int main(int argc, char** argv) {
 
   ApplyArgs a;
   auto* apply = app.add_subcommand("apply", "Calibrate raw samples (CSV) into nT in SSL");
-  apply->add_option("--cal", a.cal, "Cal file (th?_fgmcal.txt)")->required()->check(CLI::ExistingFile);
-  apply->add_option("--in", a.in, "Raw CSV: time,b1,b2,b3[,datatype,rate_hz,range,mode,filter,spin_period]")
+  apply->add_option("--cal", a.cal, "Cal file (th?_fgmcal.txt)")->check(CLI::ExistingFile);
+  apply->add_option("--cal-dir", a.cal_dir, "Directory of th?_fgmcal.txt (recordings with several probes)")
+      ->check(CLI::ExistingDirectory);
+  apply->add_option("--in", a.in,
+                    "Raw CSV (time,b1,b2,b3[,datatype,rate_hz,range,mode,filter,spin_period]) or a raw recording")
       ->required();
-  apply->add_option("--out", a.out, "SSL CSV ('-' = stdout)")->required();
+  apply->add_option("--out", a.out, "SSL CSV ('-' = stdout), or a recording (*.fgmrec) for recording input")
+      ->required();
+  apply->add_option("--out-format", a.out_format, "For recording input: csv or recording (default: by extension)")
+      ->check(CLI::IsMember({"csv", "recording"}));
   apply->add_option("--filter-model", a.filter_model, "Mfilter model")
       ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
   apply->add_option("--kr", a.kr, "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23)")

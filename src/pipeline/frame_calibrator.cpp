@@ -1,0 +1,81 @@
+#include "fgmcal/frame_calibrator.h"
+
+#include <cmath>
+#include <numbers>
+
+namespace fgmcal {
+
+ApplyReport calibrate_frame(Calibrator& calib, const CalSnapshot& cal, const FrameInfo& info, const CountsView& in,
+                            const std::string& model, themis::fgm::v1::SslFrame* out) {
+  const size_t n = in.size();
+  const int ni = static_cast<int>(n);
+  out->mutable_bx()->Resize(ni, 0.0);
+  out->mutable_by()->Resize(ni, 0.0);
+  out->mutable_bz()->Resize(ni, 0.0);
+  const SslView ov{std::span<double>(out->mutable_bx()->mutable_data(), n),
+                   std::span<double>(out->mutable_by()->mutable_data(), n),
+                   std::span<double>(out->mutable_bz()->mutable_data(), n)};
+  // Cache key: one per (probe, cal version).
+  const ApplyReport rep = calib.apply(cal.file, cal.version * kNumProbes + info.probe, info.params,
+                                      TimeAxis{info.start_time, info.params.rate_hz, {}}, in, ov);
+  out->set_probe(kProbeNames[info.probe]);
+  out->set_datatype(static_cast<themis::fgm::v1::DataType>(info.params.type));
+  out->set_sequence(info.sequence);
+  out->set_start_time(info.start_time);
+  out->set_sample_rate(info.params.rate_hz);
+  const CalRecord& rec = cal.file[rep.first_record];
+  out->set_cal_time(rec.time);
+  out->set_cal_version(cal.version);
+  out->set_cal_file(cal.file_name);
+  out->set_flags(rep.flags);
+  out->set_records_used(static_cast<uint32_t>(rep.records_used));
+  out->set_filter_model(model);
+  out->set_range(info.params.range[0]);
+  out->set_mode(info.params.mode);
+  out->set_filter(info.params.filter);
+  out->set_spin_period(info.params.spin_period > 0 ? info.params.spin_period : rec.spin_period);
+  out->set_coordinates(themis::fgm::v1::SSL);
+  return rep;
+}
+
+void despin_frame(const themis::fgm::v1::SslFrame& ssl, double sun_pulse_time, double spin_period,
+                  themis::fgm::v1::SslFrame* dsl) {
+  const int n = ssl.bx_size();
+  // Copy the metadata fields only (the vectors are rewritten below); CopyFrom
+  // would also copy three arrays only to overwrite them.
+  dsl->set_probe(ssl.probe());
+  dsl->set_datatype(ssl.datatype());
+  dsl->set_sequence(ssl.sequence());
+  dsl->set_start_time(ssl.start_time());
+  dsl->set_sample_rate(ssl.sample_rate());
+  dsl->set_cal_time(ssl.cal_time());
+  dsl->set_cal_version(ssl.cal_version());
+  dsl->set_cal_file(ssl.cal_file());
+  dsl->set_flags(ssl.flags());
+  dsl->set_records_used(ssl.records_used());
+  dsl->set_filter_model(ssl.filter_model());
+  dsl->set_range(ssl.range());
+  dsl->set_mode(ssl.mode());
+  dsl->set_filter(ssl.filter());
+  dsl->set_spin_period(spin_period);
+  dsl->set_coordinates(themis::fgm::v1::DSL);
+  dsl->set_sun_pulse_time(sun_pulse_time);
+  dsl->mutable_bx()->Resize(n, 0.0);
+  dsl->mutable_by()->Resize(n, 0.0);
+  dsl->mutable_bz()->Resize(n, 0.0);
+  double* x = dsl->mutable_bx()->mutable_data();
+  double* y = dsl->mutable_by()->mutable_data();
+  double* z = dsl->mutable_bz()->mutable_data();
+  const double w = 2.0 * std::numbers::pi / spin_period;
+  for (int i = 0; i < n; ++i) {
+    const double t = ssl.start_time() + static_cast<double>(i) / ssl.sample_rate();
+    // At the sun pulse SSL x looks at the sun: phi = 0 there, then grows with the spin.
+    const double phi = w * (t - sun_pulse_time);
+    const double c = std::cos(phi), s = std::sin(phi);
+    x[i] = c * ssl.bx(i) - s * ssl.by(i);
+    y[i] = s * ssl.bx(i) + c * ssl.by(i);
+    z[i] = ssl.bz(i);
+  }
+}
+
+}  // namespace fgmcal

@@ -1,0 +1,125 @@
+#include "recording_apply.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+
+#include "fgmcal/frame_calibrator.h"
+#include "fgmcal/raw_frame_check.h"
+#include "fgmcal/recording.h"
+
+namespace fgmcal {
+
+Status apply_recording(const RecordingApplyArgs& a) {
+  auto reader = RecordingReader::open(a.in);
+  if (!reader.is_ok()) return reader.status();
+  if (reader.value().kind() != RecordingKind::kRaw) {
+    return Status::invalid_argument(a.in + ": a recording of SSL frames, not raw frames");
+  }
+  std::array<std::shared_ptr<CalSnapshot>, kNumProbes> cals{};
+  std::string why_missing[kNumProbes];
+  for (size_t p = 0; p < kNumProbes; ++p) {
+    const std::string path = !a.cal_file.empty() ? a.cal_file : a.cal_dir + "/" + kProbeNames[p] + "_fgmcal.txt";
+    auto c = CalFile::load(path);
+    if (!c.is_ok()) {
+      if (!a.cal_file.empty()) return c.status();
+      why_missing[p] = c.status().message();
+      continue;
+    }
+    auto snap = std::make_shared<CalSnapshot>();
+    snap->file = std::move(c.value());
+    snap->version = 1;
+    const size_t slash = path.find_last_of('/');
+    snap->file_name = slash == std::string::npos ? path : path.substr(slash + 1);
+    cals[p] = std::move(snap);
+  }
+  std::FILE* csv = nullptr;
+  std::unique_ptr<RecordingWriter> rec;
+  const std::string tmp = a.out + ".part";
+  if (a.out_recording) {
+    auto w = RecordingWriter::create(tmp, RecordingKind::kSsl);
+    if (!w.is_ok()) return w.status();
+    rec = std::make_unique<RecordingWriter>(std::move(w.value()));
+  } else {
+    csv = std::fopen(tmp.c_str(), "wb");
+    if (!csv) return Status::io_error(tmp + ": cannot open for writing");
+    std::fputs("time,bx,by,bz,flags,cal_time,probe,sequence\n", csv);
+  }
+  Calibrator calib(a.opts);
+  const std::string model = filter_model_name(a.opts.filter_model);
+  themis::fgm::v1::RawFrame raw;
+  themis::fgm::v1::SslFrame ssl;
+  RecordingFrame f;
+  std::string payload;
+  std::map<std::string, uint64_t> rejected;
+  uint64_t frames = 0, samples = 0;
+  auto put = [](char* p, double v) {
+    if (std::isnan(v)) return p + std::snprintf(p, 8, "nan");
+    return std::to_chars(p, p + 32, v).ptr;
+  };
+  std::vector<char> line(256);
+  while (reader.value().next(&f)) {
+    if (!raw.ParseFromString(f.payload)) {
+      ++rejected["malformed"];
+      continue;
+    }
+    const int probe = probe_index(raw.probe());
+    if (probe < 0) {
+      ++rejected["unknown_probe"];
+      continue;
+    }
+    SampleParams params;
+    std::string detail;
+    const Reject r = check_raw_frame(raw, a.max_samples, &params, &detail);
+    if (r != Reject::kCount) {
+      ++rejected[reject_name(r)];
+      continue;
+    }
+    const CalSnapshot* cal = cals[static_cast<size_t>(probe)].get();
+    if (!cal) {
+      ++rejected["no_cal"];
+      continue;
+    }
+    const size_t n = static_cast<size_t>(raw.b1_size());
+    const CountsView in{std::span<const int32_t>(raw.b1().data(), n), std::span<const int32_t>(raw.b2().data(), n),
+                        std::span<const int32_t>(raw.b3().data(), n)};
+    calibrate_frame(calib, *cal, FrameInfo{static_cast<uint8_t>(probe), raw.sequence(), raw.start_time(), params}, in,
+                    model, &ssl);
+    ++frames;
+    samples += n;
+    if (rec) {
+      ssl.SerializeToString(&payload);
+      Status st = rec->append(f.recv_time, kProbeNames[static_cast<size_t>(probe)], payload.data(), payload.size());
+      if (!st.is_ok()) return st;
+    } else {
+      for (size_t i = 0; i < n; ++i) {
+        char* p = line.data();
+        p = put(p, ssl.start_time() + static_cast<double>(i) / ssl.sample_rate());
+        *p++ = ',';
+        p = put(p, ssl.bx(static_cast<int>(i)));
+        *p++ = ',';
+        p = put(p, ssl.by(static_cast<int>(i)));
+        *p++ = ',';
+        p = put(p, ssl.bz(static_cast<int>(i)));
+        p += std::snprintf(p, 16, ",%u,", ssl.flags());
+        p = put(p, ssl.cal_time());
+        p += std::snprintf(p, 48, ",%s,%llu\n", ssl.probe().c_str(), static_cast<unsigned long long>(ssl.sequence()));
+        std::fwrite(line.data(), 1, static_cast<size_t>(p - line.data()), csv);
+      }
+    }
+  }
+  if (csv && std::fclose(csv) != 0) return Status::io_error(tmp + ": write failed");
+  rec.reset();
+  if (std::rename(tmp.c_str(), a.out.c_str()) != 0) return Status::io_error(a.out + ": cannot rename " + tmp);
+  std::fprintf(stderr, "fgmcal apply: %llu frames, %llu samples calibrated from %s\n",
+               static_cast<unsigned long long>(frames), static_cast<unsigned long long>(samples), a.in.c_str());
+  for (const auto& [why, n] : rejected) {
+    std::fprintf(stderr, "fgmcal apply: %llu frames skipped (%s)\n", static_cast<unsigned long long>(n), why.c_str());
+  }
+  if (reader.value().torn_tail()) std::fprintf(stderr, "fgmcal apply: %s\n", reader.value().tail_message().c_str());
+  return Status::ok();
+}
+
+}  // namespace fgmcal

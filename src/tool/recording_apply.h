@@ -1,0 +1,26 @@
+// `fgmcal apply` on a recording of RawFrames: every frame is validated and
+// calibrated by the same functions fgmcald uses (check_raw_frame,
+// calibrate_frame), so the offline result is bit-identical to the live one.
+#pragma once
+
+#include <string>
+
+#include "fgmcal/cal_math.h"
+#include "fgmcal/status.h"
+
+namespace fgmcal {
+
+struct RecordingApplyArgs {
+  std::string in, out;
+  std::string cal_file;  // one cal file for every probe, or
+  std::string cal_dir;   // th?_fgmcal.txt per probe
+  bool out_recording = false;
+  CalOptions opts;
+  size_t max_samples = 1 << 22;
+};
+
+// Writes SSL as CSV or as an SslFrame recording. Frames the daemon would
+// reject are skipped and counted in the summary printed to stderr.
+Status apply_recording(const RecordingApplyArgs& a);
+
+}  // namespace fgmcal

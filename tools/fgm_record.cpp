@@ -1,0 +1,89 @@
+// fgm-record: captures a frame stream (raw from a feed, or SSL/DSL from
+// fgmcald) into a recording (include/fgmcal/recording.h) until stopped.
+// Every frame is written with one write(2) as it arrives, so a clean stop
+// loses nothing and even kill -9 leaves a file readable up to its last frame.
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <zmq.hpp>
+
+#include "fgmcal/recording.h"
+#include "fgmcal/zmq_transport.h"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgm-record: record a RawFrame or SslFrame stream to a file"};
+  std::string input, out, kind = "raw";
+  std::vector<std::string> probes;
+  bool bind = false, append = false;
+  size_t count = 0;
+  double duration = 0;
+  app.add_option("--input", input, "Endpoint to subscribe to")->required();
+  app.add_flag("--bind", bind, "Bind instead of connect");
+  app.add_option("--out", out, "Recording file")->required();
+  app.add_option("--kind", kind, "raw (RawFrame feed) or ssl (fgmcald output)")->check(CLI::IsMember({"raw", "ssl"}));
+  app.add_option("--probe", probes, "Topic(s) to record, e.g. tha or dsl/tha (default: all)");
+  app.add_flag("--append", append, "Append to an existing recording of the same kind");
+  app.add_option("--count", count, "Stop after this many frames");
+  app.add_option("--duration", duration, "Stop after this many seconds");
+  CLI11_PARSE(app, argc, argv);
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  auto w = fgmcal::RecordingWriter::create(out, kind == "raw" ? fgmcal::RecordingKind::kRaw : fgmcal::RecordingKind::kSsl,
+                                           append);
+  if (!w.is_ok()) {
+    std::fprintf(stderr, "fgm-record: error: %s\n", w.status().message().c_str());
+    return 1;
+  }
+  zmq::context_t ctx(1);
+  fgmcal::transport::SocketOptions so;
+  so.bind = bind;
+  so.hwm = 100000;
+  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, input, so);
+  if (!sock.is_ok()) {
+    std::fprintf(stderr, "fgm-record: error: %s\n", sock.status().message().c_str());
+    return 1;
+  }
+  if (!probes.empty()) {
+    sock.value().set(zmq::sockopt::unsubscribe, "");
+    for (const auto& p : probes) sock.value().set(zmq::sockopt::subscribe, p);
+  }
+  zmq::message_t topic, payload;
+  bool has_topic = false;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!g_stop.load() && (count == 0 || w.value().records() < count)) {
+    if (duration > 0 && std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(duration)) break;
+    const auto st = fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100);
+    if (st != fgmcal::transport::RecvStatus::kMessage) continue;
+    const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    const std::string_view t = has_topic ? std::string_view(topic.data<char>(), topic.size()) : std::string_view();
+    const fgmcal::Status s = w.value().append(now, t, payload.data(), payload.size());
+    if (!s.is_ok()) {
+      std::fprintf(stderr, "fgm-record: error: %s\n", s.message().c_str());
+      return 1;
+    }
+  }
+  // Drain what is already queued, then make it durable.
+  while (fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 0) ==
+             fgmcal::transport::RecvStatus::kMessage &&
+         (count == 0 || w.value().records() < count)) {
+    const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    const std::string_view t = has_topic ? std::string_view(topic.data<char>(), topic.size()) : std::string_view();
+    if (!w.value().append(now, t, payload.data(), payload.size()).is_ok()) break;
+  }
+  (void)w.value().sync();
+  std::fprintf(stderr, "fgm-record: %llu frames written to %s\n", static_cast<unsigned long long>(w.value().records()),
+               out.c_str());
+  return 0;
+}
