@@ -57,6 +57,12 @@ if(FGMCAL_BUILD_DAEMON)
     set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 240
       ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
   endforeach()
+  foreach(t IN ITEMS ReplayTest.test_live_replay_10x_max_and_offline_are_identical
+                     ReplayTest.test_torn_recording_reads_up_to_the_tear ReplayTest.test_dsl_of_a_constant_field_is_constant)
+    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_replay.py ${t})
+    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 300
+      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
+  endforeach()
   # Bounded soak (60 s at 100x nominal): release only, since sanitizer quarantines grow RSS by design.
   add_test(NAME soak.Soak COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_faults.py Soak)
   set_tests_properties(soak.Soak PROPERTIES LABELS soak TIMEOUT 300

@@ -104,6 +104,7 @@ int main(int argc, char** argv) {
   if (!sock.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", sock.status().message().c_str()), 1;
   zmq::socket_t& s = sock.value();
   if (!connect) {
+    s.set(zmq::sockopt::xpub_verbose, 1);  // count every subscriber, not one per topic
     unsigned subs = 0;
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
     while (subs < subscribers && std::chrono::steady_clock::now() < deadline && !g_stop.load()) {

@@ -117,6 +117,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   zmq::socket_t& s = sock.value();
+  // Verbose: every subscriber's subscription is seen, not just the first per topic.
+  s.set(zmq::sockopt::xpub_verbose, 1);
   // Wait for subscriptions (XPUB receives them), so nothing is sent into the void.
   unsigned subs = 0;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);

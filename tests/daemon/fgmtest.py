@@ -21,7 +21,7 @@ PROBES = ["tha", "thb", "thc", "thd", "the"]
 
 
 def binary(name):
-    sub = {"fgmcald": "daemon", "fgmcal": "src", "fgm-sim": "tools", "fgm-sub": "tools"}[name]
+    sub = {"fgmcald": "daemon", "fgmcal": "src"}.get(name, "tools")
     return os.path.join(BUILD, sub, name)
 
 
