@@ -74,3 +74,10 @@ if(FGMCAL_BUILD_DAEMON)
       ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
   endforeach()
 endif()
+
+if(FGMCAL_BUILD_DAEMON)
+  # The Python client package, converter and quicklook against a running fgmcald.
+  add_test(NAME clients.python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/clients/test_client.py)
+  set_tests_properties(clients.python PROPERTIES LABELS clients TIMEOUT 300
+    ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
+endif()

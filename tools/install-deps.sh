@@ -6,7 +6,7 @@ PKGS=(g++ cmake ninja-build pkg-config git
       libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler libspdlog-dev libfmt-dev
       libgtest-dev libgmock-dev libbenchmark-dev
       clang libclang-rt-14-dev
-      python3 python3-numpy python3-zmq python3-protobuf)
+      python3 python3-numpy python3-zmq python3-protobuf python3-matplotlib)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

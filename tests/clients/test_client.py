@@ -1,0 +1,152 @@
+#!/usr/bin/python3
+"""Tests of the Python client package, converter and quicklook against a
+running fgmcald (real processes, ipc:// sockets).
+
+usage: FGMCAL_BUILD=build/release test_client.py
+"""
+import os
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "clients", "python"))
+sys.path.insert(0, os.path.join(ROOT, "tests", "daemon"))
+import numpy as np  # noqa: E402
+
+import fgmtest as ft  # noqa: E402
+from fgmclient import Subscriber, read_recording  # noqa: E402
+
+CAL = ("2007-02-28T09:38:55.123Z 3.60605 10.99741 5.35274 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 "
+       "-0.99654 -0.00292 -0.08448 3\n")
+B = np.array([-18.25, 42.5, -27.125])
+
+
+def png_size(path):
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", head[:8]
+    return struct.unpack(">II", head[16:24])
+
+
+class ClientTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmpdir = tempfile.TemporaryDirectory(prefix="fgmclient-")
+        cls.tmp = cls.tmpdir.name
+        cal_dir = os.path.join(cls.tmp, "cal")
+        os.makedirs(cal_dir)
+        with open(os.path.join(cal_dir, "tha_fgmcal.txt"), "w") as f:
+            f.write(CAL)
+        cfg = os.path.join(cls.tmp, "d.toml")
+        with open(cfg, "w") as f:
+            f.write('[output]\ncoordinates = ["ssl", "dsl"]\n')
+        cls.sim = f"ipc://{cls.tmp}/sim"
+        cls.out = f"ipc://{cls.tmp}/out"
+        cls.daemon = subprocess.Popen([ft.binary("fgmcald"), "--config", cfg, "--input", cls.sim, "--output", cls.out,
+                                       "--cal-dir", cal_dir], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(0.3)
+        cls.rec = os.path.join(cls.tmp, "ssl.fgmrec")
+        recorder = subprocess.Popen([ft.binary("fgm-record"), "--input", cls.out, "--out", cls.rec, "--kind", "ssl"],
+                                    stderr=subprocess.DEVNULL)
+        cls.frames = []
+        sub = Subscriber(cls.out, probes=["tha", "dsl/tha"], timeout=3.0)
+        th = threading.Thread(target=lambda: cls.frames.extend(sub))
+        th.start()
+        time.sleep(0.5)
+        subprocess.run([ft.binary("fgm-sim"), "--output", cls.sim, "--cal-dir", cal_dir, "--frames", "30",
+                        "--samples-per-frame", "32", "--rate", "16", "--filter", "2", "--max", "--quiet",
+                        "--field", *map(str, B)], check=True, timeout=60)
+        th.join(30)
+        sub.close()
+        time.sleep(0.3)
+        recorder.send_signal(signal.SIGTERM)
+        recorder.wait(10)
+        cls.gaps = sub.gaps
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.daemon.send_signal(signal.SIGTERM)
+        cls.daemon.wait(30)
+        cls.tmpdir.cleanup()
+
+    def test_subscriber_yields_numpy_frames_with_times(self):
+        ssl = [f for f in self.frames if f.coordinates == "ssl"]
+        dsl = [f for f in self.frames if f.coordinates == "dsl"]
+        self.assertEqual(len(ssl), 30)
+        self.assertEqual(len(dsl), 30)
+        self.assertEqual(self.gaps, {})
+        f = ssl[0]
+        self.assertEqual((f.probe, f.topic, f.datatype, f.sample_rate), ("tha", "tha", "fgl", 16.0))
+        self.assertEqual(f.b.shape, (32, 3))
+        np.testing.assert_allclose(np.diff(f.t), 1 / 16.0, rtol=0, atol=1e-6)
+        self.assertEqual(ssl[1].t[0], f.t[0] + 2.0)  # 32 samples at 16 Hz
+        mags = np.concatenate([np.linalg.norm(x.b, axis=1) for x in ssl])
+        self.assertLess(np.abs(mags - np.linalg.norm(B)).max(), 0.005)
+        d = np.concatenate([x.b for x in dsl])
+        self.assertLess(np.abs(d - B).max(), 0.005)  # DSL of a constant field is constant
+
+    def test_recording_reader_matches_the_live_stream(self):
+        rec = read_recording(self.rec)
+        live = [f for f in self.frames]
+        self.assertEqual(len(rec), len(live))
+        for a, b in zip(rec, live):
+            self.assertEqual((a.topic, a.sequence), (b.topic, b.sequence))
+            np.testing.assert_array_equal(a.b, b.b)
+            np.testing.assert_array_equal(a.t, b.t)
+
+    def test_converter_round_trip(self):
+        csv = os.path.join(self.tmp, "conv.csv")
+        back = os.path.join(self.tmp, "back.fgmrec")
+        conv = os.path.join(ROOT, "clients", "python", "fgm_convert.py")
+        subprocess.run([sys.executable, conv, self.rec, csv], check=True, capture_output=True)
+        with open(csv) as f:
+            lines = f.read().splitlines()
+        self.assertEqual(lines[0], "time,bx,by,bz,flags,cal_time,probe,sequence,topic")
+        self.assertEqual(len(lines) - 1, 60 * 32)
+        subprocess.run([sys.executable, conv, csv, back], check=True, capture_output=True)
+        a = [f for f in read_recording(self.rec) if f.topic == "tha"]
+        b = [f for f in read_recording(back) if f.topic == "tha"]
+        self.assertEqual(len(b), 30)
+        for x, y in zip(a, b):
+            self.assertEqual(x.sequence, y.sequence)
+            np.testing.assert_array_equal(x.b, y.b)
+            np.testing.assert_allclose(x.t, y.t, rtol=0, atol=1e-6)
+        self.assertEqual(len([f for f in read_recording(back) if f.coordinates == "dsl"]), 30)
+
+    def test_quicklook_png_from_recording_and_csv(self):
+        ql = os.path.join(ROOT, "clients", "python", "fgm_quicklook.py")
+        png = os.path.join(self.tmp, "ql.png")
+        p = subprocess.run([sys.executable, ql, "--recording", self.rec, "--probe", "tha", "--out", png,
+                            "--width", "1000", "--height", "700"], capture_output=True, text=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertGreater(os.path.getsize(png), 10000)
+        self.assertEqual(png_size(png), (1000, 700))
+        png2 = os.path.join(self.tmp, "ql_dsl.png")
+        p = subprocess.run([sys.executable, ql, "--recording", self.rec, "--coordinates", "dsl", "--out", png2],
+                           capture_output=True, text=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertEqual(png_size(png2), (1200, 800))
+        csv = os.path.join(self.tmp, "ql.csv")
+        subprocess.run([sys.executable, os.path.join(ROOT, "clients", "python", "fgm_convert.py"), self.rec, csv],
+                       check=True, capture_output=True)
+        png3 = os.path.join(self.tmp, "ql_csv.png")
+        p = subprocess.run([sys.executable, ql, "--csv", csv, "--out", png3], capture_output=True, text=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertEqual(png_size(png3), (1200, 800))
+        p = subprocess.run([sys.executable, ql, "--recording", self.rec, "--probe", "thb", "--out", png3],
+                           capture_output=True, text=True, timeout=120)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("no ssl frames for thb", p.stderr)
+
+
+if __name__ == "__main__":
+    import warnings
+    warnings.simplefilter("ignore", ResourceWarning)
+    unittest.main(argv=[sys.argv[0], "-v", *sys.argv[1:]], warnings="ignore")
