@@ -5,13 +5,17 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <systemd/sd-daemon.h>
+
 #include <CLI/CLI.hpp>
+#include <mutex>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
 #include "fgmcal/daemon_config.h"
+#include "fgmcal/metrics_server.h"
 #include "fgmcal/pipeline.h"
 #include "fgmcal/version.h"
 
@@ -57,6 +61,8 @@ int main(int argc, char** argv) {
   bool null_forwarder = false;
   app.add_flag("--null-forwarder", null_forwarder,
                "Benchmark baseline: same sockets/decode/encode, counts copied out uncalibrated");
+  std::string metrics;
+  app.add_option("--metrics", metrics, "Serve /metrics and /healthz on ADDRESS:PORT (e.g. 127.0.0.1:9464)");
   app.add_flag("--print-default-config", print_default, "Print the embedded default configuration and exit");
   CLI11_PARSE(app, argc, argv);
   if (print_default) {
@@ -93,6 +99,18 @@ int main(int argc, char** argv) {
   if (ring_slots) c.ring_slots = ring_slots;
   if (max_samples) c.max_samples = max_samples;
   if (null_forwarder) c.null_forwarder = true;
+  if (!metrics.empty()) {
+    const size_t colon = metrics.rfind(':');
+    char* end = nullptr;
+    const long port = colon == std::string::npos ? -1 : std::strtol(metrics.c_str() + colon + 1, &end, 10);
+    if (colon == std::string::npos || colon == 0 || !end || *end != '\0' || port < 0 || port > 65535) {
+      std::fprintf(stderr, "fgmcald: error: --metrics '%s': expected ADDRESS:PORT\n", metrics.c_str());
+      return 2;
+    }
+    c.metrics_enabled = true;
+    c.metrics_address = metrics.substr(0, colon);
+    c.metrics_port = static_cast<int>(port);
+  }
   if (auto st = fgmcal::validate_daemon_config(c); !st.is_ok()) {
     std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
     return 2;
@@ -122,6 +140,40 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (c.null_forwarder) log->warn("NULL FORWARDER (benchmark baseline): output is NOT calibrated");
+  // Liveness: the worker's heartbeat must advance (it turns every ~50 us when idle).
+  std::mutex health_mu;
+  uint64_t last_beat = 0;
+  auto last_change = std::chrono::steady_clock::now();
+  auto healthy = [&](std::string* why) {
+    std::lock_guard<std::mutex> lock(health_mu);
+    const uint64_t beat = pipeline.counters().worker_heartbeat.load(std::memory_order_relaxed);
+    const auto now = std::chrono::steady_clock::now();
+    if (beat != last_beat) {
+      last_beat = beat;
+      last_change = now;
+      return true;
+    }
+    if (now - last_change < std::chrono::seconds(2)) return true;
+    if (why) *why = "worker thread has not advanced for 2 s";
+    return false;
+  };
+  std::unique_ptr<fgmcal::MetricsServer> metrics_server;
+  if (c.metrics_enabled) {
+    metrics_server = std::make_unique<fgmcal::MetricsServer>(pipeline.counters(), healthy);
+    if (auto st = metrics_server->start(c.metrics_address, c.metrics_port); !st.is_ok()) {
+      log->critical("start-up failed: {}", st.message());
+      pipeline.request_stop();
+      pipeline.wait();
+      return 1;
+    }
+    log->info("metrics on http://{}:{}/metrics (and /healthz)", c.metrics_address, metrics_server->port());
+  }
+  // systemd Type=notify: READY once the sockets are up; WATCHDOG only while healthy.
+  uint64_t watchdog_usec = 0;
+  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  sd_notifyf(0, "READY=1\nSTATUS=calibrating: input %s, output %s", c.input_endpoint.c_str(),
+             c.output_endpoint.c_str());
+  auto next_kick = std::chrono::steady_clock::now();
   log->info("fgmcald {} started: input {} ({}), output {} (bind), cal dir {} ({} of 5 probes loaded), filter model {}, "
             "kr {}, ring {} slots x {} samples, policy {}",
             FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint, c.cal_dir,
@@ -138,6 +190,10 @@ int main(int argc, char** argv) {
     timespec ts{static_cast<time_t>(secs), static_cast<long>((secs - static_cast<double>(static_cast<time_t>(secs))) * 1e9)};
     sig = sigtimedwait(&sigs, nullptr, &ts);
     if (sig == SIGINT || sig == SIGTERM) break;
+    if (watchdog && std::chrono::steady_clock::now() >= next_kick) {
+      if (healthy(nullptr)) sd_notify(0, "WATCHDOG=1");
+      next_kick = std::chrono::steady_clock::now() + std::chrono::microseconds(watchdog_usec / 3);
+    }
     if (std::chrono::steady_clock::now() >= next) {
       log->info("counters: {}", pipeline.counters().summary_line());
       write_stats(c.stats_file, pipeline.counters().to_json());
@@ -145,8 +201,10 @@ int main(int argc, char** argv) {
     }
   }
   log->info("{} received: stopping input, draining the ring", sig == SIGINT ? "SIGINT" : "SIGTERM");
+  sd_notify(0, "STOPPING=1\nSTATUS=draining");
   pipeline.request_stop();
   pipeline.wait();
+  if (metrics_server) metrics_server->stop();
   log->info("final counters: {}", pipeline.counters().summary_line());
   write_stats(c.stats_file, pipeline.counters().to_json());
   log->info("stopped cleanly");

@@ -46,6 +46,11 @@ if(FGMCAL_BUILD_DAEMON)
   target_link_libraries(fgmcal_pipeline
     PUBLIC fgmcal::core fgmcal::transport fgmcal::proto fgmcal::frames
     PRIVATE tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
+
+  # Layer 5: operations (metrics over HTTP; systemd integration lives in the daemon shell).
+  add_library(fgmcal_ops ops/metrics_server.cpp)
+  add_library(fgmcal::ops ALIAS fgmcal_ops)
+  target_link_libraries(fgmcal_ops PUBLIC fgmcal::frames PRIVATE PkgConfig::HTTPLIB fgmcal::options)
 endif()
 
 # The offline tool: CSV and (with the daemon layers) recordings.

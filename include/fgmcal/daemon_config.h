@@ -44,6 +44,10 @@ struct DaemonConfig {
   std::string log_level = "info";
   double stats_interval_s = 10.0;
   std::string stats_file;      // JSON counters written every interval and at exit
+  // [metrics]
+  bool metrics_enabled = false;
+  std::string metrics_address = "127.0.0.1";
+  int metrics_port = 9464;
   // Benchmark baseline only (--null-forwarder): the same sockets, decode,
   // validation, ring and encode, but bx,by,bz = raw counts, no calibration.
   bool null_forwarder = false;

@@ -42,6 +42,11 @@ slots = 64                          # frames queued between receiver and worker
 max_samples = 16384                 # per frame; larger frames are rejected (oversized)
 policy = "block"                    # block | drop-oldest | drop-newest
 
+[metrics]
+enabled = false                     # Prometheus /metrics and /healthz over HTTP
+address = "127.0.0.1"               # loopback unless a remote scraper needs it
+port = 9464
+
 [log]
 level = "info"                      # trace | debug | info | warn | error
 stats_interval_s = 10               # periodic one-line counters
@@ -84,7 +89,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
       "input.endpoint", "input.bind", "input.hwm", "output.endpoint", "output.hwm", "output.nodrop",
       "output.linger_ms", "output.coordinates", "calibration.cal_dir", "calibration.filter_model", "calibration.kr",
       "calibration.averaging_mode", "calibration.reload_poll_ms", "ring.slots", "ring.max_samples", "ring.policy",
-      "log.level", "log.stats_interval_s", "log.stats_file"};
+      "log.level", "log.stats_interval_s", "log.stats_file", "metrics.enabled", "metrics.address", "metrics.port"};
   for (const auto& [sec, node] : root) {
     const toml::table* t = node.as_table();
     if (!t) return Status::invalid_argument(name + ": top-level key '" + std::string(sec.str()) + "' is not a section");
@@ -108,7 +113,10 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
             r.get("calibration", "averaging_mode", &avg) && r.get("calibration", "reload_poll_ms", &poll) &&
             r.get("ring", "slots", &slots) && r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
             r.get("log", "level", &c.log_level) && r.get("log", "stats_interval_s", &c.stats_interval_s) &&
-            r.get("log", "stats_file", &c.stats_file);
+            r.get("log", "stats_file", &c.stats_file) && r.get("metrics", "enabled", &c.metrics_enabled) &&
+            r.get("metrics", "address", &c.metrics_address);
+  int64_t mport = c.metrics_port;
+  ok = ok && r.get("metrics", "port", &mport);
   if (!ok) return Status::invalid_argument(r.err);
   if (const toml::node* n = root.at_path("output.coordinates").node()) {
     const toml::array* a = n->as_array();
@@ -133,7 +141,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   for (Status s : {range("input.hwm", hwm_in, 1, 10000000), range("output.hwm", hwm_out, 1, 10000000),
                    range("output.linger_ms", linger, 0, 600000), range("calibration.averaging_mode", avg, 0, 3),
                    range("calibration.reload_poll_ms", poll, 10, 10000), range("ring.slots", slots, 1, 65536),
-                   range("ring.max_samples", maxs, 1, 1 << 22)}) {
+                   range("ring.max_samples", maxs, 1, 1 << 22), range("metrics.port", mport, 0, 65535)}) {
     if (!s.is_ok()) return s;
   }
   c.input_hwm = static_cast<int>(hwm_in);
@@ -143,6 +151,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   c.reload_poll_ms = static_cast<int>(poll);
   c.ring_slots = static_cast<size_t>(slots);
   c.max_samples = static_cast<size_t>(maxs);
+  c.metrics_port = static_cast<int>(mport);
   const auto m = parse_filter_model(fm);
   if (!m) return Status::invalid_argument(name + ": calibration.filter_model '" + fm + "' is not seed, seed-calmd, spedas or none");
   c.cal.filter_model = *m;

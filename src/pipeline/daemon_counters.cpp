@@ -1,5 +1,6 @@
 #include "fgmcal/daemon_counters.h"
 
+#include <cstdio>
 #include <string>
 
 namespace fgmcal {
@@ -43,6 +44,74 @@ void DaemonCounters::note_ring_depth(uint64_t depth) {
 namespace {
 uint64_t v(const std::atomic<uint64_t>& a) { return a.load(std::memory_order_relaxed); }
 }  // namespace
+
+void DaemonCounters::observe_latency(double seconds) {
+  size_t i = 0;
+  while (i < kLatencyBounds.size() && seconds > kLatencyBounds[i]) ++i;
+  latency_buckets[i].fetch_add(1, std::memory_order_relaxed);
+  latency_sum_ns.fetch_add(static_cast<uint64_t>(seconds * 1e9), std::memory_order_relaxed);
+}
+
+std::string DaemonCounters::to_prometheus() const {
+  std::string s;
+  auto family = [&s](const char* name, const char* type, const char* help) {
+    s += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n";
+  };
+  auto line = [&s](const std::string& name, const std::string& labels, uint64_t x) {
+    s += name + (labels.empty() ? "" : "{" + labels + "}") + " " + std::to_string(x) + "\n";
+  };
+  auto per_probe = [&](const char* name, const char* help, const std::array<C, kNumProbes>& a, const char* type) {
+    family(name, type, help);
+    for (size_t p = 0; p < kNumProbes; ++p) line(name, std::string("probe=\"") + kProbeNames[p] + "\"", v(a[p]));
+  };
+  family("fgmcald_messages_in_total", "counter", "ZeroMQ messages received on the input");
+  line("fgmcald_messages_in_total", "", v(messages_in));
+  per_probe("fgmcald_frames_in_total", "Frames accepted into the ring", frames_per_probe, "counter");
+  per_probe("fgmcald_samples_in_total", "Samples accepted into the ring", samples_per_probe, "counter");
+  per_probe("fgmcald_frames_out_total", "SSL frames published", frames_out_per_probe, "counter");
+  per_probe("fgmcald_samples_out_total", "SSL samples published", samples_out_per_probe, "counter");
+  family("fgmcald_rejected_total", "counter", "Input frames rejected, by reason");
+  for (size_t i = 0; i < rejects.size(); ++i) {
+    line("fgmcald_rejected_total", std::string("reason=\"") + reject_name(static_cast<Reject>(i)) + "\"", v(rejects[i]));
+  }
+  family("fgmcald_dropped_total", "counter", "Frames dropped by the full-ring policy");
+  line("fgmcald_dropped_total", "policy=\"drop-oldest\"", v(dropped_oldest));
+  line("fgmcald_dropped_total", "policy=\"drop-newest\"", v(dropped_newest));
+  per_probe("fgmcald_sequence_gap_frames_total", "Frames missing according to the source's sequence numbers",
+            seq_gaps, "counter");
+  per_probe("fgmcald_sequence_resets_total", "Sequence numbers going backwards (source restarts)", seq_resets,
+            "counter");
+  family("fgmcald_cal_reloads_total", "counter", "Cal file reloads");
+  line("fgmcald_cal_reloads_total", "result=\"ok\"", v(reloads_ok));
+  line("fgmcald_cal_reloads_total", "result=\"failed\"", v(reloads_failed));
+  per_probe("fgmcald_cal_version", "Version of the cal file in service (0 = none)", cal_version, "gauge");
+  family("fgmcald_ring_depth", "gauge", "Frames queued in the ring");
+  line("fgmcald_ring_depth", "", v(ring_depth));
+  family("fgmcald_ring_high_water", "gauge", "Most frames ever queued in the ring");
+  line("fgmcald_ring_high_water", "", v(ring_high_water));
+  family("fgmcald_output_waits_total", "counter", "Publish attempts that waited for a slow subscriber (nodrop)");
+  line("fgmcald_output_waits_total", "", v(output_waits));
+  family("fgmcald_dsl_frames_out_total", "counter", "DSL frames published");
+  line("fgmcald_dsl_frames_out_total", "", v(dsl_frames_out));
+  family("fgmcald_dsl_no_phase_total", "counter", "Frames without a phase reference (no DSL)");
+  line("fgmcald_dsl_no_phase_total", "", v(dsl_no_phase));
+  family("fgmcald_auth_denied_total", "counter", "CURVE clients refused (unknown public key)");
+  line("fgmcald_auth_denied_total", "", v(auth_denied));
+  family("fgmcald_frame_latency_seconds", "histogram", "In-daemon latency, frame received to published");
+  uint64_t cum = 0;
+  for (size_t i = 0; i < latency_buckets.size(); ++i) {
+    cum += v(latency_buckets[i]);
+    char le[32];
+    if (i < kLatencyBounds.size()) std::snprintf(le, sizeof le, "%g", kLatencyBounds[i]);
+    else std::snprintf(le, sizeof le, "+Inf");
+    s += std::string("fgmcald_frame_latency_seconds_bucket{le=\"") + le + "\"} " + std::to_string(cum) + "\n";
+  }
+  char sum[64];
+  std::snprintf(sum, sizeof sum, "%.9f", static_cast<double>(v(latency_sum_ns)) * 1e-9);
+  s += std::string("fgmcald_frame_latency_seconds_sum ") + sum + "\n";
+  s += "fgmcald_frame_latency_seconds_count " + std::to_string(cum) + "\n";
+  return s;
+}
 
 std::string DaemonCounters::summary_line() const {
   std::string s = "frames in/out " + std::to_string(v(frames_in)) + "/" + std::to_string(v(frames_out)) +

@@ -26,6 +26,7 @@ struct FrameSlot {
   uint64_t sequence = 0;
   double start_time = 0.0;
   double sun_pulse_time = 0.0;
+  Clock::time_point received{};
   SampleParams params;
   size_t n = 0;
   std::vector<int32_t> b1, b2, b3;  // capacity max_samples, reserved at start-up
@@ -151,6 +152,7 @@ struct Pipeline::Impl {
         if (stopping) break;
         continue;
       }
+      const Clock::time_point t_recv = Clock::now();
       counters.messages_in.fetch_add(1, std::memory_order_relaxed);
       counters.bytes_in.fetch_add(payload.size(), std::memory_order_relaxed);
       if (st == transport::RecvStatus::kTooManyParts) {
@@ -172,11 +174,15 @@ struct Pipeline::Impl {
       FrameSlot* slot = acquire_slot();
       if (!slot) continue;  // drop-newest (counted)
       fill(raw, probe, params, *slot);
+      slot->received = t_recv;
       counters.frames_in.fetch_add(1, std::memory_order_relaxed);
       counters.samples_in.fetch_add(slot->n, std::memory_order_relaxed);
       counters.frames_per_probe[static_cast<size_t>(probe)].fetch_add(1, std::memory_order_relaxed);
+      counters.samples_per_probe[static_cast<size_t>(probe)].fetch_add(slot->n, std::memory_order_relaxed);
       ring.publish();
-      counters.note_ring_depth(ring.size_approx());
+      const uint64_t depth = ring.size_approx();
+      counters.ring_depth.store(depth, std::memory_order_relaxed);
+      counters.note_ring_depth(depth);
     }
     rx_done.store(true, std::memory_order_release);
   }
@@ -212,6 +218,7 @@ struct Pipeline::Impl {
     const std::string model = filter_model_name(cfg.cal.filter_model);
     int idle = 0;
     while (true) {
+      counters.worker_heartbeat.fetch_add(1, std::memory_order_relaxed);
       FrameSlot* s = ring.front();
       if (!s) {
         if (rx_done.load(std::memory_order_acquire) && !ring.front()) break;
@@ -248,6 +255,7 @@ struct Pipeline::Impl {
       }
       publish(*s, *cal, model, out, buf);
       ring.pop();
+      counters.ring_depth.store(ring.size_approx(), std::memory_order_relaxed);
     }
   }
 
@@ -291,6 +299,9 @@ struct Pipeline::Impl {
     if (count) {
       counters.frames_out.fetch_add(1, std::memory_order_relaxed);
       counters.samples_out.fetch_add(s.n, std::memory_order_relaxed);
+      counters.frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
+      counters.samples_out_per_probe[s.probe].fetch_add(s.n, std::memory_order_relaxed);
+      counters.observe_latency(std::chrono::duration<double>(Clock::now() - s.received).count());
     } else {
       counters.dsl_frames_out.fetch_add(1, std::memory_order_relaxed);
     }
