@@ -14,6 +14,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "fgmcal/curve_auth.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/metrics_server.h"
 #include "fgmcal/pipeline.h"
@@ -62,9 +63,28 @@ int main(int argc, char** argv) {
   app.add_flag("--null-forwarder", null_forwarder,
                "Benchmark baseline: same sockets/decode/encode, counts copied out uncalibrated");
   std::string metrics;
+  std::vector<std::string> probes;
+  bool output_connect = false;
+  app.add_option("--probes", probes, "Subscribe to these probes only (a shard)")->delimiter(',')
+      ->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the"}));
+  app.add_flag("--output-connect", output_connect, "Connect the output instead of binding (to a proxy's XSUB)");
   app.add_option("--metrics", metrics, "Serve /metrics and /healthz on ADDRESS:PORT (e.g. 127.0.0.1:9464)");
   app.add_flag("--print-default-config", print_default, "Print the embedded default configuration and exit");
+  std::string keygen_out;
+  auto* keygen = app.add_subcommand("keygen", "Write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
+  keygen->add_option("--out", keygen_out, "File prefix, e.g. /etc/fgmcald/server")->required();
   CLI11_PARSE(app, argc, argv);
+  if (keygen->parsed()) {
+    auto k = fgmcal::generate_curve_keypair();
+    fgmcal::Status st = k.is_ok() ? fgmcal::write_curve_keypair(k.value(), keygen_out) : k.status();
+    if (!st.is_ok()) {
+      std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
+      return 1;
+    }
+    std::printf("%s\n", k.value().public_key.c_str());
+    std::fprintf(stderr, "fgmcald keygen: wrote %s.key and %s.pub\n", keygen_out.c_str(), keygen_out.c_str());
+    return 0;
+  }
   if (print_default) {
     std::fputs(std::string(fgmcal::default_config_toml()).c_str(), stdout);
     return 0;
@@ -99,6 +119,8 @@ int main(int argc, char** argv) {
   if (ring_slots) c.ring_slots = ring_slots;
   if (max_samples) c.max_samples = max_samples;
   if (null_forwarder) c.null_forwarder = true;
+  if (!probes.empty()) c.input_probes = probes;
+  if (output_connect) c.output_bind = false;
   if (!metrics.empty()) {
     const size_t colon = metrics.rfind(':');
     char* end = nullptr;
@@ -174,9 +196,10 @@ int main(int argc, char** argv) {
   sd_notifyf(0, "READY=1\nSTATUS=calibrating: input %s, output %s", c.input_endpoint.c_str(),
              c.output_endpoint.c_str());
   auto next_kick = std::chrono::steady_clock::now();
-  log->info("fgmcald {} started: input {} ({}), output {} (bind), cal dir {} ({} of 5 probes loaded), filter model {}, "
+  log->info("fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), filter model {}, "
             "kr {}, ring {} slots x {} samples, policy {}",
-            FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint, c.cal_dir,
+            FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
+            c.output_bind ? "bind" : "connect", c.cal_dir,
             pipeline.cal_files_loaded(), fgmcal::filter_model_name(c.cal.filter_model),
             c.cal.kr_mode == fgmcal::KrMode::kFixed ? "fixed" : "header", c.ring_slots, c.max_samples,
             fgmcal::overflow_policy_name(c.policy));

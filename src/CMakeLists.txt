@@ -24,9 +24,10 @@ target_link_libraries(fgmcal_io PUBLIC fgmcal::core PRIVATE tomlplusplus::tomlpl
 
 if(FGMCAL_BUILD_DAEMON)
   # Layer 3: ZeroMQ transport (cppzmq).
-  add_library(fgmcal_transport transport/zmq_transport.cpp)
+  add_library(fgmcal_transport transport/zmq_transport.cpp transport/curve_auth.cpp)
   add_library(fgmcal::transport ALIAS fgmcal_transport)
-  target_link_libraries(fgmcal_transport PUBLIC fgmcal::core cppzmq PRIVATE fgmcal::options)
+  target_link_libraries(fgmcal_transport PUBLIC fgmcal::core fgmcal::frames cppzmq
+    PRIVATE tomlplusplus::tomlplusplus fgmcal::options)
 
   # Frames: RawFrame validation and RawFrame -> SslFrame, shared by the daemon
   # and the offline tool (so live and offline are the same code).

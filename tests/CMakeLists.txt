@@ -63,6 +63,13 @@ if(FGMCAL_BUILD_DAEMON)
     set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 300
       ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
   endforeach()
+  foreach(t IN ITEMS OpsTest.test_metrics_and_healthz_by_scraping
+                     OpsTest.test_curve_unknown_client_refused_known_served
+                     OpsTest.test_two_shards_behind_proxies_deliver_every_frame_once)
+    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_ops.py ${t})
+    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 300
+      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
+  endforeach()
   # Bounded soak (60 s at 100x nominal): release only, since sanitizer quarantines grow RSS by design.
   add_test(NAME soak.Soak COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_faults.py Soak)
   set_tests_properties(soak.Soak PROPERTIES LABELS soak TIMEOUT 300

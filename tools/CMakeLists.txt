@@ -8,3 +8,6 @@ target_link_libraries(fgm-record PRIVATE fgmcal::io fgmcal::transport CLI11::CLI
 add_executable(fgm-replay fgm_replay.cpp)
 target_link_libraries(fgm-replay PRIVATE fgmcal::io fgmcal::transport fgmcal::proto CLI11::CLI11 fgmcal::options)
 install(TARGETS fgm-record fgm-replay RUNTIME DESTINATION bin)
+add_executable(fgm-proxy fgm_proxy.cpp)
+target_link_libraries(fgm-proxy PRIVATE cppzmq CLI11::CLI11 fgmcal::options)
+install(TARGETS fgm-proxy RUNTIME DESTINATION bin)

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "fgmcal/cal_math.h"
 #include "fgmcal/status.h"
@@ -25,8 +26,10 @@ struct DaemonConfig {
   std::string input_endpoint = "tcp://127.0.0.1:7600";
   bool input_bind = false;
   int input_hwm = 1000;
+  std::vector<std::string> input_probes;  // topics to subscribe to (shards); empty = every probe
   // [output]
   std::string output_endpoint = "tcp://127.0.0.1:7601";
+  bool output_bind = true;    // false: connect (e.g. to a proxy's XSUB)
   int output_hwm = 1000;
   bool output_nodrop = true;  // slow subscribers back-pressure instead of losing frames
   int output_linger_ms = 5000;
@@ -48,6 +51,12 @@ struct DaemonConfig {
   bool metrics_enabled = false;
   std::string metrics_address = "127.0.0.1";
   int metrics_port = 9464;
+  // [security] CURVE (ZeroMQ's public-key encryption and authentication)
+  bool curve_input = false;    // input socket is a CURVE server (bind) or client (connect)
+  bool curve_output = false;   // output socket is a CURVE server
+  std::string curve_key_file;  // this daemon's key pair (fgmcald keygen)
+  std::string curve_allowed_clients;  // Z85 client public keys, one a line (ZAP allow-list)
+  std::string curve_input_server_key; // Z85 public key of the upstream server (input connect + curve)
   // Benchmark baseline only (--null-forwarder): the same sockets, decode,
   // validation, ring and encode, but bx,by,bz = raw counts, no calibration.
   bool null_forwarder = false;

@@ -25,6 +25,9 @@ struct SocketOptions {
   bool nodrop = false;          // ZMQ_XPUB_NODROP (PUB): back-pressure instead of dropping at HWM
   bool bind = false;            // bind instead of connect
   std::string subscribe;        // SUB: subscription prefix ("" = everything)
+  // CURVE: server (public+secret set, server_key empty) or client (server_key set).
+  std::string curve_public, curve_secret, curve_server_key;
+  std::string zap_domain = "fgmcald";
 };
 
 // Returns true iff `endpoint` has a transport ZeroMQ can use here (tcp://, ipc://, inproc://).

@@ -22,9 +22,11 @@ std::string_view default_config_toml() {
 endpoint = "tcp://127.0.0.1:7600"   # raw RawFrame feed (SUB)
 bind = false                        # connect (default) or bind
 hwm = 1000                          # receive high-water mark, messages
+probes = []                         # subscribe to these probes only (a shard), e.g. ["tha", "thb"]; [] = all
 
 [output]
-endpoint = "tcp://127.0.0.1:7601"   # SslFrame publisher (PUB, always binds)
+endpoint = "tcp://127.0.0.1:7601"   # SslFrame publisher (PUB)
+bind = true                         # false: connect, e.g. to a proxy's XSUB (scale-out)
 hwm = 1000
 nodrop = true                       # a slow subscriber back-pressures instead of losing frames
 linger_ms = 5000                    # time to flush queued frames at shutdown
@@ -46,6 +48,13 @@ policy = "block"                    # block | drop-oldest | drop-newest
 enabled = false                     # Prometheus /metrics and /healthz over HTTP
 address = "127.0.0.1"               # loopback unless a remote scraper needs it
 port = 9464
+
+[security]
+curve_input = false                 # CURVE on the input socket
+curve_output = false                # CURVE on the output socket (subscribers need an allowed key)
+key_file = ""                       # this daemon's key pair, from `fgmcald keygen`
+allowed_clients = ""                # file of allowed client public keys (Z85, one a line); re-read on change
+input_server_key = ""               # upstream server's public key when the input connects with CURVE
 
 [log]
 level = "info"                      # trace | debug | info | warn | error
@@ -86,10 +95,13 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
                                std::string(e.description()));
   }
   static const std::set<std::string> kKnown = {
-      "input.endpoint", "input.bind", "input.hwm", "output.endpoint", "output.hwm", "output.nodrop",
+      "input.endpoint", "input.bind", "input.hwm", "input.probes", "output.endpoint", "output.bind", "output.hwm",
+      "output.nodrop",
       "output.linger_ms", "output.coordinates", "calibration.cal_dir", "calibration.filter_model", "calibration.kr",
       "calibration.averaging_mode", "calibration.reload_poll_ms", "ring.slots", "ring.max_samples", "ring.policy",
-      "log.level", "log.stats_interval_s", "log.stats_file", "metrics.enabled", "metrics.address", "metrics.port"};
+      "log.level", "log.stats_interval_s", "log.stats_file", "metrics.enabled", "metrics.address", "metrics.port",
+      "security.curve_input", "security.curve_output", "security.key_file", "security.allowed_clients",
+      "security.input_server_key"};
   for (const auto& [sec, node] : root) {
     const toml::table* t = node.as_table();
     if (!t) return Status::invalid_argument(name + ": top-level key '" + std::string(sec.str()) + "' is not a section");
@@ -108,16 +120,32 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   bool ok = r.get("input", "endpoint", &c.input_endpoint) && r.get("input", "bind", &c.input_bind) &&
             r.get("input", "hwm", &hwm_in) && r.get("output", "endpoint", &c.output_endpoint) &&
             r.get("output", "hwm", &hwm_out) && r.get("output", "nodrop", &c.output_nodrop) &&
+            r.get("output", "bind", &c.output_bind) &&
             r.get("output", "linger_ms", &linger) && r.get("calibration", "cal_dir", &c.cal_dir) &&
             r.get("calibration", "filter_model", &fm) && r.get("calibration", "kr", &kr) &&
             r.get("calibration", "averaging_mode", &avg) && r.get("calibration", "reload_poll_ms", &poll) &&
             r.get("ring", "slots", &slots) && r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
             r.get("log", "level", &c.log_level) && r.get("log", "stats_interval_s", &c.stats_interval_s) &&
             r.get("log", "stats_file", &c.stats_file) && r.get("metrics", "enabled", &c.metrics_enabled) &&
-            r.get("metrics", "address", &c.metrics_address);
+            r.get("metrics", "address", &c.metrics_address) && r.get("security", "curve_input", &c.curve_input) &&
+            r.get("security", "curve_output", &c.curve_output) && r.get("security", "key_file", &c.curve_key_file) &&
+            r.get("security", "allowed_clients", &c.curve_allowed_clients) &&
+            r.get("security", "input_server_key", &c.curve_input_server_key);
   int64_t mport = c.metrics_port;
   ok = ok && r.get("metrics", "port", &mport);
   if (!ok) return Status::invalid_argument(r.err);
+  if (const toml::node* n = root.at_path("input.probes").node()) {
+    const toml::array* a = n->as_array();
+    if (!a) return Status::invalid_argument(name + ": input.probes must be an array of probe names");
+    c.input_probes.clear();
+    for (const auto& e : *a) {
+      const std::string v = e.value_or(std::string());
+      if (v != "tha" && v != "thb" && v != "thc" && v != "thd" && v != "the") {
+        return Status::invalid_argument(name + ": input.probes: '" + v + "' is not tha..the");
+      }
+      c.input_probes.push_back(v);
+    }
+  }
   if (const toml::node* n = root.at_path("output.coordinates").node()) {
     const toml::array* a = n->as_array();
     if (!a) return Status::invalid_argument(name + ": output.coordinates must be an array of \"ssl\"/\"dsl\"");
@@ -176,6 +204,12 @@ Status validate_daemon_config(const DaemonConfig& c) {
   static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (!kLevels.count(c.log_level)) return Status::invalid_argument("log.level '" + c.log_level + "' is not trace|debug|info|warn|error");
   if (!(c.stats_interval_s > 0)) return Status::invalid_argument("log.stats_interval_s must be > 0");
+  if ((c.curve_input || c.curve_output) && c.curve_key_file.empty()) {
+    return Status::invalid_argument("security.key_file is required with curve_input/curve_output (fgmcald keygen)");
+  }
+  if (c.curve_input && !c.input_bind && c.curve_input_server_key.size() != 40) {
+    return Status::invalid_argument("security.input_server_key (40 Z85 characters) is required when the input connects with CURVE");
+  }
   return Status::ok();
 }
 

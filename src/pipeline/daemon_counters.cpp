@@ -154,6 +154,7 @@ std::string DaemonCounters::to_json() const {
   kv("reloads_ok", v(reloads_ok));
   kv("reloads_failed", v(reloads_failed));
   kv("peer_disconnects", v(peer_disconnects));
+  kv("auth_denied", v(auth_denied));
   kv("dsl_frames_out", v(dsl_frames_out));
   kv("dsl_no_phase", v(dsl_no_phase));
   for (size_t p = 0; p < kNumProbes; ++p) {

@@ -9,6 +9,7 @@
 
 #include "fgm.pb.h"
 #include "fgmcal/calibrator.h"
+#include "fgmcal/curve_auth.h"
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/frame_calibrator.h"
 #include "fgmcal/raw_frame_check.h"
@@ -81,6 +82,7 @@ struct Pipeline::Impl {
   RateLimitedLog limited;         // receiver thread only
   RateLimitedLog limited_worker;  // worker thread only
   zmq::context_t ctx{1};
+  std::unique_ptr<ZapHandler> zap;  // declared after ctx: stopped before the context closes
   zmq::socket_t sub, pub;
   SpscRing<FrameSlot> ring;
   Calibrator calibrator;
@@ -337,15 +339,43 @@ Status Pipeline::start() {
   auto log = spdlog::get("fgmcald");
   if (!log) log = spdlog::default_logger();
   impl_ = std::make_unique<Impl>(*this, log);
+  CurveKeyPair keys;
+  if (cfg_.curve_input || cfg_.curve_output) {
+    auto k = load_curve_keypair(cfg_.curve_key_file);
+    if (!k.is_ok()) return k.status();
+    keys = k.value();
+    const bool server = cfg_.curve_output || (cfg_.curve_input && cfg_.input_bind);
+    if (server) {
+      if (cfg_.curve_allowed_clients.empty()) {
+        return Status::invalid_argument("security.allowed_clients is required for a CURVE server socket");
+      }
+      impl_->zap = std::make_unique<ZapHandler>(impl_->ctx, cfg_.curve_allowed_clients, counters_);
+      if (auto st = impl_->zap->start(); !st.is_ok()) return st;
+    }
+  }
   transport::SocketOptions in;
+  if (cfg_.curve_input) {
+    in.curve_public = keys.public_key;
+    in.curve_secret = keys.secret_key;
+    if (!cfg_.input_bind) in.curve_server_key = cfg_.curve_input_server_key;
+  }
   in.hwm = cfg_.input_hwm;
   in.bind = cfg_.input_bind;
   in.max_message_bytes = cfg_.max_message_bytes() * 2;  // ZeroMQ drops the peer above this; we count the rest
   auto sub = transport::make_socket(impl_->ctx, zmq::socket_type::sub, cfg_.input_endpoint, in);
   if (!sub.is_ok()) return Status::unavailable("input " + sub.status().message());
+  if (!cfg_.input_probes.empty()) {
+    // A shard: subscribe to its probes only (the topic is the probe name).
+    sub.value().set(zmq::sockopt::unsubscribe, "");
+    for (const std::string& p : cfg_.input_probes) sub.value().set(zmq::sockopt::subscribe, p);
+  }
   transport::SocketOptions out;
+  if (cfg_.curve_output) {
+    out.curve_public = keys.public_key;
+    out.curve_secret = keys.secret_key;
+  }
   out.hwm = cfg_.output_hwm;
-  out.bind = true;
+  out.bind = cfg_.output_bind;
   out.nodrop = cfg_.output_nodrop;
   out.linger_ms = cfg_.output_linger_ms;
   auto pub = transport::make_socket(impl_->ctx, zmq::socket_type::pub, cfg_.output_endpoint, out);
@@ -370,6 +400,7 @@ void Pipeline::wait() {
   impl_->watcher.stop();
   impl_->sub.close();
   impl_->pub.close();  // linger flushes queued frames to subscribers
+  if (impl_->zap) impl_->zap->stop();
   impl_->ctx.close();
 }
 

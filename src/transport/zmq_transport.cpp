@@ -19,6 +19,17 @@ Result<zmq::socket_t> make_socket(zmq::context_t& ctx, zmq::socket_type type, co
   try {
     zmq::socket_t s(ctx, type);
     s.set(zmq::sockopt::linger, o.linger_ms);
+    if (!o.curve_secret.empty()) {
+      if (o.curve_server_key.empty()) {
+        s.set(zmq::sockopt::curve_server, 1);
+        s.set(zmq::sockopt::curve_secretkey, o.curve_secret);
+        s.set(zmq::sockopt::zap_domain, o.zap_domain);
+      } else {
+        s.set(zmq::sockopt::curve_serverkey, o.curve_server_key);
+        s.set(zmq::sockopt::curve_publickey, o.curve_public);
+        s.set(zmq::sockopt::curve_secretkey, o.curve_secret);
+      }
+    }
     if (type == zmq::socket_type::sub || type == zmq::socket_type::xsub) {
       s.set(zmq::sockopt::rcvhwm, o.hwm);
       if (o.max_message_bytes > 0) s.set(zmq::sockopt::maxmsgsize, o.max_message_bytes);

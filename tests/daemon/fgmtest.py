@@ -40,10 +40,10 @@ def write_cal(path, records):
 
 
 class Daemon:
-    def __init__(self, tmp, *extra, cal_dir=None, name="d", bind_input=True, inp=None):
+    def __init__(self, tmp, *extra, cal_dir=None, name="d", bind_input=True, inp=None, out=None):
         self.tmp = tmp
         self.inp = inp or f"ipc://{tmp}/{name}_in"
-        self.out = f"ipc://{tmp}/{name}_out"
+        self.out = out or f"ipc://{tmp}/{name}_out"
         self.stats = os.path.join(tmp, f"{name}_stats.json")
         self.cal_dir = cal_dir or os.path.join(tmp, "cal")
         os.makedirs(self.cal_dir, exist_ok=True)
