@@ -47,3 +47,33 @@ endif()
 if(FGMCAL_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# ---- install and package (.deb) ---------------------------------------------
+include(GNUInstallDirs)
+install(FILES deploy/fgmcald.toml DESTINATION /etc/fgmcald COMPONENT runtime)
+install(FILES deploy/fgmcald.service DESTINATION /lib/systemd/system COMPONENT runtime)
+install(DIRECTORY DESTINATION /var/lib/fgmcal/cal COMPONENT runtime)
+install(DIRECTORY deploy/preflight/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fgmcal/preflight COMPONENT runtime)
+install(DIRECTORY deploy/scale-out/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fgmcal/scale-out COMPONENT runtime)
+install(FILES README.md docs/CONFIG.md docs/PERFORMANCE.md proto/fgm.proto
+        DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
+install(DIRECTORY clients/python/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fgmcal/python COMPONENT runtime
+        PATTERN "__pycache__" EXCLUDE)
+if(FGMCAL_BUILD_DAEMON)
+  install(FILES ${PROJECT_BINARY_DIR}/python/fgm_pb2.py DESTINATION ${CMAKE_INSTALL_DATADIR}/fgmcal/python
+          COMPONENT runtime)
+endif()
+
+set(CPACK_GENERATOR "DEB")
+set(CPACK_PACKAGE_NAME "fgmcal")
+set(CPACK_PACKAGE_VENDOR "fgmcal developers")
+set(CPACK_PACKAGE_CONTACT "fgmcal developers <dev@fgmcal.local>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "THEMIS FGM calibration: offline tool and streaming daemon fgmcald")
+set(CPACK_PACKAGING_INSTALL_PREFIX "/usr")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION "science")
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, python3-zmq, python3-protobuf, python3-numpy")
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "python3-matplotlib")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA "${PROJECT_SOURCE_DIR}/deploy/debian/conffiles")
+include(CPack)

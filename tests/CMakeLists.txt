@@ -33,6 +33,7 @@ if(FGMCAL_BUILD_DAEMON)
     pipeline/cal_registry_test.cpp
     pipeline/daemon_config_test.cpp)
   target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline GTest::gtest_main fgmcal::options)
+  target_compile_definitions(fgmcal_pipeline_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(fgmcal_pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
 
   add_executable(fgmcal_pipeline_alloc_test pipeline/pipeline_alloc_test.cpp support/alloc_counter.cpp)

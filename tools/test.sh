@@ -13,6 +13,9 @@ cmake --build --preset release -j "$JOBS"
 stage "release tests"
 ctest --preset release -j "$JOBS"
 
+stage "package: .deb built, installed, run from its unit's config, removed"
+bash tests/package/test_deb.sh build/release
+
 stage "asan+ubsan build"
 cmake --preset asan -DFGMCAL_WERROR=ON >/dev/null
 cmake --build --preset asan -j "$JOBS"

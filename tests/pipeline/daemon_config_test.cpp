@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
+
 namespace fgmcal {
 namespace {
 
@@ -43,6 +46,29 @@ TEST(DaemonConfig, OverridesAndErrorsNameTheKey) {
   d = DaemonConfig{};
   d.log_level = "loud";
   EXPECT_EQ(validate_daemon_config(d).message(), "log.level 'loud' is not trace|debug|info|warn|error");
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+TEST(DaemonConfig, ShippedConfigsParse) {
+  const std::string dir = std::string(FGMCAL_SOURCE_DIR) + "/deploy/";
+  auto sys = parse_daemon_config(slurp(dir + "fgmcald.toml"), "fgmcald.toml");
+  ASSERT_TRUE(sys.is_ok()) << sys.status().message();
+  EXPECT_EQ(sys.value().cal_dir, "/var/lib/fgmcal/cal");
+  EXPECT_TRUE(sys.value().metrics_enabled);
+  EXPECT_EQ(sys.value().metrics_address, "127.0.0.1");
+  EXPECT_TRUE(validate_daemon_config(sys.value()).is_ok());
+  for (const char* shard : {"scale-out/shard-a.toml", "scale-out/shard-b.toml"}) {
+    auto c = parse_daemon_config(slurp(dir + shard), shard);
+    ASSERT_TRUE(c.is_ok()) << c.status().message();
+    EXPECT_FALSE(c.value().output_bind);
+    EXPECT_FALSE(c.value().input_probes.empty());
+  }
 }
 
 }  // namespace

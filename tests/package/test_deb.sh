@@ -1,0 +1,52 @@
+#!/bin/bash
+# Package test (run as root on a disposable machine; tools/test.sh calls it):
+# build the .deb with CPack, install it with apt, check its files, verify the
+# systemd unit, run the installed daemon on the installed config, scrape its
+# metrics, stop it with SIGTERM, and remove the package again.
+set -euo pipefail
+BUILD=${1:-build/release}
+cd "$(dirname "$0")/../.."
+(cd "$BUILD" && cpack -G DEB >/dev/null)
+DEB=$(ls "$BUILD"/fgmcal_*_amd64.deb | head -1)
+echo "package: $DEB"
+for f in ./usr/bin/fgmcald ./usr/bin/fgmcal ./usr/bin/fgm-sim ./usr/bin/fgm-replay ./usr/bin/fgm-proxy \
+         ./lib/systemd/system/fgmcald.service ./etc/fgmcald/fgmcald.toml ./var/lib/fgmcal/cal/ \
+         ./usr/share/fgmcal/preflight/tha.toml ./usr/share/fgmcal/python/fgm_pb2.py; do
+  dpkg-deb -c "$DEB" | awk '{print $6}' | grep -qx "$f" || { echo "missing in package: $f"; exit 1; }
+done
+dpkg-deb -I "$DEB" conffiles | grep -qx /etc/fgmcald/fgmcald.toml
+apt-get install -y -qq "./$DEB" >/dev/null
+trap 'dpkg -r fgmcal >/dev/null 2>&1 || true' EXIT
+command -v fgmcald fgmcal fgm-sim >/dev/null
+if command -v systemd-analyze >/dev/null; then
+  systemd-analyze verify /lib/systemd/system/fgmcald.service
+  echo "systemd-analyze verify: ok"
+else
+  echo "systemd-analyze not installed: unit file not verified"
+fi
+# The installed tool builds a record from the installed tables.
+fgmcal build --components /usr/share/fgmcal/preflight/tha.toml \
+  --overlay /usr/share/fgmcal/preflight/assumed/tha_section4.toml --out /var/lib/fgmcal/cal/tha_fgmcal.txt
+TMP=$(mktemp -d)
+fgmcald --config /etc/fgmcald/fgmcald.toml --input "ipc://$TMP/in" --output "ipc://$TMP/out" \
+  --metrics 127.0.0.1:0 --stats-file "$TMP/stats.json" >"$TMP/log" 2>&1 &
+PID=$!
+for _ in $(seq 50); do grep -q "metrics on" "$TMP/log" && break; sleep 0.1; done
+PORT=$(grep -o '127.0.0.1:[0-9]*/metrics' "$TMP/log" | sed 's/.*:\([0-9]*\)\/metrics/\1/')
+fgm-sim --output "ipc://$TMP/in" --cal-dir /var/lib/fgmcal/cal --frames 5 --max --quiet
+sleep 0.5
+/usr/bin/python3 - "$PORT" <<'PY'
+import sys, urllib.request
+text = urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/metrics", timeout=5).read().decode()
+assert 'fgmcald_frames_out_total{probe="tha"} 5' in text, text[:2000]
+assert urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/healthz", timeout=5).status == 200
+print("installed fgmcald: 5 frames calibrated, /metrics and /healthz answered")
+PY
+kill -TERM $PID
+wait $PID
+grep -q "stopped cleanly" "$TMP/log"
+rm -f /var/lib/fgmcal/cal/tha_fgmcal.txt
+rm -rf "$TMP"
+dpkg -r fgmcal >/dev/null
+trap - EXIT
+echo "package test passed"
