@@ -105,15 +105,7 @@ int main(int argc, char** argv) {
   zmq::socket_t& s = sock.value();
   if (!connect) {
     s.set(zmq::sockopt::xpub_verbose, 1);  // count every subscriber, not one per topic
-    unsigned subs = 0;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
-    while (subs < subscribers && std::chrono::steady_clock::now() < deadline && !g_stop.load()) {
-      zmq::pollitem_t it{s.handle(), 0, ZMQ_POLLIN, 0};
-      if (zmq::poll(&it, 1, std::chrono::milliseconds(50)) > 0) {
-        zmq::message_t m;
-        if (s.recv(m, zmq::recv_flags::dontwait) && m.size() > 0 && m.data<uint8_t>()[0] == 1) ++subs;
-      }
-    }
+    const unsigned subs = fgmcal::transport::wait_for_subscribers(s, subscribers, wait_s, &g_stop);
     if (subs < subscribers) {
       std::fprintf(stderr, "fgm-replay: error: only %u of %u subscribers after %.1f s\n", subs, subscribers, wait_s);
       return 1;

@@ -120,15 +120,7 @@ int main(int argc, char** argv) {
   // Verbose: every subscriber's subscription is seen, not just the first per topic.
   s.set(zmq::sockopt::xpub_verbose, 1);
   // Wait for subscriptions (XPUB receives them), so nothing is sent into the void.
-  unsigned subs = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
-  while (subs < subscribers && std::chrono::steady_clock::now() < deadline) {
-    zmq::pollitem_t it{s.handle(), 0, ZMQ_POLLIN, 0};
-    if (zmq::poll(&it, 1, std::chrono::milliseconds(50)) > 0) {
-      zmq::message_t m;
-      if (s.recv(m, zmq::recv_flags::dontwait) && m.size() > 0 && m.data<uint8_t>()[0] == 1) ++subs;
-    }
-  }
+  const unsigned subs = fgmcal::transport::wait_for_subscribers(s, subscribers, wait_s);
   if (subs < subscribers) {
     std::fprintf(stderr, "fgm-sim: error: only %u of %u subscribers after %.1f s on %s\n", subs, subscribers, wait_s,
                  output.c_str());

@@ -7,6 +7,7 @@
 // Thread-safety: a socket belongs to one thread (ZeroMQ's rule).
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -50,5 +51,11 @@ enum class SendStatus { kSent, kWouldBlock, kError };
 // could not be queued (HWM with nodrop); once the first part is queued the
 // second is retried until it is, so a message is never half sent.
 SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, const void* data, size_t size);
+
+// XPUB: waits until `n` subscriptions have arrived (the socket must be
+// XPUB_VERBOSE to see duplicates) or `timeout_s` passed. Returns how many came,
+// so a publisher never sends into the void before its receivers are there.
+unsigned wait_for_subscribers(zmq::socket_t& xpub, unsigned n, double timeout_s,
+                              const std::atomic<bool>* stop = nullptr);
 
 }  // namespace fgmcal::transport

@@ -84,4 +84,21 @@ SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, const void* d
   }
 }
 
+unsigned wait_for_subscribers(zmq::socket_t& s, unsigned n, double timeout_s, const std::atomic<bool>* stop) {
+  unsigned subs = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  try {
+    while (subs < n && std::chrono::steady_clock::now() < deadline && !(stop && stop->load())) {
+      zmq::pollitem_t it{s.handle(), 0, ZMQ_POLLIN, 0};
+      if (zmq::poll(&it, 1, std::chrono::milliseconds(50)) > 0) {
+        zmq::message_t m;
+        // A subscription message starts with byte 1 (0 is an unsubscription).
+        if (s.recv(m, zmq::recv_flags::dontwait) && m.size() > 0 && m.data<uint8_t>()[0] == 1) ++subs;
+      }
+    }
+  } catch (const zmq::error_t&) {
+  }
+  return subs;
+}
+
 }  // namespace fgmcal::transport
