@@ -95,6 +95,9 @@ std::string DaemonCounters::to_prometheus() const {
   line("fgmcald_dsl_frames_out_total", "", v(dsl_frames_out));
   family("fgmcald_dsl_no_phase_total", "counter", "Frames without a phase reference (no DSL)");
   line("fgmcald_dsl_no_phase_total", "", v(dsl_no_phase));
+  family("fgmcald_input_peer_disconnects_total", "counter",
+         "Input peers dropped by ZeroMQ (closed, restarted, or above ZMQ_MAXMSGSIZE)");
+  line("fgmcald_input_peer_disconnects_total", "", v(peer_disconnects));
   family("fgmcald_auth_denied_total", "counter", "CURVE clients refused (unknown public key)");
   line("fgmcald_auth_denied_total", "", v(auth_denied));
   family("fgmcald_frame_latency_seconds", "histogram", "In-daemon latency, frame received to published");

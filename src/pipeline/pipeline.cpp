@@ -56,7 +56,7 @@ class RateLimitedLog {
     uint64_t suppressed = 0;
   };
   std::shared_ptr<spdlog::logger> log_;
-  std::array<Entry, 32> entries_{};
+  std::array<Entry, 32> entries_{};  // keys: 0..10 reject reasons, 20.. other events
 };
 
 }  // namespace
@@ -84,6 +84,7 @@ struct Pipeline::Impl {
   zmq::context_t ctx{1};
   std::unique_ptr<ZapHandler> zap;  // declared after ctx: stopped before the context closes
   zmq::socket_t sub, pub;
+  zmq::socket_t sub_monitor;  // PAIR: libzmq's events for `sub` (receiver thread only)
   SpscRing<FrameSlot> ring;
   Calibrator calibrator;
   pb::SslFrame dsl_out;  // worker only
@@ -142,7 +143,23 @@ struct Pipeline::Impl {
     pb::RawFrame raw;
     zmq::message_t topic, payload;
     bool has_topic = false;
+    zmq::message_t event;
     while (true) {
+      // libzmq drops a peer that sends more than ZMQ_MAXMSGSIZE (or breaks the
+      // protocol); the monitor makes that a counted, logged event.
+      while (sub_monitor && sub_monitor.recv(event, zmq::recv_flags::dontwait)) {
+        zmq::message_t addr;
+        if (event.more()) (void)sub_monitor.recv(addr, zmq::recv_flags::dontwait);
+        if (event.size() >= 2) {
+          uint16_t id;
+          std::memcpy(&id, event.data(), 2);
+          if (id == ZMQ_EVENT_DISCONNECTED) {
+            counters.peer_disconnects.fetch_add(1, std::memory_order_relaxed);
+            limited.warn(22, "input peer disconnected (closed, restarted, or sent more than ZMQ_MAXMSGSIZE = " +
+                                  std::to_string(cfg.max_message_bytes() * 2) + " bytes)");
+          }
+        }
+      }
       const bool stopping = stop_rx.load(std::memory_order_acquire);
       // While stopping, take only what is already queued in the socket.
       const auto st = transport::recv_frame(sub, topic, payload, &has_topic, stopping ? 0 : 100);
@@ -196,13 +213,13 @@ struct Pipeline::Impl {
     counters.ring_full_waits.fetch_add(1, std::memory_order_relaxed);
     if (cfg.policy == OverflowPolicy::kDropNewest) {
       counters.dropped_newest.fetch_add(1, std::memory_order_relaxed);
-      limited.warn(100, "ring full: dropping newest frames (ring.policy = drop-newest)");
+      limited.warn(20, "ring full: dropping newest frames (ring.policy = drop-newest)");
       return nullptr;
     }
     if (cfg.policy == OverflowPolicy::kDropOldest) {
       // Only the consumer may pop: ask it to discard the oldest frame.
       drop_oldest_requests.fetch_add(1, std::memory_order_release);
-      limited.warn(101, "ring full: dropping oldest frames (ring.policy = drop-oldest)");
+      limited.warn(21, "ring full: dropping oldest frames (ring.policy = drop-oldest)");
     }
     // block: wait for the worker; meanwhile ZeroMQ queues and then pushes back.
     while (!(s = ring.write_slot())) std::this_thread::sleep_for(std::chrono::microseconds(20));
@@ -382,6 +399,12 @@ Status Pipeline::start() {
   if (!pub.is_ok()) return Status::unavailable("output " + pub.status().message());
   impl_->sub = std::move(sub.value());
   impl_->pub = std::move(pub.value());
+  const std::string mon = "inproc://fgmcald.input.monitor";
+  if (zmq_socket_monitor(impl_->sub.handle(), mon.c_str(), ZMQ_EVENT_DISCONNECTED) == 0) {
+    impl_->sub_monitor = zmq::socket_t(impl_->ctx, zmq::socket_type::pair);
+    impl_->sub_monitor.set(zmq::sockopt::linger, 0);
+    impl_->sub_monitor.connect(mon);
+  }
   cal_loaded_ = impl_->watcher.initial_load();
   impl_->watcher.start();
   impl_->worker_thread = std::thread([this] { impl_->worker_loop(); });
@@ -398,6 +421,10 @@ void Pipeline::wait() {
   if (impl_->rx_thread.joinable()) impl_->rx_thread.join();
   if (impl_->worker_thread.joinable()) impl_->worker_thread.join();
   impl_->watcher.stop();
+  if (impl_->sub_monitor) {
+    zmq_socket_monitor(impl_->sub.handle(), nullptr, 0);
+    impl_->sub_monitor.close();
+  }
   impl_->sub.close();
   impl_->pub.close();  // linger flushes queued frames to subscribers
   if (impl_->zap) impl_->zap->stop();

@@ -237,6 +237,15 @@ class DaemonTest(unittest.TestCase):
         self.assertEqual(c["reject_too_many_parts"], 1)
         self.assertEqual(c["frames_out"], seq)
         self.assertIn("input rejected (malformed)", d.text())
+        # Above ZMQ_MAXMSGSIZE (twice the largest valid frame) libzmq drops the sending
+        # peer; the daemon counts it, the publisher reconnects, later frames flow.
+        huge = ft.raw_frame("tha", 999, T0, n=20000).SerializeToString()
+        pub.s.send_multipart([b"tha", huge])
+        c = d.wait_counter("peer_disconnects", 1)
+        time.sleep(0.5)
+        pub.send(good(seq), topic="tha")
+        self.assertEqual([f.sequence for _, f in sub.recv(1)], [seq])
+        self.assertIn("input peer disconnected", d.text())
         self.assertEqual(d.stop(), 0)
 
     def test_block_loses_nothing_under_a_burst_far_larger_than_the_ring(self):
