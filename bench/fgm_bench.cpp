@@ -101,13 +101,15 @@ int main(int argc, char** argv) {
                                              std::chrono::duration<double>(static_cast<double>(i) / fps)));
       sent[i] = Clock::now();
       while (!pub.send(zmq::buffer(kProbes[i % static_cast<size_t>(probes)], 3),
-                       zmq::send_flags::sndmore | zmq::send_flags::dontwait)) std::this_thread::yield();
+                       zmq::send_flags::sndmore | zmq::send_flags::dontwait))
+        std::this_thread::yield();
       pub.send(zmq::buffer(p), zmq::send_flags::none);
     } else {
       const std::string& p = payloads[i % payloads.size()];
       sent[i] = Clock::now();
       while (!pub.send(zmq::buffer(kProbes[i % static_cast<size_t>(probes)], 3),
-                       zmq::send_flags::sndmore | zmq::send_flags::dontwait)) std::this_thread::yield();
+                       zmq::send_flags::sndmore | zmq::send_flags::dontwait))
+        std::this_thread::yield();
       pub.send(zmq::buffer(p), zmq::send_flags::none);
     }
   }
@@ -119,16 +121,20 @@ int main(int argc, char** argv) {
       if (recvd[i] > sent[i]) us.push_back(std::chrono::duration<double, std::micro>(recvd[i] - sent[i]).count());
     }
     std::sort(us.begin(), us.end());
-    auto pct = [&](double q) { return us.empty() ? 0.0 : us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))]; };
-    std::printf("{\"mode\":\"latency\",\"frames\":%zu,\"received\":%zu,\"fps\":%g,\"samples\":%zu,"
-                "\"p50_us\":%.1f,\"p99_us\":%.1f,\"p999_us\":%.1f,\"max_us\":%.1f}\n",
-                total, us.size(), fps, samples, pct(0.5), pct(0.99), pct(0.999), us.empty() ? 0.0 : us.back());
+    auto pct = [&](double q) {
+      return us.empty() ? 0.0 : us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))];
+    };
+    std::printf(
+        "{\"mode\":\"latency\",\"frames\":%zu,\"received\":%zu,\"fps\":%g,\"samples\":%zu,"
+        "\"p50_us\":%.1f,\"p99_us\":%.1f,\"p999_us\":%.1f,\"max_us\":%.1f}\n",
+        total, us.size(), fps, samples, pct(0.5), pct(0.99), pct(0.999), us.empty() ? 0.0 : us.back());
   } else {
     const double secs = got ? std::chrono::duration<double>(recvd[got - 1] - t0).count() : 0.0;
-    std::printf("{\"mode\":\"throughput\",\"frames\":%zu,\"received\":%zu,\"samples\":%zu,\"seconds\":%.4f,"
-                "\"samples_per_s\":%.0f,\"frames_per_s\":%.0f}\n",
-                total, got, samples, secs, secs > 0 ? static_cast<double>(samples_out.load()) / secs : 0.0,
-                secs > 0 ? static_cast<double>(got) / secs : 0.0);
+    std::printf(
+        "{\"mode\":\"throughput\",\"frames\":%zu,\"received\":%zu,\"samples\":%zu,\"seconds\":%.4f,"
+        "\"samples_per_s\":%.0f,\"frames_per_s\":%.0f}\n",
+        total, got, samples, secs, secs > 0 ? static_cast<double>(samples_out.load()) / secs : 0.0,
+        secs > 0 ? static_cast<double>(got) / secs : 0.0);
   }
   return got == total ? 0 : 1;
 }

@@ -4,14 +4,13 @@
 #include <signal.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
-
 #include <systemd/sd-daemon.h>
 
 #include <CLI/CLI.hpp>
-#include <mutex>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 #include "fgmcal/curve_auth.h"
@@ -65,7 +64,8 @@ int main(int argc, char** argv) {
   std::string metrics;
   std::vector<std::string> probes;
   bool output_connect = false;
-  app.add_option("--probes", probes, "Subscribe to these probes only (a shard)")->delimiter(',')
+  app.add_option("--probes", probes, "Subscribe to these probes only (a shard)")
+      ->delimiter(',')
       ->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the"}));
   app.add_flag("--output-connect", output_connect, "Connect the output instead of binding (to a proxy's XSUB)");
   app.add_option("--metrics", metrics, "Serve /metrics and /healthz on ADDRESS:PORT (e.g. 127.0.0.1:9464)");
@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
   if (!kr.empty()) c.cal.kr_mode = *fgmcal::parse_kr_mode(kr);
   if (!log_level.empty()) c.log_level = log_level;
   if (!policy.empty()) {
-    c.policy = policy == "block" ? fgmcal::OverflowPolicy::kBlock
+    c.policy = policy == "block"         ? fgmcal::OverflowPolicy::kBlock
                : policy == "drop-oldest" ? fgmcal::OverflowPolicy::kDropOldest
                                          : fgmcal::OverflowPolicy::kDropNewest;
   }
@@ -196,13 +196,13 @@ int main(int argc, char** argv) {
   sd_notifyf(0, "READY=1\nSTATUS=calibrating: input %s, output %s", c.input_endpoint.c_str(),
              c.output_endpoint.c_str());
   auto next_kick = std::chrono::steady_clock::now();
-  log->info("fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), filter model {}, "
-            "kr {}, ring {} slots x {} samples, policy {}",
-            FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
-            c.output_bind ? "bind" : "connect", c.cal_dir,
-            pipeline.cal_files_loaded(), fgmcal::filter_model_name(c.cal.filter_model),
-            c.cal.kr_mode == fgmcal::KrMode::kFixed ? "fixed" : "header", c.ring_slots, c.max_samples,
-            fgmcal::overflow_policy_name(c.policy));
+  log->info(
+      "fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), filter model {}, "
+      "kr {}, ring {} slots x {} samples, policy {}",
+      FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
+      c.output_bind ? "bind" : "connect", c.cal_dir, pipeline.cal_files_loaded(),
+      fgmcal::filter_model_name(c.cal.filter_model), c.cal.kr_mode == fgmcal::KrMode::kFixed ? "fixed" : "header",
+      c.ring_slots, c.max_samples, fgmcal::overflow_policy_name(c.policy));
 
   const auto period = std::chrono::duration<double>(c.stats_interval_s);
   auto next = std::chrono::steady_clock::now() + period;
@@ -210,7 +210,8 @@ int main(int argc, char** argv) {
   while (true) {
     const auto left = next - std::chrono::steady_clock::now();
     const double secs = std::max(0.0, std::min(1.0, std::chrono::duration<double>(left).count()));
-    timespec ts{static_cast<time_t>(secs), static_cast<long>((secs - static_cast<double>(static_cast<time_t>(secs))) * 1e9)};
+    timespec ts{static_cast<time_t>(secs),
+                static_cast<long>((secs - static_cast<double>(static_cast<time_t>(secs))) * 1e9)};
     sig = sigtimedwait(&sigs, nullptr, &ts);
     if (sig == SIGINT || sig == SIGTERM) break;
     if (watchdog && std::chrono::steady_clock::now() >= next_kick) {

@@ -15,7 +15,9 @@
 
 namespace {
 std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop.store(true); }
+void on_signal(int) {
+  g_stop.store(true);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -40,8 +42,8 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  auto w = fgmcal::RecordingWriter::create(out, kind == "raw" ? fgmcal::RecordingKind::kRaw : fgmcal::RecordingKind::kSsl,
-                                           append);
+  auto w = fgmcal::RecordingWriter::create(
+      out, kind == "raw" ? fgmcal::RecordingKind::kRaw : fgmcal::RecordingKind::kSsl, append);
   if (!w.is_ok()) {
     std::fprintf(stderr, "fgm-record: error: %s\n", w.status().message().c_str());
     return 1;

@@ -20,7 +20,9 @@
 
 namespace {
 std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop.store(true); }
+void on_signal(int) {
+  g_stop.store(true);
+}
 
 // Data time and probe of a payload (RawFrame or SslFrame share field numbers 1 and 4).
 bool frame_info(fgmcal::RecordingKind kind, const std::string& payload, std::string* probe, double* t) {
@@ -47,7 +49,8 @@ int main(int argc, char** argv) {
   double wait_s = 10;
   unsigned subscribers = 1;
   app.add_option("file", file, "Recording")->required()->check(CLI::ExistingFile);
-  app.add_option("--output", output, "Endpoint (binds; --connect to connect to a bound input such as fgmcald --input-bind)");
+  app.add_option("--output", output,
+                 "Endpoint (binds; --connect to connect to a bound input such as fgmcald --input-bind)");
   app.add_flag("--connect", connect, "Connect instead of bind");
   app.add_option("--speed", speed, "realtime | <factor> | max");
   app.add_option("--from", from, "Skip frames whose data time is before this ISO time");
@@ -163,6 +166,7 @@ int main(int argc, char** argv) {
     }
   } while (loop && !g_stop.load());
   if (tty) std::fputc('\n', stderr);
-  std::fprintf(stderr, "fgm-replay: %llu frames published from %s\n", static_cast<unsigned long long>(sent), file.c_str());
+  std::fprintf(stderr, "fgm-replay: %llu frames published from %s\n", static_cast<unsigned long long>(sent),
+               file.c_str());
   return 0;
 }

@@ -36,7 +36,8 @@ int main(int argc, char** argv) {
   bool max_speed = false, with_header = false, quiet = false;
   app.add_option("--output", output, "Endpoint to bind (XPUB)");
   app.add_option("--cal-dir", cal_dir, "Directory with th?_fgmcal.txt used for the inverse chain");
-  app.add_option("--probe", probe_arg, "tha..the or all")->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the", "all"}));
+  app.add_option("--probe", probe_arg, "tha..the or all")
+      ->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the", "all"}));
   app.add_option("--field", field, "B in DSL, nT (three values)")->expected(3);
   app.add_option("--spin-period", spin, "Spin period, s")->check(CLI::PositiveNumber);
   app.add_option("--rate", rate, "Sample rate, Hz (fgl; fgh=128, fge=8)")->check(CLI::PositiveNumber);
@@ -75,8 +76,10 @@ int main(int argc, char** argv) {
   if (!start.empty()) {
     char* end = nullptr;
     const double v = std::strtod(start.c_str(), &end);
-    if (end && *end == '\0') t0 = v;
-    else if (auto t = fgmcal::parse_iso_time(start)) t0 = *t;
+    if (end && *end == '\0')
+      t0 = v;
+    else if (auto t = fgmcal::parse_iso_time(start))
+      t0 = *t;
     else {
       std::fprintf(stderr, "fgm-sim: error: --start '%s' is not a time\n", start.c_str());
       return 2;

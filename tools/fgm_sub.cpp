@@ -77,8 +77,8 @@ int main(int argc, char** argv) {
     if (!quiet && csv != "-") {
       const double b = n ? std::sqrt(f.bx(0) * f.bx(0) + f.by(0) * f.by(0) + f.bz(0) * f.bz(0)) : 0.0;
       std::printf("%s seq %llu t0 %.3f n %d rate %g Hz  B[0] = (%.3f, %.3f, %.3f) nT  |B| %.3f  cal v%llu flags %u\n",
-                  f.probe().c_str(), static_cast<unsigned long long>(f.sequence()), f.start_time(), n,
-                  f.sample_rate(), n ? f.bx(0) : 0.0, n ? f.by(0) : 0.0, n ? f.bz(0) : 0.0, b,
+                  f.probe().c_str(), static_cast<unsigned long long>(f.sequence()), f.start_time(), n, f.sample_rate(),
+                  n ? f.bx(0) : 0.0, n ? f.by(0) : 0.0, n ? f.bz(0) : 0.0, b,
                   static_cast<unsigned long long>(f.cal_version()), f.flags());
       std::fflush(stdout);
     }

@@ -27,17 +27,17 @@ namespace fgmcal {
 enum class BetaAxis : uint8_t { kXy, kXz, kYz };
 
 struct CalComponents {
-  double time = 0.0;                          // unix seconds of the record
-  double spin_period = 3.0;                   // seconds (the record's token 14)
-  Eigen::Vector3d ofgm = Eigen::Vector3d::Zero();       // sensor offset, FS
-  Eigen::Vector3d alpha = Eigen::Vector3d::Zero();      // a_xy, a_xz, a_yz (rad)
-  Eigen::Vector3d beta_deg = Eigen::Vector3d::Zero();   // beta_xy, beta_xz, beta_yz
+  double time = 0.0;                                   // unix seconds of the record
+  double spin_period = 3.0;                            // seconds (the record's token 14)
+  Eigen::Vector3d ofgm = Eigen::Vector3d::Zero();      // sensor offset, FS
+  Eigen::Vector3d alpha = Eigen::Vector3d::Zero();     // a_xy, a_xz, a_yz (rad)
+  Eigen::Vector3d beta_deg = Eigen::Vector3d::Zero();  // beta_xy, beta_xz, beta_yz
   std::array<BetaAxis, 3> beta_order = {BetaAxis::kXy, BetaAxis::kXz, BetaAxis::kYz};
   double unit_z_rotation_deg = 0.0;
   Eigen::Matrix3d mprobe = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d mspin = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d mscale = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d osc = Eigen::Vector3d::Zero();        // spacecraft offset, SR
+  Eigen::Vector3d osc = Eigen::Vector3d::Zero();  // spacecraft offset, SR
   double phi_sun_deg = 135.0;
   Eigen::Matrix3d mphase = Eigen::Matrix3d::Identity();
 };

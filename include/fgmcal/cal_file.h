@@ -21,13 +21,13 @@
 namespace fgmcal {
 
 struct CalRecord {
-  double time = 0.0;                               // unix seconds UTC of validity start
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // Ocal, nT in SSL, subtracted after Mcal
+  double time = 0.0;                                     // unix seconds UTC of validity start
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();      // Ocal, nT in SSL, subtracted after Mcal
   Eigen::Matrix3d matrix = Eigen::Matrix3d::Identity();  // Mcal, M(r,c) = token m[3r+c]
-  double spin_period = 0.0;                        // seconds, > 0
-  double bz_intercept = 0.0;                       // nT (16-token probe-E records)
-  double bz_slope = 0.0;                           // nT per hour
-  bool has_bz_drift = false;                       // true iff the line had 16 tokens
+  double spin_period = 0.0;                              // seconds, > 0
+  double bz_intercept = 0.0;                             // nT (16-token probe-E records)
+  double bz_slope = 0.0;                                 // nT per hour
+  bool has_bz_drift = false;                             // true iff the line had 16 tokens
 };
 
 class CalFile {

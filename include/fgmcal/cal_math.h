@@ -48,11 +48,11 @@ struct CalOptions {
 // Per-sample (or per-frame) acquisition state, from the header or the input.
 struct SampleParams {
   DataType type = DataType::kFgl;
-  double rate_hz = 0.0;        // REQUIRES: > 0 and finite
+  double rate_hz = 0.0;  // REQUIRES: > 0 and finite
   uint8_t range[3] = {8, 8, 8};
-  uint8_t mode = 0;            // != 0: non-standard, output NaN
-  uint8_t filter = 0;          // header filter mode
-  double spin_period = 0.0;    // > 0 overrides the cal record's
+  uint8_t mode = 0;          // != 0: non-standard, output NaN
+  uint8_t filter = 0;        // header filter mode
+  double spin_period = 0.0;  // > 0 overrides the cal record's
 };
 
 constexpr double kFixedKr = 25000.0 / 8388608.0;  // 25000 / 2^23

@@ -31,16 +31,16 @@ struct TimeAxis {
 
 // Bits of ApplyReport::flags (and SslFrame.flags on the wire).
 enum ApplyFlag : uint32_t {
-  kFlagNonStandardMode = 1u << 0,  // mode != 0: samples are NaN
-  kFlagFilterCorrected = 1u << 1,  // Mfilter applied
+  kFlagNonStandardMode = 1u << 0,    // mode != 0: samples are NaN
+  kFlagFilterCorrected = 1u << 1,    // Mfilter applied
   kFlagBeforeFirstRecord = 1u << 2,  // some sample precedes the first record
-  kFlagRecordChange = 1u << 3,     // the batch spans more than one record
-  kFlagBzDrift = 1u << 4,          // a probe-E Bz drift term was applied
+  kFlagRecordChange = 1u << 3,       // the batch spans more than one record
+  kFlagBzDrift = 1u << 4,            // a probe-E Bz drift term was applied
 };
 
 struct ApplyReport {
-  size_t first_record = 0;   // record used for sample 0
-  size_t records_used = 0;   // distinct record runs in the batch
+  size_t first_record = 0;  // record used for sample 0
+  size_t records_used = 0;  // distinct record runs in the batch
   size_t nan_samples = 0;
   uint32_t flags = 0;
 };

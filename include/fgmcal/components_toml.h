@@ -23,7 +23,7 @@ struct ComponentSources {
   std::vector<std::string> sets;      // "dotted.key=TOML value", applied last
   Boom boom = Boom::kDeployed;
   bool has_time = false;
-  double time = 0.0;                  // overrides the file's `time`
+  double time = 0.0;  // overrides the file's `time`
 };
 
 struct LoadedComponents {

@@ -29,7 +29,7 @@ struct DaemonConfig {
   std::vector<std::string> input_probes;  // topics to subscribe to (shards); empty = every probe
   // [output]
   std::string output_endpoint = "tcp://127.0.0.1:7601";
-  bool output_bind = true;    // false: connect (e.g. to a proxy's XSUB)
+  bool output_bind = true;  // false: connect (e.g. to a proxy's XSUB)
   int output_hwm = 1000;
   bool output_nodrop = true;  // slow subscribers back-pressure instead of losing frames
   int output_linger_ms = 5000;
@@ -46,17 +46,17 @@ struct DaemonConfig {
   // [log]
   std::string log_level = "info";
   double stats_interval_s = 10.0;
-  std::string stats_file;      // JSON counters written every interval and at exit
+  std::string stats_file;  // JSON counters written every interval and at exit
   // [metrics]
   bool metrics_enabled = false;
   std::string metrics_address = "127.0.0.1";
   int metrics_port = 9464;
   // [security] CURVE (ZeroMQ's public-key encryption and authentication)
-  bool curve_input = false;    // input socket is a CURVE server (bind) or client (connect)
-  bool curve_output = false;   // output socket is a CURVE server
-  std::string curve_key_file;  // this daemon's key pair (fgmcald keygen)
-  std::string curve_allowed_clients;  // Z85 client public keys, one a line (ZAP allow-list)
-  std::string curve_input_server_key; // Z85 public key of the upstream server (input connect + curve)
+  bool curve_input = false;            // input socket is a CURVE server (bind) or client (connect)
+  bool curve_output = false;           // output socket is a CURVE server
+  std::string curve_key_file;          // this daemon's key pair (fgmcald keygen)
+  std::string curve_allowed_clients;   // Z85 client public keys, one a line (ZAP allow-list)
+  std::string curve_input_server_key;  // Z85 public key of the upstream server (input connect + curve)
   // Benchmark baseline only (--null-forwarder): the same sockets, decode,
   // validation, ring and encode, but bx,by,bz = raw counts, no calibration.
   bool null_forwarder = false;
@@ -70,8 +70,7 @@ std::string_view default_config_toml();
 
 // Parses TOML text over `base`. Errors name `name`, the key and the problem;
 // unknown keys are errors (a typo must not be silently ignored).
-Result<DaemonConfig> parse_daemon_config(std::string_view toml_text, const std::string& name,
-                                         DaemonConfig base = {});
+Result<DaemonConfig> parse_daemon_config(std::string_view toml_text, const std::string& name, DaemonConfig base = {});
 
 // Checks cross-field constraints (endpoints, sizes); error names the key.
 Status validate_daemon_config(const DaemonConfig& c);

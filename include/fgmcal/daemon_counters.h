@@ -44,18 +44,18 @@ struct DaemonCounters {
   std::array<C, kNumProbes> samples_per_probe{};
   std::array<C, kNumProbes> frames_out_per_probe{};
   std::array<C, kNumProbes> samples_out_per_probe{};
-  C ring_depth{0};       // gauge: frames queued after the last push/pop
-  C auth_denied{0};      // CURVE clients refused by the ZAP handler
+  C ring_depth{0};        // gauge: frames queued after the last push/pop
+  C auth_denied{0};       // CURVE clients refused by the ZAP handler
   C worker_heartbeat{0};  // advances every worker loop turn (watchdog, /healthz)
   // In-daemon latency, receive -> publish, as a Prometheus histogram.
   static constexpr std::array<double, 12> kLatencyBounds = {1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4,
-                                                           1e-3, 2.5e-3, 5e-3, 1e-2, 5e-2, 1e-1};
+                                                            1e-3, 2.5e-3, 5e-3, 1e-2, 5e-2,   1e-1};
   std::array<C, kLatencyBounds.size() + 1> latency_buckets{};  // last = +Inf (non-cumulative here)
   C latency_sum_ns{0};
   void observe_latency(double seconds);
-  std::array<C, kNumProbes> seq_gaps{};         // frames missing according to sequence numbers
-  std::array<C, kNumProbes> seq_gap_events{};   // number of gaps
-  std::array<C, kNumProbes> seq_resets{};       // sequence went backwards (source restart)
+  std::array<C, kNumProbes> seq_gaps{};        // frames missing according to sequence numbers
+  std::array<C, kNumProbes> seq_gap_events{};  // number of gaps
+  std::array<C, kNumProbes> seq_resets{};      // sequence went backwards (source restart)
   std::array<C, kNumProbes> cal_version{};
 
   void add_reject(Reject r) { rejects[static_cast<size_t>(r)].fetch_add(1, std::memory_order_relaxed); }

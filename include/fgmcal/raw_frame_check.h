@@ -16,7 +16,6 @@ namespace fgmcal {
 // Returns Reject::kCount iff `raw` is acceptable, filling `p`; otherwise the
 // reason, with a one-line description in `*detail` (only then is anything
 // allocated). Does not check the probe name or the cal file.
-Reject check_raw_frame(const themis::fgm::v1::RawFrame& raw, size_t max_samples, SampleParams* p,
-                       std::string* detail);
+Reject check_raw_frame(const themis::fgm::v1::RawFrame& raw, size_t max_samples, SampleParams* p, std::string* detail);
 
 }  // namespace fgmcal

@@ -5,7 +5,9 @@
 
 namespace fgmcal {
 namespace {
-double deg(double d) { return d * std::numbers::pi / 180.0; }
+double deg(double d) {
+  return d * std::numbers::pi / 180.0;
+}
 }  // namespace
 
 Eigen::Matrix3d rot_x(double a) {
@@ -35,16 +37,24 @@ Eigen::Matrix3d make_munit(const CalComponents& c) {
   for (BetaAxis ax : c.beta_order) {
     Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
     switch (ax) {
-      case BetaAxis::kXy: r = rot_z(deg(c.beta_deg[0])); break;
-      case BetaAxis::kXz: r = rot_y(-deg(c.beta_deg[1])); break;
-      case BetaAxis::kYz: r = rot_x(deg(c.beta_deg[2])); break;
+      case BetaAxis::kXy:
+        r = rot_z(deg(c.beta_deg[0]));
+        break;
+      case BetaAxis::kXz:
+        r = rot_y(-deg(c.beta_deg[1]));
+        break;
+      case BetaAxis::kYz:
+        r = rot_x(deg(c.beta_deg[2]));
+        break;
     }
     m = r * m;  // later rotations multiply from the left
   }
   return rot_z(deg(c.unit_z_rotation_deg)) * m;
 }
 
-Eigen::Matrix3d make_msun(double phi_deg) { return rot_z(deg(phi_deg)); }
+Eigen::Matrix3d make_msun(double phi_deg) {
+  return rot_z(deg(phi_deg));
+}
 
 CalRecord build_record(const CalComponents& c) {
   const Eigen::Matrix3d sun = c.mphase * make_msun(c.phi_sun_deg);

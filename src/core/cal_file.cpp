@@ -53,9 +53,8 @@ std::string format_double(double v) {
 }
 
 Result<CalFile> CalFile::parse(std::string_view text, std::string name) {
-  static const char* const kNames[] = {"time", "Ox",  "Oy",  "Oz",  "m00", "m01", "m02", "m10",
-                                       "m11",  "m12", "m20", "m21", "m22", "spin_period",
-                                       "bz_intercept", "bz_slope"};
+  static const char* const kNames[] = {"time", "Ox",  "Oy",  "Oz",  "m00", "m01",         "m02",          "m10",
+                                       "m11",  "m12", "m20", "m21", "m22", "spin_period", "bz_intercept", "bz_slope"};
   std::vector<CalRecord> records;
   size_t line_no = 0;
   size_t pos = 0;
@@ -113,8 +112,7 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name) {
     const double det = r.matrix.determinant();
     const double scale = r.matrix.row(0).norm() * r.matrix.row(1).norm() * r.matrix.row(2).norm();
     if (!(std::abs(det) > 1e-9 * scale) || !(scale > 0.0)) {
-      return Status::parse_error(where + "singular calibration matrix (det " + format_double(det) +
-                                 ", tokens 5-13)");
+      return Status::parse_error(where + "singular calibration matrix (det " + format_double(det) + ", tokens 5-13)");
     }
     if (!records.empty() && !(r.time > records.back().time)) {
       return Status::parse_error(where + "time not strictly increasing (token 1 " + quote(toks[0]) +
@@ -147,8 +145,8 @@ CalFile CalFile::from_records(std::vector<CalRecord> records, std::string name) 
 
 size_t CalFile::select(double t) const {
   // upper_bound: first record with time > t; the one before it is in force.
-  const auto it = std::upper_bound(records_.begin(), records_.end(), t,
-                                   [](double tt, const CalRecord& r) { return tt < r.time; });
+  const auto it =
+      std::upper_bound(records_.begin(), records_.end(), t, [](double tt, const CalRecord& r) { return tt < r.time; });
   if (it == records_.begin()) return 0;
   return static_cast<size_t>(it - records_.begin()) - 1;
 }

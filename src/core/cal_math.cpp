@@ -15,10 +15,14 @@ std::optional<FilterModel> parse_filter_model(std::string_view s) {
 
 const char* filter_model_name(FilterModel m) {
   switch (m) {
-    case FilterModel::kSeed: return "seed";
-    case FilterModel::kSeedCalmd: return "seed-calmd";
-    case FilterModel::kSpedas: return "spedas";
-    case FilterModel::kNone: return "none";
+    case FilterModel::kSeed:
+      return "seed";
+    case FilterModel::kSeedCalmd:
+      return "seed-calmd";
+    case FilterModel::kSpedas:
+      return "spedas";
+    case FilterModel::kNone:
+      return "none";
   }
   return "?";
 }
@@ -29,7 +33,9 @@ std::optional<KrMode> parse_kr_mode(std::string_view s) {
   return std::nullopt;
 }
 
-double kr_for_range(unsigned range) { return std::ldexp(50000.0, -static_cast<int>(16 + range)); }
+double kr_for_range(unsigned range) {
+  return std::ldexp(50000.0, -static_cast<int>(16 + range));
+}
 
 double seed_amplitude_factor(double fs, double T) {
   const double x = std::numbers::pi / (fs * T);  // pi f_spin / f_s
@@ -48,7 +54,8 @@ bool filter_applies(const CalOptions& opts, const SampleParams& p) {
 Eigen::Matrix3d filter_matrix(FilterModel model, double fs, double T) {
   Eigen::Matrix3d m = Eigen::Matrix3d::Identity();
   switch (model) {
-    case FilterModel::kNone: break;
+    case FilterModel::kNone:
+      break;
     case FilterModel::kSpedas: {
       const double k = spedas_amplitude_factor(fs, T);
       m(0, 0) = k;

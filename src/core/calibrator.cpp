@@ -9,7 +9,10 @@ size_t first_at_or_after(const TimeAxis& t, size_t lo, size_t n, double limit) {
   size_t hi = n;
   while (lo < hi) {
     const size_t mid = lo + (hi - lo) / 2;
-    if (t.at(mid) >= limit) hi = mid; else lo = mid + 1;
+    if (t.at(mid) >= limit)
+      hi = mid;
+    else
+      lo = mid + 1;
   }
   return lo;
 }
@@ -30,8 +33,8 @@ const Affine3& Calibrator::lookup(const CalFile& cal, uint64_t version, size_t r
   const uint8_t filter = filt ? 1 : 0;
   for (Entry& e : cache_) {
     if (e.valid && e.version == version && e.record == record && e.rate == p.rate_hz && e.spin == spin &&
-        e.range[0] == p.range[0] && e.range[1] == p.range[1] && e.range[2] == p.range[2] &&
-        e.type == p.type && e.filter == filter) {
+        e.range[0] == p.range[0] && e.range[1] == p.range[1] && e.range[2] == p.range[2] && e.type == p.type &&
+        e.filter == filter) {
       ++hits_;
       return e.affine;
     }

@@ -10,27 +10,37 @@ std::optional<DataType> parse_data_type(std::string_view s) {
   for (int i = 0; i < 3; ++i) b[i] = static_cast<char>(std::tolower(static_cast<unsigned char>(s[i])));
   if (b[0] != 'f' || b[1] != 'g') return std::nullopt;
   switch (b[2]) {
-    case 'l': return DataType::kFgl;
-    case 'h': return DataType::kFgh;
-    case 'e': return DataType::kFge;
-    default: return std::nullopt;
+    case 'l':
+      return DataType::kFgl;
+    case 'h':
+      return DataType::kFgh;
+    case 'e':
+      return DataType::kFge;
+    default:
+      return std::nullopt;
   }
 }
 
 const char* data_type_name(DataType t) {
   switch (t) {
-    case DataType::kFgl: return "fgl";
-    case DataType::kFgh: return "fgh";
-    case DataType::kFge: return "fge";
+    case DataType::kFgl:
+      return "fgl";
+    case DataType::kFgh:
+      return "fgh";
+    case DataType::kFge:
+      return "fge";
   }
   return "?";
 }
 
 double sample_rate_for(DataType type, unsigned rate_code) {
   switch (type) {
-    case DataType::kFgl: return static_cast<double>(1u << (2 + (rate_code & 7u)));
-    case DataType::kFgh: return 128.0;
-    case DataType::kFge: return 8.0;
+    case DataType::kFgl:
+      return static_cast<double>(1u << (2 + (rate_code & 7u)));
+    case DataType::kFgh:
+      return 128.0;
+    case DataType::kFge:
+      return 8.0;
   }
   return 0.0;
 }

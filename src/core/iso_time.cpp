@@ -28,7 +28,9 @@ bool digits(std::string_view s, size_t pos, size_t n, int* out) {
   return true;
 }
 
-bool is_leap(int y) { return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0; }
+bool is_leap(int y) {
+  return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+}
 
 void civil_from_days(long long z, int* y, unsigned* m, unsigned* d) {
   z += 719468;
@@ -48,8 +50,8 @@ void civil_from_days(long long z, int* y, unsigned* m, unsigned* d) {
 std::optional<double> parse_iso_time(std::string_view s) {
   int y, mo, d, h, mi, se;
   if (!digits(s, 0, 4, &y) || s.size() < 19 || s[4] != '-' || !digits(s, 5, 2, &mo) || s[7] != '-' ||
-      !digits(s, 8, 2, &d) || (s[10] != 'T' && s[10] != '/' && s[10] != ' ') || !digits(s, 11, 2, &h) ||
-      s[13] != ':' || !digits(s, 14, 2, &mi) || s[16] != ':' || !digits(s, 17, 2, &se)) {
+      !digits(s, 8, 2, &d) || (s[10] != 'T' && s[10] != '/' && s[10] != ' ') || !digits(s, 11, 2, &h) || s[13] != ':' ||
+      !digits(s, 14, 2, &mi) || s[16] != ':' || !digits(s, 17, 2, &se)) {
     return std::nullopt;
   }
   static constexpr int kDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
@@ -71,8 +73,8 @@ std::optional<double> parse_iso_time(std::string_view s) {
   }
   if (pos < s.size() && s[pos] == 'Z') ++pos;
   if (pos != s.size()) return std::nullopt;
-  const long long secs = days_from_civil(y, static_cast<unsigned>(mo), static_cast<unsigned>(d)) * 86400LL +
-                         h * 3600LL + mi * 60LL + se;
+  const long long secs =
+      days_from_civil(y, static_cast<unsigned>(mo), static_cast<unsigned>(d)) * 86400LL + h * 3600LL + mi * 60LL + se;
   return static_cast<double>(secs) + frac;
 }
 

@@ -12,8 +12,8 @@ namespace {
 inline void affine_body(const Affine3& f, const int32_t* __restrict b1, const int32_t* __restrict b2,
                         const int32_t* __restrict b3, size_t n, double* __restrict x, double* __restrict y,
                         double* __restrict z) {
-  const double m0 = f.m[0], m1 = f.m[1], m2 = f.m[2], m3 = f.m[3], m4 = f.m[4], m5 = f.m[5], m6 = f.m[6],
-               m7 = f.m[7], m8 = f.m[8], o0 = f.o[0], o1 = f.o[1], o2 = f.o[2];
+  const double m0 = f.m[0], m1 = f.m[1], m2 = f.m[2], m3 = f.m[3], m4 = f.m[4], m5 = f.m[5], m6 = f.m[6], m7 = f.m[7],
+               m8 = f.m[8], o0 = f.o[0], o1 = f.o[1], o2 = f.o[2];
   for (size_t i = 0; i < n; ++i) {
     const double c1 = static_cast<double>(b1[i]);
     const double c2 = static_cast<double>(b2[i]);

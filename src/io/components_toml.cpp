@@ -1,7 +1,8 @@
 #include "fgmcal/components_toml.h"
 
-#include <cmath>
 #include <toml++/toml.h>
+
+#include <cmath>
 
 #include "fgmcal/iso_time.h"
 
@@ -110,8 +111,8 @@ Status apply_set(toml::table& root, const std::string& set) {
   try {
     parsed = toml::parse("v = " + set.substr(eq + 1));
   } catch (const toml::parse_error& e) {
-    return Status::invalid_argument("--set '" + set + "': value is not a TOML value (" +
-                                    std::string(e.description()) + ")");
+    return Status::invalid_argument("--set '" + set + "': value is not a TOML value (" + std::string(e.description()) +
+                                    ")");
   }
   toml::table* t = &root;
   size_t start = 0;
@@ -179,7 +180,8 @@ Result<LoadedComponents> load_components(const ComponentSources& src) {
     for (size_t i = 0; i < 3; ++i) {
       const std::string s = (*order)[i].value_or(std::string());
       int idx = s == "xy" ? 0 : s == "xz" ? 1 : s == "yz" ? 2 : -1;
-      if (idx < 0 || seen[idx]) return Status::invalid_argument(src.path + ": unit.order must list xy, xz, yz once each");
+      if (idx < 0 || seen[idx])
+        return Status::invalid_argument(src.path + ": unit.order must list xy, xz, yz once each");
       seen[idx] = true;
       k.beta_order[i] = static_cast<BetaAxis>(idx);
     }

@@ -39,16 +39,16 @@ std::string shown(std::string_view s) {
 }  // namespace
 
 Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string& name) {
-  static const char* const kNames[kNumCols] = {"time", "b1", "b2", "b3", "datatype", "rate_hz",
-                                               "range", "mode", "filter", "spin_period"};
+  static const char* const kNames[kNumCols] = {"time",    "b1",    "b2",   "b3",     "datatype",
+                                               "rate_hz", "range", "mode", "filter", "spin_period"};
   CsvColumns c;
   header = trim(header);
   if (header.size() >= 3 && header.substr(0, 3) == "\xEF\xBB\xBF") header.remove_prefix(3);  // UTF-8 BOM
   size_t col = 0, pos = 0;
   while (true) {
     const size_t comma = header.find(',', pos);
-    const std::string_view f = trim(header.substr(pos, comma == std::string_view::npos ? std::string_view::npos
-                                                                                         : comma - pos));
+    const std::string_view f =
+        trim(header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
     for (int k = 0; k < kNumCols; ++k) {
       if (f == kNames[k]) {
         if (c.index_[k] >= 0) return Status::parse_error(name + ":1: column '" + std::string(f) + "' appears twice");
@@ -61,8 +61,7 @@ Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string&
   }
   for (int k = kTime; k <= kB3; ++k) {
     if (c.index_[k] < 0) {
-      return Status::parse_error(name + ":1: header lacks required column '" + kNames[k] +
-                                 "' (need time,b1,b2,b3)");
+      return Status::parse_error(name + ":1: header lacks required column '" + kNames[k] + "' (need time,b1,b2,b3)");
     }
   }
   c.ncols_ = col;
@@ -71,14 +70,15 @@ Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string&
 
 Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
                                         size_t line_no) const {
-  static const char* const kNames[kNumCols] = {"time", "b1", "b2", "b3", "datatype", "rate_hz",
-                                               "range", "mode", "filter", "spin_period"};
+  static const char* const kNames[kNumCols] = {"time",    "b1",    "b2",   "b3",     "datatype",
+                                               "rate_hz", "range", "mode", "filter", "spin_period"};
   std::string_view f[64];
   const size_t maxcols = 64;
   size_t n = 0, pos = 0;
   while (true) {
     const size_t comma = row.find(',', pos);
-    if (n < maxcols) f[n] = trim(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
+    if (n < maxcols)
+      f[n] = trim(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
     ++n;
     if (comma == std::string_view::npos) break;
     pos = comma + 1;

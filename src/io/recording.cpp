@@ -27,7 +27,9 @@ void put_f64(char* p, double v) {
 uint32_t get_u32(const unsigned char* p) {
   return uint32_t{p[0]} | (uint32_t{p[1]} << 8) | (uint32_t{p[2]} << 16) | (uint32_t{p[3]} << 24);
 }
-uint16_t get_u16(const unsigned char* p) { return static_cast<uint16_t>(p[0] | (p[1] << 8)); }
+uint16_t get_u16(const unsigned char* p) {
+  return static_cast<uint16_t>(p[0] | (p[1] << 8));
+}
 double get_f64(const unsigned char* p) {
   uint64_t u = 0;
   for (int i = 0; i < 8; ++i) u |= uint64_t{p[i]} << (8 * i);
@@ -148,11 +150,13 @@ Result<RecordingReader> RecordingReader::open(const std::string& path) {
   struct stat st {};
   if (::fstat(fileno(r.f_), &st) == 0) r.size_ = static_cast<uint64_t>(st.st_size);
   unsigned char h[kRecordingHeaderSize];
-  if (std::fread(h, 1, sizeof h, r.f_) != sizeof h) return Status::parse_error(path + ": not a recording (short header)");
+  if (std::fread(h, 1, sizeof h, r.f_) != sizeof h)
+    return Status::parse_error(path + ": not a recording (short header)");
   if (std::memcmp(h, kRecordingMagic, 8) != 0) return Status::parse_error(path + ": not a recording (bad magic)");
   const uint32_t version = get_u32(h + 8);
   if (version != kRecordingVersion) {
-    return Status::parse_error(path + ": recording version " + std::to_string(version) + " is not supported (expected 1)");
+    return Status::parse_error(path + ": recording version " + std::to_string(version) +
+                               " is not supported (expected 1)");
   }
   const uint32_t kind = get_u32(h + 12);
   if (kind != 1 && kind != 2) return Status::parse_error(path + ": unknown recording kind " + std::to_string(kind));
@@ -162,8 +166,14 @@ Result<RecordingReader> RecordingReader::open(const std::string& path) {
 }
 
 RecordingReader::RecordingReader(RecordingReader&& o) noexcept
-    : f_(o.f_), path_(std::move(o.path_)), kind_(o.kind_), size_(o.size_), pos_(o.pos_), records_(o.records_),
-      torn_(o.torn_), tail_msg_(std::move(o.tail_msg_)) {
+    : f_(o.f_),
+      path_(std::move(o.path_)),
+      kind_(o.kind_),
+      size_(o.size_),
+      pos_(o.pos_),
+      records_(o.records_),
+      torn_(o.torn_),
+      tail_msg_(std::move(o.tail_msg_)) {
   o.f_ = nullptr;
 }
 RecordingReader& RecordingReader::operator=(RecordingReader&& o) noexcept {

@@ -7,7 +7,9 @@ namespace fgmcal {
 MetricsServer::MetricsServer(const DaemonCounters& counters, HealthFn health)
     : counters_(counters), health_(std::move(health)) {}
 
-MetricsServer::~MetricsServer() { stop(); }
+MetricsServer::~MetricsServer() {
+  stop();
+}
 
 Status MetricsServer::start(const std::string& address, int port) {
   server_ = std::make_unique<httplib::Server>();

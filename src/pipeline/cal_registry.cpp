@@ -26,12 +26,18 @@ void CalRegistry::set(size_t probe, std::shared_ptr<const CalSnapshot> snap) {
 
 CalWatcher::CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCounters& counters, CalLogFn log,
                        int stable_ms)
-    : dir_(std::move(dir)), poll_ms_(poll_ms), reg_(reg), counters_(counters), log_(std::move(log)),
+    : dir_(std::move(dir)),
+      poll_ms_(poll_ms),
+      reg_(reg),
+      counters_(counters),
+      log_(std::move(log)),
       stable_ms_(stable_ms < 0 ? poll_ms : stable_ms) {
   for (size_t p = 0; p < kNumProbes; ++p) paths_[p] = dir_ + "/" + kProbeNames[p] + "_fgmcal.txt";
 }
 
-CalWatcher::~CalWatcher() { stop(); }
+CalWatcher::~CalWatcher() {
+  stop();
+}
 
 CalWatcher::Sig CalWatcher::stat_file(size_t probe) const {
   Sig s;
@@ -120,9 +126,9 @@ void CalWatcher::poll_once() {
 void CalWatcher::start() {
   stop_.store(false);
   inotify_fd_ = inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
-  if (inotify_fd_ >= 0 &&
-      inotify_add_watch(inotify_fd_, dir_.c_str(),
-                        IN_CLOSE_WRITE | IN_MOVED_TO | IN_MOVED_FROM | IN_CREATE | IN_DELETE | IN_MODIFY | IN_ATTRIB) < 0) {
+  if (inotify_fd_ >= 0 && inotify_add_watch(inotify_fd_, dir_.c_str(),
+                                            IN_CLOSE_WRITE | IN_MOVED_TO | IN_MOVED_FROM | IN_CREATE | IN_DELETE |
+                                                IN_MODIFY | IN_ATTRIB) < 0) {
     ::close(inotify_fd_);
     inotify_fd_ = -1;  // polling fallback (e.g. directory missing or no inotify)
   }
@@ -144,7 +150,9 @@ void CalWatcher::run() {
   while (!stop_.load()) {
     if (inotify_fd_ >= 0) {
       // An event only shortens the wait; the stat-based poll decides.
-      struct pollfd pfd{inotify_fd_, POLLIN, 0};
+      struct pollfd pfd {
+        inotify_fd_, POLLIN, 0
+      };
       if (::poll(&pfd, 1, step) > 0) {
         while (::read(inotify_fd_, buf, sizeof buf) > 0) {
         }

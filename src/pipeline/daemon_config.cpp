@@ -1,7 +1,8 @@
 #include "fgmcal/daemon_config.h"
 
-#include <set>
 #include <toml++/toml.h>
+
+#include <set>
 
 #include "fgmcal/zmq_transport.h"
 
@@ -9,9 +10,12 @@ namespace fgmcal {
 
 const char* overflow_policy_name(OverflowPolicy p) {
   switch (p) {
-    case OverflowPolicy::kBlock: return "block";
-    case OverflowPolicy::kDropOldest: return "drop-oldest";
-    case OverflowPolicy::kDropNewest: return "drop-newest";
+    case OverflowPolicy::kBlock:
+      return "block";
+    case OverflowPolicy::kDropOldest:
+      return "drop-oldest";
+    case OverflowPolicy::kDropNewest:
+      return "drop-newest";
   }
   return "?";
 }
@@ -94,14 +98,35 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
     return Status::parse_error(name + ":" + std::to_string(e.source().begin.line) + ": " +
                                std::string(e.description()));
   }
-  static const std::set<std::string> kKnown = {
-      "input.endpoint", "input.bind", "input.hwm", "input.probes", "output.endpoint", "output.bind", "output.hwm",
-      "output.nodrop",
-      "output.linger_ms", "output.coordinates", "calibration.cal_dir", "calibration.filter_model", "calibration.kr",
-      "calibration.averaging_mode", "calibration.reload_poll_ms", "ring.slots", "ring.max_samples", "ring.policy",
-      "log.level", "log.stats_interval_s", "log.stats_file", "metrics.enabled", "metrics.address", "metrics.port",
-      "security.curve_input", "security.curve_output", "security.key_file", "security.allowed_clients",
-      "security.input_server_key"};
+  static const std::set<std::string> kKnown = {"input.endpoint",
+                                               "input.bind",
+                                               "input.hwm",
+                                               "input.probes",
+                                               "output.endpoint",
+                                               "output.bind",
+                                               "output.hwm",
+                                               "output.nodrop",
+                                               "output.linger_ms",
+                                               "output.coordinates",
+                                               "calibration.cal_dir",
+                                               "calibration.filter_model",
+                                               "calibration.kr",
+                                               "calibration.averaging_mode",
+                                               "calibration.reload_poll_ms",
+                                               "ring.slots",
+                                               "ring.max_samples",
+                                               "ring.policy",
+                                               "log.level",
+                                               "log.stats_interval_s",
+                                               "log.stats_file",
+                                               "metrics.enabled",
+                                               "metrics.address",
+                                               "metrics.port",
+                                               "security.curve_input",
+                                               "security.curve_output",
+                                               "security.key_file",
+                                               "security.allowed_clients",
+                                               "security.input_server_key"};
   for (const auto& [sec, node] : root) {
     const toml::table* t = node.as_table();
     if (!t) return Status::invalid_argument(name + ": top-level key '" + std::string(sec.str()) + "' is not a section");
@@ -120,11 +145,11 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   bool ok = r.get("input", "endpoint", &c.input_endpoint) && r.get("input", "bind", &c.input_bind) &&
             r.get("input", "hwm", &hwm_in) && r.get("output", "endpoint", &c.output_endpoint) &&
             r.get("output", "hwm", &hwm_out) && r.get("output", "nodrop", &c.output_nodrop) &&
-            r.get("output", "bind", &c.output_bind) &&
-            r.get("output", "linger_ms", &linger) && r.get("calibration", "cal_dir", &c.cal_dir) &&
-            r.get("calibration", "filter_model", &fm) && r.get("calibration", "kr", &kr) &&
-            r.get("calibration", "averaging_mode", &avg) && r.get("calibration", "reload_poll_ms", &poll) &&
-            r.get("ring", "slots", &slots) && r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
+            r.get("output", "bind", &c.output_bind) && r.get("output", "linger_ms", &linger) &&
+            r.get("calibration", "cal_dir", &c.cal_dir) && r.get("calibration", "filter_model", &fm) &&
+            r.get("calibration", "kr", &kr) && r.get("calibration", "averaging_mode", &avg) &&
+            r.get("calibration", "reload_poll_ms", &poll) && r.get("ring", "slots", &slots) &&
+            r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
             r.get("log", "level", &c.log_level) && r.get("log", "stats_interval_s", &c.stats_interval_s) &&
             r.get("log", "stats_file", &c.stats_file) && r.get("metrics", "enabled", &c.metrics_enabled) &&
             r.get("metrics", "address", &c.metrics_address) && r.get("security", "curve_input", &c.curve_input) &&
@@ -153,11 +178,15 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
     bool ssl = false;
     for (const auto& e : *a) {
       const std::string v = e.value_or(std::string());
-      if (v == "ssl") ssl = true;
-      else if (v == "dsl") c.output_dsl = true;
-      else return Status::invalid_argument(name + ": output.coordinates: '" + v + "' is not ssl or dsl");
+      if (v == "ssl")
+        ssl = true;
+      else if (v == "dsl")
+        c.output_dsl = true;
+      else
+        return Status::invalid_argument(name + ": output.coordinates: '" + v + "' is not ssl or dsl");
     }
-    if (!ssl) return Status::invalid_argument(name + ": output.coordinates must contain \"ssl\" (DSL is derived from it)");
+    if (!ssl)
+      return Status::invalid_argument(name + ": output.coordinates must contain \"ssl\" (DSL is derived from it)");
   }
   auto range = [&](const char* key, int64_t v, int64_t lo, int64_t hi) -> Status {
     if (v < lo || v > hi) {
@@ -181,15 +210,21 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   c.max_samples = static_cast<size_t>(maxs);
   c.metrics_port = static_cast<int>(mport);
   const auto m = parse_filter_model(fm);
-  if (!m) return Status::invalid_argument(name + ": calibration.filter_model '" + fm + "' is not seed, seed-calmd, spedas or none");
+  if (!m)
+    return Status::invalid_argument(name + ": calibration.filter_model '" + fm +
+                                    "' is not seed, seed-calmd, spedas or none");
   c.cal.filter_model = *m;
   const auto k = parse_kr_mode(kr);
   if (!k) return Status::invalid_argument(name + ": calibration.kr '" + kr + "' is not header or fixed");
   c.cal.kr_mode = *k;
-  if (pol == "block") c.policy = OverflowPolicy::kBlock;
-  else if (pol == "drop-oldest") c.policy = OverflowPolicy::kDropOldest;
-  else if (pol == "drop-newest") c.policy = OverflowPolicy::kDropNewest;
-  else return Status::invalid_argument(name + ": ring.policy '" + pol + "' is not block, drop-oldest or drop-newest");
+  if (pol == "block")
+    c.policy = OverflowPolicy::kBlock;
+  else if (pol == "drop-oldest")
+    c.policy = OverflowPolicy::kDropOldest;
+  else if (pol == "drop-newest")
+    c.policy = OverflowPolicy::kDropNewest;
+  else
+    return Status::invalid_argument(name + ": ring.policy '" + pol + "' is not block, drop-oldest or drop-newest");
   return c;
 }
 
@@ -202,13 +237,15 @@ Status validate_daemon_config(const DaemonConfig& c) {
   }
   if (c.cal_dir.empty()) return Status::invalid_argument("calibration.cal_dir is empty");
   static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error", "critical", "off"};
-  if (!kLevels.count(c.log_level)) return Status::invalid_argument("log.level '" + c.log_level + "' is not trace|debug|info|warn|error");
+  if (!kLevels.count(c.log_level))
+    return Status::invalid_argument("log.level '" + c.log_level + "' is not trace|debug|info|warn|error");
   if (!(c.stats_interval_s > 0)) return Status::invalid_argument("log.stats_interval_s must be > 0");
   if ((c.curve_input || c.curve_output) && c.curve_key_file.empty()) {
     return Status::invalid_argument("security.key_file is required with curve_input/curve_output (fgmcald keygen)");
   }
   if (c.curve_input && !c.input_bind && c.curve_input_server_key.size() != 40) {
-    return Status::invalid_argument("security.input_server_key (40 Z85 characters) is required when the input connects with CURVE");
+    return Status::invalid_argument(
+        "security.input_server_key (40 Z85 characters) is required when the input connects with CURVE");
   }
   return Status::ok();
 }

@@ -13,18 +13,30 @@ int probe_index(const std::string& name) {
 
 const char* reject_name(Reject r) {
   switch (r) {
-    case Reject::kMalformed: return "malformed";
-    case Reject::kTooManyParts: return "too_many_parts";
-    case Reject::kUnknownProbe: return "unknown_probe";
-    case Reject::kNoCal: return "no_cal";
-    case Reject::kLengthMismatch: return "length_mismatch";
-    case Reject::kEmpty: return "empty";
-    case Reject::kBadTime: return "bad_time";
-    case Reject::kBadRate: return "bad_rate";
-    case Reject::kBadHeader: return "bad_header";
-    case Reject::kBadField: return "bad_field";
-    case Reject::kOversized: return "oversized";
-    case Reject::kCount: break;
+    case Reject::kMalformed:
+      return "malformed";
+    case Reject::kTooManyParts:
+      return "too_many_parts";
+    case Reject::kUnknownProbe:
+      return "unknown_probe";
+    case Reject::kNoCal:
+      return "no_cal";
+    case Reject::kLengthMismatch:
+      return "length_mismatch";
+    case Reject::kEmpty:
+      return "empty";
+    case Reject::kBadTime:
+      return "bad_time";
+    case Reject::kBadRate:
+      return "bad_rate";
+    case Reject::kBadHeader:
+      return "bad_header";
+    case Reject::kBadField:
+      return "bad_field";
+    case Reject::kOversized:
+      return "oversized";
+    case Reject::kCount:
+      break;
   }
   return "?";
 }
@@ -42,7 +54,9 @@ void DaemonCounters::note_ring_depth(uint64_t depth) {
 }
 
 namespace {
-uint64_t v(const std::atomic<uint64_t>& a) { return a.load(std::memory_order_relaxed); }
+uint64_t v(const std::atomic<uint64_t>& a) {
+  return a.load(std::memory_order_relaxed);
+}
 }  // namespace
 
 void DaemonCounters::observe_latency(double seconds) {
@@ -72,13 +86,14 @@ std::string DaemonCounters::to_prometheus() const {
   per_probe("fgmcald_samples_out_total", "SSL samples published", samples_out_per_probe, "counter");
   family("fgmcald_rejected_total", "counter", "Input frames rejected, by reason");
   for (size_t i = 0; i < rejects.size(); ++i) {
-    line("fgmcald_rejected_total", std::string("reason=\"") + reject_name(static_cast<Reject>(i)) + "\"", v(rejects[i]));
+    line("fgmcald_rejected_total", std::string("reason=\"") + reject_name(static_cast<Reject>(i)) + "\"",
+         v(rejects[i]));
   }
   family("fgmcald_dropped_total", "counter", "Frames dropped by the full-ring policy");
   line("fgmcald_dropped_total", "policy=\"drop-oldest\"", v(dropped_oldest));
   line("fgmcald_dropped_total", "policy=\"drop-newest\"", v(dropped_newest));
-  per_probe("fgmcald_sequence_gap_frames_total", "Frames missing according to the source's sequence numbers",
-            seq_gaps, "counter");
+  per_probe("fgmcald_sequence_gap_frames_total", "Frames missing according to the source's sequence numbers", seq_gaps,
+            "counter");
   per_probe("fgmcald_sequence_resets_total", "Sequence numbers going backwards (source restarts)", seq_resets,
             "counter");
   family("fgmcald_cal_reloads_total", "counter", "Cal file reloads");
@@ -105,8 +120,10 @@ std::string DaemonCounters::to_prometheus() const {
   for (size_t i = 0; i < latency_buckets.size(); ++i) {
     cum += v(latency_buckets[i]);
     char le[32];
-    if (i < kLatencyBounds.size()) std::snprintf(le, sizeof le, "%g", kLatencyBounds[i]);
-    else std::snprintf(le, sizeof le, "+Inf");
+    if (i < kLatencyBounds.size())
+      std::snprintf(le, sizeof le, "%g", kLatencyBounds[i]);
+    else
+      std::snprintf(le, sizeof le, "+Inf");
     s += std::string("fgmcald_frame_latency_seconds_bucket{le=\"") + le + "\"} " + std::to_string(cum) + "\n";
   }
   char sum[64];
@@ -122,8 +139,9 @@ std::string DaemonCounters::summary_line() const {
                   ", rejected " + std::to_string(rejects_total());
   std::string why;
   for (size_t i = 0; i < rejects.size(); ++i) {
-    if (v(rejects[i])) why += std::string(why.empty() ? "" : " ") + reject_name(static_cast<Reject>(i)) + "=" +
-                              std::to_string(v(rejects[i]));
+    if (v(rejects[i]))
+      why += std::string(why.empty() ? "" : " ") + reject_name(static_cast<Reject>(i)) + "=" +
+             std::to_string(v(rejects[i]));
   }
   if (!why.empty()) s += " (" + why + ")";
   s += ", dropped oldest/newest " + std::to_string(v(dropped_oldest)) + "/" + std::to_string(v(dropped_newest));
@@ -147,7 +165,8 @@ std::string DaemonCounters::to_json() const {
   kv("frames_out", v(frames_out));
   kv("samples_out", v(samples_out));
   kv("rejected", rejects_total());
-  for (size_t i = 0; i < rejects.size(); ++i) kv(std::string("reject_") + reject_name(static_cast<Reject>(i)), v(rejects[i]));
+  for (size_t i = 0; i < rejects.size(); ++i)
+    kv(std::string("reject_") + reject_name(static_cast<Reject>(i)), v(rejects[i]));
   kv("dropped_oldest", v(dropped_oldest));
   kv("dropped_newest", v(dropped_newest));
   kv("ring_full_waits", v(ring_full_waits));

@@ -44,8 +44,10 @@ class RateLimitedLog {
       ++e.suppressed;
       return;
     }
-    if (e.suppressed) log_->warn("{} ({} more like this suppressed)", msg, e.suppressed);
-    else log_->warn("{}", msg);
+    if (e.suppressed)
+      log_->warn("{} ({} more like this suppressed)", msg, e.suppressed);
+    else
+      log_->warn("{}", msg);
     e.last = now;
     e.suppressed = 0;
   }
@@ -63,17 +65,25 @@ class RateLimitedLog {
 
 struct Pipeline::Impl {
   Impl(Pipeline& p, std::shared_ptr<spdlog::logger> l)
-      : owner(p), cfg(p.cfg_), counters(p.counters_), log(std::move(l)), limited(log), limited_worker(log),
-        ring(cfg.ring_slots, [&](FrameSlot& s) {
-          s.b1.resize(cfg.max_samples);
-          s.b2.resize(cfg.max_samples);
-          s.b3.resize(cfg.max_samples);
-        }),
+      : owner(p),
+        cfg(p.cfg_),
+        counters(p.counters_),
+        log(std::move(l)),
+        limited(log),
+        limited_worker(log),
+        ring(cfg.ring_slots,
+             [&](FrameSlot& s) {
+               s.b1.resize(cfg.max_samples);
+               s.b2.resize(cfg.max_samples);
+               s.b3.resize(cfg.max_samples);
+             }),
         calibrator(cfg.cal),
-        watcher(cfg.cal_dir, cfg.reload_poll_ms, p.registry_, p.counters_,
-                [this](bool err, const std::string& m) {
-                  if (err) log->error("cal: {}", m); else log->info("cal: {}", m);
-                }) {}
+        watcher(cfg.cal_dir, cfg.reload_poll_ms, p.registry_, p.counters_, [this](bool err, const std::string& m) {
+          if (err)
+            log->error("cal: {}", m);
+          else
+            log->info("cal: {}", m);
+        }) {}
 
   Pipeline& owner;
   const DaemonConfig& cfg;
@@ -156,7 +166,7 @@ struct Pipeline::Impl {
           if (id == ZMQ_EVENT_DISCONNECTED) {
             counters.peer_disconnects.fetch_add(1, std::memory_order_relaxed);
             limited.warn(22, "input peer disconnected (closed, restarted, or sent more than ZMQ_MAXMSGSIZE = " +
-                                  std::to_string(cfg.max_message_bytes() * 2) + " bytes)");
+                                 std::to_string(cfg.max_message_bytes() * 2) + " bytes)");
           }
         }
       }
@@ -241,8 +251,10 @@ struct Pipeline::Impl {
       FrameSlot* s = ring.front();
       if (!s) {
         if (rx_done.load(std::memory_order_acquire) && !ring.front()) break;
-        if (++idle < 64) std::this_thread::yield();
-        else std::this_thread::sleep_for(std::chrono::microseconds(50));
+        if (++idle < 64)
+          std::this_thread::yield();
+        else
+          std::this_thread::sleep_for(std::chrono::microseconds(50));
         continue;
       }
       idle = 0;
@@ -267,8 +279,8 @@ struct Pipeline::Impl {
       const CalSnapshot* cal = snaps[s->probe].get();
       if (!cal) {
         counters.add_reject(Reject::kNoCal);
-        limited_worker.warn(0, std::string("input rejected (no_cal): ") + kProbeNames[s->probe] + ": no cal file in " +
-                                   cfg.cal_dir);
+        limited_worker.warn(
+            0, std::string("input rejected (no_cal): ") + kProbeNames[s->probe] + ": no cal file in " + cfg.cal_dir);
         ring.pop();
         continue;
       }

@@ -144,7 +144,8 @@ int run_apply(const ApplyArgs& a) {
     return fail(st.message() + "; output on stdout is incomplete (" + std::to_string(stats.samples) +
                 " samples written before the error)");
   }
-  std::fprintf(stderr, "fgmcal apply: %llu samples calibrated (%llu NaN for non-standard mode, %llu filter-corrected)\n",
+  std::fprintf(stderr,
+               "fgmcal apply: %llu samples calibrated (%llu NaN for non-standard mode, %llu filter-corrected)\n",
                static_cast<unsigned long long>(stats.samples), static_cast<unsigned long long>(stats.nan_samples),
                static_cast<unsigned long long>(stats.filter_corrected));
   return 0;
@@ -182,8 +183,9 @@ int main(int argc, char** argv) {
   apply->add_option("--cal", a.cal, "Cal file (th?_fgmcal.txt)")->check(CLI::ExistingFile);
   apply->add_option("--cal-dir", a.cal_dir, "Directory of th?_fgmcal.txt (recordings with several probes)")
       ->check(CLI::ExistingDirectory);
-  apply->add_option("--in", a.in,
-                    "Raw CSV (time,b1,b2,b3[,datatype,rate_hz,range,mode,filter,spin_period]) or a raw recording")
+  apply
+      ->add_option("--in", a.in,
+                   "Raw CSV (time,b1,b2,b3[,datatype,rate_hz,range,mode,filter,spin_period]) or a raw recording")
       ->required();
   apply->add_option("--out", a.out, "SSL CSV ('-' = stdout), or a recording (*.fgmrec) for recording input")
       ->required();
@@ -193,8 +195,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
   apply->add_option("--kr", a.kr, "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23)")
       ->check(CLI::IsMember({"header", "fixed"}));
-  apply->add_option("--rate", a.rate, "Sample rate for fgl rows without rate_hz (Hz)")
-      ->check(CLI::PositiveNumber);
+  apply->add_option("--rate", a.rate, "Sample rate for fgl rows without rate_hz (Hz)")->check(CLI::PositiveNumber);
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));
 

@@ -1,11 +1,11 @@
 #include "fgmcal/curve_auth.h"
 
 #include <sys/stat.h>
+#include <toml++/toml.h>
 #include <zmq.h>
 
 #include <fstream>
 #include <sstream>
-#include <toml++/toml.h>
 
 namespace fgmcal {
 
@@ -43,7 +43,8 @@ Result<CurveKeyPair> load_curve_keypair(const std::string& path) {
     }
     return k;
   } catch (const toml::parse_error& e) {
-    return Status::parse_error(path + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description()));
+    return Status::parse_error(path + ":" + std::to_string(e.source().begin.line) + ": " +
+                               std::string(e.description()));
   }
 }
 
@@ -71,7 +72,9 @@ Result<std::set<std::string>> load_allowed_keys(const std::string& path) {
 ZapHandler::ZapHandler(zmq::context_t& ctx, std::string allowed_file, DaemonCounters& counters)
     : ctx_(ctx), file_(std::move(allowed_file)), counters_(counters) {}
 
-ZapHandler::~ZapHandler() { stop(); }
+ZapHandler::~ZapHandler() {
+  stop();
+}
 
 Status ZapHandler::start() {
   auto keys = load_allowed_keys(file_);

@@ -14,7 +14,8 @@ bool valid_endpoint(std::string_view e) {
 Result<zmq::socket_t> make_socket(zmq::context_t& ctx, zmq::socket_type type, const std::string& endpoint,
                                   const SocketOptions& o) {
   if (!valid_endpoint(endpoint)) {
-    return Status::invalid_argument("endpoint '" + endpoint + "': expected tcp://HOST:PORT, ipc://PATH or inproc://NAME");
+    return Status::invalid_argument("endpoint '" + endpoint +
+                                    "': expected tcp://HOST:PORT, ipc://PATH or inproc://NAME");
   }
   try {
     zmq::socket_t s(ctx, type);
@@ -40,10 +41,14 @@ Result<zmq::socket_t> make_socket(zmq::context_t& ctx, zmq::socket_type type, co
         s.set(zmq::sockopt::xpub_nodrop, 1);
       }
     }
-    if (o.bind) s.bind(endpoint); else s.connect(endpoint);
+    if (o.bind)
+      s.bind(endpoint);
+    else
+      s.connect(endpoint);
     return s;
   } catch (const zmq::error_t& e) {
-    return Status::unavailable("endpoint '" + endpoint + "': " + (o.bind ? "bind" : "connect") + " failed: " + e.what());
+    return Status::unavailable("endpoint '" + endpoint + "': " + (o.bind ? "bind" : "connect") +
+                               " failed: " + e.what());
   }
 }
 

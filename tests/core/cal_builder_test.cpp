@@ -41,8 +41,8 @@ TEST(CalBuilder, OffsetIdentity) {
   const CalRecord r = build_record(c);
   const Eigen::Vector3d want = r.matrix * c.ofgm + c.mphase * make_msun(c.phi_sun_deg) * c.osc;
   EXPECT_LT((r.offset - want).cwiseAbs().maxCoeff(), 1e-12);
-  const Eigen::Matrix3d mcal = c.mphase * make_msun(c.phi_sun_deg) * c.mscale * c.mspin * c.mprobe *
-                               make_munit(c) * make_mort(c.alpha);
+  const Eigen::Matrix3d mcal =
+      c.mphase * make_msun(c.phi_sun_deg) * c.mscale * c.mspin * c.mprobe * make_munit(c) * make_mort(c.alpha);
   EXPECT_LT((r.matrix - mcal).cwiseAbs().maxCoeff(), 1e-15);
 }
 

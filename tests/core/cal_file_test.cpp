@@ -37,7 +37,8 @@ TEST(CalFileParse, ReadsFourteenTokenRecords) {
 
 TEST(CalFileParse, ToleratesCrlfBlankLinesCommentsAndEnDashes) {
   const std::string text = "# header comment\r\n\r\n   \r\n" + std::string(kRec2) +
-                           "\r\n# another\r\n2007-03-02T00:00:00Z \xE2\x80\x93" "1.5 2 3 1 0 0 0 1 0 0 0 1 3\r\n";
+                           "\r\n# another\r\n2007-03-02T00:00:00Z \xE2\x80\x93"
+                           "1.5 2 3 1 0 0 0 1 0 0 0 1 3\r\n";
   auto r = CalFile::parse(text, "f");
   ASSERT_TRUE(r.is_ok()) << r.status().message();
   ASSERT_EQ(r.value().size(), 2u);
@@ -103,13 +104,13 @@ CalFile three_records() {
 TEST(CalFileSelect, StepFunctionEdges) {
   const CalFile f = three_records();
   const double t0 = f[0].time, t1 = f[1].time, t2 = f[2].time;
-  EXPECT_EQ(f.select(t0 - 1e6), 0u);           // before the first: the first
-  EXPECT_EQ(f.select(t0), 0u);                 // exactly at a record: that record
+  EXPECT_EQ(f.select(t0 - 1e6), 0u);  // before the first: the first
+  EXPECT_EQ(f.select(t0), 0u);        // exactly at a record: that record
   EXPECT_EQ(f.select(std::nextafter(t1, 0)), 0u);
   EXPECT_EQ(f.select(t1), 1u);
   EXPECT_EQ(f.select(t2 - 0.001), 1u);
   EXPECT_EQ(f.select(t2), 2u);
-  EXPECT_EQ(f.select(t2 + 1e9), 2u);           // after the last: the last
+  EXPECT_EQ(f.select(t2 + 1e9), 2u);  // after the last: the last
   EXPECT_EQ(f.next_change(0), t1);
   EXPECT_TRUE(std::isinf(f.next_change(2)));
 }

@@ -8,10 +8,9 @@
 #include <random>
 #include <vector>
 
+#include "../support/alloc_counter.h"
 #include "fgmcal/cal_builder.h"
 #include "fgmcal/iso_time.h"
-
-#include "../support/alloc_counter.h"
 
 namespace fgmcal {
 namespace {

@@ -29,10 +29,12 @@ TEST(Kernel, SimdIsBitIdenticalToScalarAtEveryLengthAndAlignment) {
       const Affine3 f = random_affine(rng);
       const CountsView in{std::span<const int32_t>(b1).subspan(off), std::span<const int32_t>(b2).subspan(off),
                           std::span<const int32_t>(b3).subspan(off)};
-      apply_affine(f, in, {std::span<double>(x).subspan(off), std::span<double>(y).subspan(off),
-                           std::span<double>(z).subspan(off)});
-      apply_affine_scalar(f, in, {std::span<double>(xs).subspan(off), std::span<double>(ys).subspan(off),
-                                  std::span<double>(zs).subspan(off)});
+      apply_affine(
+          f, in,
+          {std::span<double>(x).subspan(off), std::span<double>(y).subspan(off), std::span<double>(z).subspan(off)});
+      apply_affine_scalar(
+          f, in,
+          {std::span<double>(xs).subspan(off), std::span<double>(ys).subspan(off), std::span<double>(zs).subspan(off)});
       if (x.empty()) continue;  // memcmp on a null vector buffer is undefined even for size 0
       ASSERT_EQ(0, std::memcmp(x.data(), xs.data(), x.size() * sizeof(double))) << n << "/" << off;
       ASSERT_EQ(0, std::memcmp(y.data(), ys.data(), y.size() * sizeof(double))) << n << "/" << off;
@@ -46,7 +48,7 @@ TEST(Kernel, ComputesTheAffineMap) {
   f.m[0] = 2;   // x = 2 b1 - 1
   f.m[4] = -1;  // y = -b2 + 0.5
   f.m[6] = 1;
-  f.m[8] = 1;   // z = b1 + b3 - 3
+  f.m[8] = 1;  // z = b1 + b3 - 3
   f.o[0] = 1;
   f.o[1] = -0.5;
   f.o[2] = 3;

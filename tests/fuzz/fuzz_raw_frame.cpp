@@ -23,7 +23,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string detail;
   if (fgmcal::check_raw_frame(raw, 4096, &p, &detail) != fgmcal::Reject::kCount) return 0;
   const size_t n = static_cast<size_t>(raw.b1_size());
-  const fgmcal::CountsView in{std::span<const int32_t>(raw.b1().data(), n), std::span<const int32_t>(raw.b2().data(), n),
+  const fgmcal::CountsView in{std::span<const int32_t>(raw.b1().data(), n),
+                              std::span<const int32_t>(raw.b2().data(), n),
                               std::span<const int32_t>(raw.b3().data(), n)};
   calib.apply(cal, 1, p, fgmcal::TimeAxis{raw.start_time(), p.rate_hz, {}}, in, {x, y, z});
   return 0;

@@ -23,8 +23,9 @@ TEST(Components, EveryShippedProbeFileRefusesItsMissingValues) {
   ComponentSources s;
   s.path = kDir + "tha.toml";
   EXPECT_EQ(load_components(s).status().message(),
-            s.path + ": ofgm.z is missing (missing: not printed in the offset table (the section 4 example record "
-                     "implies -4)); supply it with --set ofgm.z=VALUE or an overlay");
+            s.path +
+                ": ofgm.z is missing (missing: not printed in the offset table (the section 4 example record "
+                "implies -4)); supply it with --set ofgm.z=VALUE or an overlay");
 }
 
 TEST(Components, PrintedValuesAreReadAsPrinted) {

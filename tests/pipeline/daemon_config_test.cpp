@@ -23,7 +23,8 @@ TEST(DaemonConfig, EmbeddedDefaultParsesToTheDocumentedDefaults) {
 }
 
 TEST(DaemonConfig, OverridesAndErrorsNameTheKey) {
-  auto c = parse_daemon_config("[ring]\npolicy = \"drop-oldest\"\nslots = 8\n[calibration]\nkr = \"fixed\"\n", "x.toml");
+  auto c =
+      parse_daemon_config("[ring]\npolicy = \"drop-oldest\"\nslots = 8\n[calibration]\nkr = \"fixed\"\n", "x.toml");
   ASSERT_TRUE(c.is_ok());
   EXPECT_EQ(c.value().policy, OverflowPolicy::kDropOldest);
   EXPECT_EQ(c.value().ring_slots, 8u);

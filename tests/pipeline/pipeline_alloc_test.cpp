@@ -76,8 +76,10 @@ TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
     }
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (got < to - from && std::chrono::steady_clock::now() < deadline) {
-      if (sub.recv(m, zmq::recv_flags::dontwait)) got += m.more() ? 0 : 1;
-      else std::this_thread::sleep_for(std::chrono::microseconds(100));
+      if (sub.recv(m, zmq::recv_flags::dontwait))
+        got += m.more() ? 0 : 1;
+      else
+        std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
     return got;
   };
