@@ -5,6 +5,7 @@ directory; every wait is bounded.
 """
 import json
 import os
+import unittest
 import signal
 import subprocess
 import sys
@@ -187,3 +188,35 @@ def raw_frame(probe="tha", seq=0, t0=1.7e9, rate=4.0, n=16, datatype=0, rng=8, m
         f.b2.append(c[1])
         f.b3.append(c[2])
     return f
+
+
+class DaemonTestCase(unittest.TestCase):
+    """A temp dir with a cal/ subdirectory, a ZeroMQ context, and every daemon
+    or process started through daemon()/track() killed at the end."""
+
+    PREFIX = "fgmcald-test-"
+
+    def setUp(self):
+        self.tmpdir = tempfile.TemporaryDirectory(prefix=self.PREFIX)
+        self.tmp = self.tmpdir.name
+        self.ctx = zmq.Context()
+        self.cal_dir = os.path.join(self.tmp, "cal")
+        os.makedirs(self.cal_dir)
+        self.procs = []
+
+    def tearDown(self):
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        self.ctx.destroy(linger=0)
+        self.tmpdir.cleanup()
+
+    def track(self, proc):
+        self.procs.append(proc)
+        return proc
+
+    def daemon(self, *extra, **kw):
+        d = Daemon(self.tmp, *extra, cal_dir=self.cal_dir, **kw)
+        self.track(d.proc)
+        return d

@@ -23,27 +23,8 @@ def ident_cal(path, ox):
     ft.write_cal(path, [("2020-01-01T00:00:00Z", (ox, 0, 0), None, 3.0, "")])
 
 
-class FaultTest(unittest.TestCase):
-    def setUp(self):
-        self.tmpdir = tempfile.TemporaryDirectory(prefix="fgmcald-fault-")
-        self.tmp = self.tmpdir.name
-        self.ctx = zmq.Context()
-        self.cal_dir = os.path.join(self.tmp, "cal")
-        os.makedirs(self.cal_dir)
-        self.daemons = []
-
-    def tearDown(self):
-        for d in self.daemons:
-            if d.proc.poll() is None:
-                d.proc.kill()
-                d.proc.wait()
-        self.ctx.destroy(linger=0)
-        self.tmpdir.cleanup()
-
-    def daemon(self, *extra, **kw):
-        d = ft.Daemon(self.tmp, *extra, cal_dir=self.cal_dir, **kw)
-        self.daemons.append(d)
-        return d
+class FaultTest(ft.DaemonTestCase):
+    PREFIX = "fgmcald-fault-"
 
     def bound_source(self, endpoint):
         """An upstream publisher that binds (the daemon connects) and waits for it."""

@@ -40,28 +40,7 @@ def header_bytes(filt, mode, rng, rate_code):
     return bytes(b)
 
 
-class DaemonTest(unittest.TestCase):
-    def setUp(self):
-        self.tmpdir = tempfile.TemporaryDirectory(prefix="fgmcald-test-")
-        self.tmp = self.tmpdir.name
-        self.ctx = zmq.Context()
-        self.daemons = []
-        self.cal_dir = os.path.join(self.tmp, "cal")
-        os.makedirs(self.cal_dir)
-
-    def tearDown(self):
-        for d in self.daemons:
-            if d.proc.poll() is None:
-                d.proc.kill()
-                d.proc.wait()
-        self.ctx.destroy(linger=0)
-        self.tmpdir.cleanup()
-
-    def daemon(self, *extra, name="d"):
-        d = ft.Daemon(self.tmp, *extra, cal_dir=self.cal_dir, name=name)
-        self.daemons.append(d)
-        return d
-
+class DaemonTest(ft.DaemonTestCase):
     # ------------------------------------------------------------------
     def test_output_equals_offline_apply_bit_for_bit(self):
         ft.write_cal(os.path.join(self.cal_dir, "the_fgmcal.txt"), MIXED_CAL)

@@ -39,29 +39,17 @@ def metrics(port):
     return text, out
 
 
-class OpsTest(unittest.TestCase):
+class OpsTest(ft.DaemonTestCase):
+    PREFIX = "fgmcald-ops-"
+
     def setUp(self):
-        self.tmpdir = tempfile.TemporaryDirectory(prefix="fgmcald-ops-")
-        self.tmp = self.tmpdir.name
-        self.cal_dir = os.path.join(self.tmp, "cal")
-        os.makedirs(self.cal_dir)
+        super().setUp()
         for p in ft.PROBES:
             ft.write_cal(os.path.join(self.cal_dir, f"{p}_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
-        self.ctx = zmq.Context()
-        self.procs = []
-
-    def tearDown(self):
-        for p in self.procs:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-        self.ctx.destroy(linger=0)
-        self.tmpdir.cleanup()
 
     def test_metrics_and_healthz_by_scraping(self):
         port = free_port()
-        d = ft.Daemon(self.tmp, "--metrics", f"127.0.0.1:{port}", cal_dir=self.cal_dir)
-        self.procs.append(d.proc)
+        d = self.daemon("--metrics", f"127.0.0.1:{port}")
         sub = ft.Subscriber(self.ctx, d.out)
         pub = ft.Publisher(self.ctx, d.inp)
         for i in range(25):
@@ -106,8 +94,7 @@ class OpsTest(unittest.TestCase):
             f.write(f'[security]\ncurve_output = true\nkey_file = "{self.tmp}/server.key"\n'
                     f'allowed_clients = "{allowed}"\n')
         port = free_port()
-        d = ft.Daemon(self.tmp, "--config", cfg, cal_dir=self.cal_dir, out=f"tcp://127.0.0.1:{port}")
-        self.procs.append(d.proc)
+        d = self.daemon("--config", cfg, out=f"tcp://127.0.0.1:{port}")
 
         def curve_sub(pub, sec):
             s = self.ctx.socket(zmq.SUB)
