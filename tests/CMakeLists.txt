@@ -41,8 +41,16 @@ if(FGMCAL_BUILD_DAEMON)
     fgmcal::options)
   gtest_discover_tests(fgmcal_pipeline_alloc_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
 
-  # End-to-end through the real daemon and tools (python3-zmq, python3-protobuf).
-  set(FGMCAL_DAEMON_TESTS
+  # End-to-end through the real daemon and tools (python3-zmq, python3-protobuf):
+  # one CTest entry per unittest case, so they run in parallel and fail alone.
+  function(fgmcal_add_py_tests script)
+    foreach(t IN LISTS ARGN)
+      add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/${script} ${t})
+      set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 300
+        ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
+    endforeach()
+  endfunction()
+  fgmcal_add_py_tests(test_fgmcald.py
     DaemonTest.test_output_equals_offline_apply_bit_for_bit
     DaemonTest.test_topic_filtering_per_probe
     DaemonTest.test_hot_reload
@@ -52,35 +60,22 @@ if(FGMCAL_BUILD_DAEMON)
     DaemonTest.test_drop_policies_count_exactly
     DaemonTest.test_sequence_gaps_are_counted
     DaemonStartup)
-  foreach(t IN ITEMS FaultTest.test_input_publisher_restart_is_survived_and_the_gap_counted
-                     FaultTest.test_subscriber_restart FaultTest.test_cal_file_faults_while_frames_flow)
-    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_faults.py ${t})
-    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 240
-      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
-  endforeach()
-  foreach(t IN ITEMS ReplayTest.test_live_replay_10x_max_and_offline_are_identical
-                     ReplayTest.test_torn_recording_reads_up_to_the_tear ReplayTest.test_dsl_of_a_constant_field_is_constant)
-    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_replay.py ${t})
-    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 300
-      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
-  endforeach()
-  foreach(t IN ITEMS OpsTest.test_metrics_and_healthz_by_scraping
-                     OpsTest.test_curve_unknown_client_refused_known_served
-                     OpsTest.test_two_shards_behind_proxies_deliver_every_frame_once)
-    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_ops.py ${t})
-    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 300
-      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
-  endforeach()
+  fgmcal_add_py_tests(test_faults.py
+    FaultTest.test_input_publisher_restart_is_survived_and_the_gap_counted
+    FaultTest.test_subscriber_restart
+    FaultTest.test_cal_file_faults_while_frames_flow)
+  fgmcal_add_py_tests(test_replay.py
+    ReplayTest.test_live_replay_10x_max_and_offline_are_identical
+    ReplayTest.test_torn_recording_reads_up_to_the_tear
+    ReplayTest.test_dsl_of_a_constant_field_is_constant)
+  fgmcal_add_py_tests(test_ops.py
+    OpsTest.test_metrics_and_healthz_by_scraping
+    OpsTest.test_curve_unknown_client_refused_known_served
+    OpsTest.test_two_shards_behind_proxies_deliver_every_frame_once)
   # Bounded soak (60 s at 100x nominal): release only, since sanitizer quarantines grow RSS by design.
   add_test(NAME soak.Soak COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_faults.py Soak)
   set_tests_properties(soak.Soak PROPERTIES LABELS soak TIMEOUT 300
     ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR};FGMCAL_SOAK_SECONDS=60")
-
-  foreach(t IN LISTS FGMCAL_DAEMON_TESTS)
-    add_test(NAME daemon.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_fgmcald.py ${t})
-    set_tests_properties(daemon.${t} PROPERTIES LABELS daemon TIMEOUT 240
-      ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
-  endforeach()
 endif()
 
 if(FGMCAL_BUILD_DAEMON)

@@ -50,29 +50,20 @@ def read_recording(path):
     return kind, frames, torn
 
 
-class ReplayTest(unittest.TestCase):
+class ReplayTest(ft.DaemonTestCase):
+    PREFIX = "fgmcal-replay-"
+
     def setUp(self):
-        self.tmpdir = tempfile.TemporaryDirectory(prefix="fgmcal-replay-")
-        self.tmp = self.tmpdir.name
-        self.cal_dir = os.path.join(self.tmp, "cal")
-        os.makedirs(self.cal_dir)
+        super().setUp()
         with open(os.path.join(self.cal_dir, "tha_fgmcal.txt"), "w") as f:
             f.write(CAL)
-        self.procs = []
-
-    def tearDown(self):
-        for p in self.procs:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-        self.tmpdir.cleanup()
 
     def start(self, *args, **kw):
         p = subprocess.Popen([*args], stdout=subprocess.DEVNULL, stderr=kw.get("stderr", subprocess.DEVNULL))
         self.procs.append(p)
         return p
 
-    def daemon(self, name, inp, extra=()):
+    def daemon(self, name, inp, extra=()):  # overrides the fixture: explicit endpoints
         out = f"ipc://{self.tmp}/{name}_out"
         d = self.start(ft.binary("fgmcald"), "--input", inp, "--output", out, "--cal-dir", self.cal_dir,
                        "--stats-interval", "60", *extra)
