@@ -35,6 +35,7 @@ struct CsvDefaults {
 
 class CsvColumns {
  public:
+  static constexpr size_t kMaxColumns = 256;
   // Parses the header row; error iff a required column is missing or a name repeats.
   static Result<CsvColumns> parse(std::string_view header, const std::string& name);
   // Parses one data row (no line end). `line_no` is used in messages.

@@ -59,6 +59,10 @@ Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string&
     if (comma == std::string_view::npos) break;
     pos = comma + 1;
   }
+  if (col > CsvColumns::kMaxColumns) {
+    return Status::parse_error(name + ":1: header has " + std::to_string(col) + " columns; at most " +
+                               std::to_string(CsvColumns::kMaxColumns) + " are supported");
+  }
   for (int k = kTime; k <= kB3; ++k) {
     if (c.index_[k] < 0) {
       return Status::parse_error(name + ":1: header lacks required column '" + kNames[k] + "' (need time,b1,b2,b3)");
@@ -72,8 +76,10 @@ Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults&
                                         size_t line_no) const {
   static const char* const kNames[kNumCols] = {"time",    "b1",    "b2",   "b3",     "datatype",
                                                "rate_hz", "range", "mode", "filter", "spin_period"};
-  std::string_view f[64];
-  const size_t maxcols = 64;
+  // Fields beyond the header's count are only counted (the row is then
+  // rejected), so kMaxColumns bounds every index used below.
+  std::string_view f[kMaxColumns];
+  const size_t maxcols = kMaxColumns;
   size_t n = 0, pos = 0;
   while (true) {
     const size_t comma = row.find(',', pos);

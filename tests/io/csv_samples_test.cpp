@@ -79,6 +79,25 @@ TEST(CsvSamples, ErrorsNameTheRowAndColumn) {
   EXPECT_EQ(first_error(h + "1,1,2,3,,4,,,,-3\n"), "raw.csv:2: column 'spin_period': not a spin period >= 0 s '-3'");
 }
 
+// Regression (found by fuzz_csv): a required column beyond the 64th read past
+// the field array. Wide headers work up to kMaxColumns and are refused beyond.
+TEST(CsvSamples, WideHeadersAreBoundedAndRequiredColumnsMayComeLast) {
+  std::string header, row;
+  for (int i = 0; i < 100; ++i) {
+    header.append("x").append(std::to_string(i)).append(",");  // append: GCC 12 -Wrestrict false positive
+    row.append("0,");
+  }
+  auto r = reader(header + "time,b1,b2,b3\n" + row + "5,1,2,3\n", 4.0);
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  std::vector<CsvSample> v;
+  ASSERT_EQ(r.value()->read(v, 10).value(), 1u);
+  EXPECT_EQ(v[0].time, 5.0);
+  EXPECT_EQ(v[0].b[2], 3);
+  std::string wide;
+  for (int i = 0; i < 300; ++i) wide.append("c").append(std::to_string(i)).append(",");
+  EXPECT_EQ(first_error(wide + "time,b1,b2,b3\n"), "raw.csv:1: header has 304 columns; at most 256 are supported");
+}
+
 TEST(CsvSamples, GoodRowsBeforeABadOneAreDelivered) {
   auto r = reader("time,b1,b2,b3\n1,1,1,1\n2,2,2,2\n3,x,3,3\n", 4.0);
   ASSERT_TRUE(r.is_ok());
