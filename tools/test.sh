@@ -28,7 +28,7 @@ cmake --build --preset tsan -j "$JOBS" --target fgmcal_core_tests fgmcal_pipelin
 stage "tsan tests: ring buffer, pipeline, daemon end-to-end"
 ctest --preset tsan -j "$JOBS" -R "SpscRing|CalWatcher|DaemonConfig|daemon\\."
 
-stage "fuzz: each libFuzzer target for ${FUZZ_SECONDS:-45}s"
+stage "fuzz: each libFuzzer target for ${FUZZ_SECONDS:-40}s"
 bash tools/fuzz.sh
 
 stage "demo (main job) on the release build"

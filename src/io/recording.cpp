@@ -220,6 +220,13 @@ bool RecordingReader::next(RecordingFrame* out) {
   const uint32_t crc = get_u32(h + 4);
   const uint16_t tlen = get_u16(h + 16);
   if (len > kMaxRecordPayload) return tear("implausible record length " + std::to_string(len));
+  // Never allocate for bytes the file does not have (a torn or corrupt length
+  // field must not cost a 256 MB allocation). Re-stat: the file may be growing.
+  if (pos_ + sizeof h + tlen + len > size_) {
+    struct stat st {};
+    if (::fstat(fileno(f_), &st) == 0) size_ = static_cast<uint64_t>(st.st_size);
+    if (pos_ + sizeof h + tlen + len > size_) return tear("incomplete record");
+  }
   out->topic.resize(tlen);
   out->payload.resize(len);
   if ((tlen && std::fread(out->topic.data(), 1, tlen, f_) != tlen) ||

@@ -107,6 +107,29 @@ TEST(Recording, CorruptionAndBadFilesAreReported) {
   fs::remove(p);
 }
 
+// Regression (found by fuzz_recording as a slowdown): a corrupt length field
+// must end the read as a torn tail without allocating the claimed size.
+TEST(Recording, ImplausibleLengthIsATornTailWithoutAllocating) {
+  const fs::path p = temp("len.fgmrec");
+  {
+    auto w = RecordingWriter::create(p.string(), RecordingKind::kRaw);
+    w.value().append(1, "tha", "abc", 3);
+  }
+  {
+    std::ofstream f(p, std::ios::app | std::ios::binary);
+    const unsigned char hdr[18] = {0x00, 0x00, 0x00, 0x0C};  // length 200 MB, then zeros
+    f.write(reinterpret_cast<const char*>(hdr), sizeof hdr);
+  }
+  auto r = RecordingReader::open(p.string());
+  RecordingFrame f;
+  EXPECT_TRUE(r.value().next(&f));
+  EXPECT_FALSE(r.value().next(&f));
+  EXPECT_TRUE(r.value().torn_tail());
+  EXPECT_NE(r.value().tail_message().find("incomplete record"), std::string::npos) << r.value().tail_message();
+  EXPECT_LT(f.payload.capacity(), 1u << 20);
+  fs::remove(p);
+}
+
 TEST(Recording, Crc32KnownValue) {
   EXPECT_EQ(crc32_ieee("123456789", 9), 0xCBF43926u);  // the standard check value
 }
