@@ -3,7 +3,8 @@
 
 For each transport (ipc://, tcp://127.0.0.1) and each daemon mode (calibrating,
 --null-forwarder) it starts a fresh daemon and runs fgm-bench:
-  throughput at 128, 1024, 4096 samples per frame (as fast as back-pressure allows),
+  throughput at 128, 1024, 4096 samples per frame (as fast as back-pressure allows;
+  median of three interleaved runs),
   latency at nominal load (5 probes x 128 Hz, one 128-sample frame a second per probe),
   10x and 100x that.
 Prints a table with the daemon/null ratios. Bounded: a few minutes in total.
@@ -62,15 +63,14 @@ def main():
     rows = []
     for transport in ("ipc", "tcp"):
         for n, frames in ((128, 40000), (1024, 12000), (4096, 4000)):
-            r = {}
-            for null in (False, True):
-                best = 0
-                for _ in range(2):  # best of two: the machine is shared
+            runs = {False: [], True: []}
+            for _ in range(3):  # interleaved, median of three: the machine is shared and noisy
+                for null in (False, True):
                     res = run_case(transport, null, tmp, ["--mode", "throughput", "--samples", str(n),
                                                           "--frames", str(frames)])
-                    best = max(best, res["samples_per_s"] if res["received"] == frames else 0)
-                r[null] = best
-            rows.append(("throughput", transport, n, r[False], r[True]))
+                    runs[null].append(res["samples_per_s"] if res["received"] == frames else 0)
+            med = {k: sorted(v)[1] for k, v in runs.items()}
+            rows.append(("throughput", transport, n, med[False], med[True]))
         for load in (1, 10, 100):
             r = {}
             for null in (False, True):
