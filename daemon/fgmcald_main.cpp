@@ -109,11 +109,7 @@ int main(int argc, char** argv) {
   if (!filter_model.empty()) c.cal.filter_model = *fgmcal::parse_filter_model(filter_model);
   if (!kr.empty()) c.cal.kr_mode = *fgmcal::parse_kr_mode(kr);
   if (!log_level.empty()) c.log_level = log_level;
-  if (!policy.empty()) {
-    c.policy = policy == "block"         ? fgmcal::OverflowPolicy::kBlock
-               : policy == "drop-oldest" ? fgmcal::OverflowPolicy::kDropOldest
-                                         : fgmcal::OverflowPolicy::kDropNewest;
-  }
+  if (!policy.empty()) c.policy = *fgmcal::parse_overflow_policy(policy);  // CLI11 checked the name
   if (!stats_file.empty()) c.stats_file = stats_file;
   if (stats_interval > 0) c.stats_interval_s = stats_interval;
   if (ring_slots) c.ring_slots = ring_slots;

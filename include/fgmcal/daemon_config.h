@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,6 +21,8 @@ enum class OverflowPolicy : uint8_t {
   kDropNewest,  // live quicklook: discard the incoming frame, counted
 };
 const char* overflow_policy_name(OverflowPolicy p);
+// "block" | "drop-oldest" | "drop-newest", or nullopt.
+std::optional<OverflowPolicy> parse_overflow_policy(std::string_view s);
 
 struct DaemonConfig {
   // [input]
@@ -33,7 +36,6 @@ struct DaemonConfig {
   int output_hwm = 1000;
   bool output_nodrop = true;  // slow subscribers back-pressure instead of losing frames
   int output_linger_ms = 5000;
-  bool output_ssl = true;   // output.coordinates contains "ssl" (always, the primary product)
   bool output_dsl = false;  // output.coordinates contains "dsl": despun frames on "dsl/<probe>"
   // [calibration]
   std::string cal_dir = "cal";

@@ -20,6 +20,13 @@ const char* overflow_policy_name(OverflowPolicy p) {
   return "?";
 }
 
+std::optional<OverflowPolicy> parse_overflow_policy(std::string_view s) {
+  if (s == "block") return OverflowPolicy::kBlock;
+  if (s == "drop-oldest") return OverflowPolicy::kDropOldest;
+  if (s == "drop-newest") return OverflowPolicy::kDropNewest;
+  return std::nullopt;
+}
+
 std::string_view default_config_toml() {
   return R"(# fgmcald embedded default configuration: runs out of the box on loopback.
 [input]
