@@ -224,14 +224,11 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   const auto k = parse_kr_mode(kr);
   if (!k) return Status::invalid_argument(name + ": calibration.kr '" + kr + "' is not header or fixed");
   c.cal.kr_mode = *k;
-  if (pol == "block")
-    c.policy = OverflowPolicy::kBlock;
-  else if (pol == "drop-oldest")
-    c.policy = OverflowPolicy::kDropOldest;
-  else if (pol == "drop-newest")
-    c.policy = OverflowPolicy::kDropNewest;
-  else
+  const auto policy = parse_overflow_policy(pol);
+  if (!policy) {
     return Status::invalid_argument(name + ": ring.policy '" + pol + "' is not block, drop-oldest or drop-newest");
+  }
+  c.policy = *policy;
   return c;
 }
 
