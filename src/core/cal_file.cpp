@@ -44,12 +44,17 @@ std::string quote(std::string_view tok) {
 
 }  // namespace
 
+char* write_double(char* p, double v) {
+  if (std::isnan(v)) {  // one spelling: to_chars would also write "-nan"
+    p[0] = 'n', p[1] = 'a', p[2] = 'n';
+    return p + 3;
+  }
+  return std::to_chars(p, p + kMaxDoubleChars, v).ptr;  // "inf"/"-inf" included
+}
+
 std::string format_double(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[40];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, res.ptr);
+  char buf[kMaxDoubleChars];
+  return std::string(buf, write_double(buf, v));
 }
 
 Result<CalFile> CalFile::parse(std::string_view text, std::string name) {

@@ -15,14 +15,6 @@ bool same_state(const SampleParams& a, const SampleParams& b) {
          a.range[2] == b.range[2] && a.mode == b.mode && a.filter == b.filter && a.spin_period == b.spin_period;
 }
 
-char* put_double(char* p, double v) {
-  if (std::isnan(v)) {
-    std::memcpy(p, "nan", 3);
-    return p + 3;
-  }
-  return std::to_chars(p, p + 32, v).ptr;
-}
-
 }  // namespace
 
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
@@ -76,17 +68,17 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
     }
     char* p = text.data();
     for (size_t i = 0; i < n; ++i) {
-      p = put_double(p, t[i]);
+      p = write_double(p, t[i]);
       *p++ = ',';
-      p = put_double(p, x[i]);
+      p = write_double(p, x[i]);
       *p++ = ',';
-      p = put_double(p, y[i]);
+      p = write_double(p, y[i]);
       *p++ = ',';
-      p = put_double(p, z[i]);
+      p = write_double(p, z[i]);
       *p++ = ',';
       p = std::to_chars(p, p + 12, flags[i]).ptr;
       *p++ = ',';
-      p = put_double(p, cal_time[i]);
+      p = write_double(p, cal_time[i]);
       *p++ = '\n';
     }
     const size_t bytes = static_cast<size_t>(p - text.data());

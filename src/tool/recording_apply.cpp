@@ -55,10 +55,6 @@ Status apply_recording(const RecordingApplyArgs& a) {
   std::string payload;
   std::map<std::string, uint64_t> rejected;
   uint64_t frames = 0, samples = 0;
-  auto put = [](char* p, double v) {
-    if (std::isnan(v)) return p + std::snprintf(p, 8, "nan");
-    return std::to_chars(p, p + 32, v).ptr;
-  };
   std::vector<char> line(256);
   while (reader.value().next(&f)) {
     if (!raw.ParseFromString(f.payload)) {
@@ -96,15 +92,15 @@ Status apply_recording(const RecordingApplyArgs& a) {
     } else {
       for (size_t i = 0; i < n; ++i) {
         char* p = line.data();
-        p = put(p, ssl.start_time() + static_cast<double>(i) / ssl.sample_rate());
+        p = write_double(p, ssl.start_time() + static_cast<double>(i) / ssl.sample_rate());
         *p++ = ',';
-        p = put(p, ssl.bx(static_cast<int>(i)));
+        p = write_double(p, ssl.bx(static_cast<int>(i)));
         *p++ = ',';
-        p = put(p, ssl.by(static_cast<int>(i)));
+        p = write_double(p, ssl.by(static_cast<int>(i)));
         *p++ = ',';
-        p = put(p, ssl.bz(static_cast<int>(i)));
+        p = write_double(p, ssl.bz(static_cast<int>(i)));
         p += std::snprintf(p, 16, ",%u,", ssl.flags());
-        p = put(p, ssl.cal_time());
+        p = write_double(p, ssl.cal_time());
         p += std::snprintf(p, 48, ",%s,%llu\n", ssl.probe().c_str(), static_cast<unsigned long long>(ssl.sequence()));
         std::fwrite(line.data(), 1, static_cast<size_t>(p - line.data()), csv);
       }
