@@ -63,26 +63,28 @@ int main(int argc, char** argv) {
   }
   zmq::message_t topic, payload;
   bool has_topic = false;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (!g_stop.load() && (count == 0 || w.value().records() < count)) {
-    if (duration > 0 && std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(duration)) break;
-    const auto st = fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100);
-    if (st != fgmcal::transport::RecvStatus::kMessage) continue;
+  auto record = [&]() {
     const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     const std::string_view t = has_topic ? std::string_view(topic.data<char>(), topic.size()) : std::string_view();
-    const fgmcal::Status s = w.value().append(now, t, payload.data(), payload.size());
-    if (!s.is_ok()) {
+    return w.value().append(now, t, payload.data(), payload.size());
+  };
+  auto room = [&] { return count == 0 || w.value().records() < count; };
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!g_stop.load() && room()) {
+    if (duration > 0 && std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(duration)) break;
+    if (fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100) !=
+        fgmcal::transport::RecvStatus::kMessage) {
+      continue;
+    }
+    if (const fgmcal::Status s = record(); !s.is_ok()) {
       std::fprintf(stderr, "fgm-record: error: %s\n", s.message().c_str());
       return 1;
     }
   }
   // Drain what is already queued, then make it durable.
-  while (fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 0) ==
-             fgmcal::transport::RecvStatus::kMessage &&
-         (count == 0 || w.value().records() < count)) {
-    const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-    const std::string_view t = has_topic ? std::string_view(topic.data<char>(), topic.size()) : std::string_view();
-    if (!w.value().append(now, t, payload.data(), payload.size()).is_ok()) break;
+  while (room() && fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 0) ==
+                       fgmcal::transport::RecvStatus::kMessage) {
+    if (!record().is_ok()) break;
   }
   (void)w.value().sync();
   std::fprintf(stderr, "fgm-record: %llu frames written to %s\n", static_cast<unsigned long long>(w.value().records()),

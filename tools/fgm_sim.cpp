@@ -139,6 +139,13 @@ int main(int argc, char** argv) {
   const bool averaged = fgmcal::filter_applies(copts, sp);
   const double kr = fgmcal::kr_for_range(range);
   const Eigen::Vector3d dsl(field[0], field[1], field[2]);
+  // (Mcal kr)^-1 per probe and record, computed once rather than per sample.
+  std::vector<std::vector<Eigen::Matrix3d>> inverse(fgmcal::kNumProbes);
+  for (int p : probes) {
+    for (const fgmcal::CalRecord& rec : cals[static_cast<size_t>(p)].records()) {
+      inverse[static_cast<size_t>(p)].push_back((rec.matrix * kr).inverse());
+    }
+  }
   pb::RawFrame f;
   std::string payload;
   uint64_t sent = 0;
@@ -187,7 +194,7 @@ int main(int argc, char** argv) {
         const size_t r = cal.select(t);
         Eigen::Vector3d o = cal[r].offset;
         o[2] -= cal.bz_correction(r, t);
-        const Eigen::Vector3d counts = (cal[r].matrix * kr).inverse() * (b + o);
+        const Eigen::Vector3d counts = inverse[static_cast<size_t>(p)][r] * (b + o);
         f.add_b1(static_cast<int32_t>(std::lround(counts[0])));
         f.add_b2(static_cast<int32_t>(std::lround(counts[1])));
         f.add_b3(static_cast<int32_t>(std::lround(counts[2])));
