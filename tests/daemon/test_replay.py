@@ -146,12 +146,13 @@ class ReplayTest(ft.DaemonTestCase):
         r.send_signal(signal.SIGKILL)  # mid-stream
         r.wait()
         sim.kill()
-        _, frames, _ = read_recording(raw_rec)
+        _, frames, _ = read_recording(raw_rec)  # kill -9 may itself have torn the last write
         self.assertGreater(len(frames), 10)
-        # Tear the file inside its last frame, as a crash during write(2) would.
-        size = os.path.getsize(raw_rec)
+        # Tear the file inside its last COMPLETE frame, as a crash during write(2) would.
+        end = 32 + sum(18 + len(t.encode()) + len(p) for _, t, p in frames)
+        self.assertLessEqual(end, os.path.getsize(raw_rec))
         with open(raw_rec, "r+b") as f:
-            f.truncate(size - 100)
+            f.truncate(end - 100)
         _, frames2, torn = read_recording(raw_rec)
         self.assertTrue(torn)
         self.assertEqual(len(frames2), len(frames) - 1)
