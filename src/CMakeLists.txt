@@ -4,11 +4,18 @@ add_library(fgmcal_core
   core/cal_file.cpp
   core/cal_math.cpp
   core/calibrator.cpp
+  core/dac_correction.cpp
   core/fgm_header.cpp
   core/iso_time.cpp
   core/kernel.cpp)
 add_library(fgmcal::core ALIAS fgmcal_core)
-target_include_directories(fgmcal_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(fgmcal_core PUBLIC ${PROJECT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+# The shipped DAC table is the built-in default: one source for both.
+set(FGMCAL_DAC_TABLE_FILE ${PROJECT_SOURCE_DIR}/deploy/dac/thm_fgm_dac_corrections.txt)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FGMCAL_DAC_TABLE_FILE})
+file(READ ${FGMCAL_DAC_TABLE_FILE} FGMCAL_DAC_TABLE_TEXT)
+configure_file(core/dac_table_builtin.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/dac_table_builtin.h @ONLY)
 target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE fgmcal::options)
 
 # Layer 2: file formats and offline pipelines (CSV, component TOML).

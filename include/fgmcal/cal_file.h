@@ -16,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "fgmcal/probe.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -30,6 +31,14 @@ struct CalRecord {
   bool has_bz_drift = false;                             // true iff the line had 16 tokens
 };
 
+struct CalParseOptions {
+  int probe = -1;  // index into kProbeNames; -1: from the file name (th?_fgmcal...), if it says
+  // The mission's rule (spedas profile): tokens 14-15 are read for probe E
+  // only, a 16-token line elsewhere is a 14-token record, and a 16-token line
+  // in a file of unknown probe is an error. false: read them for any probe.
+  bool bz_drift_probe_e_only = false;
+};
+
 class CalFile {
  public:
   CalFile() = default;
@@ -38,14 +47,15 @@ class CalFile {
   // read "<name>:<line>: <what> (token <k> '<text>')". Returns an error iff a
   // line has the wrong token count, a token is not a finite number, the time
   // is unparsable, times are not strictly increasing, the matrix is singular,
-  // the spin period is not > 0, or the file holds no record.
-  static Result<CalFile> parse(std::string_view text, std::string name);
+  // the spin period is not > 0, the file holds no record, or (with
+  // opts.bz_drift_probe_e_only) a 16-token line is in a file of unknown probe.
+  static Result<CalFile> parse(std::string_view text, std::string name, CalParseOptions opts = {});
 
   // Reads and parses `path`.
-  static Result<CalFile> load(const std::string& path);
+  static Result<CalFile> load(const std::string& path, CalParseOptions opts = {});
 
   // REQUIRES: records non-empty and strictly increasing in time.
-  static CalFile from_records(std::vector<CalRecord> records, std::string name);
+  static CalFile from_records(std::vector<CalRecord> records, std::string name, int probe = -1);
 
   // Writes the records in the same format; shortest round-trip numbers, so
   // parse(to_text()) gives identical values except times (printed to 1 ms).
@@ -60,9 +70,9 @@ class CalFile {
   double next_change(size_t index) const;
 
   // Returns the Ocal z correction for a sample at t using record `index`:
-  // intercept + slope*(t - t_rec)/3600 inside the file's span; the slope is
-  // never extrapolated (intercept only after the last record's time and
-  // before the first's).
+  // intercept + slope*(t - t_rec)/3600, also before the first record (the
+  // first record's formula, slope extrapolated backwards, as the mission
+  // does); after the last record's time, that record's intercept alone.
   double bz_correction(size_t index, double t) const;
 
   bool empty() const { return records_.empty(); }
@@ -70,10 +80,13 @@ class CalFile {
   const CalRecord& operator[](size_t i) const { return records_[i]; }
   const std::vector<CalRecord>& records() const { return records_; }
   const std::string& name() const { return name_; }
+  // The probe (index into kProbeNames) this file is for, or -1 if unknown.
+  int probe() const { return probe_; }
 
  private:
   std::vector<CalRecord> records_;
   std::string name_;
+  int probe_ = -1;
 };
 
 // Formats one record as a cal-file line (no line end).

@@ -38,12 +38,41 @@ enum class KrMode : uint8_t {
 };
 std::optional<KrMode> parse_kr_mode(std::string_view s);
 
+// A named set of processing choices (README "Mission processing").
+enum class Profile : uint8_t {
+  kSeed,    // the design document's own choices (the default)
+  kSpedas,  // the mission's default processing (SPEDAS thm_cal_fgm.pro)
+};
+std::optional<Profile> parse_profile(std::string_view s);
+const char* profile_name(Profile p);
+
+// Probe E's Bz sensor is not usable from this time on (2024-05-25T00:00:00Z,
+// thm_cal_fgm.pro); under the spedas profile its Bz is NaN with kFlagBzUnavailable.
+inline constexpr double kProbeEBzUnusableFrom = 1716595200.0;
+
 struct CalOptions {
   FilterModel filter_model = FilterModel::kSeed;
   KrMode kr_mode = KrMode::kHeader;
   // Header filter mode whose data were averaged on board (SPEDAS: 2).
   unsigned averaging_mode = 2;
+  // The profile these options came from (recorded in the output).
+  Profile profile = Profile::kSeed;
+  // Mfilter only below 128 Hz (the document). The mission applies dfilt at
+  // every rate when the header filter mode says averaged (exactly 1 at 128 Hz).
+  bool filter_below_128_only = true;
+  // FGE has no mode bits in the mission's processing: calibrated whatever the
+  // mode field says.
+  bool fge_ignores_mode = false;
+  // Probe E from kProbeEBzUnusableFrom: Bz NaN, flagged.
+  bool probe_e_bz_unusable = false;
+  // Cal-file tokens 14-15 (Bz drift) read for probe E only.
+  bool bz_drift_probe_e_only = false;
+  // The DAC non-linearity correction on the raw counts (dac_correction.h).
+  bool dac_correction = false;
 };
+
+// Every option a profile sets; single options may be overridden afterwards.
+CalOptions options_for_profile(Profile p);
 
 // Per-sample (or per-frame) acquisition state, from the header or the input.
 struct SampleParams {
@@ -66,7 +95,8 @@ double seed_amplitude_factor(double rate_hz, double spin_period);
 double spedas_amplitude_factor(double rate_hz, double spin_period);
 
 // Returns true iff Mfilter is applied: model != none, mode standard, filter
-// mode == averaging mode, f_s < 128 Hz and the data type is not FGE.
+// mode == averaging mode, the data type is not FGE and (when
+// opts.filter_below_128_only) f_s < 128 Hz.
 bool filter_applies(const CalOptions& opts, const SampleParams& p);
 
 // Mfilter of `model` (identity for kNone).

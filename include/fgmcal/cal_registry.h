@@ -58,6 +58,8 @@ class CalWatcher {
   void stop();
   // One poll step (what the thread runs every poll_ms); exposed for tests.
   void poll_once();
+  // The mission's token rule for 16-token lines (CalParseOptions); set before initial_load().
+  void set_bz_drift_probe_e_only(bool v) { bz_drift_probe_e_only_ = v; }
 
  private:
   struct Sig {
@@ -87,6 +89,7 @@ class CalWatcher {
   std::atomic<bool> stop_{false};
   std::thread thread_;
   int inotify_fd_ = -1;
+  bool bz_drift_probe_e_only_ = false;
 };
 
 }  // namespace fgmcal

@@ -4,7 +4,9 @@
 // version, record, rate, filter state, range, spin period) and runs the SIMD
 // kernel over runs of samples that share a record; a batch is split at every
 // record change so each sample gets the record in force at its own time.
-// Probe-E Bz drift (16-token records) is added to z after the kernel.
+// Probe-E Bz drift (16-token records) is added to z after the kernel. The
+// options of the spedas profile (cal_math.h) act here too: FGE calibrated
+// whatever its mode, and probe E's Bz NaN from kProbeEBzUnusableFrom.
 //
 // Thread-safety: a Calibrator holds a mutable cache; use one per thread.
 // Allocation: none after construction.
@@ -36,12 +38,15 @@ enum ApplyFlag : uint32_t {
   kFlagBeforeFirstRecord = 1u << 2,  // some sample precedes the first record
   kFlagRecordChange = 1u << 3,       // the batch spans more than one record
   kFlagBzDrift = 1u << 4,            // a probe-E Bz drift term was applied
+  kFlagDacCorrected = 1u << 5,       // a DAC non-linearity correction was added to the counts
+  kFlagBzUnavailable = 1u << 6,      // probe E from 2024-05-25 (spedas profile): Bz is NaN, sensor unusable
 };
 
 struct ApplyReport {
   size_t first_record = 0;  // record used for sample 0
   size_t records_used = 0;  // distinct record runs in the batch
   size_t nan_samples = 0;
+  size_t bz_unavailable = 0;  // samples whose Bz is NaN by the probe-E rule
   uint32_t flags = 0;
 };
 

@@ -8,12 +8,10 @@
 #include <cstdint>
 #include <string>
 
+#include "fgmcal/probe.h"
+
 namespace fgmcal {
 
-inline constexpr std::array<const char*, 5> kProbeNames = {"tha", "thb", "thc", "thd", "the"};
-inline constexpr size_t kNumProbes = kProbeNames.size();
-// Index of "tha".."the", or -1.
-int probe_index(const std::string& name);
 
 enum class Reject : uint8_t {
   kMalformed,       // payload is not a RawFrame

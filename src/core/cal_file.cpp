@@ -57,7 +57,8 @@ std::string format_double(double v) {
   return std::string(buf, write_double(buf, v));
 }
 
-Result<CalFile> CalFile::parse(std::string_view text, std::string name) {
+Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParseOptions opts) {
+  const int probe = opts.probe >= 0 ? opts.probe : probe_from_cal_file_name(name);
   static const char* const kNames[] = {"time", "Ox",  "Oy",  "Oz",  "m00", "m01",         "m02",          "m10",
                                        "m11",  "m12", "m20", "m21", "m22", "spin_period", "bz_intercept", "bz_slope"};
   std::vector<CalRecord> records;
@@ -109,7 +110,13 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name) {
     if (!(r.spin_period > 0.0)) {
       return Status::parse_error(where + "spin period must be > 0 (token 14 " + quote(toks[13]) + ")");
     }
-    if (toks.size() == 16) {
+    if (toks.size() == 16 && opts.bz_drift_probe_e_only && probe < 0) {
+      return Status::parse_error(where +
+                                 "16-token record (probe-E Bz drift) in a cal file of unknown probe: name it "
+                                 "th?_fgmcal.txt or give the probe (--probe)");
+    }
+    // The mission reads tokens 14-15 for probe E only; elsewhere the line is a 14-token record.
+    if (toks.size() == 16 && (!opts.bz_drift_probe_e_only || probe == kProbeE)) {
       r.bz_intercept = v[14];
       r.bz_slope = v[15];
       r.has_bz_drift = true;
@@ -129,22 +136,24 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name) {
   CalFile f;
   f.records_ = std::move(records);
   f.name_ = std::move(name);
+  f.probe_ = probe;
   return f;
 }
 
-Result<CalFile> CalFile::load(const std::string& path) {
+Result<CalFile> CalFile::load(const std::string& path, CalParseOptions opts) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::io_error(path + ": cannot open cal file");
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) return Status::io_error(path + ": read error");
-  return parse(ss.str(), path);
+  return parse(ss.str(), path, opts);
 }
 
-CalFile CalFile::from_records(std::vector<CalRecord> records, std::string name) {
+CalFile CalFile::from_records(std::vector<CalRecord> records, std::string name, int probe) {
   CalFile f;
   f.records_ = std::move(records);
   f.name_ = std::move(name);
+  f.probe_ = probe >= 0 ? probe : probe_from_cal_file_name(f.name_);
   return f;
 }
 
@@ -164,7 +173,10 @@ double CalFile::next_change(size_t index) const {
 double CalFile::bz_correction(size_t index, double t) const {
   const CalRecord& r = records_[index];
   if (!r.has_bz_drift) return 0.0;
-  if (index + 1 >= records_.size() || t < r.time) return r.bz_intercept;
+  // After the last record the mission holds that record's intercept; before
+  // the first it applies the first record's whole formula (thm_cal_fgm.pro:
+  // the record in force there is the first, slope included).
+  if (index + 1 >= records_.size() && t > r.time) return r.bz_intercept;
   return r.bz_intercept + r.bz_slope * (t - r.time) / 3600.0;
 }
 

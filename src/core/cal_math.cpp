@@ -27,6 +27,29 @@ const char* filter_model_name(FilterModel m) {
   return "?";
 }
 
+std::optional<Profile> parse_profile(std::string_view s) {
+  if (s == "seed") return Profile::kSeed;
+  if (s == "spedas") return Profile::kSpedas;
+  return std::nullopt;
+}
+
+const char* profile_name(Profile p) { return p == Profile::kSpedas ? "spedas" : "seed"; }
+
+CalOptions options_for_profile(Profile p) {
+  CalOptions o;
+  o.profile = p;
+  if (p == Profile::kSpedas) {
+    o.filter_model = FilterModel::kSpedas;
+    o.kr_mode = KrMode::kFixed;
+    o.filter_below_128_only = false;
+    o.fge_ignores_mode = true;
+    o.probe_e_bz_unusable = true;
+    o.bz_drift_probe_e_only = true;
+    o.dac_correction = true;
+  }
+  return o;
+}
+
 std::optional<KrMode> parse_kr_mode(std::string_view s) {
   if (s == "header") return KrMode::kHeader;
   if (s == "fixed") return KrMode::kFixed;
@@ -48,7 +71,7 @@ double spedas_amplitude_factor(double fs, double T) {
 
 bool filter_applies(const CalOptions& opts, const SampleParams& p) {
   return opts.filter_model != FilterModel::kNone && p.mode == 0 && p.filter == opts.averaging_mode &&
-         p.rate_hz < 128.0 && p.type != DataType::kFge;
+         (!opts.filter_below_128_only || p.rate_hz < 128.0) && p.type != DataType::kFge;
 }
 
 Eigen::Matrix3d filter_matrix(FilterModel model, double fs, double T) {

@@ -1,5 +1,7 @@
 #include "fgmcal/calibrator.h"
 
+#include <limits>
+
 namespace fgmcal {
 namespace {
 
@@ -15,6 +17,19 @@ size_t first_at_or_after(const TimeAxis& t, size_t lo, size_t n, double limit) {
       lo = mid + 1;
   }
   return lo;
+}
+
+// Probe E's Bz from kProbeEBzUnusableFrom: NaN (the mission does not publish it as measured).
+size_t blank_unusable_bz(const CalFile& cal, const CalOptions& opts, const TimeAxis& t, size_t n,
+                         const SslView& out) {
+  if (!opts.probe_e_bz_unusable || cal.probe() != kProbeE) return 0;
+  const size_t from = first_at_or_after(t, 0, n, kProbeEBzUnusableFrom);
+  for (size_t i = from; i < n; ++i) out.z[i] = std::numeric_limits<double>::quiet_NaN();
+  return n - from;
+}
+
+bool non_standard(const CalOptions& opts, const SampleParams& p) {
+  return p.mode != 0 && !(opts.fge_ignores_mode && p.type == DataType::kFge);
 }
 
 void add_bz_drift(const CalFile& cal, size_t rec, const TimeAxis& t, size_t off, size_t n, const SslView& out) {
@@ -61,7 +76,7 @@ ApplyReport Calibrator::apply(const CalFile& cal, uint64_t version, const Sample
   if (n == 0) return rep;
   rep.first_record = cal.select(t.at(0));
   if (t.at(0) < cal[0].time) rep.flags |= kFlagBeforeFirstRecord;
-  if (p.mode != 0) {
+  if (non_standard(opts_, p)) {
     fill_nan(out, n);
     rep.nan_samples = n;
     rep.records_used = 1;
@@ -84,6 +99,8 @@ ApplyReport Calibrator::apply(const CalFile& cal, uint64_t version, const Sample
     off = end;
   }
   if (rep.records_used > 1) rep.flags |= kFlagRecordChange;
+  rep.bz_unavailable = blank_unusable_bz(cal, opts_, t, n, out);
+  if (rep.bz_unavailable) rep.flags |= kFlagBzUnavailable;
   return rep;
 }
 
@@ -99,7 +116,7 @@ ApplyReport Calibrator::apply_reference(const CalFile& cal, const CalOptions& op
     if (rec != last) ++rep.records_used;
     last = rec;
     const SslView one = out.subview(i, 1);
-    if (p.mode != 0) {
+    if (non_standard(opts, p)) {
       fill_nan(one, 1);
       ++rep.nan_samples;
       continue;
@@ -107,6 +124,10 @@ ApplyReport Calibrator::apply_reference(const CalFile& cal, const CalOptions& op
     const Affine3 f = fold(cal[rec], p, opts);
     apply_affine_scalar(f, in.subview(i, 1), one);
     one.z[0] += cal.bz_correction(rec, t.at(i));
+    if (opts.probe_e_bz_unusable && cal.probe() == kProbeE && t.at(i) >= kProbeEBzUnusableFrom) {
+      one.z[0] = std::numeric_limits<double>::quiet_NaN();
+      ++rep.bz_unavailable;
+    }
   }
   return rep;
 }

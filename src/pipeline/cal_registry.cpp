@@ -76,7 +76,10 @@ void CalWatcher::try_load(size_t probe, const Sig& sig) {
   } else if (text.back() != '\n') {
     err = path + ": no final newline (incomplete or still being written)";
   } else {
-    auto parsed = CalFile::parse(text, path);
+    CalParseOptions po;
+    po.probe = static_cast<int>(probe);
+    po.bz_drift_probe_e_only = bz_drift_probe_e_only_;
+    auto parsed = CalFile::parse(text, path, po);
     if (!parsed.is_ok()) {
       err = parsed.status().message();
     } else {

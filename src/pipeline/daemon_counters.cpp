@@ -5,12 +5,6 @@
 
 namespace fgmcal {
 
-int probe_index(const std::string& name) {
-  for (size_t i = 0; i < kNumProbes; ++i)
-    if (name == kProbeNames[i]) return static_cast<int>(i);
-  return -1;
-}
-
 const char* reject_name(Reject r) {
   switch (r) {
     case Reject::kMalformed:
