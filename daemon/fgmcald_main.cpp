@@ -38,7 +38,7 @@ void write_stats(const std::string& path, const std::string& json) {
 int main(int argc, char** argv) {
   CLI::App app{"fgmcald " FGMCAL_VERSION ": THEMIS FGM streaming calibration daemon (RawFrame in, SslFrame out)"};
   app.set_version_flag("--version", FGMCAL_VERSION);
-  std::string config_path, input, output, cal_dir, filter_model, kr, log_level, policy, stats_file;
+  std::string config_path, input, output, cal_dir, profile, filter_model, kr, dac, log_level, policy, stats_file;
   bool input_bind = false, print_default = false;
   double stats_interval = 0;
   size_t ring_slots = 0, max_samples = 0;
@@ -47,9 +47,15 @@ int main(int argc, char** argv) {
   app.add_flag("--input-bind", input_bind, "Bind the input socket instead of connecting");
   app.add_option("--output", output, "Output endpoint (PUB, binds)");
   app.add_option("--cal-dir", cal_dir, "Directory holding th?_fgmcal.txt");
-  app.add_option("--filter-model", filter_model, "seed | seed-calmd | spedas | none")
+  app.add_option("--profile", profile,
+                 "seed (the document's choices) | spedas (the mission's default processing: filter model spedas, "
+                 "kr fixed, its conventions, DAC correction); the single options below override it")
+      ->check(CLI::IsMember({"seed", "spedas"}));
+  app.add_option("--filter-model", filter_model, "seed | seed-calmd | spedas | none (overrides the profile's)")
       ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
-  app.add_option("--kr", kr, "header | fixed")->check(CLI::IsMember({"header", "fixed"}));
+  app.add_option("--kr", kr, "header | fixed (overrides the profile's)")->check(CLI::IsMember({"header", "fixed"}));
+  app.add_option("--dac-correction", dac, "DAC non-linearity correction on | off (overrides the profile's)")
+      ->check(CLI::IsMember({"on", "off"}));
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--policy", policy, "Full-ring policy: block | drop-oldest | drop-newest")
@@ -106,6 +112,12 @@ int main(int argc, char** argv) {
   if (input_bind) c.input_bind = true;
   if (!output.empty()) c.output_endpoint = output;
   if (!cal_dir.empty()) c.cal_dir = cal_dir;
+  if (!profile.empty()) {
+    const unsigned avg = c.cal.averaging_mode;
+    c.cal = fgmcal::options_for_profile(*fgmcal::parse_profile(profile));
+    c.cal.averaging_mode = avg;
+  }
+  if (!dac.empty()) c.cal.dac_correction = dac == "on";
   if (!filter_model.empty()) c.cal.filter_model = *fgmcal::parse_filter_model(filter_model);
   if (!kr.empty()) c.cal.kr_mode = *fgmcal::parse_kr_mode(kr);
   if (!log_level.empty()) c.log_level = log_level;
@@ -193,12 +205,12 @@ int main(int argc, char** argv) {
              c.output_endpoint.c_str());
   auto next_kick = std::chrono::steady_clock::now();
   log->info(
-      "fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), filter model {}, "
-      "kr {}, ring {} slots x {} samples, policy {}",
+      "fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), profile {}, "
+      "filter model {}, kr {}, DAC correction {}, ring {} slots x {} samples, policy {}",
       FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
-      c.output_bind ? "bind" : "connect", c.cal_dir, pipeline.cal_files_loaded(),
+      c.output_bind ? "bind" : "connect", c.cal_dir, pipeline.cal_files_loaded(), fgmcal::profile_name(c.cal.profile),
       fgmcal::filter_model_name(c.cal.filter_model), c.cal.kr_mode == fgmcal::KrMode::kFixed ? "fixed" : "header",
-      c.ring_slots, c.max_samples, fgmcal::overflow_policy_name(c.policy));
+      c.cal.dac_correction ? "on" : "off", c.ring_slots, c.max_samples, fgmcal::overflow_policy_name(c.policy));
 
   const auto period = std::chrono::duration<double>(c.stats_interval_s);
   auto next = std::chrono::steady_clock::now() + period;

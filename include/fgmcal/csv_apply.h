@@ -7,13 +7,16 @@
 // Thread-safety: none needed; one call per thread.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <vector>
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/calibrator.h"
 #include "fgmcal/csv_samples.h"
+#include "fgmcal/dac_correction.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -22,6 +25,39 @@ struct CsvApplyStats {
   uint64_t samples = 0;
   uint64_t nan_samples = 0;
   uint64_t filter_corrected = 0;
+  uint64_t dac_corrected = 0;   // samples with a non-zero DAC correction on some component
+  uint64_t dac_jumps = 0;       // jumps corrected (correction becoming non-zero), all components
+  uint64_t bz_unavailable = 0;  // probe-E Bz set to NaN (spedas profile)
+};
+
+// The offline DAC correction, exactly as the mission runs it over a whole
+// series: pass 1 (build) runs the algorithm over each data type's series of
+// the input in order and keeps the corrections run-length encoded (memory
+// grows with the number of jumps, not of samples); pass 2 (calibrate_csv)
+// takes them back in the same order. The last sample of each series gets 0,
+// as in the mission's loop.
+class DacPlan {
+ public:
+  // Reads `in` to its end. Returns the first input error, as calibrate_csv would.
+  // REQUIRES: probe < kNumProbes.
+  static Result<DacPlan> build(CsvSampleReader& in, const DacTable& table, size_t probe);
+  // The correction of the next sample of `type` (in input order), component c.
+  int32_t next(DataType type, size_t c);
+  uint64_t jumps() const { return jumps_; }
+
+ private:
+  struct Run {
+    uint64_t count;
+    int32_t value;
+  };
+  struct Track {
+    std::vector<Run> runs;
+    size_t at = 0;
+    uint64_t used = 0;
+    void append(int32_t v);
+  };
+  std::array<std::array<Track, 3>, 3> tracks_{};  // [data type][component]
+  uint64_t jumps_ = 0;
 };
 
 // Called after every batch with the running stats (for a progress display).
@@ -29,7 +65,9 @@ using ProgressFn = std::function<void(const CsvApplyStats&, uint64_t bytes_read)
 
 // Returns the first input error (naming file and line) or an I/O error; the
 // caller decides what happens to the partial output.
+// `dac`: the corrections of pass 1 when opts.dac_correction (else nullptr).
+// Output flags per row: the ApplyFlag bits of that sample.
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
-                     CsvApplyStats* stats, const ProgressFn& progress);
+                     CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac = nullptr);
 
 }  // namespace fgmcal

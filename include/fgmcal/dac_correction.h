@@ -90,8 +90,8 @@ class DacSeries {
   double f_ = 0.0;
   int64_t h_[3] = {0, 0, 0};  // newest three raw samples, h_[2] the newest
   uint64_t n_ = 0;
-  int32_t corr_ = 0;        // after the last committed step
-  int32_t newest_ = 0;      // FGH/FGE: the step result of the newest sample
+  int32_t corr_ = 0;    // after the last committed step
+  int32_t newest_ = 0;  // FGH/FGE: the step result of the newest sample
   uint64_t jumps_ = 0;
 };
 
@@ -108,7 +108,7 @@ class DacState {
 
   struct FrameResult {
     size_t corrections = 0;  // component samples given a non-zero correction
-    uint64_t jumps = 0;          // jumps that began in this frame
+    uint64_t jumps = 0;      // jumps that began in this frame
   };
   // The frame rule: corrects b1, b2, b3 in place; every sample but the
   // frame's last gets its final correction, the last its provisional one.

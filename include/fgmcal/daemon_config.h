@@ -39,7 +39,8 @@ struct DaemonConfig {
   bool output_dsl = false;  // output.coordinates contains "dsl": despun frames on "dsl/<probe>"
   // [calibration]
   std::string cal_dir = "cal";
-  CalOptions cal;
+  CalOptions cal;         // calibration.profile, then filter_model / kr / dac_correction over it
+  std::string dac_table;  // calibration.dac_table; empty = the built-in deploy/dac table
   int reload_poll_ms = 100;
   // [ring]
   size_t ring_slots = 64;

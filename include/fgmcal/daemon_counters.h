@@ -12,7 +12,6 @@
 
 namespace fgmcal {
 
-
 enum class Reject : uint8_t {
   kMalformed,       // payload is not a RawFrame
   kTooManyParts,    // more than [topic, payload]
@@ -55,6 +54,10 @@ struct DaemonCounters {
   std::array<C, kNumProbes> seq_gap_events{};  // number of gaps
   std::array<C, kNumProbes> seq_resets{};      // sequence went backwards (source restart)
   std::array<C, kNumProbes> cal_version{};
+  // Mission processing (spedas profile).
+  std::array<C, kNumProbes> dac_jumps{};        // DAC jumps corrected (a component's correction became non-zero)
+  std::array<C, kNumProbes> dac_corrections{};  // component samples given a non-zero DAC correction
+  std::array<C, kNumProbes> bz_unavailable{};   // probe-E samples whose Bz is NaN (sensor unusable)
 
   void add_reject(Reject r) { rejects[static_cast<size_t>(r)].fetch_add(1, std::memory_order_relaxed); }
   uint64_t rejects_total() const;

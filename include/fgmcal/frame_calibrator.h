@@ -10,6 +10,7 @@
 #include "fgm.pb.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/calibrator.h"
+#include "fgmcal/dac_correction.h"
 #include "fgmcal/daemon_counters.h"
 
 namespace fgmcal {
@@ -28,10 +29,35 @@ struct FrameInfo {
   SampleParams params;  // from check_raw_frame
 };
 
-// Fills `out` (reusing its capacity: no allocation once it has held a frame
-// this large). `model` is the filter model name written to the frame.
-ApplyReport calibrate_frame(Calibrator& calib, const CalSnapshot& cal, const FrameInfo& info, const CountsView& in,
-                            const std::string& model, themis::fgm::v1::SslFrame* out);
+// The state one thread carries from frame to frame: the calibrator's cache
+// and, when opts.dac_correction, the DAC series of every probe, data type and
+// component (dac_correction.h; the frame rule). Survives cal reloads: the
+// series belongs to the data, not to a cal version.
+// Thread-safety: one owner thread. Allocation: none per frame once `out`
+// has held a frame this large.
+class FrameCalibrator {
+ public:
+  FrameCalibrator(const CalOptions& opts, const DacTable& dac_table);
+
+  struct Report {
+    ApplyReport apply;
+    DacState::FrameResult dac;
+  };
+  // Corrects the counts in place (DAC, when on), then calibrates them into
+  // `out` with every metadata field set.
+  // REQUIRES: b1, b2, b3 of equal size > 0; info.probe < kNumProbes.
+  Report calibrate(const CalSnapshot& cal, const FrameInfo& info, std::span<int32_t> b1, std::span<int32_t> b2,
+                   std::span<int32_t> b3, themis::fgm::v1::SslFrame* out);
+  // A source restart (sequence reset) of `probe`: its DAC series begin again.
+  void reset_probe(size_t probe) { dac_.reset_probe(probe); }
+  const CalOptions& options() const { return opts_; }
+
+ private:
+  CalOptions opts_;
+  Calibrator calib_;
+  DacState dac_;
+  std::string model_, profile_;
+};
 
 // The daemon's optional despin stage: rewrites `ssl` (SSL) as DSL in `dsl`,
 // B_dsl = Rz(phi) B_ssl with phi = 2 pi (t - sun_pulse_time) / spin_period.

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "fgmcal/cal_registry.h"
+#include "fgmcal/dac_correction.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/daemon_counters.h"
 #include "fgmcal/status.h"
@@ -45,6 +46,7 @@ class Pipeline {
   DaemonConfig cfg_;
   DaemonCounters counters_;
   CalRegistry registry_;
+  DacTable dac_table_ = DacTable::builtin();  // set in start(), read-only after
   std::unique_ptr<Impl> impl_;
   size_t cal_loaded_ = 0;
 };

@@ -1,7 +1,9 @@
 // Recording: the versioned on-disk format for frame streams (raw or SSL).
 //
 //   file header (32 bytes): magic "FGMREC\r\n" (8), u32 version = 1, u32 kind
-//     (1 = RawFrame, 2 = SslFrame), f64 created (unix s), 8 reserved zero bytes
+//     (1 = RawFrame, 2 = SslFrame), f64 created (unix s), 8 bytes: the
+//     processing profile of an SslFrame recording as ASCII ("seed", "spedas"),
+//     NUL-padded (all zero: not recorded, as in files written before it)
 //   then records, each: u32 payload length, u32 CRC-32 (IEEE) of the topic and
 //     payload, f64 receive time (unix s), u16 topic length, topic bytes,
 //     payload bytes (one serialised protobuf frame)
@@ -38,7 +40,9 @@ class RecordingWriter {
  public:
   // Creates (truncates) `path` and writes the header, or appends to an
   // existing recording of the same kind when `append`.
-  static Result<RecordingWriter> create(const std::string& path, RecordingKind kind, bool append = false);
+  // `profile` (at most 8 characters) goes into the header of a new file.
+  static Result<RecordingWriter> create(const std::string& path, RecordingKind kind, bool append = false,
+                                        std::string_view profile = {});
   RecordingWriter(RecordingWriter&& o) noexcept;
   RecordingWriter& operator=(RecordingWriter&& o) noexcept;
   ~RecordingWriter();
@@ -72,6 +76,8 @@ class RecordingReader {
   ~RecordingReader();
 
   RecordingKind kind() const { return kind_; }
+  // The header's profile field; empty if not recorded.
+  const std::string& profile() const { return profile_; }
   // Reads the next complete record into `f`. Returns false at the end of the
   // complete records; then torn_tail() tells whether bytes after them were ignored.
   bool next(RecordingFrame* f);
@@ -87,6 +93,7 @@ class RecordingReader {
   std::FILE* f_ = nullptr;
   std::string path_;
   RecordingKind kind_ = RecordingKind::kRaw;
+  std::string profile_;
   uint64_t size_ = 0, pos_ = 0, records_ = 0;
   bool torn_ = false;
   std::string tail_msg_;

@@ -23,7 +23,9 @@ int32_t clamp32(double v) {
 }
 
 // IDL's round(): halves away from zero, as std::round.
-int32_t neg_round_jump(double w, double jump) { return clamp32(-std::round(w * jump)); }
+int32_t neg_round_jump(double w, double jump) {
+  return clamp32(-std::round(w * jump));
+}
 
 }  // namespace
 
@@ -212,7 +214,8 @@ int32_t add_correction(int32_t b, int32_t s) {
 DacState::DacState(const DacTable& table) {
   for (size_t p = 0; p < kNumProbes; ++p)
     for (size_t t = 0; t < 3; ++t)
-      for (size_t c = 0; c < 3; ++c) series(p, static_cast<DataType>(t), c).configure(static_cast<DataType>(t), table.at(p, c));
+      for (size_t c = 0; c < 3; ++c)
+        series(p, static_cast<DataType>(t), c).configure(static_cast<DataType>(t), table.at(p, c));
 }
 
 void DacState::reset_probe(size_t probe) {

@@ -17,14 +17,62 @@ bool same_state(const SampleParams& a, const SampleParams& b) {
 
 }  // namespace
 
+void DacPlan::Track::append(int32_t v) {
+  if (!runs.empty() && runs.back().value == v)
+    ++runs.back().count;
+  else
+    runs.push_back(Run{1, v});
+}
+
+int32_t DacPlan::next(DataType type, size_t c) {
+  Track& t = tracks_[static_cast<size_t>(type)][c];
+  while (t.at < t.runs.size() && t.used >= t.runs[t.at].count) {
+    ++t.at;
+    t.used = 0;
+  }
+  if (t.at >= t.runs.size()) return 0;  // cannot happen: pass 2 reads what pass 1 read
+  ++t.used;
+  return t.runs[t.at].value;
+}
+
+Result<DacPlan> DacPlan::build(CsvSampleReader& in, const DacTable& table, size_t probe) {
+  DacPlan plan;
+  std::array<std::array<DacSeries, 3>, 3> series{};
+  for (size_t t = 0; t < 3; ++t)
+    for (size_t c = 0; c < 3; ++c) series[t][c].configure(static_cast<DataType>(t), table.at(probe, c));
+  std::vector<CsvSample> rows;
+  rows.reserve(kBatch);
+  while (true) {
+    rows.clear();
+    auto got = in.read(rows, kBatch);
+    if (!got.is_ok()) return got.status();
+    if (got.value() == 0) break;
+    for (const CsvSample& r : rows) {
+      const size_t t = static_cast<size_t>(r.params.type);
+      for (size_t c = 0; c < 3; ++c) {
+        DacSeries& s = series[t][c];
+        const bool had = s.samples() > 0;
+        const int32_t fin = s.push(r.b[c], r.params.rate_hz);
+        if (had) plan.tracks_[t][c].append(fin);
+      }
+    }
+  }
+  for (size_t t = 0; t < 3; ++t)
+    for (size_t c = 0; c < 3; ++c) {
+      if (series[t][c].samples() > 0) plan.tracks_[t][c].append(0);  // the series' last sample
+      plan.jumps_ += series[t][c].jumps();
+    }
+  return plan;
+}
+
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
-                     CsvApplyStats* stats, const ProgressFn& progress) {
+                     CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac) {
   Calibrator calib(opts);
   std::vector<CsvSample> rows;
   rows.reserve(kBatch);
   std::vector<int32_t> b1(kBatch), b2(kBatch), b3(kBatch);
   std::vector<double> t(kBatch), x(kBatch), y(kBatch), z(kBatch), cal_time(kBatch);
-  std::vector<uint32_t> flags(kBatch);
+  std::vector<uint32_t> flags(kBatch), dac_flag(kBatch);
   std::vector<char> text(kBatch * 160);
   CsvApplyStats st;
   if (std::fputs("time,bx,by,bz,flags,cal_time\n", out) < 0) return Status::io_error("output: write failed");
@@ -42,6 +90,18 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
       b2[i] = rows[i].b[1];
       b3[i] = rows[i].b[2];
       t[i] = rows[i].time;
+      dac_flag[i] = 0;
+      if (dac) {
+        const DataType type = rows[i].params.type;
+        const int32_t s1 = dac->next(type, 0), s2 = dac->next(type, 1), s3 = dac->next(type, 2);
+        if (s1 | s2 | s3) {
+          b1[i] = add_correction(b1[i], s1);
+          b2[i] = add_correction(b2[i], s2);
+          b3[i] = add_correction(b3[i], s3);
+          dac_flag[i] = kFlagDacCorrected;
+          ++st.dac_corrected;
+        }
+      }
     }
     size_t off = 0;
     while (off < n) {
@@ -57,12 +117,14 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
                  std::span<double>(z.data() + off, len)};
       const ApplyReport rep = calib.apply(cal, 1, p, axis, cv, sv);
       for (size_t i = off; i < end; ++i) {
-        flags[i] = rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected | kFlagBzDrift);
+        flags[i] = (rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected | kFlagBzDrift)) | dac_flag[i];
         const size_t rec = cal.select(t[i]);
         cal_time[i] = cal[rec].time;
         if (t[i] < cal[0].time) flags[i] |= kFlagBeforeFirstRecord;
+        if ((rep.flags & kFlagBzUnavailable) && t[i] >= kProbeEBzUnusableFrom) flags[i] |= kFlagBzUnavailable;
       }
       st.nan_samples += rep.nan_samples;
+      st.bz_unavailable += rep.bz_unavailable;
       if (rep.flags & kFlagFilterCorrected) st.filter_corrected += len;
       off = end;
     }
@@ -86,6 +148,7 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
     st.samples += n;
     if (progress) progress(st, in.bytes_read());
   }
+  if (dac) st.dac_jumps = dac->jumps();
   if (stats) *stats = st;
   return Status::ok();
 }

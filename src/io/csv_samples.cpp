@@ -133,6 +133,12 @@ Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults&
       p.rate_hz = sample_rate_for(p.type, 0);
     }
   }
+  // FGH is always 128 Hz and FGE 8 Hz (the document and the mission's code);
+  // another rate claimed for them is an input error, not a rate to calibrate at.
+  if (p.type != DataType::kFgl && p.rate_hz != sample_rate_for(p.type, 0)) {
+    return bad(kRate, std::string(data_type_name(p.type)) + " is always " + (p.type == DataType::kFgh ? "128" : "8") +
+                          " Hz, not");
+  }
   auto small = [&](int k, long long maxv, uint8_t* out) -> bool {
     if (field(k).empty()) return true;
     long long v;

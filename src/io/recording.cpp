@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <chrono>
@@ -65,7 +66,8 @@ bool is_recording_file(const std::string& path) {
   return ok;
 }
 
-Result<RecordingWriter> RecordingWriter::create(const std::string& path, RecordingKind kind, bool append) {
+Result<RecordingWriter> RecordingWriter::create(const std::string& path, RecordingKind kind, bool append,
+                                                std::string_view profile) {
   RecordingWriter w;
   w.path_ = path;
   if (append && is_recording_file(path)) {
@@ -81,6 +83,7 @@ Result<RecordingWriter> RecordingWriter::create(const std::string& path, Recordi
       put_u32(h + 8, kRecordingVersion);
       put_u32(h + 12, static_cast<uint32_t>(kind));
       put_f64(h + 16, std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
+      std::memcpy(h + 24, profile.data(), std::min<size_t>(profile.size(), 8));
       if (::write(w.fd_, h, sizeof h) != static_cast<ssize_t>(sizeof h)) {
         return Status::io_error(path + ": cannot write header: " + std::strerror(errno));
       }
@@ -161,6 +164,8 @@ Result<RecordingReader> RecordingReader::open(const std::string& path) {
   const uint32_t kind = get_u32(h + 12);
   if (kind != 1 && kind != 2) return Status::parse_error(path + ": unknown recording kind " + std::to_string(kind));
   r.kind_ = static_cast<RecordingKind>(kind);
+  const char* tag = reinterpret_cast<const char*>(h + 24);
+  r.profile_.assign(tag, strnlen(tag, 8));
   r.pos_ = kRecordingHeaderSize;
   return r;
 }
@@ -169,6 +174,7 @@ RecordingReader::RecordingReader(RecordingReader&& o) noexcept
     : f_(o.f_),
       path_(std::move(o.path_)),
       kind_(o.kind_),
+      profile_(std::move(o.profile_)),
       size_(o.size_),
       pos_(o.pos_),
       records_(o.records_),
@@ -182,6 +188,7 @@ RecordingReader& RecordingReader::operator=(RecordingReader&& o) noexcept {
     f_ = o.f_;
     path_ = std::move(o.path_);
     kind_ = o.kind_;
+    profile_ = std::move(o.profile_);
     size_ = o.size_;
     pos_ = o.pos_;
     records_ = o.records_;

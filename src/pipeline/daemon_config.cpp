@@ -45,8 +45,11 @@ coordinates = ["ssl"]               # add "dsl" for despun frames on topic "dsl/
 
 [calibration]
 cal_dir = "cal"                     # holds tha_fgmcal.txt .. the_fgmcal.txt
-filter_model = "seed"               # seed | seed-calmd | spedas | none
-kr = "header"                       # header | fixed
+profile = "seed"                    # seed (the document) | spedas (the mission's default processing)
+# filter_model = "seed"             # seed | seed-calmd | spedas | none; overrides the profile's
+# kr = "header"                     # header | fixed; overrides the profile's
+# dac_correction = false            # DAC non-linearity correction; overrides the profile's (spedas: true)
+dac_table = ""                      # DAC tables file; "" = built in (deploy/dac/thm_fgm_dac_corrections.txt)
 averaging_mode = 2                  # header filter mode of on-board averaged data
 reload_poll_ms = 100                # cal-file change detection period
 
@@ -116,7 +119,10 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
                                                "output.linger_ms",
                                                "output.coordinates",
                                                "calibration.cal_dir",
+                                               "calibration.profile",
                                                "calibration.filter_model",
+                                               "calibration.dac_correction",
+                                               "calibration.dac_table",
                                                "calibration.kr",
                                                "calibration.averaging_mode",
                                                "calibration.reload_poll_ms",
@@ -147,6 +153,18 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
   int64_t hwm_in = c.input_hwm, hwm_out = c.output_hwm, linger = c.output_linger_ms, avg = c.cal.averaging_mode,
           poll = c.reload_poll_ms, slots = static_cast<int64_t>(c.ring_slots),
           maxs = static_cast<int64_t>(c.max_samples);
+  // A profile named in this text resets every option it sets; single keys
+  // of the same text then override it (docs/CONFIG.md).
+  if (const toml::node* n = root.at_path("calibration.profile").node()) {
+    const auto pv = n->value<std::string>();
+    const auto prof = pv ? parse_profile(*pv) : std::nullopt;
+    if (!prof) {
+      return Status::invalid_argument(name + ": calibration.profile '" + pv.value_or("?") + "' is not seed or spedas");
+    }
+    const unsigned avg_keep = c.cal.averaging_mode;
+    c.cal = options_for_profile(*prof);
+    c.cal.averaging_mode = avg_keep;
+  }
   std::string fm = filter_model_name(c.cal.filter_model), kr = c.cal.kr_mode == KrMode::kFixed ? "fixed" : "header",
               pol = overflow_policy_name(c.policy);
   bool ok = r.get("input", "endpoint", &c.input_endpoint) && r.get("input", "bind", &c.input_bind) &&
@@ -155,8 +173,9 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
             r.get("output", "bind", &c.output_bind) && r.get("output", "linger_ms", &linger) &&
             r.get("calibration", "cal_dir", &c.cal_dir) && r.get("calibration", "filter_model", &fm) &&
             r.get("calibration", "kr", &kr) && r.get("calibration", "averaging_mode", &avg) &&
-            r.get("calibration", "reload_poll_ms", &poll) && r.get("ring", "slots", &slots) &&
-            r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
+            r.get("calibration", "dac_correction", &c.cal.dac_correction) &&
+            r.get("calibration", "dac_table", &c.dac_table) && r.get("calibration", "reload_poll_ms", &poll) &&
+            r.get("ring", "slots", &slots) && r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
             r.get("log", "level", &c.log_level) && r.get("log", "stats_interval_s", &c.stats_interval_s) &&
             r.get("log", "stats_file", &c.stats_file) && r.get("metrics", "enabled", &c.metrics_enabled) &&
             r.get("metrics", "address", &c.metrics_address) && r.get("security", "curve_input", &c.curve_input) &&

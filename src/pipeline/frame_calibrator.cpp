@@ -5,9 +5,22 @@
 
 namespace fgmcal {
 
-ApplyReport calibrate_frame(Calibrator& calib, const CalSnapshot& cal, const FrameInfo& info, const CountsView& in,
-                            const std::string& model, themis::fgm::v1::SslFrame* out) {
-  const size_t n = in.size();
+FrameCalibrator::FrameCalibrator(const CalOptions& opts, const DacTable& dac_table)
+    : opts_(opts),
+      calib_(opts),
+      dac_(dac_table),
+      model_(filter_model_name(opts.filter_model)),
+      profile_(profile_name(opts.profile)) {}
+
+FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const FrameInfo& info, std::span<int32_t> b1,
+                                                   std::span<int32_t> b2, std::span<int32_t> b3,
+                                                   themis::fgm::v1::SslFrame* out) {
+  Report r;
+  if (opts_.dac_correction) r.dac = dac_.correct_frame(info.probe, info.params.type, info.params.rate_hz, b1, b2, b3);
+  const size_t n = b1.size();
+  const CountsView in{b1, b2, b3};
+  Calibrator& calib = calib_;
+  const std::string& model = model_;
   const int ni = static_cast<int>(n);
   out->mutable_bx()->Resize(ni, 0.0);
   out->mutable_by()->Resize(ni, 0.0);
@@ -27,7 +40,7 @@ ApplyReport calibrate_frame(Calibrator& calib, const CalSnapshot& cal, const Fra
   out->set_cal_time(rec.time);
   out->set_cal_version(cal.version);
   out->set_cal_file(cal.file_name);
-  out->set_flags(rep.flags);
+  out->set_flags(rep.flags | (r.dac.corrections ? kFlagDacCorrected : 0u));
   out->set_records_used(static_cast<uint32_t>(rep.records_used));
   out->set_filter_model(model);
   out->set_range(info.params.range[0]);
@@ -35,7 +48,9 @@ ApplyReport calibrate_frame(Calibrator& calib, const CalSnapshot& cal, const Fra
   out->set_filter(info.params.filter);
   out->set_spin_period(info.params.spin_period > 0 ? info.params.spin_period : rec.spin_period);
   out->set_coordinates(themis::fgm::v1::SSL);
-  return rep;
+  out->set_profile(profile_);
+  r.apply = rep;
+  return r;
 }
 
 void despin_frame(const themis::fgm::v1::SslFrame& ssl, double sun_pulse_time, double spin_period,
@@ -60,6 +75,7 @@ void despin_frame(const themis::fgm::v1::SslFrame& ssl, double sun_pulse_time, d
   dsl->set_spin_period(spin_period);
   dsl->set_coordinates(themis::fgm::v1::DSL);
   dsl->set_sun_pulse_time(sun_pulse_time);
+  dsl->set_profile(ssl.profile());
   dsl->mutable_bx()->Resize(n, 0.0);
   dsl->mutable_by()->Resize(n, 0.0);
   dsl->mutable_bz()->Resize(n, 0.0);

@@ -13,6 +13,7 @@
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/frame_calibrator.h"
 #include "fgmcal/raw_frame_check.h"
+#include "fgmcal/sequence_tracker.h"
 #include "fgmcal/spsc_ring.h"
 #include "fgmcal/zmq_transport.h"
 
@@ -28,6 +29,7 @@ struct FrameSlot {
   double start_time = 0.0;
   double sun_pulse_time = 0.0;
   Clock::time_point received{};
+  bool sequence_reset = false;  // the source restarted: the worker restarts the probe's DAC series
   SampleParams params;
   size_t n = 0;
   std::vector<int32_t> b1, b2, b3;  // capacity max_samples, reserved at start-up
@@ -77,7 +79,7 @@ struct Pipeline::Impl {
                s.b2.resize(cfg.max_samples);
                s.b3.resize(cfg.max_samples);
              }),
-        calibrator(cfg.cal),
+        calibrator(cfg.cal, p.dac_table_),
         watcher(cfg.cal_dir, cfg.reload_poll_ms, p.registry_, p.counters_, [this](bool err, const std::string& m) {
           if (err)
             log->error("cal: {}", m);
@@ -96,16 +98,16 @@ struct Pipeline::Impl {
   zmq::socket_t sub, pub;
   zmq::socket_t sub_monitor;  // PAIR: libzmq's events for `sub` (receiver thread only)
   SpscRing<FrameSlot> ring;
-  Calibrator calibrator;
-  pb::SslFrame dsl_out;  // worker only
+  FrameCalibrator calibrator;  // worker only
+  pb::SslFrame dsl_out;        // worker only
   std::array<std::string, kNumProbes> dsl_topics{"dsl/tha", "dsl/thb", "dsl/thc", "dsl/thd", "dsl/the"};
   CalWatcher watcher;
   std::thread rx_thread, worker_thread;
   std::atomic<bool> stop_rx{false};
   std::atomic<bool> rx_done{false};
   std::atomic<uint64_t> drop_oldest_requests{0};
-  std::array<bool, kNumProbes> have_seq{};
-  std::array<uint64_t, kNumProbes> last_seq{};
+  SequenceTracker sequences;                     // receiver only
+  std::array<bool, kNumProbes> pending_reset{};  // receiver only: restart seen on a dropped frame
 
   void reject(Reject r, const std::string& detail) {
     counters.add_reject(r);
@@ -133,18 +135,16 @@ struct Pipeline::Impl {
     std::memcpy(slot.b3.data(), raw.b3().data(), n * sizeof(int32_t));
   }
 
-  void note_sequence(int probe, uint64_t seq) {
+  // Only accepted frames reach here: a rejected frame must not move the sequence state.
+  bool note_sequence(int probe, uint64_t seq) {
     const size_t p = static_cast<size_t>(probe);
-    if (have_seq[p]) {
-      if (seq > last_seq[p] + 1) {
-        counters.seq_gaps[p].fetch_add(seq - last_seq[p] - 1, std::memory_order_relaxed);
-        counters.seq_gap_events[p].fetch_add(1, std::memory_order_relaxed);
-      } else if (seq <= last_seq[p]) {
-        counters.seq_resets[p].fetch_add(1, std::memory_order_relaxed);
-      }
+    const SequenceTracker::Event e = sequences.note(p, seq);
+    if (e.missing) {
+      counters.seq_gaps[p].fetch_add(e.missing, std::memory_order_relaxed);
+      counters.seq_gap_events[p].fetch_add(1, std::memory_order_relaxed);
     }
-    have_seq[p] = true;
-    last_seq[p] = seq;
+    if (e.reset) counters.seq_resets[p].fetch_add(1, std::memory_order_relaxed);
+    return e.reset;
   }
 
   void receive_loop() {
@@ -197,12 +197,18 @@ struct Pipeline::Impl {
         reject(Reject::kUnknownProbe, "probe '" + raw.probe().substr(0, 32) + "'");
         continue;
       }
-      note_sequence(probe, raw.sequence());
       SampleParams params;
       if (!validate(raw, params)) continue;
+      const bool restarted = note_sequence(probe, raw.sequence());
       FrameSlot* slot = acquire_slot();
-      if (!slot) continue;  // drop-newest (counted)
+      if (!slot) {
+        // drop-newest (counted); a restart still reaches the worker with the next frame kept
+        pending_reset[static_cast<size_t>(probe)] |= restarted;
+        continue;
+      }
       fill(raw, probe, params, *slot);
+      slot->sequence_reset = restarted || pending_reset[static_cast<size_t>(probe)];
+      pending_reset[static_cast<size_t>(probe)] = false;
       slot->received = t_recv;
       counters.frames_in.fetch_add(1, std::memory_order_relaxed);
       counters.samples_in.fetch_add(slot->n, std::memory_order_relaxed);
@@ -244,7 +250,6 @@ struct Pipeline::Impl {
     std::vector<uint8_t> buf(cfg.max_samples * 3 * 9 + 4096);
     std::array<std::shared_ptr<const CalSnapshot>, kNumProbes> snaps{};
     uint64_t seen_gen = ~uint64_t{0};
-    const std::string model = filter_model_name(cfg.cal.filter_model);
     int idle = 0;
     while (true) {
       counters.worker_heartbeat.fetch_add(1, std::memory_order_relaxed);
@@ -276,6 +281,7 @@ struct Pipeline::Impl {
         ring.pop();
         continue;
       }
+      if (s->sequence_reset) calibrator.reset_probe(s->probe);
       const CalSnapshot* cal = snaps[s->probe].get();
       if (!cal) {
         counters.add_reject(Reject::kNoCal);
@@ -284,7 +290,7 @@ struct Pipeline::Impl {
         ring.pop();
         continue;
       }
-      publish(*s, *cal, model, out, buf);
+      publish(*s, *cal, out, buf);
       ring.pop();
       counters.ring_depth.store(ring.size_approx(), std::memory_order_relaxed);
     }
@@ -338,11 +344,17 @@ struct Pipeline::Impl {
     }
   }
 
-  void publish(const FrameSlot& s, const CalSnapshot& cal, const std::string& model, pb::SslFrame& out,
-               std::vector<uint8_t>& buf) {
-    const CountsView in{std::span<const int32_t>(s.b1.data(), s.n), std::span<const int32_t>(s.b2.data(), s.n),
-                        std::span<const int32_t>(s.b3.data(), s.n)};
-    calibrate_frame(calibrator, cal, FrameInfo{s.probe, s.sequence, s.start_time, s.params}, in, model, &out);
+  void publish(FrameSlot& s, const CalSnapshot& cal, pb::SslFrame& out, std::vector<uint8_t>& buf) {
+    // The slot is the worker's until pop(): the DAC correction rewrites its counts in place.
+    const FrameCalibrator::Report rep = calibrator.calibrate(
+        cal, FrameInfo{s.probe, s.sequence, s.start_time, s.params}, std::span<int32_t>(s.b1.data(), s.n),
+        std::span<int32_t>(s.b2.data(), s.n), std::span<int32_t>(s.b3.data(), s.n), &out);
+    if (rep.dac.jumps) counters.dac_jumps[s.probe].fetch_add(rep.dac.jumps, std::memory_order_relaxed);
+    if (rep.dac.corrections)
+      counters.dac_corrections[s.probe].fetch_add(rep.dac.corrections, std::memory_order_relaxed);
+    if (rep.apply.bz_unavailable) {
+      counters.bz_unavailable[s.probe].fetch_add(rep.apply.bz_unavailable, std::memory_order_relaxed);
+    }
     send(s, kProbeNames[s.probe], out, buf, true);
     if (cfg.output_dsl) {
       if (s.sun_pulse_time == 0.0 || !std::isfinite(s.sun_pulse_time) || !(out.spin_period() > 0)) {
@@ -367,6 +379,11 @@ Pipeline::~Pipeline() {
 Status Pipeline::start() {
   auto log = spdlog::get("fgmcald");
   if (!log) log = spdlog::default_logger();
+  if (!cfg_.dac_table.empty()) {
+    auto t = DacTable::load(cfg_.dac_table);
+    if (!t.is_ok()) return Status::invalid_argument("calibration.dac_table: " + t.status().message());
+    dac_table_ = t.value();
+  }
   impl_ = std::make_unique<Impl>(*this, log);
   CurveKeyPair keys;
   if (cfg_.curve_input || cfg_.curve_output) {
@@ -417,6 +434,7 @@ Status Pipeline::start() {
     impl_->sub_monitor.set(zmq::sockopt::linger, 0);
     impl_->sub_monitor.connect(mon);
   }
+  impl_->watcher.set_bz_drift_probe_e_only(cfg_.cal.bz_drift_probe_e_only);
   cal_loaded_ = impl_->watcher.initial_load();
   impl_->watcher.start();
   impl_->worker_thread = std::thread([this] { impl_->worker_loop(); });

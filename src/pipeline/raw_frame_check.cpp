@@ -60,6 +60,12 @@ Reject check_raw_frame(const themis::fgm::v1::RawFrame& raw, size_t max_samples,
     if (p.type == DataType::kFgl) return fail(Reject::kBadRate, raw, detail, "FGL frame without sample_rate or header");
     rate = sample_rate_for(p.type, 0);
   }
+  if (p.type != DataType::kFgl && rate != sample_rate_for(p.type, 0)) {
+    // FGH is always 128 Hz and FGE 8 Hz (the document and the mission's code).
+    return fail(Reject::kBadRate, raw, detail,
+                std::string(data_type_name(p.type)) + " claims " + std::to_string(rate) + " Hz; it is always " +
+                    (p.type == DataType::kFgh ? "128" : "8") + " Hz");
+  }
   p.rate_hz = rate;
   *out = p;
   return Reject::kCount;

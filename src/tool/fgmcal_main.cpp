@@ -3,15 +3,20 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/components_toml.h"
 #include "fgmcal/csv_apply.h"
+#include "fgmcal/dac_correction.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/version.h"
 #if FGMCAL_WITH_RECORDINGS
@@ -65,13 +70,61 @@ int run_build(const BuildArgs& a) {
 }
 
 struct ApplyArgs {
-  std::string cal, cal_dir, in, out, filter_model = "seed", kr = "header", out_format;
+  std::string cal, cal_dir, in, out, profile = "seed", filter_model, kr, dac, dac_table, probe, out_format;
   double rate = 0.0;
   unsigned averaging_mode = 2;
 };
 
+// The profile first, then every single option given explicitly over it.
+fgmcal::CalOptions resolve_options(const ApplyArgs& a) {
+  fgmcal::CalOptions o = fgmcal::options_for_profile(*fgmcal::parse_profile(a.profile));  // CLI11 checked names
+  if (!a.filter_model.empty()) o.filter_model = *fgmcal::parse_filter_model(a.filter_model);
+  if (!a.kr.empty()) o.kr_mode = *fgmcal::parse_kr_mode(a.kr);
+  if (!a.dac.empty()) o.dac_correction = a.dac == "on";
+  o.averaging_mode = a.averaging_mode;
+  return o;
+}
+
+// Removes a spooled copy of stdin when the run ends.
+struct TempFile {
+  std::string path;
+  ~TempFile() {
+    if (!path.empty()) std::remove(path.c_str());
+  }
+};
+
+// The offline DAC correction reads its input twice (DacPlan); stdin is
+// copied to a temporary file first.
+fgmcal::Status spool_stdin(TempFile* tmp) {
+  const char* dir = std::getenv("TMPDIR");
+  std::string tmpl = std::string(dir && *dir ? dir : "/tmp") + "/fgmcal-stdin-XXXXXX";
+  const int fd = mkstemp(tmpl.data());
+  if (fd < 0) return fgmcal::Status::io_error(tmpl + ": cannot create (" + std::strerror(errno) + ")");
+  tmp->path = tmpl;
+  std::vector<char> buf(1 << 16);
+  while (std::cin.read(buf.data(), static_cast<std::streamsize>(buf.size())) || std::cin.gcount() > 0) {
+    const auto n = static_cast<size_t>(std::cin.gcount());
+    if (write(fd, buf.data(), n) != static_cast<ssize_t>(n)) {
+      close(fd);
+      return fgmcal::Status::io_error(tmpl + ": write failed (" + std::strerror(errno) + ")");
+    }
+  }
+  close(fd);
+  return fgmcal::Status::ok();
+}
+
 int run_apply(const ApplyArgs& a) {
   if (a.cal.empty() == a.cal_dir.empty()) return fail("apply needs exactly one of --cal FILE or --cal-dir DIR");
+  const fgmcal::CalOptions opts = resolve_options(a);
+  fgmcal::DacTable dac_table = fgmcal::DacTable::builtin();
+  if (!a.dac_table.empty()) {
+    auto t = fgmcal::DacTable::load(a.dac_table);
+    if (!t.is_ok()) return fail(t.status().message());
+    dac_table = t.value();
+  }
+  fgmcal::CalParseOptions parse_opts;
+  parse_opts.probe = a.probe.empty() ? -1 : fgmcal::probe_index(a.probe);
+  parse_opts.bz_drift_probe_e_only = opts.bz_drift_probe_e_only;
 #if FGMCAL_WITH_RECORDINGS
   if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
     fgmcal::RecordingApplyArgs r;
@@ -81,9 +134,9 @@ int run_apply(const ApplyArgs& a) {
     r.cal_dir = a.cal_dir;
     r.out_recording = a.out_format == "recording" ||
                       (a.out_format.empty() && a.out.size() > 7 && a.out.substr(a.out.size() - 7) == ".fgmrec");
-    r.opts.filter_model = *fgmcal::parse_filter_model(a.filter_model);
-    r.opts.kr_mode = *fgmcal::parse_kr_mode(a.kr);
-    r.opts.averaging_mode = a.averaging_mode;
+    r.opts = opts;
+    r.dac_table = &dac_table;
+    r.probe = parse_opts.probe;
     const fgmcal::Status st = fgmcal::apply_recording(r);
     if (!st.is_ok()) {
       std::remove((a.out + ".part").c_str());
@@ -93,13 +146,29 @@ int run_apply(const ApplyArgs& a) {
   }
 #endif
   if (a.cal.empty()) return fail("--cal-dir is for recordings; CSV input needs --cal FILE");
-  auto cal = fgmcal::CalFile::load(a.cal);
+  auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
   if (!cal.is_ok()) return fail(cal.status().message());
-  fgmcal::CalOptions opts;
-  opts.filter_model = *fgmcal::parse_filter_model(a.filter_model);
-  opts.kr_mode = *fgmcal::parse_kr_mode(a.kr);
-  opts.averaging_mode = a.averaging_mode;
-  auto reader = fgmcal::CsvSampleReader::open(a.in, fgmcal::CsvDefaults{a.rate});
+  std::string in_path = a.in;
+  TempFile spooled;
+  std::unique_ptr<fgmcal::DacPlan> plan;
+  if (opts.dac_correction) {
+    const int probe = cal.value().probe();
+    if (probe < 0) {
+      return fail(a.cal +
+                  ": the DAC correction needs the probe (its tables are per probe): name the cal file "
+                  "th?_fgmcal.txt, pass --probe, or --dac-correction off");
+    }
+    if (in_path == "-") {
+      if (auto st = spool_stdin(&spooled); !st.is_ok()) return fail(st.message());
+      in_path = spooled.path;
+    }
+    auto first = fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate});
+    if (!first.is_ok()) return fail(first.status().message());
+    auto p = fgmcal::DacPlan::build(*first.value(), dac_table, static_cast<size_t>(probe));
+    if (!p.is_ok()) return fail(p.status().message() + "; no output written to " + a.out);
+    plan = std::make_unique<fgmcal::DacPlan>(std::move(p.value()));
+  }
+  auto reader = fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate});
   if (!reader.is_ok()) return fail(reader.status().message());
 
   // Write to a temporary next to the target and rename on success, so a
@@ -126,7 +195,7 @@ int run_apply(const ApplyArgs& a) {
     };
   }
   fgmcal::CsvApplyStats stats;
-  fgmcal::Status st = fgmcal::calibrate_csv(cal.value(), opts, *reader.value(), out, &stats, progress);
+  fgmcal::Status st = fgmcal::calibrate_csv(cal.value(), opts, *reader.value(), out, &stats, progress, plan.get());
   if (tty) std::fputc('\n', stderr);
   const bool flushed = std::fflush(out) == 0;
   if (!to_stdout) {
@@ -145,9 +214,13 @@ int run_apply(const ApplyArgs& a) {
                 " samples written before the error)");
   }
   std::fprintf(stderr,
-               "fgmcal apply: %llu samples calibrated (%llu NaN for non-standard mode, %llu filter-corrected)\n",
-               static_cast<unsigned long long>(stats.samples), static_cast<unsigned long long>(stats.nan_samples),
-               static_cast<unsigned long long>(stats.filter_corrected));
+               "fgmcal apply: profile %s: %llu samples calibrated (%llu NaN for non-standard mode, %llu "
+               "filter-corrected, %llu DAC-corrected in %llu jumps, %llu probe-E Bz unavailable)\n",
+               fgmcal::profile_name(opts.profile), static_cast<unsigned long long>(stats.samples),
+               static_cast<unsigned long long>(stats.nan_samples),
+               static_cast<unsigned long long>(stats.filter_corrected),
+               static_cast<unsigned long long>(stats.dac_corrected), static_cast<unsigned long long>(stats.dac_jumps),
+               static_cast<unsigned long long>(stats.bz_unavailable));
   return 0;
 }
 
@@ -191,10 +264,27 @@ int main(int argc, char** argv) {
       ->required();
   apply->add_option("--out-format", a.out_format, "For recording input: csv or recording (default: by extension)")
       ->check(CLI::IsMember({"csv", "recording"}));
-  apply->add_option("--filter-model", a.filter_model, "Mfilter model")
+  apply
+      ->add_option("--profile", a.profile,
+                   "seed (default): the document's choices (filter model seed, kr header, no DAC correction). "
+                   "spedas: the mission's default processing: filter model spedas, kr fixed, dfilt at every "
+                   "rate, FGE calibrated whatever its mode, cal tokens 14-15 for probe E only, probe E Bz NaN "
+                   "from 2024-05-25, DAC correction on. Single options below override the profile")
+      ->check(CLI::IsMember({"seed", "spedas"}));
+  apply->add_option("--filter-model", a.filter_model, "Mfilter model (overrides the profile's)")
       ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
-  apply->add_option("--kr", a.kr, "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23)")
+  apply
+      ->add_option("--kr", a.kr,
+                   "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23) (overrides the profile's)")
       ->check(CLI::IsMember({"header", "fixed"}));
+  apply->add_option("--dac-correction", a.dac, "DAC non-linearity correction on|off (overrides the profile's)")
+      ->check(CLI::IsMember({"on", "off"}));
+  apply
+      ->add_option("--dac-table", a.dac_table,
+                   "DAC tables (default: the built-in deploy/dac/thm_fgm_dac_corrections.txt)")
+      ->check(CLI::ExistingFile);
+  apply->add_option("--probe", a.probe, "Probe of --cal when its name is not th?_fgmcal.txt")
+      ->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the"}));
   apply->add_option("--rate", a.rate, "Sample rate for fgl rows without rate_hz (Hz)")->check(CLI::PositiveNumber);
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));

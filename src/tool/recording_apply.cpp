@@ -9,6 +9,7 @@
 #include "fgmcal/frame_calibrator.h"
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/recording.h"
+#include "fgmcal/sequence_tracker.h"
 
 namespace fgmcal {
 
@@ -22,7 +23,10 @@ Status apply_recording(const RecordingApplyArgs& a) {
   std::string why_missing[kNumProbes];
   for (size_t p = 0; p < kNumProbes; ++p) {
     const std::string path = !a.cal_file.empty() ? a.cal_file : a.cal_dir + "/" + kProbeNames[p] + "_fgmcal.txt";
-    auto c = CalFile::load(path);
+    CalParseOptions po;
+    po.probe = !a.cal_file.empty() ? a.probe : static_cast<int>(p);
+    po.bz_drift_probe_e_only = a.opts.bz_drift_probe_e_only;
+    auto c = CalFile::load(path, po);
     if (!c.is_ok()) {
       if (!a.cal_file.empty()) return c.status();
       why_missing[p] = c.status().message();
@@ -39,7 +43,7 @@ Status apply_recording(const RecordingApplyArgs& a) {
   std::unique_ptr<RecordingWriter> rec;
   const std::string tmp = a.out + ".part";
   if (a.out_recording) {
-    auto w = RecordingWriter::create(tmp, RecordingKind::kSsl);
+    auto w = RecordingWriter::create(tmp, RecordingKind::kSsl, false, profile_name(a.opts.profile));
     if (!w.is_ok()) return w.status();
     rec = std::make_unique<RecordingWriter>(std::move(w.value()));
   } else {
@@ -47,8 +51,8 @@ Status apply_recording(const RecordingApplyArgs& a) {
     if (!csv) return Status::io_error(tmp + ": cannot open for writing");
     std::fputs("time,bx,by,bz,flags,cal_time,probe,sequence\n", csv);
   }
-  Calibrator calib(a.opts);
-  const std::string model = filter_model_name(a.opts.filter_model);
+  FrameCalibrator calib(a.opts, a.dac_table ? *a.dac_table : DacTable::builtin());
+  SequenceTracker seq;
   themis::fgm::v1::RawFrame raw;
   themis::fgm::v1::SslFrame ssl;
   RecordingFrame f;
@@ -73,16 +77,19 @@ Status apply_recording(const RecordingApplyArgs& a) {
       ++rejected[reject_name(r)];
       continue;
     }
+    // As the daemon: only accepted frames move the sequence state (the
+    // receiver notes it, the worker resets the probe's DAC series on a restart).
+    if (seq.note(static_cast<size_t>(probe), raw.sequence()).reset) calib.reset_probe(static_cast<size_t>(probe));
     const CalSnapshot* cal = cals[static_cast<size_t>(probe)].get();
     if (!cal) {
       ++rejected["no_cal"];
       continue;
     }
     const size_t n = static_cast<size_t>(raw.b1_size());
-    const CountsView in{std::span<const int32_t>(raw.b1().data(), n), std::span<const int32_t>(raw.b2().data(), n),
-                        std::span<const int32_t>(raw.b3().data(), n)};
-    calibrate_frame(calib, *cal, FrameInfo{static_cast<uint8_t>(probe), raw.sequence(), raw.start_time(), params}, in,
-                    model, &ssl);
+    calib.calibrate(*cal, FrameInfo{static_cast<uint8_t>(probe), raw.sequence(), raw.start_time(), params},
+                    std::span<int32_t>(raw.mutable_b1()->mutable_data(), n),
+                    std::span<int32_t>(raw.mutable_b2()->mutable_data(), n),
+                    std::span<int32_t>(raw.mutable_b3()->mutable_data(), n), &ssl);
     ++frames;
     samples += n;
     if (rec) {

@@ -1,11 +1,13 @@
 // `fgmcal apply` on a recording of RawFrames: every frame is validated and
 // calibrated by the same functions fgmcald uses (check_raw_frame,
-// calibrate_frame), so the offline result is bit-identical to the live one.
+// FrameCalibrator, SequenceTracker), so the offline result is bit-identical
+// to the live one, the DAC correction's frame rule included.
 #pragma once
 
 #include <string>
 
 #include "fgmcal/cal_math.h"
+#include "fgmcal/dac_correction.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -16,6 +18,8 @@ struct RecordingApplyArgs {
   std::string cal_dir;   // th?_fgmcal.txt per probe
   bool out_recording = false;
   CalOptions opts;
+  const DacTable* dac_table = nullptr;  // nullptr: the built-in table
+  int probe = -1;                       // probe of cal_file when its name does not say (-1: from the name)
   size_t max_samples = 1 << 22;
 };
 

@@ -115,7 +115,7 @@ TEST(CalFileSelect, StepFunctionEdges) {
   EXPECT_TRUE(std::isinf(f.next_change(2)));
 }
 
-TEST(CalFileSelect, BzDriftIsNeverExtrapolated) {
+TEST(CalFileSelect, BzDriftExtrapolatesBackwardsButNotForwards) {
   auto r = CalFile::parse(
       "2024-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3 1.0 0.5\n"
       "2024-01-02T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3 2.0 0.25\n",
@@ -125,8 +125,48 @@ TEST(CalFileSelect, BzDriftIsNeverExtrapolated) {
   const double t0 = f[0].time, t1 = f[1].time;
   EXPECT_DOUBLE_EQ(f.bz_correction(0, t0), 1.0);
   EXPECT_DOUBLE_EQ(f.bz_correction(0, t0 + 7200), 1.0 + 0.5 * 2);  // slope per hour
-  EXPECT_DOUBLE_EQ(f.bz_correction(1, t1 + 7200), 2.0);            // last record: intercept only
-  EXPECT_DOUBLE_EQ(f.bz_correction(0, t0 - 7200), 1.0);            // before the first: intercept only
+  EXPECT_DOUBLE_EQ(f.bz_correction(1, t1), 2.0);
+  EXPECT_DOUBLE_EQ(f.bz_correction(1, t1 + 7200), 2.0);  // after the last record: its intercept only
+  // Before the first record the mission applies the first record's formula:
+  // 1.0 + 0.5 * (-2 h) = 0.0 (MISSION_PROCESSING.md 1.1).
+  EXPECT_DOUBLE_EQ(f.bz_correction(0, t0 - 7200), 0.0);
+}
+
+TEST(CalFileParse, BzTokensReadForProbeEOnlyUnderTheMissionRule) {
+  const std::string text = "2024-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3 1.0 0.5\n";
+  CalParseOptions mission;
+  mission.bz_drift_probe_e_only = true;
+  auto e = CalFile::parse(text, "/x/the_fgmcal.txt", mission);
+  ASSERT_TRUE(e.is_ok()) << e.status().message();
+  EXPECT_EQ(e.value().probe(), kProbeE);
+  EXPECT_TRUE(e.value()[0].has_bz_drift);
+  auto a = CalFile::parse(text, "/x/tha_fgmcal.txt", mission);
+  ASSERT_TRUE(a.is_ok());
+  EXPECT_EQ(a.value().probe(), 0);
+  EXPECT_FALSE(a.value()[0].has_bz_drift);  // a 14-token record
+  EXPECT_EQ(a.value().bz_correction(0, a.value()[0].time + 3600), 0.0);
+  auto unknown = CalFile::parse(text, "/x/cal.txt", mission);
+  ASSERT_FALSE(unknown.is_ok());
+  EXPECT_NE(unknown.status().message().find("/x/cal.txt:1: 16-token record"), std::string::npos)
+      << unknown.status().message();
+  EXPECT_NE(unknown.status().message().find("unknown probe"), std::string::npos);
+  mission.probe = kProbeE;  // --probe the
+  auto given = CalFile::parse(text, "/x/cal.txt", mission);
+  ASSERT_TRUE(given.is_ok());
+  EXPECT_TRUE(given.value()[0].has_bz_drift);
+  // The document's rule (seed profile): read for any probe, as before.
+  auto seed = CalFile::parse(text, "/x/tha_fgmcal.txt");
+  ASSERT_TRUE(seed.is_ok());
+  EXPECT_TRUE(seed.value()[0].has_bz_drift);
+}
+
+TEST(CalFileParse, ProbeFromFileName) {
+  EXPECT_EQ(probe_from_cal_file_name("thb_fgmcal.txt"), 1);
+  EXPECT_EQ(probe_from_cal_file_name("/a/b/the_fgmcal.txt"), 4);
+  EXPECT_EQ(probe_from_cal_file_name("/a/tha_fgmcal.txt.part"), 0);
+  EXPECT_EQ(probe_from_cal_file_name("thf_fgmcal.txt"), -1);
+  EXPECT_EQ(probe_from_cal_file_name("/thb/cal.txt"), -1);
+  EXPECT_EQ(probe_from_cal_file_name("tha.txt"), -1);
 }
 
 TEST(CalFileWrite, RoundTripsExactly) {
