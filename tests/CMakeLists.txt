@@ -6,12 +6,14 @@ add_executable(fgmcal_core_tests
   core/cal_file_test.cpp
   core/cal_math_test.cpp
   core/calibrator_test.cpp
+  core/dac_correction_test.cpp
   core/fgm_header_test.cpp
   core/iso_time_test.cpp
   core/kernel_test.cpp
   core/spsc_ring_test.cpp
   support/alloc_counter.cpp)
 target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main fgmcal::options)
+target_compile_definitions(fgmcal_core_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fgmcal_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 
 add_executable(fgmcal_io_tests
@@ -27,6 +29,10 @@ gtest_discover_tests(fgmcal_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS io)
 add_test(NAME tool.fgmcal_cli COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_fgmcal_cli.py
   $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
 set_tests_properties(tool.fgmcal_cli PROPERTIES LABELS tool TIMEOUT 300)
+# The spedas profile against an independent transcription of the mission's processing.
+add_test(NAME tool.mission_profile COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_mission_profile.py
+  $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
+set_tests_properties(tool.mission_profile PROPERTIES LABELS tool TIMEOUT 300)
 
 if(FGMCAL_BUILD_DAEMON)
   add_executable(fgmcal_pipeline_tests

@@ -57,8 +57,9 @@ def ref_calibrate(recs, row, model="seed", kr_mode="header", avg_mode=2):
         return [math.nan] * 3
     kr = 25000.0 / 2**23 if kr_mode == "fixed" else 50000.0 / 2 ** (16 + row["range"])
     O = r["O"].copy()
-    # probe-E Bz drift: Oz - (intercept + slope*(t - t_rec)/3600), no extrapolation
-    if idx == len(recs) - 1 or t < r["t"]:
+    # probe-E Bz drift: Oz - (intercept + slope*(t - t_rec)/3600), also before the first record
+    # (the mission's rule); after the last record's time its intercept alone
+    if idx == len(recs) - 1 and t > r["t"]:
         O[2] -= r["bi"]
     else:
         O[2] -= r["bi"] + r["bs"] * (t - r["t"]) / 3600.0
