@@ -56,6 +56,10 @@ if(FGMCAL_BUILD_DAEMON)
         ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
     endforeach()
   endfunction()
+  fgmcal_add_py_tests(test_mission.py
+    MissionDaemonTest.test_live_replay_and_offline_are_identical_and_match_the_whole_series
+    MissionDaemonTest.test_profile_switch_in_the_config_file
+    MissionDaemonTest.test_claimed_fgh_rate_other_than_128_is_rejected)
   fgmcal_add_py_tests(test_fgmcald.py
     DaemonTest.test_output_equals_offline_apply_bit_for_bit
     DaemonTest.test_topic_filtering_per_probe
