@@ -80,15 +80,33 @@ class DacSeries {
   // The correction of the newest sample without its successor (see above).
   int32_t provisional() const;
 
+  struct Run {
+    size_t corrections = 0;  // samples given a non-zero final correction
+    uint64_t jumps = 0;
+  };
+  // push() over a run of samples, in place: every sample but the last gets
+  // its final correction added; the last is left raw (see provisional()).
+  // `first_final` (if not null) receives the final correction of the sample
+  // before b[0], which the caller has already emitted.
+  Run run(std::span<int32_t> b, double rate, int32_t* first_final);
+
   uint64_t samples() const { return n_; }
   // Times the correction became non-zero (a jump corrected).
   uint64_t jumps() const { return jumps_; }
 
  private:
+  template <DataType kType>
+  Run run_typed(std::span<int32_t> b, double rate, int32_t* first_final);
+  template <DataType kType>
+  Run run_slow(std::span<int32_t> b, double rate, int32_t* first_final);
+  // The fast path far from the threshold; returns false when it does not apply.
+  template <DataType kType>
+  bool run_steady(std::span<int32_t> b, Run* r, int32_t* first_final);
+
   DataType type_ = DataType::kFgl;
   DacParams p_{};
   double f_ = 0.0;
-  int64_t h_[3] = {0, 0, 0};  // newest three raw samples, h_[2] the newest
+  int64_t h1_ = 0, h2_ = 0;  // the two newest raw samples, h2_ the newest
   uint64_t n_ = 0;
   int32_t corr_ = 0;    // after the last committed step
   int32_t newest_ = 0;  // FGH/FGE: the step result of the newest sample

@@ -18,6 +18,19 @@ namespace {
 // tha b1: T = 132000, J = 1600, S = 1.25 (the table's first line).
 const DacParams kB1{132000, 1600, 1.25};
 
+// --- Streaming ---------------------------------------------------------------
+// The mission's loop over a whole series, written out plainly.
+std::vector<int32_t> whole_series(DataType type, const DacParams& p, double f, const std::vector<int32_t>& b) {
+  const size_t n = b.size();
+  std::vector<int32_t> s(n, 0);
+  int32_t corr = 0;
+  for (size_t i = 2; i + 2 <= n; ++i) {  // i = 2 .. n-2
+    corr = dac_step(type, p, f, corr, b[i - 2], b[i - 1], b[i], b[i + 1]);
+    s[i] = corr;
+  }
+  return s;
+}
+
 TEST(DacTable, BuiltInHoldsTheMissionTablesAsPrinted) {
   const DacTable& t = DacTable::builtin();
   // Spot checks against MISSION_PROCESSING.md section 2, one per column and row.
@@ -58,8 +71,7 @@ TEST(DacTable, BadFilesAreRefusedWithFileAndLine) {
   EXPECT_EQ(msg(good + "tha b4 1 1 1\n"), "t.txt:16: component 'b4' is not b1, b2 or b3");
   EXPECT_EQ(msg(good + "tha b1 1 1 1\n"), "t.txt:16: tha b1 given twice");
   EXPECT_EQ(msg("tha b1 132000 x 1.25\n"), "t.txt:1: jump 'x' is not a number > 0");
-  EXPECT_EQ(msg("tha b1 132000 1600\n"),
-            "t.txt:1: expected 5 tokens (probe component threshold jump slope), found 4");
+  EXPECT_EQ(msg("tha b1 132000 1600\n"), "t.txt:1: expected 5 tokens (probe component threshold jump slope), found 4");
   EXPECT_EQ(msg("tha b1 132000 1600 nan\n"), "t.txt:1: slope 'nan' is not a number >= 0");
   EXPECT_EQ(msg(good.substr(good.find('\n') + 1)), "t.txt: no line for tha b1");
 }
@@ -113,7 +125,8 @@ TEST(DacSeries, FghWholeSeriesCorrectsExactlyTheJumpedSamples) {
   EXPECT_EQ(s.jumps(), 1u);
   for (size_t i = 0; i < b.size(); ++i) {
     // The corrected series is the smooth field: 131000 + 100 i rising, then falling.
-    const int32_t truth = i <= 11 ? 131000 + 100 * static_cast<int32_t>(i) : 132100 - 100 * static_cast<int32_t>(i - 11);
+    const int32_t truth =
+        i <= 11 ? 131000 + 100 * static_cast<int32_t>(i) : 132100 - 100 * static_cast<int32_t>(i - 11);
     EXPECT_EQ(b[i] + want[i], truth) << "sample " << i;
   }
 }
@@ -141,6 +154,46 @@ TEST(DacStep, FglFullCorrectionAndNoCorrection) {
   EXPECT_EQ(dac_step(DataType::kFgl, kB1, 4, -1600, 0, 131000, 131000, 131000), 0);
   // Between the two (m1 < down, m2 in [down, up]) no branch applies: corr kept.
   EXPECT_EQ(dac_step(DataType::kFgl, kB1, 4, -777, 0, 131990, 132000, 132000), -777);
+}
+
+TEST(DacStep, FglSpikeFiresThePeakBranchAfterTheNoCorrectionOne) {
+  // b = 0, 200000, 0: g = 0, up = down = 132000; m1 = m2 = 100000 < down (branch 1: 0), but
+  // b[i] > up and m2 <= down: w = 68000/200000 + 68000/200000 = 0.68; w J = 1088: corr = -1088.
+  EXPECT_EQ(dac_step(DataType::kFgl, kB1, 4, 0, 0, 0, 200000, 0), -1088);
+}
+
+TEST(DacState, QuietAndSaturatedFramesTakeTheSteadyPathWithTheSameResult) {
+  // Frames far below and far above the threshold (the steady path) mixed with
+  // crossing ones, against the plain whole-series loop, for every data type.
+  for (DataType type : {DataType::kFgl, DataType::kFgh, DataType::kFge}) {
+    std::vector<int32_t> b;
+    for (int k = 0; k < 300; ++k) b.push_back(100000 + (k % 5) * 7);  // quiet, below
+    for (int k = 0; k < 40; ++k) b.push_back(100000 + k * 2000);      // rising through (with a jump)
+    for (size_t k = 300; k < b.size(); ++k)
+      if (b[k] >= 132000) b[k] += 1600;
+    for (int k = 0; k < 300; ++k) b.push_back(181600 + (k % 3) * 5);  // far above, jumped
+    for (int k = 0; k < 40; ++k) {                                    // falling through, jumping back below 130000
+      const int32_t truth = 180000 - k * 2000;
+      b.push_back(truth >= 130000 ? truth + 1600 : truth);
+    }
+    for (int k = 0; k < 300; ++k) b.push_back(90000 - (k % 4) * 3);  // quiet again
+    const double rate = type == DataType::kFgh ? 128 : type == DataType::kFge ? 8 : 4;
+    const auto want = whole_series(type, kB1, rate, b);
+    for (size_t frame : {size_t{1}, size_t{5}, size_t{64}, size_t{1000}}) {
+      DacState st;
+      std::vector<int32_t> got = b, z1(b.size(), 0), z2(b.size(), 0);
+      for (size_t off = 0; off < b.size(); off += frame) {
+        const size_t len = std::min(frame, b.size() - off);
+        st.correct_frame(0, type, rate, std::span<int32_t>(got.data() + off, len),
+                         std::span<int32_t>(z1.data() + off, len), std::span<int32_t>(z2.data() + off, len));
+      }
+      for (size_t i = 0; i + 1 < b.size(); ++i) {
+        const bool frame_final = (i + 1) % frame == 0;
+        if (frame_final && type == DataType::kFgl) continue;
+        ASSERT_EQ(got[i], b[i] + want[i]) << data_type_name(type) << " frame " << frame << " sample " << i;
+      }
+    }
+  }
 }
 
 TEST(DacStep, FglPartialIncreasingAboveThreshold) {
@@ -192,19 +245,6 @@ TEST(DacStep, FglThresholdScalesWithTheRate) {
   // Same samples as the increasing-above case at f = 16 Hz: g = 1.25 * 1400 * 16/128 = 218.75,
   // up = 132218.75; w = 0.5 + 181.25/1400 = 0.62946428...; w J = 1007.14: corr = -1007.
   EXPECT_EQ(dac_step(DataType::kFgl, kB1, 16, 0, 0, 131000, 132400, 133800), -1007);
-}
-
-// --- Streaming ---------------------------------------------------------------
-// The mission's loop over a whole series, written out plainly.
-std::vector<int32_t> whole_series(DataType type, const DacParams& p, double f, const std::vector<int32_t>& b) {
-  const size_t n = b.size();
-  std::vector<int32_t> s(n, 0);
-  int32_t corr = 0;
-  for (size_t i = 2; i + 2 <= n; ++i) {  // i = 2 .. n-2
-    corr = dac_step(type, p, f, corr, b[i - 2], b[i - 1], b[i], b[i + 1]);
-    s[i] = corr;
-  }
-  return s;
 }
 
 // A spinning field of ~4000 nT amplitude crossing the threshold twice a spin,

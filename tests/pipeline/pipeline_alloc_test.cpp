@@ -18,8 +18,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
-  const fs::path dir = fs::temp_directory_path() / ("fgmcal_alloc_" + std::to_string(::getpid()));
+// REQUIRES: counts cross the DAC threshold under the spedas profile, so the
+// DAC state machine, the Bz rule and their counters run on the measured path.
+void expect_no_allocation_per_frame(Profile profile) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("fgmcal_alloc_" + std::to_string(::getpid()) + "_" + profile_name(profile));
   fs::create_directories(dir / "cal");
   std::ofstream(dir / "cal" / "tha_fgmcal.txt")
       << "2020-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 "
@@ -31,6 +34,7 @@ TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
   cfg.cal_dir = (dir / "cal").string();
   cfg.ring_slots = 16;
   cfg.max_samples = 4096;
+  cfg.cal = options_for_profile(profile);
   Pipeline p(cfg);
   ASSERT_TRUE(p.start().is_ok());
 
@@ -58,7 +62,9 @@ TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
     f.set_datatype(i % 2 ? themis::fgm::v1::FGL : themis::fgm::v1::FGH);
     const int n = 128 + (i % 7) * 500;  // varying sizes up to 3128
     for (int k = 0; k < n; ++k) {
-      f.add_b1(k);
+      // b1 rises through the DAC threshold (132000 counts) and jumps by 1600 above it.
+      const int b1 = 131000 + (k % 400) * 10;
+      f.add_b1(b1 >= 132000 ? b1 + 1600 : b1);
       f.add_b2(-k);
       f.add_b3(2 * k);
     }
@@ -92,7 +98,18 @@ TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
   p.request_stop();
   p.wait();
   EXPECT_EQ(p.counters().frames_out.load(), static_cast<uint64_t>(kWarm + kMeasured));
+  if (profile == Profile::kSpedas) {
+    EXPECT_GT(p.counters().dac_jumps[0].load(), 1000u);
+  }
   fs::remove_all(dir);
+}
+
+TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
+  expect_no_allocation_per_frame(Profile::kSeed);
+}
+
+TEST(PipelineAlloc, NoAllocationPerFrameUnderTheSpedasProfile) {
+  expect_no_allocation_per_frame(Profile::kSpedas);
 }
 
 }  // namespace
