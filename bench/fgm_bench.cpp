@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <thread>
 #include <vector>
@@ -33,6 +34,9 @@ int main(int argc, char** argv) {
   app.add_option("--frames-per-second", fps, "Total frame rate (latency)");
   app.add_option("--seconds", seconds, "Duration (latency)");
   app.add_option("--probes", probes, "Probes to rotate over (1..5)")->check(CLI::Range(1, 5));
+  bool perigee = false;
+  app.add_flag("--perigee", perigee,
+               "Counts of a 3500 nT field crossing the DAC threshold (default: a small field far below it)");
   CLI11_PARSE(app, argc, argv);
   static const char* kProbes[] = {"tha", "thb", "thc", "thd", "the"};
 
@@ -62,6 +66,19 @@ int main(int argc, char** argv) {
     f.set_sample_rate(128.0);
     f.set_spin_period(3.0);
     for (size_t i = 0; i < samples; ++i) {
+      if (perigee) {
+        // A ~3500 nT field spinning through the DAC threshold (132000 counts) twice a spin,
+        // with the hardware's 1600-count jump above it: the DAC correction's worst case.
+        const double t = (static_cast<double>(seq) * static_cast<double>(samples) + static_cast<double>(i)) / 128.0;
+        for (int c = 0; c < 3; ++c) {
+          const double v = 1.17e6 * std::sin(2 * 3.14159265358979 * t / 3.0 + c);
+          const auto b = static_cast<int32_t>(v + (v >= 132000 ? 1600 : 0));
+          if (c == 0) f.add_b1(b);
+          if (c == 1) f.add_b2(b);
+          if (c == 2) f.add_b3(b);
+        }
+        continue;
+      }
       f.add_b1(static_cast<int32_t>(i * 7 + seq));
       f.add_b2(-static_cast<int32_t>(i * 3));
       f.add_b3(static_cast<int32_t>(i + 1000));

@@ -9,7 +9,8 @@ For each transport (ipc://, tcp://127.0.0.1) and each daemon mode (calibrating,
   10x and 100x that.
 Prints a table with the daemon/null ratios. Bounded: a few minutes in total.
 
-usage: bench/run_e2e.py [BUILD_DIR]   (default build/release)
+usage: bench/run_e2e.py [BUILD_DIR] [--profiles]   (default build/release)
+  --profiles: only the spedas-vs-seed profile comparison (DAC correction cost end to end)
 """
 import json
 import os
@@ -20,7 +21,8 @@ import sys
 import tempfile
 import time
 
-BUILD = sys.argv[1] if len(sys.argv) > 1 else "build/release"
+ARGS = [a for a in sys.argv[1:] if not a.startswith("--")]
+BUILD = ARGS[0] if ARGS else "build/release"
 REC = "2020-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 -0.08448 3.0\n"
 
 
@@ -36,13 +38,15 @@ def endpoints(transport, tmp, tag):
     return f"tcp://127.0.0.1:{free_port()}", f"tcp://127.0.0.1:{free_port()}"
 
 
-def run_case(transport, null, tmp, bench_args):
+def run_case(transport, null, tmp, bench_args, profile=None):
     tag = f"{transport}{'_null' if null else ''}_{int(time.time() * 1e6)}"
     inp, out = endpoints(transport, tmp, tag)
     args = [f"{BUILD}/daemon/fgmcald", "--input", inp, "--input-bind", "--output", out, "--cal-dir", f"{tmp}/cal",
             "--log-level", "warn", "--max-samples", "8192", "--stats-interval", "60"]
     if null:
         args.append("--null-forwarder")
+    if profile:
+        args += ["--profile", profile]
     d = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(0.4)
     try:
@@ -54,12 +58,34 @@ def run_case(transport, null, tmp, bench_args):
         d.wait(30)
 
 
+def profiles(tmp):
+    """Throughput of the spedas profile (DAC correction on) against the seed
+    profile, ipc, interleaved, median of three; on the default small field
+    (far below the DAC threshold, as most of an orbit) and on --perigee counts."""
+    print(f"{'profiles':<11}{'field':<10}{'size':>6}  {'seed':>16}  {'spedas':>16}  ratio")
+    for field in ("quiet", "perigee"):
+        for n, frames in ((128, 40000), (4096, 4000)):
+            runs = {"seed": [], "spedas": []}
+            for _ in range(3):
+                for prof in ("seed", "spedas"):
+                    extra = ["--perigee"] if field == "perigee" else []
+                    res = run_case("ipc", False, tmp, ["--mode", "throughput", "--samples", str(n),
+                                                       "--frames", str(frames), *extra], profile=prof)
+                    runs[prof].append(res["samples_per_s"] if res["received"] == frames else 0)
+            med = {k: sorted(v)[1] for k, v in runs.items()}
+            print(f"{'throughput':<11}{field:<10}{n:>6}  {med['seed'] / 1e6:>10.1f} M sa/s  "
+                  f"{med['spedas'] / 1e6:>10.1f} M sa/s  {med['spedas'] / med['seed']:.2f}", flush=True)
+
+
 def main():
     tmp = tempfile.mkdtemp(prefix="fgmcal-bench-")
     os.makedirs(f"{tmp}/cal")
     for p in ("tha", "thb", "thc", "thd", "the"):
         with open(f"{tmp}/cal/{p}_fgmcal.txt", "w") as f:
             f.write(REC)
+    if "--profiles" in sys.argv:
+        profiles(tmp)
+        return
     rows = []
     for transport in ("ipc", "tcp"):
         for n, frames in ((128, 40000), (1024, 12000), (4096, 4000)):

@@ -23,6 +23,21 @@ int32_t clamp32(double v) {
   return static_cast<int32_t>(v);
 }
 
+// The window bounds of the steady path: one vector pass (pminsd/pmaxsd need
+// SSE4.1, so clones as for the kernel; the baseline build is plain x86-64).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FGMCAL_NO_CLONES)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void minmax_i32(const int32_t* b, size_t n, int32_t* lo, int32_t* hi) {
+  int32_t l = b[0], h = b[0];
+  for (size_t i = 0; i < n; ++i) {
+    l = b[i] < l ? b[i] : l;
+    h = b[i] > h ? b[i] : h;
+  }
+  *lo = l;
+  *hi = h;
+}
+
 // IDL's round(): halves away from zero, as std::round.
 int32_t neg_round_jump(double w, double jump) {
   return clamp32(-std::round(w * jump));
@@ -213,11 +228,8 @@ bool DacSeries::run_steady(std::span<int32_t> b, Run* r, int32_t* first_final) {
   // field costs about a memory pass instead of the step per sample.
   if (n_ < 3 || b.empty()) return false;
   int64_t lo = std::min(h1_, h2_), hi = std::max(h1_, h2_);
-  int32_t bl = b[0], bh = b[0];
-  for (const int32_t v : b) {
-    bl = std::min(bl, v);
-    bh = std::max(bh, v);
-  }
+  int32_t bl = 0, bh = 0;
+  minmax_i32(b.data(), b.size(), &bl, &bh);
   lo = std::min<int64_t>(lo, bl);
   hi = std::max<int64_t>(hi, bh);
   double gmax = 0.0;
