@@ -49,8 +49,11 @@ if(FGMCAL_BUILD_DAEMON)
   add_library(fgmcal_pipeline
     pipeline/cal_registry.cpp
     pipeline/daemon_config.cpp
-    pipeline/pipeline.cpp)
+    pipeline/pipeline.cpp
+    pipeline/receiver.cpp
+    pipeline/worker.cpp)
   add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)
+  target_include_directories(fgmcal_pipeline PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/pipeline)
   target_link_libraries(fgmcal_pipeline
     PUBLIC fgmcal::core fgmcal::transport fgmcal::proto fgmcal::frames
     PRIVATE tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)

@@ -89,6 +89,7 @@ class CalWatcher {
   std::atomic<bool> stop_{false};
   std::thread thread_;
   int inotify_fd_ = -1;
+  int wake_fd_ = -1;  // eventfd: stop() wakes the thread at once
   bool bz_drift_probe_e_only_ = false;
 };
 

@@ -1,6 +1,7 @@
 #include "fgmcal/cal_registry.h"
 
 #include <poll.h>
+#include <sys/eventfd.h>
 #include <sys/inotify.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -90,7 +91,8 @@ void CalWatcher::try_load(size_t probe, const Sig& sig) {
       const size_t n = snap->file.size();
       const uint64_t ver = snap->version;
       reg_.set(probe, std::move(snap));
-      counters_.cal_version[probe].store(ver, std::memory_order_relaxed);
+      // release: a reader that sees the version (the receiver's acceptance) finds the snapshot in the registry.
+      counters_.cal_version[probe].store(ver, std::memory_order_release);
       if (ver > 1) counters_.reloads_ok.fetch_add(1, std::memory_order_relaxed);
       log_(false, path + ": version " + std::to_string(ver) + " in service, " + std::to_string(n) + " records");
       return;
@@ -135,33 +137,39 @@ void CalWatcher::start() {
     ::close(inotify_fd_);
     inotify_fd_ = -1;  // polling fallback (e.g. directory missing or no inotify)
   }
+  wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   thread_ = std::thread([this] { run(); });
 }
 
 void CalWatcher::stop() {
   stop_.store(true);
+  if (wake_fd_ >= 0) {
+    const uint64_t one = 1;
+    (void)!::write(wake_fd_, &one, sizeof one);
+  }
   if (thread_.joinable()) thread_.join();
   if (inotify_fd_ >= 0) ::close(inotify_fd_);
-  inotify_fd_ = -1;
+  if (wake_fd_ >= 0) ::close(wake_fd_);
+  inotify_fd_ = wake_fd_ = -1;
 }
 
 void CalWatcher::run() {
   char buf[4096];
-  // Half a period between polls: a change is taken between stable_ms and
-  // stable_ms + poll_ms/2 after the last write.
+  // Half a period between polls while a change is pending: a change is taken
+  // between stable_ms and stable_ms + poll_ms/2 after the last write. With
+  // inotify and nothing pending, events wake the thread, and the stat poll
+  // runs once a second only as a safety net (changes inotify cannot see,
+  // e.g. on some network file systems): an idle daemon wakes 1/s here, not 20/s.
   const int step = poll_ms_ / 2 > 0 ? poll_ms_ / 2 : 1;
   while (!stop_.load()) {
-    if (inotify_fd_ >= 0) {
+    bool pending = false;
+    for (size_t p = 0; p < kNumProbes; ++p) pending |= !(pending_[p] == handled_[p]);
+    const int timeout = inotify_fd_ >= 0 && !pending ? 1000 : step;
+    struct pollfd pfd[2] = {{inotify_fd_, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
+    if (::poll(pfd, 2, timeout) > 0 && inotify_fd_ >= 0 && (pfd[0].revents & POLLIN)) {
       // An event only shortens the wait; the stat-based poll decides.
-      struct pollfd pfd {
-        inotify_fd_, POLLIN, 0
-      };
-      if (::poll(&pfd, 1, step) > 0) {
-        while (::read(inotify_fd_, buf, sizeof buf) > 0) {
-        }
+      while (::read(inotify_fd_, buf, sizeof buf) > 0) {
       }
-    } else {
-      usleep(static_cast<useconds_t>(step) * 1000);
     }
     poll_once();
   }

@@ -71,4 +71,22 @@ Reject check_raw_frame(const themis::fgm::v1::RawFrame& raw, size_t max_samples,
   return Reject::kCount;
 }
 
+Acceptance accept_frame(const void* payload, size_t size, size_t max_samples, uint32_t probes_with_cal,
+                        themis::fgm::v1::RawFrame* raw) {
+  if (!raw->ParseFromArray(payload, static_cast<int>(size))) {
+    return Rejection{Reject::kMalformed, "payload of " + std::to_string(size) + " bytes is not a RawFrame"};
+  }
+  const int probe = probe_index(raw->probe());
+  if (probe < 0) return Rejection{Reject::kUnknownProbe, "probe '" + raw->probe().substr(0, 32) + "'"};
+  AcceptedFrame a;
+  a.probe = static_cast<uint8_t>(probe);
+  std::string detail;
+  const Reject r = check_raw_frame(*raw, max_samples, &a.params, &detail);
+  if (r != Reject::kCount) return Rejection{r, std::move(detail)};
+  if (!(probes_with_cal & (1u << probe))) {
+    return Rejection{Reject::kNoCal, std::string(kProbeNames[a.probe]) + ": no cal file"};
+  }
+  return a;
+}
+
 }  // namespace fgmcal

@@ -52,6 +52,9 @@ Status apply_recording(const RecordingApplyArgs& a) {
     std::fputs("time,bx,by,bz,flags,cal_time,probe,sequence\n", csv);
   }
   FrameCalibrator calib(a.opts, a.dac_table ? *a.dac_table : DacTable::builtin());
+  uint32_t with_cal = 0;
+  for (size_t p = 0; p < kNumProbes; ++p)
+    if (cals[p]) with_cal |= 1u << p;
   SequenceTracker seq;
   themis::fgm::v1::RawFrame raw;
   themis::fgm::v1::SslFrame ssl;
@@ -61,32 +64,19 @@ Status apply_recording(const RecordingApplyArgs& a) {
   uint64_t frames = 0, samples = 0;
   std::vector<char> line(256);
   while (reader.value().next(&f)) {
-    if (!raw.ParseFromString(f.payload)) {
-      ++rejected["malformed"];
+    Acceptance acc = accept_frame(f.payload.data(), f.payload.size(), a.max_samples, with_cal, &raw);
+    if (const auto* rej = std::get_if<Rejection>(&acc)) {
+      ++rejected[reject_name(rej->reason)];
       continue;
     }
-    const int probe = probe_index(raw.probe());
-    if (probe < 0) {
-      ++rejected["unknown_probe"];
-      continue;
-    }
-    SampleParams params;
-    std::string detail;
-    const Reject r = check_raw_frame(raw, a.max_samples, &params, &detail);
-    if (r != Reject::kCount) {
-      ++rejected[reject_name(r)];
-      continue;
-    }
+    const auto probe = std::get<AcceptedFrame>(acc).probe;
+    const SampleParams params = std::get<AcceptedFrame>(acc).params;
     // As the daemon: only accepted frames move the sequence state (the
-    // receiver notes it, the worker resets the probe's DAC series on a restart).
-    if (seq.note(static_cast<size_t>(probe), raw.sequence()).reset) calib.reset_probe(static_cast<size_t>(probe));
-    const CalSnapshot* cal = cals[static_cast<size_t>(probe)].get();
-    if (!cal) {
-      ++rejected["no_cal"];
-      continue;
-    }
+    // receiver notes it, the worker restarts the probe's DAC series).
+    if (seq.note(probe, raw.sequence()).reset) calib.reset_probe(probe);
+    const CalSnapshot* cal = cals[probe].get();
     const size_t n = static_cast<size_t>(raw.b1_size());
-    calib.calibrate(*cal, FrameInfo{static_cast<uint8_t>(probe), raw.sequence(), raw.start_time(), params},
+    calib.calibrate(*cal, FrameInfo{probe, raw.sequence(), raw.start_time(), params},
                     std::span<int32_t>(raw.mutable_b1()->mutable_data(), n),
                     std::span<int32_t>(raw.mutable_b2()->mutable_data(), n),
                     std::span<int32_t>(raw.mutable_b3()->mutable_data(), n), &ssl);
@@ -94,7 +84,7 @@ Status apply_recording(const RecordingApplyArgs& a) {
     samples += n;
     if (rec) {
       ssl.SerializeToString(&payload);
-      Status st = rec->append(f.recv_time, kProbeNames[static_cast<size_t>(probe)], payload.data(), payload.size());
+      Status st = rec->append(f.recv_time, kProbeNames[probe], payload.data(), payload.size());
       if (!st.is_ok()) return st;
     } else {
       for (size_t i = 0; i < n; ++i) {

@@ -226,6 +226,10 @@ class DaemonTest(ft.DaemonTestCase):
         self.assertEqual([f.sequence for _, f in sub.recv(1)], [seq])
         self.assertIn("input peer disconnected", d.text())
         self.assertEqual(d.stop(), 0)
+        # The README's identities, with every frame rejected in one place (the receiver).
+        c = d.counters()
+        self.assertEqual(c["messages_in"], c["frames_in"] + c["rejected"] + c["dropped_newest"], c)
+        self.assertEqual(c["frames_in"], c["frames_out"] + c["dropped_oldest"], c)
 
     def test_block_loses_nothing_under_a_burst_far_larger_than_the_ring(self):
         ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])

@@ -1,0 +1,153 @@
+#include "receiver.h"
+
+#include <cstring>
+
+#include "fgmcal/raw_frame_check.h"
+#include "fgmcal/zmq_transport.h"
+
+namespace fgmcal::details {
+
+Receiver::Receiver(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff,
+                   std::shared_ptr<spdlog::logger> log)
+    : cfg_(cfg), counters_(counters), handoff_(handoff), limited_(std::move(log)) {}
+
+void Receiver::attach(zmq::socket_t sub, zmq::socket_t monitor) {
+  sub_ = std::move(sub);
+  monitor_ = std::move(monitor);
+}
+
+void Receiver::reject(Reject r, const std::string& detail) {
+  counters_.add_reject(r);
+  limited_.warn(static_cast<size_t>(r), std::string("input rejected (") + reject_name(r) + "): " + detail);
+}
+
+void Receiver::drain_monitor() {
+  // libzmq drops a peer that sends more than ZMQ_MAXMSGSIZE (or breaks the
+  // protocol); the monitor makes that a counted, logged event.
+  zmq::message_t event;
+  while (monitor_ && monitor_.recv(event, zmq::recv_flags::dontwait)) {
+    zmq::message_t addr;
+    if (event.more()) (void)monitor_.recv(addr, zmq::recv_flags::dontwait);
+    if (event.size() >= 2) {
+      uint16_t id;
+      std::memcpy(&id, event.data(), 2);
+      if (id == ZMQ_EVENT_DISCONNECTED) {
+        counters_.peer_disconnects.fetch_add(1, std::memory_order_relaxed);
+        limited_.warn(RateLimitedLog::kKeyPeerDisconnected,
+                      "input peer disconnected (closed, restarted, or sent more than ZMQ_MAXMSGSIZE = " +
+                          std::to_string(cfg_.max_message_bytes() * 2) + " bytes)");
+      }
+    }
+  }
+}
+
+bool Receiver::note_sequence(size_t p, uint64_t seq) {
+  const SequenceTracker::Event e = sequences_.note(p, seq);
+  if (e.missing) {
+    counters_.seq_gaps[p].fetch_add(e.missing, std::memory_order_relaxed);
+    counters_.seq_gap_events[p].fetch_add(1, std::memory_order_relaxed);
+  }
+  if (e.reset) counters_.seq_resets[p].fetch_add(1, std::memory_order_relaxed);
+  return e.reset;
+}
+
+FrameSlot* Receiver::acquire_slot() {
+  FrameSlot* s = handoff_.ring.write_slot();
+  if (s) return s;
+  counters_.ring_full_waits.fetch_add(1, std::memory_order_relaxed);
+  if (cfg_.policy == OverflowPolicy::kDropNewest) {
+    counters_.dropped_newest.fetch_add(1, std::memory_order_relaxed);
+    limited_.warn(RateLimitedLog::kKeyDropNewest, "ring full: dropping newest frames (ring.policy = drop-newest)");
+    return nullptr;
+  }
+  if (cfg_.policy == OverflowPolicy::kDropOldest) {
+    handoff_.drop_oldest_requests.fetch_add(1, std::memory_order_release);
+    handoff_.frame_ready.ring();  // the worker may be asleep on an empty-looking ring
+    limited_.warn(RateLimitedLog::kKeyDropOldest, "ring full: dropping oldest frames (ring.policy = drop-oldest)");
+  }
+  // block: sleep until the worker frees a slot; meanwhile ZeroMQ queues and then pushes back.
+  while (!(s = handoff_.ring.write_slot())) {
+    const uint32_t seen = handoff_.space_free.arm();
+    if (!(s = handoff_.ring.write_slot())) handoff_.space_free.wait(seen, std::chrono::milliseconds(100));
+    handoff_.space_free.disarm();
+    if (s) break;
+  }
+  return s;
+}
+
+void Receiver::run() {
+  // frames_in counts accepted frames that entered the ring; rejects and
+  // drop-newest are counted separately, so in = out + dropped_oldest.
+  zmq::message_t topic, payload;
+  bool has_topic = false;
+  while (true) {
+    drain_monitor();
+    const bool stopping = stop_.load(std::memory_order_acquire);
+    // While stopping, take only what is already queued in the socket. The
+    // 100 ms timeout bounds how long a stop request waits (10 wake-ups/s idle).
+    const auto st = transport::recv_frame(sub_, topic, payload, &has_topic, stopping ? 0 : 100);
+    if (st == transport::RecvStatus::kTimeout || st == transport::RecvStatus::kError) {
+      if (stopping) break;
+      continue;
+    }
+    const Clock::time_point t_recv = Clock::now();
+    counters_.messages_in.fetch_add(1, std::memory_order_relaxed);
+    counters_.bytes_in.fetch_add(payload.size(), std::memory_order_relaxed);
+    if (st == transport::RecvStatus::kTooManyParts) {
+      reject(Reject::kTooManyParts, "message with more than two parts");
+      continue;
+    }
+    // A probe has a cal file once the watcher published its first version
+    // (release after the registry holds it, so the worker will find it).
+    uint32_t with_cal = 0;
+    for (size_t p = 0; p < kNumProbes; ++p)
+      if (counters_.cal_version[p].load(std::memory_order_acquire) != 0) with_cal |= 1u << p;
+    Acceptance a = accept_frame(payload.data(), payload.size(), cfg_.max_samples, with_cal, &raw_);
+    if (auto* r = std::get_if<Rejection>(&a)) {
+      reject(r->reason, r->reason == Reject::kNoCal ? r->detail + " in " + cfg_.cal_dir : r->detail);
+      continue;
+    }
+    const AcceptedFrame& f = std::get<AcceptedFrame>(a);
+    // Only accepted frames move the sequence state.
+    const bool restarted = note_sequence(f.probe, raw_.sequence());
+    FrameSlot* slot = acquire_slot();
+    if (!slot) {
+      pending_reset_[f.probe] |= restarted;
+      continue;
+    }
+    const size_t n = static_cast<size_t>(raw_.b1_size());
+    slot->params = f.params;
+    slot->probe = f.probe;
+    slot->sequence = raw_.sequence();
+    slot->start_time = raw_.start_time();
+    slot->sun_pulse_time = raw_.sun_pulse_time();
+    slot->sequence_reset = restarted || pending_reset_[f.probe];
+    pending_reset_[f.probe] = false;
+    slot->n = n;
+    slot->received = t_recv;
+    std::memcpy(slot->b1.data(), raw_.b1().data(), n * sizeof(int32_t));
+    std::memcpy(slot->b2.data(), raw_.b2().data(), n * sizeof(int32_t));
+    std::memcpy(slot->b3.data(), raw_.b3().data(), n * sizeof(int32_t));
+    counters_.frames_in.fetch_add(1, std::memory_order_relaxed);
+    counters_.samples_in.fetch_add(n, std::memory_order_relaxed);
+    counters_.frames_per_probe[f.probe].fetch_add(1, std::memory_order_relaxed);
+    counters_.samples_per_probe[f.probe].fetch_add(n, std::memory_order_relaxed);
+    handoff_.ring.publish();
+    handoff_.frame_ready.ring();
+    const uint64_t depth = handoff_.ring.size_approx();
+    counters_.ring_depth.store(depth, std::memory_order_relaxed);
+    counters_.note_ring_depth(depth);
+  }
+  handoff_.input_done.store(true, std::memory_order_release);
+  handoff_.frame_ready.ring();
+}
+
+void Receiver::close() {
+  if (monitor_) {
+    zmq_socket_monitor(sub_.handle(), nullptr, 0);
+    monitor_.close();
+  }
+  sub_.close();
+}
+
+}  // namespace fgmcal::details

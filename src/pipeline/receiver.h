@@ -1,0 +1,60 @@
+// Receiver: fgmcald's input thread. SUB socket (and its monitor) -> accept
+// the frame (accept_frame: the one place a frame is accepted or counted
+// rejected) -> sequence bookkeeping -> a ring slot for the worker.
+// Shares with the worker only the Handoff (details/handoff.h: the ring, the
+// doorbells and the stop/drain protocol).
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <zmq.hpp>
+
+#include "details/handoff.h"
+#include "details/rate_limited_log.h"
+#include "fgm.pb.h"
+#include "fgmcal/daemon_config.h"
+#include "fgmcal/daemon_counters.h"
+#include "fgmcal/sequence_tracker.h"
+
+namespace fgmcal::details {
+
+class Receiver {
+ public:
+  Receiver(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, std::shared_ptr<spdlog::logger> log);
+
+  // REQUIRES: before run(); `monitor` may be empty (no disconnect events).
+  void attach(zmq::socket_t sub, zmq::socket_t monitor);
+  // The thread body: returns after request_stop(), having taken what was
+  // queued in the socket and set handoff.input_done.
+  void run();
+  // Any thread.
+  void request_stop() { stop_.store(true, std::memory_order_release); }
+  // After run() returned: closes the sockets (the monitor is detached first).
+  void close();
+
+ private:
+  void drain_monitor();
+  void reject(Reject r, const std::string& detail);
+  // The ring slot to fill under the overflow policy, or nullptr (drop-newest, counted).
+  FrameSlot* acquire_slot();
+  // Counts gaps and restarts; returns true iff the source restarted.
+  bool note_sequence(size_t probe, uint64_t seq);
+
+  // Set at construction; read-only after.
+  const DaemonConfig& cfg_;
+  DaemonCounters& counters_;  // atomics: written here, read by the stats reporter
+  Handoff& handoff_;
+
+  // Any thread.
+  std::atomic<bool> stop_{false};
+
+  // The receiver thread only.
+  zmq::socket_t sub_;
+  zmq::socket_t monitor_;  // PAIR: libzmq's events for sub_
+  RateLimitedLog limited_;
+  SequenceTracker sequences_;
+  std::array<bool, kNumProbes> pending_reset_{};  // a restart seen on a frame dropped by drop-newest
+  themis::fgm::v1::RawFrame raw_;                 // decode buffer, reused
+};
+
+}  // namespace fgmcal::details

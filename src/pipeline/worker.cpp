@@ -1,0 +1,160 @@
+#include "worker.h"
+
+#include <cmath>
+#include <thread>
+
+#include "fgmcal/zmq_transport.h"
+
+namespace fgmcal::details {
+
+namespace pb = themis::fgm::v1;
+
+Worker::Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, const CalRegistry& registry,
+               const DacTable& dac_table, std::shared_ptr<spdlog::logger> log)
+    : cfg_(cfg),
+      counters_(counters),
+      handoff_(handoff),
+      registry_(registry),
+      calibrator_(cfg.cal, dac_table),
+      limited_(std::move(log)),
+      buf_(cfg.max_samples * 3 * 9 + 4096) {
+  out_.mutable_bx()->Reserve(static_cast<int>(cfg.max_samples));
+  out_.mutable_by()->Reserve(static_cast<int>(cfg.max_samples));
+  out_.mutable_bz()->Reserve(static_cast<int>(cfg.max_samples));
+  for (size_t p = 0; p < kNumProbes; ++p) dsl_topics_[p] = std::string("dsl/") + kProbeNames[p];
+}
+
+FrameSlot* Worker::next_slot() {
+  while (true) {
+    counters_.worker_heartbeat.fetch_add(1, std::memory_order_relaxed);
+    if (FrameSlot* s = handoff_.ring.front()) return s;
+    // A short spin catches a frame already on its way (a futex round trip is ~20 us here).
+    for (int i = 0; i < 64; ++i) {
+      if (FrameSlot* s = handoff_.ring.front()) return s;
+#if defined(__x86_64__)
+      __builtin_ia32_pause();
+#endif
+    }
+    if (handoff_.input_done.load(std::memory_order_acquire) && !handoff_.ring.front()) return nullptr;
+    const uint32_t seen = handoff_.frame_ready.arm();
+    if (!handoff_.ring.front() && !handoff_.input_done.load(std::memory_order_acquire) &&
+        handoff_.drop_oldest_requests.load(std::memory_order_acquire) == 0) {
+      handoff_.frame_ready.wait(seen, std::chrono::seconds(1));
+    }
+    handoff_.frame_ready.disarm();
+  }
+}
+
+void Worker::pop() {
+  handoff_.ring.pop();
+  handoff_.space_free.ring();
+  counters_.ring_depth.store(handoff_.ring.size_approx(), std::memory_order_relaxed);
+}
+
+void Worker::run() {
+  while (FrameSlot* s = next_slot()) {
+    if (handoff_.drop_oldest_requests.load(std::memory_order_acquire) > 0) {
+      handoff_.drop_oldest_requests.fetch_sub(1, std::memory_order_acq_rel);
+      counters_.dropped_oldest.fetch_add(1, std::memory_order_relaxed);
+      // A restart on a dropped frame still restarts the probe's DAC series.
+      if (s->sequence_reset) calibrator_.reset_probe(s->probe);
+      pop();
+      continue;
+    }
+    // One acquire load per frame; snapshots refresh only after a reload, and
+    // a frame is calibrated entirely with the snapshot taken here.
+    const uint64_t gen = registry_.generation();
+    if (gen != seen_generation_) {
+      for (size_t p = 0; p < kNumProbes; ++p) snaps_[p] = registry_.get(p);
+      seen_generation_ = gen;
+    }
+    if (cfg_.null_forwarder) {
+      publish_null(*s);
+      pop();
+      continue;
+    }
+    if (s->sequence_reset) calibrator_.reset_probe(s->probe);
+    const CalSnapshot* cal = snaps_[s->probe].get();
+    if (cal) {
+      publish(*s, *cal);
+    } else {
+      // Cannot happen: the receiver accepts a frame only once the probe's cal
+      // version is published, which is after the registry holds it.
+      counters_.output_errors.fetch_add(1, std::memory_order_relaxed);
+    }
+    pop();
+  }
+}
+
+// The benchmark baseline: identical path minus record lookup and kernel.
+void Worker::publish_null(const FrameSlot& s) {
+  const int n = static_cast<int>(s.n);
+  out_.mutable_bx()->Resize(n, 0.0);
+  out_.mutable_by()->Resize(n, 0.0);
+  out_.mutable_bz()->Resize(n, 0.0);
+  double* x = out_.mutable_bx()->mutable_data();
+  double* y = out_.mutable_by()->mutable_data();
+  double* z = out_.mutable_bz()->mutable_data();
+  for (size_t i = 0; i < s.n; ++i) {
+    x[i] = s.b1[i];
+    y[i] = s.b2[i];
+    z[i] = s.b3[i];
+  }
+  out_.set_probe(kProbeNames[s.probe]);
+  out_.set_datatype(static_cast<pb::DataType>(s.params.type));
+  out_.set_sequence(s.sequence);
+  out_.set_start_time(s.start_time);
+  out_.set_sample_rate(s.params.rate_hz);
+  send(s, kProbeNames[s.probe], out_, true);
+}
+
+void Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool count) {
+  const size_t size = out.ByteSizeLong();
+  if (size > buf_.size()) buf_.resize(size);  // cannot happen: buf_ sized for max_samples
+  out.SerializeWithCachedSizesToArray(buf_.data());
+  while (true) {
+    const auto st = transport::send_two_part(pub_, topic, buf_.data(), size);
+    if (st == transport::SendStatus::kSent) break;
+    if (st == transport::SendStatus::kError) {
+      counters_.output_errors.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    // nodrop and a slow subscriber at its HWM: wait (this is the back-pressure).
+    counters_.output_waits.fetch_add(1, std::memory_order_relaxed);
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  if (count) {
+    counters_.frames_out.fetch_add(1, std::memory_order_relaxed);
+    counters_.samples_out.fetch_add(s.n, std::memory_order_relaxed);
+    counters_.frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
+    counters_.samples_out_per_probe[s.probe].fetch_add(s.n, std::memory_order_relaxed);
+    counters_.observe_latency(std::chrono::duration<double>(Clock::now() - s.received).count());
+  } else {
+    counters_.dsl_frames_out.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+void Worker::publish(FrameSlot& s, const CalSnapshot& cal) {
+  // The slot is the worker's until pop(): the DAC correction rewrites its counts in place.
+  const FrameCalibrator::Report rep = calibrator_.calibrate(
+      cal, FrameInfo{s.probe, s.sequence, s.start_time, s.params}, std::span<int32_t>(s.b1.data(), s.n),
+      std::span<int32_t>(s.b2.data(), s.n), std::span<int32_t>(s.b3.data(), s.n), &out_);
+  if (rep.dac.jumps) counters_.dac_jumps[s.probe].fetch_add(rep.dac.jumps, std::memory_order_relaxed);
+  if (rep.dac.corrections) {
+    counters_.dac_corrections[s.probe].fetch_add(rep.dac.corrections, std::memory_order_relaxed);
+  }
+  if (rep.apply.bz_unavailable) {
+    counters_.bz_unavailable[s.probe].fetch_add(rep.apply.bz_unavailable, std::memory_order_relaxed);
+  }
+  send(s, kProbeNames[s.probe], out_, true);
+  if (cfg_.output_dsl) {
+    if (s.sun_pulse_time == 0.0 || !std::isfinite(s.sun_pulse_time) || !(out_.spin_period() > 0)) {
+      counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    despin_frame(out_, s.sun_pulse_time, out_.spin_period(), &dsl_out_);
+    send(s, dsl_topics_[s.probe].c_str(), dsl_out_, false);
+  }
+}
+
+}  // namespace fgmcal::details

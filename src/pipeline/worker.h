@@ -1,0 +1,63 @@
+// Worker: fgmcald's calibration thread. Ring slot -> (DAC state, cached
+// Mcal/Ocal/Mfilter, SIMD kernel: FrameCalibrator) -> SslFrame -> PUB socket,
+// optionally despun to DSL. Shares with the receiver only the Handoff
+// (details/handoff.h); reads cal snapshots from the CalRegistry.
+// Idle, it sleeps on the frame_ready doorbell and wakes once a second to
+// advance its heartbeat, so /healthz and the watchdog tell a wedged worker
+// (heartbeat stalled) from an idle one.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <vector>
+#include <zmq.hpp>
+
+#include "details/handoff.h"
+#include "details/rate_limited_log.h"
+#include "fgm.pb.h"
+#include "fgmcal/cal_registry.h"
+#include "fgmcal/daemon_config.h"
+#include "fgmcal/daemon_counters.h"
+#include "fgmcal/frame_calibrator.h"
+
+namespace fgmcal::details {
+
+class Worker {
+ public:
+  Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, const CalRegistry& registry,
+         const DacTable& dac_table, std::shared_ptr<spdlog::logger> log);
+
+  // REQUIRES: before run().
+  void attach(zmq::socket_t pub) { pub_ = std::move(pub); }
+  // The thread body: returns once handoff.input_done is set and the ring is
+  // empty (every accepted frame published).
+  void run();
+  // After run() returned: closes the socket (linger flushes queued frames).
+  void close() { pub_.close(); }
+
+ private:
+  // The next slot, sleeping while there is none; nullptr once input is done and drained.
+  FrameSlot* next_slot();
+  void pop();
+  void publish(FrameSlot& s, const CalSnapshot& cal);
+  void publish_null(const FrameSlot& s);
+  void send(const FrameSlot& s, const char* topic, themis::fgm::v1::SslFrame& out, bool count);
+
+  // Set at construction; read-only after.
+  const DaemonConfig& cfg_;
+  DaemonCounters& counters_;
+  Handoff& handoff_;
+  const CalRegistry& registry_;
+
+  // The worker thread only.
+  zmq::socket_t pub_;
+  FrameCalibrator calibrator_;
+  RateLimitedLog limited_;
+  std::array<std::shared_ptr<const CalSnapshot>, kNumProbes> snaps_{};
+  uint64_t seen_generation_ = ~uint64_t{0};
+  themis::fgm::v1::SslFrame out_, dsl_out_;
+  std::vector<uint8_t> buf_;  // encode buffer, sized for max_samples at start-up
+  std::array<std::string, kNumProbes> dsl_topics_;
+};
+
+}  // namespace fgmcal::details
