@@ -16,6 +16,7 @@
 #include <zmq.hpp>
 
 #include "fgm.pb.h"
+#include "fgmcal/exit_codes.h"
 
 namespace pb = themis::fgm::v1;
 using Clock = std::chrono::steady_clock;
@@ -37,7 +38,7 @@ int main(int argc, char** argv) {
   bool perigee = false;
   app.add_flag("--perigee", perigee,
                "Counts of a 3500 nT field crossing the DAC threshold (default: a small field far below it)");
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
   static const char* kProbes[] = {"tha", "thb", "thc", "thd", "the"};
 
   zmq::context_t ctx(2);

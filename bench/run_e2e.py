@@ -11,6 +11,8 @@ Prints a table with the daemon/null ratios. Bounded: a few minutes in total.
 
 usage: bench/run_e2e.py [BUILD_DIR] [--profiles]   (default build/release)
   --profiles: only the spedas-vs-seed profile comparison (DAC correction cost end to end)
+  --bare:     only fgmcald against the bare forwarder (bench/bare_forwarder.cpp): throughput, process
+              CPU per sample, latency p50 at 200 frames/s, idle CPU and wake-ups
 """
 import json
 import os
@@ -58,6 +60,88 @@ def run_case(transport, null, tmp, bench_args, profile=None):
         d.wait(30)
 
 
+def proc_cpu(pid):
+    """utime + stime of a process, seconds, and its threads' context switches (wake-ups)."""
+    with open(f"/proc/{pid}/stat") as f:
+        v = f.read().rsplit(")", 1)[1].split()
+    cpu = (int(v[11]) + int(v[12])) / os.sysconf("SC_CLK_TCK")
+    sw = 0
+    for t in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{t}/status") as f:
+            sw += sum(int(line.split()[1]) for line in f if "ctxt_switches" in line)
+    return cpu, sw
+
+
+def start_forwarder(kind, tmp):
+    tag = f"{kind}_{int(time.time() * 1e6)}"
+    inp, out = endpoints("ipc", tmp, tag)
+    if kind == "bare":
+        args = [f"{BUILD}/bench/bare-forwarder", "--input", inp, "--output", out]
+    else:
+        args = [f"{BUILD}/daemon/fgmcald", "--input", inp, "--input-bind", "--output", out, "--cal-dir", f"{tmp}/cal",
+                "--log-level", "warn", "--max-samples", "8192", "--stats-interval", "60"]
+    p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(0.4)
+    return p, inp, out
+
+
+def bare(tmp):
+    """fgmcald against the bare forwarder (issue 10): throughput and process CPU per
+    sample at 128/1024/4096 samples a frame, latency p50 at 200 frames/s, idle CPU and
+    wake-ups; ipc, interleaved, median of three."""
+    print(f"{'bare':<11}{'size':>6}  {'fgmcald':>30}  {'bare forwarder':>30}  throughput  cpu/sample")
+    for n, frames in ((128, 40000), (1024, 12000), (4096, 4000)):
+        res = {"fgmcald": [], "bare": []}
+        for _ in range(3):
+            for kind in ("fgmcald", "bare"):
+                p, inp, out = start_forwarder(kind, tmp)
+                try:
+                    c0, _ = proc_cpu(p.pid)
+                    r = subprocess.run([f"{BUILD}/bench/fgm-bench", "--input", inp, "--output", out, "--mode",
+                                        "throughput", "--samples", str(n), "--frames", str(frames)],
+                                       capture_output=True, text=True, timeout=300)
+                    c1, _ = proc_cpu(p.pid)
+                    j = json.loads(r.stdout.strip().splitlines()[-1])
+                    ok = j["received"] == frames
+                    res[kind].append((j["samples_per_s"] if ok else 0, (c1 - c0) / (n * frames) * 1e9))
+                finally:
+                    p.send_signal(signal.SIGTERM)
+                    p.wait(30)
+        med = {k: (sorted(x[0] for x in v)[1], sorted(x[1] for x in v)[1]) for k, v in res.items()}
+        a, b = med["fgmcald"], med["bare"]
+        print(f"{'throughput':<11}{n:>6}  {a[0] / 1e6:>8.1f} M sa/s {a[1]:>7.1f} ns cpu/sa  "
+              f"{b[0] / 1e6:>8.1f} M sa/s {b[1]:>7.1f} ns cpu/sa  {a[0] / b[0]:>10.2f}  {a[1] / b[1]:>10.2f}",
+              flush=True)
+    lat = {}
+    for kind in ("fgmcald", "bare"):
+        p, inp, out = start_forwarder(kind, tmp)
+        try:
+            r = subprocess.run([f"{BUILD}/bench/fgm-bench", "--input", inp, "--output", out, "--mode", "latency",
+                                "--samples", "128", "--frames-per-second", "200", "--seconds", "10"],
+                               capture_output=True, text=True, timeout=300)
+            lat[kind] = json.loads(r.stdout.strip().splitlines()[-1])
+        finally:
+            p.send_signal(signal.SIGTERM)
+            p.wait(30)
+    print(f"{'latency':<11}{'200/s':>6}  p50 {lat['fgmcald']['p50_us']:.0f} us, p99 {lat['fgmcald']['p99_us']:.0f} us"
+          f"   bare p50 {lat['bare']['p50_us']:.0f} us, p99 {lat['bare']['p99_us']:.0f} us   "
+          f"p50 difference {lat['fgmcald']['p50_us'] - lat['bare']['p50_us']:.0f} us", flush=True)
+    for kind in ("fgmcald", "bare"):
+        p, _, _ = start_forwarder(kind, tmp)
+        try:
+            time.sleep(1.0)
+            c0, s0 = proc_cpu(p.pid)
+            t0 = time.time()
+            time.sleep(10)
+            c1, s1 = proc_cpu(p.pid)
+            dt = time.time() - t0
+            print(f"{'idle':<11}{kind:>14}  {100 * (c1 - c0) / dt:.2f}% of a core, {(s1 - s0) / dt:.1f} wake-ups/s",
+                  flush=True)
+        finally:
+            p.send_signal(signal.SIGTERM)
+            p.wait(30)
+
+
 def profiles(tmp):
     """Throughput of the spedas profile (DAC correction on) against the seed
     profile, ipc, interleaved, median of three; on the default small field
@@ -85,6 +169,9 @@ def main():
             f.write(REC)
     if "--profiles" in sys.argv:
         profiles(tmp)
+        return
+    if "--bare" in sys.argv:
+        bare(tmp)
         return
     rows = []
     for transport in ("ipc", "tcp"):

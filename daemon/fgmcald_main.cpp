@@ -15,6 +15,7 @@
 
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/daemon_config.h"
+#include "fgmcal/exit_codes.h"
 #include "fgmcal/metrics_server.h"
 #include "fgmcal/pipeline.h"
 #include "fgmcal/version.h"
@@ -79,7 +80,7 @@ int main(int argc, char** argv) {
   std::string keygen_out;
   auto* keygen = app.add_subcommand("keygen", "Write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
   keygen->add_option("--out", keygen_out, "File prefix, e.g. /etc/fgmcald/server")->required();
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
   if (keygen->parsed()) {
     auto k = fgmcal::generate_curve_keypair();
     fgmcal::Status st = k.is_ok() ? fgmcal::write_curve_keypair(k.value(), keygen_out) : k.status();
@@ -167,7 +168,8 @@ int main(int argc, char** argv) {
   fgmcal::Pipeline pipeline(c);
   if (auto st = pipeline.start(); !st.is_ok()) {
     log->critical("start-up failed: {}", st.message());
-    return 1;
+    // A bad configured file or setting is a configuration error; a socket is a runtime one.
+    return st.code() == fgmcal::Status::Code::kInvalidArgument ? fgmcal::kExitUsage : fgmcal::kExitRuntime;
   }
   if (c.null_forwarder) log->warn("NULL FORWARDER (benchmark baseline): output is NOT calibrated");
   // Liveness: the worker's heartbeat must advance (it turns every ~50 us when idle).

@@ -56,10 +56,13 @@ if(FGMCAL_BUILD_DAEMON)
         ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
     endforeach()
   endfunction()
+  add_test(NAME tool.exit_codes COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_exit_codes.py
+    ${PROJECT_BINARY_DIR})
+  set_tests_properties(tool.exit_codes PROPERTIES LABELS tool TIMEOUT 120)
   fgmcal_add_py_tests(test_mission.py
     MissionDaemonTest.test_live_replay_and_offline_are_identical_and_match_the_whole_series
     MissionDaemonTest.test_profile_switch_in_the_config_file
-    MissionDaemonTest.test_claimed_fgh_rate_other_than_128_is_rejected)
+    MissionDaemonTest.test_rates_other_than_the_instruments_are_rejected)
   fgmcal_add_py_tests(test_fgmcald.py
     DaemonTest.test_output_equals_offline_apply_bit_for_bit
     DaemonTest.test_topic_filtering_per_probe

@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <zmq.hpp>
 
+#include "fgmcal/exit_codes.h"
+
 int main(int argc, char** argv) {
   CLI::App app{"fgm-proxy: XSUB/XPUB forwarder (zmq_proxy) for sharding fgmcald by probe topic"};
   std::string frontend, backend;
@@ -14,7 +16,7 @@ int main(int argc, char** argv) {
   app.add_option("--frontend", frontend, "XSUB endpoint to bind (publishers connect here)")->required();
   app.add_option("--backend", backend, "XPUB endpoint to bind (subscribers connect here)")->required();
   app.add_option("--hwm", hwm, "High-water mark on both sides");
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
   try {
     zmq::context_t ctx(1);
     zmq::socket_t xsub(ctx, zmq::socket_type::xsub), xpub(ctx, zmq::socket_type::xpub);

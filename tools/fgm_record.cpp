@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <zmq.hpp>
 
+#include "fgmcal/exit_codes.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
 
@@ -35,7 +36,7 @@ int main(int argc, char** argv) {
   app.add_flag("--append", append, "Append to an existing recording of the same kind");
   app.add_option("--count", count, "Stop after this many frames");
   app.add_option("--duration", duration, "Stop after this many seconds");
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

@@ -14,6 +14,7 @@
 #include <zmq.hpp>
 
 #include "fgm.pb.h"
+#include "fgmcal/exit_codes.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
@@ -59,7 +60,7 @@ int main(int argc, char** argv) {
   app.add_flag("--loop", loop, "Start again at the end");
   app.add_option("--wait-subscribers", wait_s, "Seconds to wait for subscribers (bind mode)");
   app.add_option("--subscribers", subscribers, "Subscriptions to wait for (bind mode)");
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
 
   double factor = 1.0;
   const bool max = speed == "max";

@@ -19,6 +19,7 @@
 #include "fgmcal/cal_file.h"
 #include "fgmcal/cal_math.h"
 #include "fgmcal/daemon_counters.h"
+#include "fgmcal/exit_codes.h"
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/zmq_transport.h"
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
   app.add_option("--wait-subscribers", wait_s, "Seconds to wait for subscribers before sending");
   app.add_option("--subscribers", subscribers, "Subscriptions to wait for");
   app.add_flag("--quiet", quiet, "No summary line");
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
 
   const auto type = *fgmcal::parse_data_type(datatype);
   if (type != fgmcal::DataType::kFgl) rate = fgmcal::sample_rate_for(type, 0);

@@ -1,14 +1,17 @@
 // fgm-sub: subscribes to fgmcald and prints SSL vectors or writes them as CSV
 // (time,bx,by,bz,flags,cal_time,probe,sequence; shortest round-trip numbers).
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <zmq.hpp>
 
 #include "fgm.pb.h"
 #include "fgmcal/cal_file.h"
+#include "fgmcal/exit_codes.h"
 #include "fgmcal/zmq_transport.h"
 
 namespace pb = themis::fgm::v1;
@@ -26,7 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Exit after this many seconds");
   app.add_option("--idle-exit", idle_exit, "Exit after this many seconds without a frame (once one arrived)");
   app.add_flag("--quiet", quiet, "No per-frame lines");
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
 
   zmq::context_t ctx(1);
   fgmcal::transport::SocketOptions so;
@@ -41,7 +44,7 @@ int main(int argc, char** argv) {
   if (!csv.empty()) {
     out = csv == "-" ? stdout : std::fopen(csv.c_str(), "w");
     if (!out) {
-      std::fprintf(stderr, "fgm-sub: error: %s: cannot open\n", csv.c_str());
+      std::fprintf(stderr, "fgm-sub: error: %s: cannot open: %s\n", csv.c_str(), std::strerror(errno));
       return 1;
     }
     std::fputs("time,bx,by,bz,flags,cal_time,probe,sequence\n", out);

@@ -19,6 +19,10 @@ namespace fgmcal {
 
 enum class DataType : uint8_t { kFgl = 0, kFgh = 1, kFge = 2 };
 
+// Returns true iff `rate_hz` is one the mission's FGM can produce for `type`:
+// FGL 4..512 Hz in powers of two (2^(2 + rate code)), FGH 128 Hz, FGE 8 Hz.
+bool valid_sample_rate(DataType type, double rate_hz);
+
 // "fgl" / "fgh" / "fge" (case-insensitive) or nullopt.
 std::optional<DataType> parse_data_type(std::string_view s);
 const char* data_type_name(DataType t);

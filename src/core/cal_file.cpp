@@ -2,8 +2,10 @@
 
 #include <Eigen/LU>
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -142,7 +144,7 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParse
 
 Result<CalFile> CalFile::load(const std::string& path, CalParseOptions opts) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::io_error(path + ": cannot open cal file");
+  if (!in) return Status::io_error(path + ": cannot open cal file: " + std::strerror(errno));
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) return Status::io_error(path + ": read error");

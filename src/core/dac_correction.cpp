@@ -1,8 +1,10 @@
 #include "fgmcal/dac_correction.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -105,7 +107,7 @@ Result<DacTable> DacTable::parse(std::string_view text, std::string name) {
 
 Result<DacTable> DacTable::load(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::io_error(path + ": cannot open DAC table");
+  if (!in) return Status::io_error(path + ": cannot open DAC table: " + std::strerror(errno));
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) return Status::io_error(path + ": read error");

@@ -45,6 +45,13 @@ double sample_rate_for(DataType type, unsigned rate_code) {
   return 0.0;
 }
 
+bool valid_sample_rate(DataType type, double rate_hz) {
+  if (type != DataType::kFgl) return rate_hz == sample_rate_for(type, 0);
+  for (unsigned code = 0; code < 8; ++code)
+    if (rate_hz == sample_rate_for(DataType::kFgl, code)) return true;
+  return false;
+}
+
 std::optional<FgmHeader> FgmHeader::decode(std::span<const uint8_t> b) {
   if (b.size() != kSize) return std::nullopt;
   FgmHeader h;

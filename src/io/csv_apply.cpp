@@ -1,5 +1,6 @@
 #include "fgmcal/csv_apply.h"
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -75,7 +76,8 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
   std::vector<uint32_t> flags(kBatch), dac_flag(kBatch);
   std::vector<char> text(kBatch * 160);
   CsvApplyStats st;
-  if (std::fputs("time,bx,by,bz,flags,cal_time\n", out) < 0) return Status::io_error("output: write failed");
+  if (std::fputs("time,bx,by,bz,flags,cal_time\n", out) < 0)
+    return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   while (true) {
     rows.clear();
     auto got = in.read(rows, kBatch);
@@ -144,7 +146,8 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
       *p++ = '\n';
     }
     const size_t bytes = static_cast<size_t>(p - text.data());
-    if (std::fwrite(text.data(), 1, bytes, out) != bytes) return Status::io_error("output: write failed");
+    if (std::fwrite(text.data(), 1, bytes, out) != bytes)
+      return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
     st.samples += n;
     if (progress) progress(st, in.bytes_read());
   }

@@ -1,7 +1,9 @@
 #include "fgmcal/csv_samples.h"
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 
@@ -135,9 +137,12 @@ Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults&
   }
   // FGH is always 128 Hz and FGE 8 Hz (the document and the mission's code);
   // another rate claimed for them is an input error, not a rate to calibrate at.
-  if (p.type != DataType::kFgl && p.rate_hz != sample_rate_for(p.type, 0)) {
-    return bad(kRate, std::string(data_type_name(p.type)) + " is always " + (p.type == DataType::kFgh ? "128" : "8") +
-                          " Hz, not");
+  if (!valid_sample_rate(p.type, p.rate_hz)) {
+    return bad(kRate, std::string(data_type_name(p.type)) + " is " +
+                          (p.type == DataType::kFgh   ? "always 128 Hz"
+                           : p.type == DataType::kFge ? "always 8 Hz"
+                                                      : "4..512 Hz in powers of two") +
+                          ", not");
   }
   auto small = [&](int k, long long maxv, uint8_t* out) -> bool {
     if (field(k).empty()) return true;
@@ -167,7 +172,7 @@ Result<std::unique_ptr<CsvSampleReader>> CsvSampleReader::open(const std::string
     return from_stream(std::make_unique<StdinView>(), "<stdin>", d);
   }
   auto f = std::make_unique<std::ifstream>(path, std::ios::binary);
-  if (!*f) return Status::io_error(path + ": cannot open input");
+  if (!*f) return Status::io_error(path + ": cannot open input: " + std::strerror(errno));
   return from_stream(std::move(f), path, d);
 }
 

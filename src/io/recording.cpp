@@ -83,7 +83,7 @@ Result<RecordingWriter> RecordingWriter::create(const std::string& path, Recordi
       put_u32(h + 8, kRecordingVersion);
       put_u32(h + 12, static_cast<uint32_t>(kind));
       put_f64(h + 16, std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
-      std::memcpy(h + 24, profile.data(), std::min<size_t>(profile.size(), 8));
+      if (!profile.empty()) std::memcpy(h + 24, profile.data(), std::min<size_t>(profile.size(), 8));
       if (::write(w.fd_, h, sizeof h) != static_cast<ssize_t>(sizeof h)) {
         return Status::io_error(path + ": cannot write header: " + std::strerror(errno));
       }

@@ -1,6 +1,7 @@
 #include "fgmcal/raw_frame_check.h"
 
 #include <cmath>
+#include <cstdio>
 #include <span>
 
 #include "fgmcal/fgm_header.h"
@@ -60,11 +61,16 @@ Reject check_raw_frame(const themis::fgm::v1::RawFrame& raw, size_t max_samples,
     if (p.type == DataType::kFgl) return fail(Reject::kBadRate, raw, detail, "FGL frame without sample_rate or header");
     rate = sample_rate_for(p.type, 0);
   }
-  if (p.type != DataType::kFgl && rate != sample_rate_for(p.type, 0)) {
-    // FGH is always 128 Hz and FGE 8 Hz (the document and the mission's code).
+  if (!valid_sample_rate(p.type, rate)) {
+    // The rates the instrument has (the document and the mission's code); an
+    // absurd but finite rate (1e-300 Hz) would otherwise give absurd values.
+    char claimed[32];
+    std::snprintf(claimed, sizeof claimed, "%g", rate);
     return fail(Reject::kBadRate, raw, detail,
-                std::string(data_type_name(p.type)) + " claims " + std::to_string(rate) + " Hz; it is always " +
-                    (p.type == DataType::kFgh ? "128" : "8") + " Hz");
+                std::string(data_type_name(p.type)) + " claims " + claimed + " Hz; it is " +
+                    (p.type == DataType::kFgh   ? "always 128 Hz"
+                     : p.type == DataType::kFge ? "always 8 Hz"
+                                                : "4..512 Hz in powers of two"));
   }
   p.rate_hz = rate;
   *out = p;

@@ -17,6 +17,7 @@
 #include "fgmcal/components_toml.h"
 #include "fgmcal/csv_apply.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/exit_codes.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/version.h"
 #if FGMCAL_WITH_RECORDINGS
@@ -28,7 +29,12 @@ namespace {
 
 int fail(const std::string& msg) {
   std::fprintf(stderr, "fgmcal: error: %s\n", msg.c_str());
-  return 1;
+  return fgmcal::kExitRuntime;
+}
+
+int usage(const std::string& msg) {
+  std::fprintf(stderr, "fgmcal: error: %s (see --help)\n", msg.c_str());
+  return fgmcal::kExitUsage;
 }
 
 struct BuildArgs {
@@ -63,9 +69,9 @@ int run_build(const BuildArgs& a) {
     return 0;
   }
   std::FILE* f = std::fopen(a.out.c_str(), "wb");
-  if (!f) return fail(a.out + ": cannot open for writing");
+  if (!f) return fail(a.out + ": cannot open for writing: " + std::strerror(errno));
   const bool ok = std::fputs(text.c_str(), f) >= 0;
-  if (std::fclose(f) != 0 || !ok) return fail(a.out + ": write failed");
+  if (std::fclose(f) != 0 || !ok) return fail(a.out + ": write failed: " + std::strerror(errno));
   return 0;
 }
 
@@ -114,7 +120,7 @@ fgmcal::Status spool_stdin(TempFile* tmp) {
 }
 
 int run_apply(const ApplyArgs& a) {
-  if (a.cal.empty() == a.cal_dir.empty()) return fail("apply needs exactly one of --cal FILE or --cal-dir DIR");
+  if (a.cal.empty() == a.cal_dir.empty()) return usage("apply needs exactly one of --cal FILE or --cal-dir DIR");
   const fgmcal::CalOptions opts = resolve_options(a);
   fgmcal::DacTable dac_table = fgmcal::DacTable::builtin();
   if (!a.dac_table.empty()) {
@@ -145,7 +151,7 @@ int run_apply(const ApplyArgs& a) {
     return 0;
   }
 #endif
-  if (a.cal.empty()) return fail("--cal-dir is for recordings; CSV input needs --cal FILE");
+  if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
   if (!cal.is_ok()) return fail(cal.status().message());
   std::string in_path = a.in;
@@ -176,7 +182,7 @@ int run_apply(const ApplyArgs& a) {
   const bool to_stdout = a.out == "-";
   const std::string tmp = to_stdout ? std::string() : a.out + ".part";
   std::FILE* out = to_stdout ? stdout : std::fopen(tmp.c_str(), "wb");
-  if (!out) return fail(tmp + ": cannot open for writing");
+  if (!out) return fail(tmp + ": cannot open for writing: " + std::strerror(errno));
   std::vector<char> obuf(1 << 20);
   std::setvbuf(out, obuf.data(), _IOFBF, obuf.size());
 
@@ -200,14 +206,15 @@ int run_apply(const ApplyArgs& a) {
   const bool flushed = std::fflush(out) == 0;
   if (!to_stdout) {
     const bool closed = std::fclose(out) == 0;
-    if (st.is_ok() && (!flushed || !closed)) st = fgmcal::Status::io_error(tmp + ": write failed");
+    if (st.is_ok() && (!flushed || !closed))
+      st = fgmcal::Status::io_error(tmp + ": write failed: " + std::strerror(errno));
     if (!st.is_ok()) {
       std::remove(tmp.c_str());
       return fail(st.message() + "; no output written to " + a.out);
     }
     if (std::rename(tmp.c_str(), a.out.c_str()) != 0) {
       std::remove(tmp.c_str());
-      return fail(a.out + ": cannot rename " + tmp);
+      return fail(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno));
     }
   } else if (!st.is_ok()) {
     return fail(st.message() + "; output on stdout is incomplete (" + std::to_string(stats.samples) +
@@ -293,7 +300,7 @@ int main(int argc, char** argv) {
   auto* check = app.add_subcommand("check", "Parse a cal file and report its records or the first error");
   check->add_option("cal", check_path, "Cal file")->required();
 
-  CLI11_PARSE(app, argc, argv);
+  FGMCAL_CLI_PARSE(app, argc, argv);
   if (build->parsed()) return run_build(b);
   if (apply->parsed()) return run_apply(a);
   if (check->parsed()) return run_check(check_path);

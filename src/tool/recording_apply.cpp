@@ -1,8 +1,10 @@
 #include "recording_apply.h"
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <memory>
 
@@ -48,7 +50,7 @@ Status apply_recording(const RecordingApplyArgs& a) {
     rec = std::make_unique<RecordingWriter>(std::move(w.value()));
   } else {
     csv = std::fopen(tmp.c_str(), "wb");
-    if (!csv) return Status::io_error(tmp + ": cannot open for writing");
+    if (!csv) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
     std::fputs("time,bx,by,bz,flags,cal_time,probe,sequence\n", csv);
   }
   FrameCalibrator calib(a.opts, a.dac_table ? *a.dac_table : DacTable::builtin());
@@ -103,9 +105,10 @@ Status apply_recording(const RecordingApplyArgs& a) {
       }
     }
   }
-  if (csv && std::fclose(csv) != 0) return Status::io_error(tmp + ": write failed");
+  if (csv && std::fclose(csv) != 0) return Status::io_error(tmp + ": write failed: " + std::strerror(errno));
   rec.reset();
-  if (std::rename(tmp.c_str(), a.out.c_str()) != 0) return Status::io_error(a.out + ": cannot rename " + tmp);
+  if (std::rename(tmp.c_str(), a.out.c_str()) != 0)
+    return Status::io_error(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno));
   std::fprintf(stderr, "fgmcal apply: %llu frames, %llu samples calibrated from %s\n",
                static_cast<unsigned long long>(frames), static_cast<unsigned long long>(samples), a.in.c_str());
   for (const auto& [why, n] : rejected) {

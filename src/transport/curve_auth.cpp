@@ -4,6 +4,8 @@
 #include <toml++/toml.h>
 #include <zmq.h>
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -50,7 +52,7 @@ Result<CurveKeyPair> load_curve_keypair(const std::string& path) {
 
 Result<std::set<std::string>> load_allowed_keys(const std::string& path) {
   std::ifstream f(path);
-  if (!f) return Status::io_error(path + ": cannot open allowed-clients file");
+  if (!f) return Status::io_error(path + ": cannot open allowed-clients file: " + std::strerror(errno));
   std::set<std::string> keys;
   std::string line;
   size_t n = 0;

@@ -89,7 +89,8 @@ TEST(CalFileParse, MissingFileIsAnIoError) {
   auto r = CalFile::load("/nonexistent/tha_fgmcal.txt");
   ASSERT_FALSE(r.is_ok());
   EXPECT_EQ(r.status().code(), Status::Code::kIoError);
-  EXPECT_EQ(r.status().message(), "/nonexistent/tha_fgmcal.txt: cannot open cal file");
+  // The reason from the system, not only the fact (issue 12: errors name the place and the reason).
+  EXPECT_EQ(r.status().message(), "/nonexistent/tha_fgmcal.txt: cannot open cal file: No such file or directory");
 }
 
 CalFile three_records() {

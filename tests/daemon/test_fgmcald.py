@@ -335,6 +335,17 @@ class DaemonTest(ft.DaemonTestCase):
         self.assertEqual(c["tha_seq_gaps"], 2 + 3)
         self.assertEqual(c["tha_seq_gap_events"], 2)
         self.assertEqual(c["tha_seq_resets"], 1)
+        # A rejected frame must not move the sequence state: 99999 (empty, rejected) between
+        # 11 and 12 gives no gap and no reset (it gave 99989 and a reset before).
+        pub.send(ft.raw_frame("tha", 11, T0))
+        pub.send(ft.raw_frame("tha", 99999, T0, counts=[]))
+        pub.send(ft.raw_frame("tha", 12, T0))
+        sub.recv(2)
+        c = d.wait_counter("frames_out", 9)
+        self.assertEqual(c["reject_empty"], 1)
+        self.assertEqual(c["tha_seq_gaps"], 2 + 3 + 7)  # 3 -> 11 skips 4..10 (7 frames)
+        self.assertEqual(c["tha_seq_gap_events"], 3)
+        self.assertEqual(c["tha_seq_resets"], 1)
 
 
 class DaemonStartup(unittest.TestCase):

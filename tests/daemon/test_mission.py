@@ -205,21 +205,23 @@ class MissionDaemonTest(ft.DaemonTestCase):
         self.assertTrue(all(f.profile == "seed" and f.filter_model == "seed" for _, f in seed))
         self.assertFalse(any(f.flags & (ref.FLAG_DAC | ref.FLAG_BZ_UNAVAILABLE) for _, f in seed))
 
-    def test_claimed_fgh_rate_other_than_128_is_rejected(self):
+    def test_rates_other_than_the_instruments_are_rejected(self):
         d = self.daemon("--profile", "spedas")
         sub = ft.Subscriber(self.ctx, d.out)
         pub = ft.Publisher(self.ctx, d.inp)
         pub.send(ft.raw_frame(probe="thc", seq=1, rate=64.0, datatype=1), "thc")
         pub.send(ft.raw_frame(probe="thc", seq=2, rate=0.0, datatype=1), "thc")  # 0: from the data type
-        got = sub.recv(1, timeout=10)
-        self.assertEqual(len(got), 1)
-        self.assertEqual(got[0][1].sequence, 2)
-        c = d.wait_counter("reject_bad_rate", 1)
-        self.assertEqual(c["reject_bad_rate"], 1)
+        pub.send(ft.raw_frame(probe="thc", seq=3, rate=1e-300, datatype=0), "thc")  # absurd but finite
+        pub.send(ft.raw_frame(probe="thc", seq=4, rate=10.0, datatype=0), "thc")
+        pub.send(ft.raw_frame(probe="thc", seq=5, rate=512.0, datatype=0), "thc")
+        got = sub.recv(2, timeout=10)
+        self.assertEqual([f.sequence for _, f in got], [2, 5])
+        c = d.wait_counter("reject_bad_rate", 3)
+        self.assertEqual(c["reject_bad_rate"], 3)
         pub.close()
         sub.close()
         self.assertEqual(d.stop(), 0)
-        self.assertIn("fgh claims 64", d.text())
+        self.assertIn("fgh claims 64 Hz; it is always 128 Hz", d.text())
 
 
 if __name__ == "__main__":

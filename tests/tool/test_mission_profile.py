@@ -254,9 +254,11 @@ class Conventions(unittest.TestCase):
         self.assertAlmostEqual(float(seed[0][1]), 100000 * ref.KR, places=10)  # the document's f_s < 128 limit
         self.assertEqual(int(seed[0][4]), 0)
 
-    def test_fgh_and_fge_rates_are_fixed(self):
+    def test_rates_are_those_of_the_instrument(self):
         for row, what in (("1.6e9,1,2,3,fgh,64,0,0\n", "fgh is always 128 Hz"),
-                          ("1.6e9,1,2,3,fge,4,0,0\n", "fge is always 8 Hz")):
+                          ("1.6e9,1,2,3,fge,4,0,0\n", "fge is always 8 Hz"),
+                          ("1.6e9,1,2,3,fgl,10,0,0\n", "fgl is 4..512 Hz in powers of two"),
+                          ("1.6e9,1,2,3,fgl,1e-300,0,0\n", "fgl is 4..512 Hz in powers of two")):
             for prof in ("spedas", "seed"):
                 p, _ = self.apply("tha_fgmcal.txt", self.REC + "\n", row, "--profile", prof)
                 self.assertNotEqual(p.returncode, 0)
