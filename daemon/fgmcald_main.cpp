@@ -239,6 +239,10 @@ int main(int argc, char** argv) {
   pipeline.request_stop();
   pipeline.wait();
   if (metrics_server) metrics_server->stop();
+  if (const uint64_t lost = pipeline.counters().shutdown_undelivered.load(std::memory_order_relaxed)) {
+    log->warn("shutdown: {} accepted frames could not be delivered within shutdown.timeout_s = {} s (slow subscribers)",
+              lost, c.shutdown_timeout_s);
+  }
   log->info("final counters: {}", pipeline.counters().summary_line());
   write_stats(c.stats_file, pipeline.counters().to_json());
   log->info("stopped cleanly");

@@ -72,6 +72,8 @@ if(FGMCAL_BUILD_DAEMON)
     DaemonTest.test_sigterm_under_load_publishes_everything_received
     DaemonTest.test_drop_policies_count_exactly
     DaemonTest.test_sequence_gaps_are_counted
+    DaemonTest.test_an_oversized_message_does_not_kill_a_connecting_input
+    DaemonTest.test_sigterm_with_a_stalled_subscriber_and_an_endless_feed_is_bounded
     DaemonStartup)
   fgmcal_add_py_tests(test_faults.py
     FaultTest.test_input_publisher_restart_is_survived_and_the_gap_counted

@@ -46,6 +46,8 @@ struct DaemonConfig {
   size_t ring_slots = 64;
   size_t max_samples = 16384;  // per frame; larger frames are rejected as oversized
   OverflowPolicy policy = OverflowPolicy::kBlock;
+  // [shutdown]
+  double shutdown_timeout_s = 5.0;  // SIGTERM to exit, whatever the subscribers do
   // [log]
   std::string log_level = "info";
   double stats_interval_s = 10.0;

@@ -36,6 +36,8 @@ struct DaemonCounters {
   C ring_high_water{0};
   C reloads_ok{0}, reloads_failed{0};
   C peer_disconnects{0};
+  C input_reconnects{0};  // connect mode: new connections made after a disconnect
+  C shutdown_undelivered{0};  // frames accepted but not published because shutdown.timeout_s ran out
   C dsl_frames_out{0}, dsl_no_phase{0};  // despin stage (output.coordinates has "dsl")
   std::array<C, kNumProbes> frames_per_probe{};
   std::array<C, kNumProbes> samples_per_probe{};

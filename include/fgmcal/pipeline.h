@@ -31,8 +31,9 @@ class Pipeline {
   // Binds/connects the sockets, loads the cal files and starts the threads.
   // Returns an error naming the endpoint or directory on failure.
   Status start();
-  // Stop receiving; the worker drains the ring and publishes everything
-  // received, then the threads exit. Safe to call from a signal-handling thread.
+  // Stop receiving at once; the worker publishes what the ring holds, for at
+  // most shutdown_timeout_s (then counts the rest shutdown_undelivered), and
+  // the threads exit. Safe to call from a signal-handling thread.
   void request_stop();
   // Joins the threads (after request_stop).
   void wait();

@@ -58,6 +58,10 @@ slots = 64                          # frames queued between receiver and worker
 max_samples = 16384                 # per frame; larger frames are rejected (oversized)
 policy = "block"                    # block | drop-oldest | drop-newest
 
+[shutdown]
+timeout_s = 5                       # SIGTERM/SIGINT: stop reading at once, publish what the ring holds,
+                                    # exit within this many seconds (undeliverable frames are counted)
+
 [metrics]
 enabled = false                     # Prometheus /metrics and /healthz over HTTP
 address = "127.0.0.1"               # loopback unless a remote scraper needs it
@@ -129,6 +133,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
                                                "ring.slots",
                                                "ring.max_samples",
                                                "ring.policy",
+                                               "shutdown.timeout_s",
                                                "log.level",
                                                "log.stats_interval_s",
                                                "log.stats_file",
@@ -176,10 +181,11 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
             r.get("calibration", "dac_correction", &c.cal.dac_correction) &&
             r.get("calibration", "dac_table", &c.dac_table) && r.get("calibration", "reload_poll_ms", &poll) &&
             r.get("ring", "slots", &slots) && r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
-            r.get("log", "level", &c.log_level) && r.get("log", "stats_interval_s", &c.stats_interval_s) &&
-            r.get("log", "stats_file", &c.stats_file) && r.get("metrics", "enabled", &c.metrics_enabled) &&
-            r.get("metrics", "address", &c.metrics_address) && r.get("security", "curve_input", &c.curve_input) &&
-            r.get("security", "curve_output", &c.curve_output) && r.get("security", "key_file", &c.curve_key_file) &&
+            r.get("log", "level", &c.log_level) && r.get("shutdown", "timeout_s", &c.shutdown_timeout_s) &&
+            r.get("log", "stats_interval_s", &c.stats_interval_s) && r.get("log", "stats_file", &c.stats_file) &&
+            r.get("metrics", "enabled", &c.metrics_enabled) && r.get("metrics", "address", &c.metrics_address) &&
+            r.get("security", "curve_input", &c.curve_input) && r.get("security", "curve_output", &c.curve_output) &&
+            r.get("security", "key_file", &c.curve_key_file) &&
             r.get("security", "allowed_clients", &c.curve_allowed_clients) &&
             r.get("security", "input_server_key", &c.curve_input_server_key);
   int64_t mport = c.metrics_port;
@@ -263,6 +269,9 @@ Status validate_daemon_config(const DaemonConfig& c) {
   if (!kLevels.count(c.log_level))
     return Status::invalid_argument("log.level '" + c.log_level + "' is not trace|debug|info|warn|error");
   if (!(c.stats_interval_s > 0)) return Status::invalid_argument("log.stats_interval_s must be > 0");
+  if (!(c.shutdown_timeout_s > 0) || c.shutdown_timeout_s > 3600) {
+    return Status::invalid_argument("shutdown.timeout_s must be > 0 and <= 3600 seconds");
+  }
   if ((c.curve_input || c.curve_output) && c.curve_key_file.empty()) {
     return Status::invalid_argument("security.key_file is required with curve_input/curve_output (fgmcald keygen)");
   }

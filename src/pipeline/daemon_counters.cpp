@@ -111,6 +111,11 @@ std::string DaemonCounters::to_prometheus() const {
   family("fgmcald_input_peer_disconnects_total", "counter",
          "Input peers dropped by ZeroMQ (closed, restarted, or above ZMQ_MAXMSGSIZE)");
   line("fgmcald_input_peer_disconnects_total", "", v(peer_disconnects));
+  family("fgmcald_input_reconnects_total", "counter", "Input reconnections made after a disconnect (connect mode)");
+  line("fgmcald_input_reconnects_total", "", v(input_reconnects));
+  family("fgmcald_shutdown_undelivered_total", "counter",
+         "Frames accepted but not published because shutdown.timeout_s ran out");
+  line("fgmcald_shutdown_undelivered_total", "", v(shutdown_undelivered));
   family("fgmcald_auth_denied_total", "counter", "CURVE clients refused (unknown public key)");
   line("fgmcald_auth_denied_total", "", v(auth_denied));
   family("fgmcald_frame_latency_seconds", "histogram", "In-daemon latency, frame received to published");
@@ -181,6 +186,8 @@ std::string DaemonCounters::to_json() const {
   kv("reloads_ok", v(reloads_ok));
   kv("reloads_failed", v(reloads_failed));
   kv("peer_disconnects", v(peer_disconnects));
+  kv("input_reconnects", v(input_reconnects));
+  kv("shutdown_undelivered", v(shutdown_undelivered));
   kv("auth_denied", v(auth_denied));
   kv("dsl_frames_out", v(dsl_frames_out));
   kv("dsl_no_phase", v(dsl_no_phase));

@@ -115,7 +115,9 @@ Status Pipeline::start() {
   if (!pub.is_ok()) return Status::unavailable("output " + pub.status().message());
   const std::string mon = "inproc://fgmcald.input.monitor";
   zmq::socket_t monitor;
-  if (zmq_socket_monitor(sub.value().handle(), mon.c_str(), ZMQ_EVENT_DISCONNECTED) == 0) {
+  if (zmq_socket_monitor(
+          sub.value().handle(), mon.c_str(),
+          ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_CONNECTED | ZMQ_EVENT_CONNECT_DELAYED | ZMQ_EVENT_CONNECT_RETRIED) == 0) {
     monitor = zmq::socket_t(impl_->ctx, zmq::socket_type::pair);
     monitor.set(zmq::sockopt::linger, 0);
     monitor.connect(mon);
@@ -131,7 +133,11 @@ Status Pipeline::start() {
 }
 
 void Pipeline::request_stop() {
-  if (impl_) impl_->receiver.request_stop();
+  if (!impl_) return;
+  // Leave a little of the budget for closing the sockets and the final stats.
+  const auto budget = std::chrono::duration<double>(cfg_.shutdown_timeout_s * 0.9);
+  impl_->worker.set_deadline(details::Clock::now() + std::chrono::duration_cast<details::Clock::duration>(budget));
+  impl_->receiver.request_stop();
 }
 
 void Pipeline::wait() {

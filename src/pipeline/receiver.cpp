@@ -36,8 +36,36 @@ void Receiver::drain_monitor() {
         limited_.warn(RateLimitedLog::kKeyPeerDisconnected,
                       "input peer disconnected (closed, restarted, or sent more than ZMQ_MAXMSGSIZE = " +
                           std::to_string(cfg_.max_message_bytes() * 2) + " bytes)");
+        // libzmq reconnects by itself after an ordinary disconnect, and says
+        // so (CONNECT_DELAYED/CONNECT_RETRIED/CONNECTED) at once; after a
+        // protocol error on a connecting socket (4.3.4) it says nothing and
+        // never reconnects. Give it 300 ms to speak.
+        if (!cfg_.input_bind) reconnect_due_ = Clock::now() + std::chrono::milliseconds(300);
+      } else if (id == ZMQ_EVENT_CONNECTED || id == ZMQ_EVENT_CONNECT_DELAYED || id == ZMQ_EVENT_CONNECT_RETRIED) {
+        reconnect_due_.reset();
       }
     }
+  }
+}
+
+void Receiver::reconnect() {
+  // libzmq 4.3.4 ends a *connecting* session on a protocol error (a message
+  // above ZMQ_MAXMSGSIZE) and does not reconnect by itself: the input would
+  // stay dead while /healthz says 200. A new connection to the same endpoint
+  // restores it (subscriptions belong to the socket and are kept). After an
+  // ordinary disconnect libzmq would reconnect anyway; doing it here too is harmless.
+  reconnect_due_.reset();
+  try {
+    sub_.disconnect(cfg_.input_endpoint);
+  } catch (const zmq::error_t&) {
+    // the session is gone already (the protocol-error case): nothing to undo
+  }
+  try {
+    sub_.connect(cfg_.input_endpoint);
+    counters_.input_reconnects.fetch_add(1, std::memory_order_relaxed);
+  } catch (const zmq::error_t& e) {
+    limited_.warn(RateLimitedLog::kKeyPeerDisconnected + 1,
+                  "input " + cfg_.input_endpoint + ": reconnect failed: " + e.what());
   }
 }
 
@@ -82,14 +110,20 @@ void Receiver::run() {
   bool has_topic = false;
   while (true) {
     drain_monitor();
-    const bool stopping = stop_.load(std::memory_order_acquire);
-    // While stopping, take only what is already queued in the socket. The
-    // 100 ms timeout bounds how long a stop request waits (10 wake-ups/s idle).
-    const auto st = transport::recv_frame(sub_, topic, payload, &has_topic, stopping ? 0 : 100);
-    if (st == transport::RecvStatus::kTimeout || st == transport::RecvStatus::kError) {
-      if (stopping) break;
-      continue;
+    // disconnect() drops what the dead session left queued: reconnect only
+    // once that has been read (nothing pending), else look again shortly.
+    if (reconnect_due_ && Clock::now() >= *reconnect_due_) {
+      if (sub_.get(zmq::sockopt::events) & ZMQ_POLLIN)
+        reconnect_due_ = Clock::now() + std::chrono::milliseconds(100);
+      else
+        reconnect();
     }
+    // At a stop request, read nothing more: what is queued in the socket keeps
+    // coming while a feed runs, so "take what is queued" has no bound. The
+    // 100 ms timeout bounds how long a stop request waits (10 wake-ups/s idle).
+    if (stop_.load(std::memory_order_acquire)) break;
+    const auto st = transport::recv_frame(sub_, topic, payload, &has_topic, 100);
+    if (st == transport::RecvStatus::kTimeout || st == transport::RecvStatus::kError) continue;
     const Clock::time_point t_recv = Clock::now();
     counters_.messages_in.fetch_add(1, std::memory_order_relaxed);
     counters_.bytes_in.fetch_add(payload.size(), std::memory_order_relaxed);

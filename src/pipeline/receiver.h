@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <memory>
+#include <optional>
 #include <zmq.hpp>
 
 #include "details/handoff.h"
@@ -24,8 +25,8 @@ class Receiver {
 
   // REQUIRES: before run(); `monitor` may be empty (no disconnect events).
   void attach(zmq::socket_t sub, zmq::socket_t monitor);
-  // The thread body: returns after request_stop(), having taken what was
-  // queued in the socket and set handoff.input_done.
+  // The thread body: returns after request_stop() (reading nothing more from
+  // the socket), having set handoff.input_done.
   void run();
   // Any thread.
   void request_stop() { stop_.store(true, std::memory_order_release); }
@@ -34,6 +35,8 @@ class Receiver {
 
  private:
   void drain_monitor();
+  // Connect mode: a fresh connection after the peer's session ended.
+  void reconnect();
   void reject(Reject r, const std::string& detail);
   // The ring slot to fill under the overflow policy, or nullptr (drop-newest, counted).
   FrameSlot* acquire_slot();
@@ -53,8 +56,9 @@ class Receiver {
   zmq::socket_t monitor_;  // PAIR: libzmq's events for sub_
   RateLimitedLog limited_;
   SequenceTracker sequences_;
-  std::array<bool, kNumProbes> pending_reset_{};  // a restart seen on a frame dropped by drop-newest
-  themis::fgm::v1::RawFrame raw_;                 // decode buffer, reused
+  std::array<bool, kNumProbes> pending_reset_{};    // a restart seen on a frame dropped by drop-newest
+  themis::fgm::v1::RawFrame raw_;                   // decode buffer, reused
+  std::optional<Clock::time_point> reconnect_due_;  // connect mode: when to reconnect ourselves
 };
 
 }  // namespace fgmcal::details

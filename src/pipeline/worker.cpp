@@ -53,6 +53,11 @@ void Worker::pop() {
 
 void Worker::run() {
   while (FrameSlot* s = next_slot()) {
+    if (past_deadline()) {  // shutdown ran out of time: count what the ring still holds
+      counters_.shutdown_undelivered.fetch_add(1, std::memory_order_relaxed);
+      pop();
+      continue;
+    }
     if (handoff_.drop_oldest_requests.load(std::memory_order_acquire) > 0) {
       handoff_.drop_oldest_requests.fetch_sub(1, std::memory_order_acq_rel);
       counters_.dropped_oldest.fetch_add(1, std::memory_order_relaxed);
@@ -108,6 +113,15 @@ void Worker::publish_null(const FrameSlot& s) {
   send(s, kProbeNames[s.probe], out_, true);
 }
 
+void Worker::close() {
+  if (!pub_) return;  // closed already (Pipeline::wait and the destructor both close)
+  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                        Clock::time_point(Clock::duration(deadline_ns_.load(std::memory_order_acquire))) - Clock::now())
+                        .count();
+  if (left < cfg_.output_linger_ms) pub_.set(zmq::sockopt::linger, static_cast<int>(std::max<int64_t>(0, left)));
+  pub_.close();
+}
+
 void Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool count) {
   const size_t size = out.ByteSizeLong();
   if (size > buf_.size()) buf_.resize(size);  // cannot happen: buf_ sized for max_samples
@@ -119,7 +133,12 @@ void Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool
       counters_.output_errors.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    // nodrop and a slow subscriber at its HWM: wait (this is the back-pressure).
+    // nodrop and a slow subscriber at its HWM: wait (this is the back-pressure),
+    // but not past the shutdown deadline.
+    if (past_deadline()) {
+      if (count) counters_.shutdown_undelivered.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
     counters_.output_waits.fetch_add(1, std::memory_order_relaxed);
     std::this_thread::sleep_for(std::chrono::microseconds(100));
   }

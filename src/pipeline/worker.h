@@ -8,6 +8,8 @@
 #pragma once
 
 #include <array>
+#include <atomic>
+#include <limits>
 #include <memory>
 #include <vector>
 #include <zmq.hpp>
@@ -32,8 +34,14 @@ class Worker {
   // The thread body: returns once handoff.input_done is set and the ring is
   // empty (every accepted frame published).
   void run();
-  // After run() returned: closes the socket (linger flushes queued frames).
-  void close() { pub_.close(); }
+  // Any thread: after this steady-clock time the worker stops waiting for
+  // slow subscribers; frames it cannot publish are counted shutdown_undelivered.
+  void set_deadline(Clock::time_point t) {
+    deadline_ns_.store(t.time_since_epoch().count(), std::memory_order_release);
+  }
+  // After run() returned: closes the socket; linger (flushing queued frames)
+  // is cut to what is left before the deadline.
+  void close();
 
  private:
   // The next slot, sleeping while there is none; nullptr once input is done and drained.
@@ -42,6 +50,13 @@ class Worker {
   void publish(FrameSlot& s, const CalSnapshot& cal);
   void publish_null(const FrameSlot& s);
   void send(const FrameSlot& s, const char* topic, themis::fgm::v1::SslFrame& out, bool count);
+
+  bool past_deadline() const {
+    return Clock::now().time_since_epoch().count() >= deadline_ns_.load(std::memory_order_acquire);
+  }
+
+  // Any thread.
+  std::atomic<Clock::rep> deadline_ns_{std::numeric_limits<Clock::rep>::max()};
 
   // Set at construction; read-only after.
   const DaemonConfig& cfg_;

@@ -323,6 +323,71 @@ class DaemonTest(ft.DaemonTestCase):
             slow.close()
             pub.close()
 
+    def test_an_oversized_message_does_not_kill_a_connecting_input(self):
+        ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
+        ep = f"ipc://{self.tmp}/upstream"
+        up = self.ctx.socket(zmq.PUB)  # the upstream binds; the daemon connects (the default mode)
+        up.setsockopt(zmq.XPUB_NODROP, 1)
+        up.bind(ep)
+        d = self.daemon(inp=ep, bind_input=False, name="conn")
+        sub = ft.Subscriber(self.ctx, d.out)
+        time.sleep(0.5)
+        up.send_multipart([b"tha", ft.raw_frame("tha", 1, T0).SerializeToString()])
+        self.assertEqual([f.sequence for _, f in sub.recv(1)], [1])
+        up.send_multipart([b"tha", ft.raw_frame("tha", 2, T0, n=40000).SerializeToString()])  # > ZMQ_MAXMSGSIZE
+        d.wait_counter("peer_disconnects", 1)
+        t0 = time.time()
+        got = []
+        seq = 3
+        while not got and time.time() - t0 < 5:  # good frames, until one comes through
+            up.send_multipart([b"tha", ft.raw_frame("tha", seq, T0).SerializeToString()])
+            seq += 1
+            got = sub.recv(1, timeout=0.1)
+        self.assertTrue(got, "the input never recovered")
+        self.assertLess(time.time() - t0, 1.5, "recovered within about 1 s")
+        c = d.wait_counter("input_reconnects", 1)
+        self.assertGreaterEqual(c["peer_disconnects"], 1)
+        up.close()
+        self.assertEqual(d.stop(), 0)
+
+    def test_sigterm_with_a_stalled_subscriber_and_an_endless_feed_is_bounded(self):
+        ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
+        cfg = os.path.join(self.tmp, "shutdown.toml")
+        with open(cfg, "w") as f:
+            f.write("[shutdown]\ntimeout_s = 2\n")
+        d = self.daemon("--config", cfg, "--ring-slots", "64")
+        stalled = self.ctx.socket(zmq.SUB)  # subscribes, never reads
+        stalled.setsockopt(zmq.RCVHWM, 1)
+        stalled.setsockopt(zmq.RCVBUF, 4096)
+        stalled.setsockopt(zmq.SUBSCRIBE, b"")
+        stalled.connect(d.out)
+        time.sleep(0.3)
+        pub = ft.Publisher(self.ctx, d.inp, hwm=10)
+        frame = ft.raw_frame("tha", 0, T0, n=2000, rate=128.0, datatype=1)
+        stop_at = None
+        seq = 0
+        while True:  # a feed that does not stop, also after SIGTERM
+            frame.sequence = seq
+            try:
+                pub.s.send_multipart([b"tha", frame.SerializeToString()], flags=zmq.NOBLOCK)
+                seq += 1
+            except zmq.Again:
+                time.sleep(0.001)
+            if stop_at is None and d.counters().get("ring_full_waits", 0) > 0:
+                d.proc.send_signal(signal.SIGTERM)
+                stop_at = time.time()
+            if stop_at is not None and (d.proc.poll() is not None or time.time() - stop_at > 15):
+                break
+        took = time.time() - stop_at
+        self.assertEqual(d.proc.wait(5), 0)
+        self.assertLess(took, 2.0 + 1.0, "exit within shutdown.timeout_s (+1 s for process teardown)")
+        c = d.counters()
+        self.assertGreater(c["shutdown_undelivered"], 0, c)
+        self.assertEqual(c["frames_in"], c["frames_out"] + c["dropped_oldest"] + c["shutdown_undelivered"], c)
+        self.assertIn("could not be delivered within shutdown.timeout_s", d.text())
+        stalled.close()
+        pub.close()
+
     def test_sequence_gaps_are_counted(self):
         ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
         d = self.daemon()
