@@ -354,7 +354,7 @@ class DaemonTest(ft.DaemonTestCase):
         ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
         cfg = os.path.join(self.tmp, "shutdown.toml")
         with open(cfg, "w") as f:
-            f.write("[shutdown]\ntimeout_s = 2\n")
+            f.write("[shutdown]\ntimeout_s = 2\n[output]\nhwm = 1\n")  # a tiny output queue: stalls at once
         d = self.daemon("--config", cfg, "--ring-slots", "64")
         stalled = self.ctx.socket(zmq.SUB)  # subscribes, never reads
         stalled.setsockopt(zmq.RCVHWM, 1)
@@ -366,6 +366,7 @@ class DaemonTest(ft.DaemonTestCase):
         frame = ft.raw_frame("tha", 0, T0, n=2000, rate=128.0, datatype=1)
         stop_at = None
         seq = 0
+        started = time.time()
         while True:  # a feed that does not stop, also after SIGTERM
             frame.sequence = seq
             try:
@@ -373,13 +374,19 @@ class DaemonTest(ft.DaemonTestCase):
                 seq += 1
             except zmq.Again:
                 time.sleep(0.001)
-            if stop_at is None and d.counters().get("ring_full_waits", 0) > 0:
-                d.proc.send_signal(signal.SIGTERM)
-                stop_at = time.time()
+            if stop_at is None:
+                c = d.counters()
+                # Stop once the stall has reached the daemon: the worker waits on the output
+                # and the ring is full (under TSan a slow worker alone can fill the ring).
+                if c.get("output_waits", 0) > 0 and c.get("ring_full_waits", 0) > 0:
+                    d.proc.send_signal(signal.SIGTERM)
+                    stop_at = time.time()
+                elif time.time() - started > 60:
+                    self.fail(f"the stall never reached the daemon: {c}")
             if stop_at is not None and (d.proc.poll() is not None or time.time() - stop_at > 15):
                 break
         took = time.time() - stop_at
-        self.assertEqual(d.proc.wait(5), 0)
+        self.assertEqual(d.proc.wait(5), 0, d.text()[-6000:])
         self.assertLess(took, 2.0 + 1.0, "exit within shutdown.timeout_s (+1 s for process teardown)")
         c = d.counters()
         self.assertGreater(c["shutdown_undelivered"], 0, c)
