@@ -10,7 +10,7 @@ add_library(fgmcal_core
   core/kernel.cpp)
 add_library(fgmcal::core ALIAS fgmcal_core)
 target_include_directories(fgmcal_core PUBLIC ${PROJECT_SOURCE_DIR}/include
-  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${CMAKE_CURRENT_SOURCE_DIR}/core)
 # The shipped DAC table is the built-in default: one source for both.
 set(FGMCAL_DAC_TABLE_FILE ${PROJECT_SOURCE_DIR}/deploy/dac/thm_fgm_dac_corrections.txt)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FGMCAL_DAC_TABLE_FILE})

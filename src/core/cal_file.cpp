@@ -10,6 +10,7 @@
 #include <limits>
 #include <sstream>
 
+#include "details/fields.h"
 #include "fgmcal/iso_time.h"
 
 namespace fgmcal {
@@ -64,28 +65,13 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParse
   static const char* const kNames[] = {"time", "Ox",  "Oy",  "Oz",  "m00", "m01",         "m02",          "m10",
                                        "m11",  "m12", "m20", "m21", "m22", "spin_period", "bz_intercept", "bz_slope"};
   std::vector<CalRecord> records;
-  size_t line_no = 0;
-  size_t pos = 0;
   std::vector<std::string_view> toks;
   toks.reserve(20);
-  while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
+  const Status st = details::for_each_line(text, [&](std::string_view line, size_t line_no) -> Status {
     const std::string where = name + ":" + std::to_string(line_no) + ": ";
     toks.clear();
-    size_t i = 0;
-    while (i < line.size()) {
-      while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-      if (i >= line.size()) break;
-      size_t j = i;
-      while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-      toks.push_back(line.substr(i, j - i));
-      i = j;
-    }
-    if (toks.empty() || toks[0][0] == '#') continue;
+    details::for_each_field(line, [&toks](std::string_view f) { toks.push_back(f); });
+    if (toks.empty() || toks[0][0] == '#') return Status::ok();
     if (toks.size() != 14 && toks.size() != 16) {
       return Status::parse_error(where + "expected 14 or 16 tokens, found " + std::to_string(toks.size()) +
                                  (toks.size() < 14 ? " (too few)" : " (too many)"));
@@ -133,7 +119,9 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParse
                                  " is not after the previous record " + format_iso_time(records.back().time) + ")");
     }
     records.push_back(r);
-  }
+    return Status::ok();
+  });
+  if (!st.is_ok()) return st;
   if (records.empty()) return Status::parse_error(name + ": no calibration records");
   CalFile f;
   f.records_ = std::move(records);

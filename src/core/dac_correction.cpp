@@ -9,7 +9,8 @@
 #include <limits>
 #include <sstream>
 
-#include "dac_table_builtin.h"  // generated from deploy/dac/thm_fgm_dac_corrections.txt
+#include "dac_table_builtin.h"
+#include "details/fields.h"  // generated from deploy/dac/thm_fgm_dac_corrections.txt
 
 namespace fgmcal {
 namespace {
@@ -51,26 +52,15 @@ Result<DacTable> DacTable::parse(std::string_view text, std::string name) {
   DacTable t;
   t.name_ = name;
   bool seen[kNumProbes][3] = {};
-  size_t pos = 0, line_no = 0;
-  while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
+  const Status st = details::for_each_line(text, [&](std::string_view line, size_t line_no) -> Status {
     const std::string where = name + ":" + std::to_string(line_no) + ": ";
     std::string_view tok[6];
-    size_t n = 0, i = 0;
-    while (i < line.size()) {
-      while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-      if (i >= line.size()) break;
-      size_t j = i;
-      while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-      if (n < 6) tok[n] = line.substr(i, j - i);
+    size_t n = 0;
+    details::for_each_field(line, [&](std::string_view f) {
+      if (n < 6) tok[n] = f;
       ++n;
-      i = j;
-    }
-    if (n == 0 || tok[0][0] == '#') continue;
+    });
+    if (n == 0 || tok[0][0] == '#') return Status::ok();
     if (n != 5) {
       return Status::parse_error(where + "expected 5 tokens (probe component threshold jump slope), found " +
                                  std::to_string(n));
@@ -96,7 +86,9 @@ Result<DacTable> DacTable::parse(std::string_view text, std::string name) {
     }
     seen[probe][comp] = true;
     t.p_[static_cast<size_t>(probe)][comp] = p;
-  }
+    return Status::ok();
+  });
+  if (!st.is_ok()) return st;
   for (size_t p = 0; p < kNumProbes; ++p)
     for (size_t c = 0; c < 3; ++c)
       if (!seen[p][c]) {

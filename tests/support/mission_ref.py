@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from fgm_csv import iso_to_unix  # noqa: F401  (re-exported: the tests use ref.iso_to_unix)
+
 KR = 25000.0 / 2**23
 BZ_UNUSABLE_FROM = 1716595200.0  # 2024-05-25T00:00:00Z
 PROBES = ["tha", "thb", "thc", "thd", "the"]
@@ -109,17 +111,6 @@ def parse_cal(text, probe):
         recs.append(dict(t=iso_to_unix(tok[0]), O=np.array(v[0:3]), M=np.array(v[3:12]).reshape(3, 3), T=v[12],
                          bi=v[13] if drift else 0.0, bs=v[14] if drift else 0.0, drift=drift))
     return recs
-
-
-def iso_to_unix(s):
-    import datetime
-    s = s.rstrip("Z")
-    frac = 0.0
-    if "." in s:
-        s, f = s.split(".")
-        frac = float("0." + f)
-    d = datetime.datetime.strptime(s, "%Y-%m-%dT%H:%M:%S").replace(tzinfo=datetime.timezone.utc)
-    return d.timestamp() + frac
 
 
 def calibrate(recs, row, probe, counts):

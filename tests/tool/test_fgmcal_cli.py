@@ -15,25 +15,16 @@ import subprocess
 import sys
 import tempfile
 import unittest
-from datetime import datetime, timezone
 
 import numpy as np
 
 FGMCAL = sys.argv[1] if len(sys.argv) > 1 else "build/src/fgmcal"
 SRC = sys.argv[2] if len(sys.argv) > 2 else "."
+sys.path.insert(0, os.path.join(SRC, "tests", "support"))
+from fgm_csv import iso_to_unix, read_out, write_rows  # noqa: E402
 
 
 # ---------------------------------------------------------------- reference
-def iso_to_unix(s):
-    s = s.rstrip("Z")
-    frac = 0.0
-    if "." in s:
-        s, f = s.split(".")
-        frac = float("0." + f)
-    dt = datetime.strptime(s, "%Y-%m-%dT%H:%M:%S").replace(tzinfo=timezone.utc)
-    return int(dt.timestamp()) + frac
-
-
 def ref_parse_cal(text):
     recs = []
     for line in text.splitlines():
@@ -114,23 +105,6 @@ def mixed_rows(n, t0, seed=11):
             rows.append(dict(st, time=t, b=[rng.randint(-8_000_000, 8_000_000) for _ in range(3)]))
             t += 1.0 / rate
     return rows[:n]
-
-
-def write_rows(path, rows, give_rate=True):
-    with open(path, "w") as f:
-        f.write("time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period\n")
-        for r in rows:
-            rate = repr(float(r["rate"])) if give_rate or r["type"] == "fgl" else ""
-            spin = "" if r["spin"] == 0 else repr(r["spin"])
-            f.write(f"{r['time']!r},{r['b'][0]},{r['b'][1]},{r['b'][2]},{r['type']},{rate},"
-                    f"{r['range']},{r['mode']},{r['filter']},{spin}\n")
-
-
-def read_out(path):
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-        rows = [line.strip().split(",") for line in f if line.strip()]
-    return header, rows
 
 
 class FgmcalApply(unittest.TestCase):

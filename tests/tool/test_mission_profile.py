@@ -18,6 +18,7 @@ FGMCAL = sys.argv[1] if len(sys.argv) > 1 else "build/release/src/fgmcal"
 SRC = sys.argv[2] if len(sys.argv) > 2 else "."
 sys.path.insert(0, os.path.join(SRC, "tests", "support"))
 import mission_ref as ref  # noqa: E402
+from fgm_csv import read_out, write_rows  # noqa: E402
 
 E = 4  # probe index of "the"
 
@@ -33,22 +34,6 @@ CAL_E = (
 
 def run(*args, stdin=None):
     return subprocess.run([FGMCAL, *args], capture_output=True, text=True, timeout=300, input=stdin)
-
-
-def write_rows(path, rows):
-    with open(path, "w") as f:
-        f.write("time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period\n")
-        for r in rows:
-            spin = "" if r["spin"] == 0 else repr(r["spin"])
-            f.write(f"{r['time']!r},{r['b'][0]},{r['b'][1]},{r['b'][2]},{r['type']},{float(r['rate'])!r},"
-                    f"{r['range']},{r['mode']},{r['filter']},{spin}\n")
-
-
-def read_out(path):
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-        rows = [line.strip().split(",") for line in f if line.strip()]
-    return header, rows
 
 
 def perigee_rows(t0, probe, blocks, seed=5):

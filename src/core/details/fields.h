@@ -1,0 +1,41 @@
+// The whitespace tokenizer of the line-oriented files the core reads (cal
+// files, the DAC table): fields are separated by spaces, tabs and CRs, so
+// CRLF line ends need no special case.
+#pragma once
+
+#include <string_view>
+
+#include "fgmcal/status.h"
+
+namespace fgmcal::details {
+
+// Calls fn(line, line_number) for every '\n'-separated line of `text`
+// (numbered from 1); stops at, and returns, the first error fn returns.
+template <typename Fn>
+Status for_each_line(std::string_view text, Fn&& fn) {
+  size_t pos = 0, line_no = 0;
+  while (pos < text.size()) {
+    size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    if (Status st = fn(text.substr(pos, end - pos), ++line_no); !st.is_ok()) return st;
+    pos = end + 1;
+  }
+  return Status::ok();
+}
+
+// Calls fn(field) for every field of `line`, in order.
+template <typename Fn>
+void for_each_field(std::string_view line, Fn&& fn) {
+  auto sep = [](char c) { return c == ' ' || c == '\t' || c == '\r'; };
+  size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && sep(line[i])) ++i;
+    if (i >= line.size()) break;
+    size_t j = i;
+    while (j < line.size() && !sep(line[j])) ++j;
+    fn(line.substr(i, j - i));
+    i = j;
+  }
+}
+
+}  // namespace fgmcal::details
