@@ -119,9 +119,11 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
                  std::span<double>(z.data() + off, len)};
       const ApplyReport rep = calib.apply(cal, 1, p, axis, cv, sv);
       for (size_t i = off; i < end; ++i) {
-        flags[i] = (rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected | kFlagBzDrift)) | dac_flag[i];
+        flags[i] = (rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected)) | dac_flag[i];
         const size_t rec = cal.select(t[i]);
         cal_time[i] = cal[rec].time;
+        // Per row, not per run: a run that spans a record change may mix records with and without drift.
+        if ((rep.flags & kFlagBzDrift) && cal[rec].has_bz_drift) flags[i] |= kFlagBzDrift;
         if (t[i] < cal[0].time) flags[i] |= kFlagBeforeFirstRecord;
         if ((rep.flags & kFlagBzUnavailable) && t[i] >= kProbeEBzUnusableFrom) flags[i] |= kFlagBzUnavailable;
       }

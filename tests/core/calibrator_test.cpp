@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -172,7 +173,9 @@ TEST(CalibratorPhysics, SpinningFieldRoundTripsWithinQuantisation) {
   double worst = 0;
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d want = spinning_field(dsl, static_cast<double>(i) / 128.0, T);
-    worst = std::max(worst, (Eigen::Vector3d(b.x[i], b.y[i], b.z[i]) - want).cwiseAbs().maxCoeff());
+    const Eigen::Vector3d got(b.x[i], b.y[i], b.z[i]);
+    ASSERT_TRUE(got.allFinite()) << "sample " << i;  // std::max(worst, NaN) would keep worst
+    worst = std::max(worst, (got - want).cwiseAbs().maxCoeff());
   }
   EXPECT_LE(worst, tol);
   EXPECT_GT(worst, 0.0);  // quantisation is real: the comparison is not vacuous
@@ -220,7 +223,9 @@ double worst_filtered_error(FilterModel m, double fs) {
   double worst = 0;
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d want = spinning_field(dsl, static_cast<double>(i) / fs, T);
-    worst = std::max(worst, (Eigen::Vector3d(b.x[i], b.y[i], b.z[i]) - want).cwiseAbs().maxCoeff());
+    const Eigen::Vector3d got(b.x[i], b.y[i], b.z[i]);
+    if (!got.allFinite()) return std::numeric_limits<double>::infinity();  // max(worst, NaN) would keep worst
+    worst = std::max(worst, (got - want).cwiseAbs().maxCoeff());
   }
   return worst;
 }

@@ -186,7 +186,9 @@ class ReplayTest(ft.DaemonTestCase):
                     self.assertEqual(topic, "dsl/tha")
                     self.assertEqual(f.coordinates, ft.fgm_pb2.DSL)
                     for k in range(len(f.bx)):
-                        worst = max(worst, abs(f.bx[k] - B_DSL[0]), abs(f.by[k] - B_DSL[1]), abs(f.bz[k] - B_DSL[2]))
+                        for err in (abs(f.bx[k] - B_DSL[0]), abs(f.by[k] - B_DSL[1]), abs(f.bz[k] - B_DSL[2])):
+                            self.assertFalse(math.isnan(err), (dt, rate, filt, k))  # max() would drop a NaN
+                            worst = err if err > worst else worst
                 # quantisation: half a count (2.98e-3 nT) through Mfilter Mcal, ~0.003 nT
                 self.assertLess(worst, 0.004, (dt, rate, filt, worst))
                 sub.close()

@@ -33,7 +33,8 @@ def ref_parse_cal(text):
             continue
         v = [float(x) for x in tok[1:]]
         recs.append(dict(t=iso_to_unix(tok[0]), O=np.array(v[0:3]), M=np.array(v[3:12]).reshape(3, 3),
-                         T=v[12], bi=v[13] if len(v) > 13 else 0.0, bs=v[14] if len(v) > 13 else 0.0))
+                         T=v[12], bi=v[13] if len(v) > 13 else 0.0, bs=v[14] if len(v) > 13 else 0.0,
+                         drift=len(v) > 13))
     return recs
 
 
@@ -130,16 +131,28 @@ class FgmcalApply(unittest.TestCase):
         self.assertEqual(header[:4], ["time", "bx", "by", "bz"])
         self.assertEqual(len(got), len(self.rows))
         worst, nan_rows, filtered = 0.0, 0, 0
-        for row, g in zip(self.rows, got):
+        for n, (row, g) in enumerate(zip(self.rows, got)):
             self.assertEqual(float(g[0]), row["time"])  # time round-trips exactly
             want = ref_calibrate(self.recs, row, model, kr)
             for k in range(3):
                 if math.isnan(want[k]):
-                    self.assertEqual(g[1 + k], "nan")
+                    self.assertEqual(g[1 + k], "nan", f"row {n}")
                     nan_rows += k == 0
                 else:
-                    worst = max(worst, abs(float(g[1 + k]) - want[k]))
-            filtered += row["filter"] == 2 and row["rate"] < 128 and row["type"] != "fge" and row["mode"] == 0
+                    # NaN-aware: max(worst, nan) would silently keep `worst`.
+                    err = abs(float(g[1 + k]) - want[k])
+                    self.assertFalse(math.isnan(err), f"row {n}: {g[1 + k]} where {want[k]} was expected")
+                    worst = err if err > worst else worst
+            averaged = row["filter"] == 2 and row["rate"] < 128 and row["type"] != "fge" and row["mode"] == 0
+            filtered += averaged  # the mix exercises the branch, whatever the model
+            filt = averaged and model != "none"
+            # flags and cal_time from the reference's own record choice (README: the bits).
+            idx = max(i for i, r in enumerate(self.recs) if r["t"] <= row["time"] or i == 0)
+            want_flags = ((1 if row["mode"] != 0 else 0) | (2 if filt else 0)
+                          | (4 if row["time"] < self.recs[0]["t"] else 0)
+                          | (16 if row["mode"] == 0 and self.recs[idx]["drift"] else 0))
+            self.assertEqual(int(g[4]), want_flags, f"row {n} flags")
+            self.assertEqual(float(g[5]), self.recs[idx]["t"], f"row {n} cal_time")
         self.assertLess(worst, 1e-9, f"{model}/{kr}: worst |fgmcal - reference| = {worst} nT")
         # The mix really exercised the branches.
         self.assertGreater(nan_rows, 100)
@@ -182,6 +195,7 @@ class FgmcalApply(unittest.TestCase):
         out = os.path.join(self.d, "o.csv")
         run("apply", "--cal", self.cal, "--in", raw, "--out", out, "--rate", "16", check=True)
         _, got = read_out(out)
+        self.assertEqual(len(got), len(rows))
         for row, g in zip(rows, got):
             want = ref_calibrate(self.recs, dict(row, range=8, mode=0, spin=0.0))
             for k in range(3):
