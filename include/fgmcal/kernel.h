@@ -34,6 +34,13 @@ struct SslView {
 void apply_affine(const Affine3& f, const CountsView& in, const SslView& out);
 void apply_affine_scalar(const Affine3& f, const CountsView& in, const SslView& out);
 
+// The same body as apply_affine compiled for one named instruction set, so
+// tests can run every clone against the oracle on one machine (the loader
+// would only ever pick the best). Returns false iff this build or this CPU
+// cannot run `isa` (nothing is written then).
+enum class KernelIsa : uint8_t { kBaseline, kAvx2, kAvx512 };
+bool apply_affine_isa(KernelIsa isa, const Affine3& f, const CountsView& in, const SslView& out);
+
 // Writes quiet NaN to the first n elements of every component.
 void fill_nan(const SslView& out, size_t n);
 

@@ -32,7 +32,49 @@ void affine_simd(const Affine3& f, const int32_t* b1, const int32_t* b2, const i
   affine_body(f, b1, b2, b3, n, x, y, z);
 }
 
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FGMCAL_NO_CLONES)
+#define FGMCAL_HAVE_ISA_VARIANTS 1
+__attribute__((target("avx512f"))) void affine_avx512(const Affine3& f, const int32_t* b1, const int32_t* b2,
+                                                      const int32_t* b3, size_t n, double* x, double* y, double* z) {
+  affine_body(f, b1, b2, b3, n, x, y, z);
+}
+__attribute__((target("avx2"))) void affine_avx2(const Affine3& f, const int32_t* b1, const int32_t* b2,
+                                                 const int32_t* b3, size_t n, double* x, double* y, double* z) {
+  affine_body(f, b1, b2, b3, n, x, y, z);
+}
+#endif
+void affine_baseline(const Affine3& f, const int32_t* b1, const int32_t* b2, const int32_t* b3, size_t n, double* x,
+                     double* y, double* z) {
+  affine_body(f, b1, b2, b3, n, x, y, z);
+}
+
 }  // namespace
+
+bool apply_affine_isa(KernelIsa isa, const Affine3& f, const CountsView& in, const SslView& out) {
+  const size_t n = in.size();
+  switch (isa) {
+    case KernelIsa::kBaseline:
+      affine_baseline(f, in.b1.data(), in.b2.data(), in.b3.data(), n, out.x.data(), out.y.data(), out.z.data());
+      return true;
+    case KernelIsa::kAvx2:
+#if FGMCAL_HAVE_ISA_VARIANTS
+      if (!__builtin_cpu_supports("avx2")) return false;
+      affine_avx2(f, in.b1.data(), in.b2.data(), in.b3.data(), n, out.x.data(), out.y.data(), out.z.data());
+      return true;
+#else
+      return false;
+#endif
+    case KernelIsa::kAvx512:
+#if FGMCAL_HAVE_ISA_VARIANTS
+      if (!__builtin_cpu_supports("avx512f")) return false;
+      affine_avx512(f, in.b1.data(), in.b2.data(), in.b3.data(), n, out.x.data(), out.y.data(), out.z.data());
+      return true;
+#else
+      return false;
+#endif
+  }
+  return false;
+}
 
 void apply_affine(const Affine3& f, const CountsView& in, const SslView& out) {
   affine_simd(f, in.b1.data(), in.b2.data(), in.b3.data(), in.size(), out.x.data(), out.y.data(), out.z.data());

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <random>
 #include <vector>
@@ -41,6 +42,34 @@ TEST(Kernel, SimdIsBitIdenticalToScalarAtEveryLengthAndAlignment) {
       ASSERT_EQ(0, std::memcmp(z.data(), zs.data(), z.size() * sizeof(double))) << n << "/" << off;
     }
   }
+}
+
+TEST(Kernel, EveryInstructionSetVariantIsBitIdenticalToScalar) {
+  // This machine has AVX-512 and AVX2 (README); a build or CPU without them
+  // skips only those variants, and says so.
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int32_t> c(-8000000, 8000000);
+  Affine3 f{};
+  for (int i = 0; i < 9; ++i) f.m[i] = std::uniform_real_distribution<double>(-1.2, 1.2)(rng) * 2.98e-3;
+  for (int i = 0; i < 3; ++i) f.o[i] = std::uniform_real_distribution<double>(-50, 50)(rng);
+  int ran = 0;
+  for (KernelIsa isa : {KernelIsa::kBaseline, KernelIsa::kAvx2, KernelIsa::kAvx512}) {
+    for (size_t n : {size_t{1}, size_t{7}, size_t{8}, size_t{15}, size_t{16}, size_t{17}, size_t{1000}}) {
+      std::vector<int32_t> b1(n), b2(n), b3(n);
+      for (size_t i = 0; i < n; ++i) b1[i] = c(rng), b2[i] = c(rng), b3[i] = c(rng);
+      std::vector<double> x(n), y(n), z(n), xs(n), ys(n), zs(n);
+      if (!apply_affine_isa(isa, f, {b1, b2, b3}, {x, y, z})) {
+        std::fprintf(stderr, "kernel variant %d not available here: skipped\n", static_cast<int>(isa));
+        break;
+      }
+      ++ran;
+      apply_affine_scalar(f, {b1, b2, b3}, {xs, ys, zs});
+      ASSERT_EQ(std::memcmp(x.data(), xs.data(), n * 8), 0) << static_cast<int>(isa) << " n " << n;
+      ASSERT_EQ(std::memcmp(y.data(), ys.data(), n * 8), 0) << static_cast<int>(isa) << " n " << n;
+      ASSERT_EQ(std::memcmp(z.data(), zs.data(), n * 8), 0) << static_cast<int>(isa) << " n " << n;
+    }
+  }
+  EXPECT_GE(ran, 7);  // the baseline at least
 }
 
 TEST(Kernel, ComputesTheAffineMap) {
