@@ -16,6 +16,10 @@ from fgmclient._proto import pb  # noqa: E402
 
 def recording_to_csv(src, dst):
     r = RecordingReader(src)
+    if r.kind != KIND_SSL:
+        # Raw counts are not calibrated data: `fgmcal apply --in RAW.fgmrec` calibrates them.
+        raise SystemExit(f"fgm_convert: {src} is a recording of raw frames (counts), not SSL; "
+                         f"calibrate it first: fgmcal apply --cal-dir DIR --in {src} --out OUT.csv")
     n = 0
     with open(dst, "w") as out:
         out.write("time,bx,by,bz,flags,cal_time,probe,sequence,topic\n")

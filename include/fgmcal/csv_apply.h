@@ -28,6 +28,7 @@ struct CsvApplyStats {
   uint64_t dac_corrected = 0;   // samples with a non-zero DAC correction on some component
   uint64_t dac_jumps = 0;       // jumps corrected (correction becoming non-zero), all components
   uint64_t bz_unavailable = 0;  // probe-E Bz set to NaN (spedas profile)
+  uint64_t time_backwards = 0;  // rows earlier than the previous row of their data type (warned, calibrated)
 };
 
 // The offline DAC correction, exactly as the mission runs it over a whole

@@ -6,6 +6,11 @@
 //   rate_hz                  Hz > 0 (empty: the reader's default rate, else by type)
 //   range, mode, filter      header fields (defaults 8, 0, 0)
 //   spin_period              seconds (empty or 0: from the cal record)
+//   probe                    tha..the; must be the cal file's probe
+// Header names are case-insensitive. Counts may be written as integral
+// floats (numpy's savetxt: -9.44e+03); a non-integral count is an error. A
+// time far beyond any unix-seconds date (> 1e11 s, year 5138) is refused with
+// the unit it looks like (ms, us, ns or CDF TT2000 ns).
 // CRLF line ends and blank lines are tolerated. Errors read
 // "<name>:<line>: column '<col>': <what> '<text>'".
 // Thread-safety: one reader per thread.
@@ -31,6 +36,7 @@ struct CsvSample {
 
 struct CsvDefaults {
   double rate_hz = 0.0;  // 0: FGL needs a rate_hz column value
+  int probe = -1;        // the cal file's probe (kProbeNames index); a `probe` column must agree
 };
 
 class CsvColumns {
@@ -44,8 +50,8 @@ class CsvColumns {
   size_t count() const { return ncols_; }
 
  private:
-  enum Col { kTime, kB1, kB2, kB3, kType, kRate, kRange, kMode, kFilter, kSpin, kNumCols };
-  int index_[kNumCols] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
+  enum Col { kTime, kB1, kB2, kB3, kType, kRate, kRange, kMode, kFilter, kSpin, kProbe, kNumCols };
+  int index_[kNumCols] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
   size_t ncols_ = 0;
 };
 

@@ -76,6 +76,8 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
   std::vector<uint32_t> flags(kBatch), dac_flag(kBatch);
   std::vector<char> text(kBatch * 160);
   CsvApplyStats st;
+  std::array<double, 3> last_time{};
+  std::array<bool, 3> have_last{};
   if (std::fputs("time,bx,by,bz,flags,cal_time\n", out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   while (true) {
@@ -88,6 +90,10 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
     const size_t n = got.value();
     if (n == 0) break;
     for (size_t i = 0; i < n; ++i) {
+      const auto series = static_cast<size_t>(rows[i].params.type);
+      if (have_last[series] && rows[i].time < last_time[series]) ++st.time_backwards;
+      have_last[series] = true;
+      last_time[series] = rows[i].time;
       b1[i] = rows[i].b[0];
       b2[i] = rows[i].b[1];
       b3[i] = rows[i].b[2];

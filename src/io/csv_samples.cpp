@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "fgmcal/iso_time.h"
+#include "fgmcal/probe.h"
 
 namespace fgmcal {
 namespace {
@@ -32,6 +33,44 @@ bool to_int64(std::string_view s, long long* v) {
   return ec == std::errc() && p == s.data() + s.size();
 }
 
+bool iequals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    char c = a[i];
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+    if (c != b[i]) return false;
+  }
+  return true;
+}
+
+// A count: an integer, or a float with an integral value (numpy writes
+// counts as -9.440000000000000000e+03). Returns false with `why` set.
+bool to_count(std::string_view s, int32_t* out, const char** why) {
+  long long v = 0;
+  if (!to_int64(s, &v)) {
+    double d = 0;
+    if (!to_double(s, &d) || !std::isfinite(d)) {
+      *why = "not an integer count";
+      return false;
+    }
+    if (d != std::floor(d)) {
+      *why = "not an integral count";
+      return false;
+    }
+    if (d < INT32_MIN || d > INT32_MAX) {
+      *why = "count out of int32 range";
+      return false;
+    }
+    v = static_cast<long long>(d);
+  }
+  if (v < INT32_MIN || v > INT32_MAX) {
+    *why = "count out of int32 range";
+    return false;
+  }
+  *out = static_cast<int32_t>(v);
+  return true;
+}
+
 std::string shown(std::string_view s) {
   std::string r(s.substr(0, 40));
   if (s.size() > 40) r += "...";
@@ -41,8 +80,8 @@ std::string shown(std::string_view s) {
 }  // namespace
 
 Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string& name) {
-  static const char* const kNames[kNumCols] = {"time",    "b1",    "b2",   "b3",     "datatype",
-                                               "rate_hz", "range", "mode", "filter", "spin_period"};
+  static const char* const kNames[kNumCols] = {"time",  "b1",   "b2",     "b3",          "datatype", "rate_hz",
+                                               "range", "mode", "filter", "spin_period", "probe"};
   CsvColumns c;
   header = trim(header);
   if (header.size() >= 3 && header.substr(0, 3) == "\xEF\xBB\xBF") header.remove_prefix(3);  // UTF-8 BOM
@@ -52,7 +91,7 @@ Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string&
     const std::string_view f =
         trim(header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
     for (int k = 0; k < kNumCols; ++k) {
-      if (f == kNames[k]) {
+      if (iequals(f, kNames[k])) {
         if (c.index_[k] >= 0) return Status::parse_error(name + ":1: column '" + std::string(f) + "' appears twice");
         c.index_[k] = static_cast<int>(col);
       }
@@ -76,8 +115,8 @@ Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string&
 
 Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
                                         size_t line_no) const {
-  static const char* const kNames[kNumCols] = {"time",    "b1",    "b2",   "b3",     "datatype",
-                                               "rate_hz", "range", "mode", "filter", "spin_period"};
+  static const char* const kNames[kNumCols] = {"time",  "b1",   "b2",     "b3",          "datatype", "rate_hz",
+                                               "range", "mode", "filter", "spin_period", "probe"};
   // Fields beyond the header's count are only counted (the row is then
   // rejected), so kMaxColumns bounds every index used below.
   std::string_view f[kMaxColumns];
@@ -107,11 +146,25 @@ Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults&
     s.time = *iso;
   }
   if (!std::isfinite(s.time)) return bad(kTime, "not finite");
+  if (std::fabs(s.time) >= 1e11) {
+    // Not unix seconds (1e11 s is the year 5138): say what it looks like.
+    const double a = std::fabs(s.time);
+    const char* unit = a < 1e14   ? "milliseconds"
+                       : a < 1e17 ? "microseconds"
+                                  : "nanoseconds (CDF TT2000, nanoseconds since J2000, or unix ns)";
+    return bad(kTime, std::string("is not unix seconds (beyond the year 5000); it looks like ") + unit +
+                          ": convert the column to unix seconds UTC");
+  }
   for (int k = kB1; k <= kB3; ++k) {
-    long long v;
-    if (!to_int64(field(k), &v)) return bad(k, "not an integer count");
-    if (v < INT32_MIN || v > INT32_MAX) return bad(k, "count out of int32 range");
-    s.b[k - kB1] = static_cast<int32_t>(v);
+    const char* why = "";
+    if (!to_count(field(k), &s.b[k - kB1], &why)) return bad(k, why);
+  }
+  if (!field(kProbe).empty()) {
+    const int probe = probe_index(field(kProbe));
+    if (probe < 0) return bad(kProbe, "not tha..the");
+    if (d.probe >= 0 && probe != d.probe) {
+      return bad(kProbe, std::string("differs from the cal file's probe ") + kProbeNames[d.probe] + ":");
+    }
   }
   SampleParams& p = s.params;
   if (!field(kType).empty()) {

@@ -168,13 +168,13 @@ int run_apply(const ApplyArgs& a) {
       if (auto st = spool_stdin(&spooled); !st.is_ok()) return fail(st.message());
       in_path = spooled.path;
     }
-    auto first = fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate});
+    auto first = fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate, cal.value().probe()});
     if (!first.is_ok()) return fail(first.status().message());
     auto p = fgmcal::DacPlan::build(*first.value(), dac_table, static_cast<size_t>(probe));
     if (!p.is_ok()) return fail(p.status().message() + "; no output written to " + a.out);
     plan = std::make_unique<fgmcal::DacPlan>(std::move(p.value()));
   }
-  auto reader = fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate});
+  auto reader = fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate, cal.value().probe()});
   if (!reader.is_ok()) return fail(reader.status().message());
 
   // Write to a temporary next to the target and rename on success, so a
@@ -228,6 +228,12 @@ int run_apply(const ApplyArgs& a) {
                static_cast<unsigned long long>(stats.filter_corrected),
                static_cast<unsigned long long>(stats.dac_corrected), static_cast<unsigned long long>(stats.dac_jumps),
                static_cast<unsigned long long>(stats.bz_unavailable));
+  if (stats.time_backwards) {
+    std::fprintf(stderr,
+                 "fgmcal apply: warning: %llu rows are earlier than the previous row of their data type (time "
+                 "going backwards); they were calibrated with the record in force at their own time\n",
+                 static_cast<unsigned long long>(stats.time_backwards));
+  }
   return 0;
 }
 

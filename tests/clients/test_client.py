@@ -120,6 +120,19 @@ class ClientTest(unittest.TestCase):
             np.testing.assert_allclose(x.t, y.t, rtol=0, atol=1e-6)
         self.assertEqual(len([f for f in read_recording(back) if f.coordinates == "dsl"]), 30)
 
+    def test_converter_refuses_a_raw_recording_in_one_line(self):
+        import struct
+        raw = os.path.join(self.tmp, "raw.fgmrec")
+        with open(raw, "wb") as f:  # a header of kind 1 (raw frames), as recording.h documents it
+            f.write(b"FGMREC\r\n" + struct.pack("<IId", 1, 1, 0.0) + b"\0" * 8)
+        conv = os.path.join(ROOT, "clients", "python", "fgm_convert.py")
+        p = subprocess.run([sys.executable, conv, raw, os.path.join(self.tmp, "raw.csv")], capture_output=True,
+                           text=True)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertNotIn("Traceback", p.stderr)
+        self.assertEqual(len(p.stderr.strip().splitlines()), 1, p.stderr)
+        self.assertIn("is a recording of raw frames (counts), not SSL", p.stderr)
+
     def test_quicklook_png_from_recording_and_csv(self):
         ql = os.path.join(ROOT, "clients", "python", "fgm_quicklook.py")
         png = os.path.join(self.tmp, "ql.png")

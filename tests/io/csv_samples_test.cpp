@@ -7,12 +7,12 @@
 namespace fgmcal {
 namespace {
 
-Result<std::unique_ptr<CsvSampleReader>> reader(const std::string& text, double rate = 0.0) {
-  return CsvSampleReader::from_stream(std::make_unique<std::istringstream>(text), "raw.csv", CsvDefaults{rate});
+Result<std::unique_ptr<CsvSampleReader>> reader(const std::string& text, double rate = 0.0, int probe = -1) {
+  return CsvSampleReader::from_stream(std::make_unique<std::istringstream>(text), "raw.csv", CsvDefaults{rate, probe});
 }
 
-std::string first_error(const std::string& text, double rate = 0.0) {
-  auto r = reader(text, rate);
+std::string first_error(const std::string& text, double rate = 0.0, int probe = -1) {
+  auto r = reader(text, rate, probe);
   if (!r.is_ok()) return r.status().message();
   std::vector<CsvSample> v;
   auto n = r.value()->read(v, 100);
@@ -66,7 +66,8 @@ TEST(CsvSamples, ErrorsNameTheRowAndColumn) {
   EXPECT_EQ(first_error(h + ok + "1,1,2\n"), "raw.csv:3: expected 10 fields, found 3");
   EXPECT_EQ(first_error(h + ok + "x,1,2,3,,4,,,,\n"), "raw.csv:3: column 'time': not a unix time or ISO time 'x'");
   EXPECT_EQ(first_error(h + "nan,1,2,3,,4,,,,\n"), "raw.csv:2: column 'time': not finite 'nan'");
-  EXPECT_EQ(first_error(h + "1,1.5,2,3,,4,,,,\n"), "raw.csv:2: column 'b1': not an integer count '1.5'");
+  EXPECT_EQ(first_error(h + "1,1.5,2,3,,4,,,,\n"), "raw.csv:2: column 'b1': not an integral count '1.5'");
+  EXPECT_EQ(first_error(h + "1,x,2,3,,4,,,,\n"), "raw.csv:2: column 'b1': not an integer count 'x'");
   EXPECT_EQ(first_error(h + "1,1,2,9999999999,,4,,,,\n"),
             "raw.csv:2: column 'b3': count out of int32 range '9999999999'");
   EXPECT_EQ(first_error(h + "1,1,2,3,fgx,4,,,,\n"), "raw.csv:2: column 'datatype': not fgl, fgh or fge 'fgx'");
@@ -106,6 +107,38 @@ TEST(CsvSamples, GoodRowsBeforeABadOneAreDelivered) {
   auto e = r.value()->read(v, 2);
   ASSERT_FALSE(e.is_ok());
   EXPECT_EQ(e.status().message(), "raw.csv:4: column 'b1': not an integer count 'x'");
+}
+
+TEST(CsvSamples, AcceptsWhatNumpyWritesAndAnyHeaderCase) {
+  // np.savetxt writes counts as floats; header names in any case.
+  auto r = reader("TIME,B1,b2,B3,DataType\n1.7e9,-9.440000000000000000e+03,2.0e+00,3,FGL\n", 4.0);
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  std::vector<CsvSample> v;
+  auto n = r.value()->read(v, 10);
+  ASSERT_TRUE(n.is_ok()) << n.status().message();
+  ASSERT_EQ(n.value(), 1u);
+  EXPECT_EQ(v[0].b[0], -9440);
+  EXPECT_EQ(v[0].b[1], 2);
+  EXPECT_EQ(v[0].b[2], 3);
+}
+
+TEST(CsvSamples, TimesInOtherUnitsAreRefusedWithWhatTheyLookLike) {
+  const std::string h = "time,b1,b2,b3\n";
+  EXPECT_EQ(first_error(h + "1.7e12,1,2,3\n", 4.0),
+            "raw.csv:2: column 'time': is not unix seconds (beyond the year 5000); it looks like milliseconds: "
+            "convert the column to unix seconds UTC '1.7e12'");
+  EXPECT_NE(first_error(h + "1.7e15,1,2,3\n", 4.0).find("looks like microseconds"), std::string::npos);
+  // A TT2000 value (ns since J2000) from a CDF file.
+  EXPECT_NE(first_error(h + "7.8e17,1,2,3\n", 4.0).find("looks like nanoseconds (CDF TT2000"), std::string::npos);
+  EXPECT_EQ(first_error(h + "1.7e9,1,2,3\n", 4.0), "no error");
+}
+
+TEST(CsvSamples, AProbeColumnMustMatchTheCalFile) {
+  const std::string h = "time,b1,b2,b3,probe\n";
+  EXPECT_EQ(first_error(h + "1.7e9,1,2,3,tha\n", 4.0, 0), "no error");
+  EXPECT_EQ(first_error(h + "1.7e9,1,2,3,thb\n", 4.0, 0),
+            "raw.csv:2: column 'probe': differs from the cal file's probe tha: 'thb'");
+  EXPECT_EQ(first_error(h + "1.7e9,1,2,3,thz\n", 4.0, 0), "raw.csv:2: column 'probe': not tha..the 'thz'");
 }
 
 }  // namespace

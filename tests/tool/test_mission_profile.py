@@ -289,6 +289,13 @@ class Conventions(unittest.TestCase):
         _, seed = self.apply("the_fgmcal.txt", rec, rows, "--profile", "seed")
         self.assertFalse(math.isnan(float(seed[1][3])))
 
+    def test_time_going_backwards_is_warned_and_counted(self):
+        rows = "1.6e9,1,2,3,fgl,4,0,0\n1.6e9,1,2,3,fgl,4,0,0\n1599999999.5,1,2,3,fgl,4,0,0\n"
+        p, out = self.apply("tha_fgmcal.txt", self.REC + "\n", rows, "--profile", "seed")
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertEqual(len(out), 3)  # calibrated all the same
+        self.assertIn("warning: 1 rows are earlier than the previous row of their data type", p.stderr)
+
     def test_dac_needs_a_probe(self):
         p, _ = self.apply("cal.txt", self.REC + "\n", "1.6e9,0,0,0,fgl,4,0,0\n", "--profile", "spedas")
         self.assertNotEqual(p.returncode, 0)
