@@ -63,6 +63,10 @@ if(FGMCAL_BUILD_DAEMON)
   install(FILES ${PROJECT_BINARY_DIR}/python/fgm_pb2.py DESTINATION ${CMAKE_INSTALL_DATADIR}/fgmcal/python
           COMPONENT runtime)
 endif()
+# Debian's /usr/bin/python3 reads .pth files in /usr/lib/python3/dist-packages: this one puts the
+# client package (fgmclient) and its generated fgm_pb2 on its path, where the .deb installs them.
+file(WRITE ${PROJECT_BINARY_DIR}/fgmcal.pth "/usr/${CMAKE_INSTALL_DATADIR}/fgmcal/python\n")
+install(FILES ${PROJECT_BINARY_DIR}/fgmcal.pth DESTINATION /usr/lib/python3/dist-packages COMPONENT runtime)
 
 set(CPACK_GENERATOR "DEB")
 set(CPACK_PACKAGE_NAME "fgmcal")

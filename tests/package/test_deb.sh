@@ -11,7 +11,8 @@ DEB=$(ls "$BUILD"/fgmcal_*_amd64.deb | head -1)
 echo "package: $DEB"
 for f in ./usr/bin/fgmcald ./usr/bin/fgmcal ./usr/bin/fgm-sim ./usr/bin/fgm-replay ./usr/bin/fgm-proxy \
          ./lib/systemd/system/fgmcald.service ./etc/fgmcald/fgmcald.toml ./var/lib/fgmcal/cal/ \
-         ./usr/share/fgmcal/preflight/tha.toml ./usr/share/fgmcal/python/fgm_pb2.py; do
+         ./usr/share/fgmcal/preflight/tha.toml ./usr/share/fgmcal/python/fgm_pb2.py \
+         ./usr/lib/python3/dist-packages/fgmcal.pth; do
   dpkg-deb -c "$DEB" | awk '{print $6}' | grep -qx "$f" || { echo "missing in package: $f"; exit 1; }
 done
 dpkg-deb -I "$DEB" conffiles | grep -qx /etc/fgmcald/fgmcald.toml
@@ -42,6 +43,9 @@ assert 'fgmcald_frames_out_total{probe="tha"} 5' in text, text[:2000]
 assert urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/healthz", timeout=5).status == 200
 print("installed fgmcald: 5 frames calibrated, /metrics and /healthz answered")
 PY
+# The installed Python client imports under Debian's interpreter, from any directory.
+(cd / && /usr/bin/python3 -c "import fgmclient, fgmclient.recording; from fgmclient._proto import pb; \
+print('installed Python client: fgmclient imports,', pb.SslFrame.DESCRIPTOR.full_name)")
 kill -TERM $PID
 wait $PID
 grep -q "stopped cleanly" "$TMP/log"
