@@ -60,6 +60,20 @@ if(FGMCAL_BUILD_DAEMON)
     PUBLIC fgmcal::core fgmcal::transport fgmcal::proto fgmcal::frames
     PRIVATE tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
 
+  # Layer 5b: the archive (SQLite) and its HAPI server and live page, for
+  # fgm-archive: a downstream subscriber of fgmcald.
+  find_package(SQLite3 REQUIRED)
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  set(FGMCAL_QUICKLOOK_FILE ${CMAKE_CURRENT_SOURCE_DIR}/archive/web/quicklook.html)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FGMCAL_QUICKLOOK_FILE})
+  file(READ ${FGMCAL_QUICKLOOK_FILE} FGMCAL_QUICKLOOK_HTML)
+  configure_file(archive/web/quicklook_page.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/quicklook_page.h @ONLY)
+  add_library(fgmcal_archive archive/archive.cpp archive/hapi_time.cpp archive/hapi_server.cpp)
+  add_library(fgmcal::archive ALIAS fgmcal_archive)
+  target_include_directories(fgmcal_archive PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  target_link_libraries(fgmcal_archive PUBLIC fgmcal::core SQLite::SQLite3
+    PRIVATE fgmcal::proto PkgConfig::HTTPLIB fgmcal::options)
+
   # Layer 5: operations (metrics over HTTP; systemd integration lives in the daemon shell).
   add_library(fgmcal_ops ops/metrics_server.cpp)
   add_library(fgmcal::ops ALIAS fgmcal_ops)

@@ -11,3 +11,7 @@ install(TARGETS fgm-record fgm-replay RUNTIME DESTINATION bin)
 add_executable(fgm-proxy fgm_proxy.cpp)
 target_link_libraries(fgm-proxy PRIVATE fgmcal::core cppzmq CLI11::CLI11 fgmcal::options)
 install(TARGETS fgm-proxy RUNTIME DESTINATION bin)
+add_executable(fgm-archive fgm_archive.cpp)
+target_link_libraries(fgm-archive PRIVATE fgmcal::archive fgmcal::io fgmcal::transport fgmcal::proto CLI11::CLI11
+  fgmcal::options)
+install(TARGETS fgm-archive RUNTIME DESTINATION bin)

@@ -1,0 +1,121 @@
+// Archive: calibrated SslFrames in one SQLite database (WAL mode), written by
+// fgm-archive's ingest and import, read by its HAPI server.
+//
+// One row per frame (its metadata and bx, by, bz as blobs of little-endian
+// doubles, exactly the frame's values); one row per dataset ("tha_fgh_ssl":
+// probe, data type, coordinates) with the time span it holds; one row per
+// sequence gap seen on the live feed. A frame is keyed by (dataset, time of
+// its first sample): storing the same frame twice stores it once, which makes
+// import idempotent.
+//
+// Thread-safety: an ArchiveWriter or ArchiveReader belongs to one thread
+// (SQLite's rule for a connection opened NOMUTEX). Any number of readers, in
+// any threads or processes, may read while one writer writes (WAL).
+#pragma once
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fgmcal/status.h"
+
+namespace themis::fgm::v1 {
+class SslFrame;
+}
+
+namespace fgmcal {
+
+// The mission's variable naming: <probe>_<fgl|fgh|fge>_<ssl|dsl>.
+std::string dataset_name(std::string_view probe, int datatype, int coordinates);
+
+struct DatasetInfo {
+  int64_t id = 0;
+  std::string name, probe, datatype, coordinates;  // "tha_fgh_ssl", "tha", "fgh", "ssl"
+  double start = 0;                                // time of the first sample held (unix s)
+  double stop = 0;                                 // time just after the last sample held: last + 1 / rate
+  double max_span = 0;                             // the longest frame held, s (bounds the time-index search)
+  double rate = 0;                                 // sample rate of the newest frame, Hz
+  double modified = 0;                             // wall-clock unix time of the last change
+};
+
+// One stored frame as a reader sees it. The pointers stay valid until the
+// next row is read; values are unaligned little-endian doubles.
+struct StoredFrame {
+  double start_time = 0, sample_rate = 0;
+  uint32_t samples = 0;
+  uint32_t flags = 0;
+  uint64_t cal_version = 0;
+  uint64_t sequence = 0;
+  const unsigned char* bx = nullptr;
+  const unsigned char* by = nullptr;
+  const unsigned char* bz = nullptr;
+};
+
+class ArchiveWriter {
+ public:
+  // Opens (creating when missing) the database at `path`, WAL mode, schema in place.
+  static Result<ArchiveWriter> open(const std::string& path);
+  ArchiveWriter(ArchiveWriter&& o) noexcept;
+  ArchiveWriter& operator=(ArchiveWriter&& o) noexcept;
+  ~ArchiveWriter();
+
+  // Transactions: every insert between begin() and commit() becomes durable
+  // (to the WAL) at commit(); a crash loses at most the open transaction.
+  Status begin();
+  Status commit();
+  // Stores `f` (SSL or DSL, by its coordinates field). Sets *stored to false
+  // when a frame of the same dataset and first-sample time is already there.
+  // REQUIRES: f.bx/by/bz have the same length; inside begin()..commit().
+  Status insert(const themis::fgm::v1::SslFrame& f, bool* stored);
+  // Records a sequence gap on the live feed of `dataset_name`'s topic.
+  Status add_gap(const std::string& dataset, uint64_t after_sequence, uint64_t next_sequence, double time);
+  // Deletes at most `max_frames` frames of each dataset that ended more than
+  // `keep_s` before that dataset's newest sample; returns how many went.
+  // Small batches keep each call short, so ingest is never held up for long.
+  Result<uint64_t> prune(double keep_s, int max_frames);
+
+ private:
+  ArchiveWriter() = default;
+  Result<int64_t> dataset_id(const std::string& name, std::string_view probe, std::string_view datatype,
+                             std::string_view coords);
+  Status flush_spans();
+
+  sqlite3* db_ = nullptr;
+  sqlite3_stmt* insert_ = nullptr;
+  std::string path_;
+  struct Span {
+    int64_t id;
+    double start, stop, max_span, rate;
+    bool dirty;
+  };
+  std::vector<std::pair<std::string, Span>> spans_;  // a handful of datasets: a vector is enough
+};
+
+class ArchiveReader {
+ public:
+  // Opens `path` read-only (SQLITE_OPEN_READONLY): a reader cannot change the archive.
+  static Result<ArchiveReader> open(const std::string& path);
+  ArchiveReader(ArchiveReader&& o) noexcept;
+  ArchiveReader& operator=(ArchiveReader&& o) noexcept;
+  ~ArchiveReader();
+
+  // Every dataset that holds at least one frame, by name.
+  Result<std::vector<DatasetInfo>> datasets();
+  // Calls `fn` for each frame of `ds` that may hold a sample in [start, stop),
+  // in order of first-sample time, until `fn` returns false. Reads row by
+  // row: memory does not grow with the span.
+  Status frames(const DatasetInfo& ds, double start, double stop, const std::function<bool(const StoredFrame&)>& fn);
+  // Number of gaps recorded for `ds` in [start, stop).
+  Result<int64_t> gaps(const DatasetInfo& ds, double start, double stop);
+
+ private:
+  ArchiveReader() = default;
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+}  // namespace fgmcal

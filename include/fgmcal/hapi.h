@@ -1,0 +1,75 @@
+// HAPI 3.3 (Heliophysics Application Programmer's Interface,
+// hapi-server/data-specification, hapi-3.3.0/HAPI-data-access-spec-3.3.0.md)
+// over an fgm-archive database: about, capabilities, catalog, info and data
+// under /hapi, and the live quicklook page at /.
+//
+// Times on the wire are integers of microseconds since 1970 (UTC, no leap
+// seconds, as the mission's unix times): every outgoing time is
+// yyyy-mm-ddThh:mm:ss.ssssssZ (27 characters, one length for every dataset,
+// as section 3.7.6.2 requires), and a sample belongs to [start, stop) by that
+// rounded time, so the output times of one response used as the start and
+// stop of the next select exactly the same samples.
+// Thread-safety: the parse/format functions are pure; a HapiServer is
+// started and stopped from one thread, its requests run on its own pool.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "fgmcal/status.h"
+
+namespace fgmcal {
+
+// The restricted ISO 8601 of section 3.7.6.1: yyyy[-mm[-dd]] or yyyy-ddd,
+// then optionally Thh[:mm[:ss[.f...]]], with or without the trailing Z
+// (absent means UTC too); the day form without T. Hour 24 only as 24:00:00.
+// Returns microseconds since 1970, rounded up to the next microsecond when
+// more digits are given, or nullopt when `text` is not such a time.
+std::optional<int64_t> parse_hapi_time(std::string_view text);
+
+// Writes `us` as yyyy-mm-ddThh:mm:ss.ssssssZ into out[0..26] (no NUL).
+// Caches the date of the last call, so a stream of times within a day
+// formats without division by days; one formatter per thread.
+class HapiTimeFormatter {
+ public:
+  static constexpr size_t kLength = 27;
+  void format(int64_t us, char* out);
+
+ private:
+  int64_t day_ = INT64_MIN;
+  char date_[11] = {};
+};
+
+// Microseconds of sample i of a frame: start_time + i / sample_rate (the wire
+// contract's definition), rounded to the nearest microsecond.
+int64_t sample_time_us(double start_time, double sample_rate, uint32_t i);
+
+struct HapiOptions {
+  std::string db_path;
+  std::string contact = "the operator of this fgm-archive (set --contact)";
+  double max_request_s = 31 * 86400.0;                          // longer requests answer 1408
+  std::string dygraphs_dir = "/usr/share/javascript/dygraphs";  // Debian's libjs-dygraphs
+  int threads = 32;  // request threads (cpp-httplib pool); each streaming response holds one
+};
+
+class HapiServer {
+ public:
+  explicit HapiServer(HapiOptions opts);
+  ~HapiServer();
+  HapiServer(const HapiServer&) = delete;
+  HapiServer& operator=(const HapiServer&) = delete;
+
+  // Binds address:port (port 0 = any free port) and serves on its own threads.
+  Status start(const std::string& address, int port);
+  void stop();
+  int port() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fgmcal

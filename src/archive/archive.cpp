@@ -1,0 +1,407 @@
+#include "fgmcal/archive.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "fgm.pb.h"
+
+namespace fgmcal {
+namespace {
+
+constexpr const char* kDataTypes[] = {"fgl", "fgh", "fge"};
+constexpr const char* kCoordinates[] = {"ssl", "dsl"};
+
+// The schema. `frames_by_time` is the (probe, data type, coordinates, time)
+// index: the dataset id stands for the first three.
+constexpr const char* kSchema = R"sql(
+CREATE TABLE IF NOT EXISTS datasets(
+  id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL,
+  probe TEXT NOT NULL, datatype TEXT NOT NULL, coordinates TEXT NOT NULL,
+  start REAL NOT NULL, stop REAL NOT NULL, max_span REAL NOT NULL, rate REAL NOT NULL, modified REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS frames(
+  dataset INTEGER NOT NULL REFERENCES datasets(id),
+  t0 REAL NOT NULL, t_end REAL NOT NULL, rate REAL NOT NULL, n INTEGER NOT NULL,
+  sequence INTEGER NOT NULL, cal_version INTEGER NOT NULL, cal_time REAL NOT NULL, cal_file TEXT NOT NULL,
+  flags INTEGER NOT NULL, records_used INTEGER NOT NULL, filter_model TEXT NOT NULL, profile TEXT NOT NULL,
+  spin_period REAL NOT NULL, range INTEGER NOT NULL, mode INTEGER NOT NULL, filter INTEGER NOT NULL,
+  bx BLOB NOT NULL, by BLOB NOT NULL, bz BLOB NOT NULL);
+CREATE UNIQUE INDEX IF NOT EXISTS frames_by_time ON frames(dataset, t0);
+CREATE TABLE IF NOT EXISTS gaps(
+  dataset INTEGER NOT NULL, after_sequence INTEGER NOT NULL, next_sequence INTEGER NOT NULL, t REAL NOT NULL);
+CREATE INDEX IF NOT EXISTS gaps_by_time ON gaps(dataset, t);
+)sql";
+
+double wall_now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+Status sql_error(sqlite3* db, const std::string& path, const char* what) {
+  return Status::io_error(path + ": " + what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
+}
+
+Status exec(sqlite3* db, const std::string& path, const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    const std::string why = err ? err : sqlite3_errmsg(db);
+    sqlite3_free(err);
+    return Status::io_error(path + ": " + why);
+  }
+  return Status::ok();
+}
+
+// A prepared statement finalized when it goes out of scope.
+struct Stmt {
+  sqlite3_stmt* s = nullptr;
+  ~Stmt() { sqlite3_finalize(s); }
+};
+
+}  // namespace
+
+std::string dataset_name(std::string_view probe, int datatype, int coordinates) {
+  std::string n(probe);
+  n += '_';
+  n += kDataTypes[std::clamp(datatype, 0, 2)];
+  n += '_';
+  n += kCoordinates[std::clamp(coordinates, 0, 1)];
+  return n;
+}
+
+// ---- writer ----
+
+Result<ArchiveWriter> ArchiveWriter::open(const std::string& path) {
+  ArchiveWriter w;
+  w.path_ = path;
+  if (sqlite3_open_v2(path.c_str(), &w.db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                      nullptr) != SQLITE_OK) {
+    return sql_error(w.db_, path, "cannot open");
+  }
+  sqlite3_busy_timeout(w.db_, 5000);
+  // WAL: readers never block the writer nor see a half-written transaction;
+  // synchronous=NORMAL syncs at checkpoints, so a power cut may lose the
+  // last transactions but never corrupts the file (SQLite's WAL guarantee).
+  for (const char* sql : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL", kSchema}) {
+    if (Status st = exec(w.db_, path, sql); !st.is_ok()) return st;
+  }
+  const char* ins =
+      "INSERT OR IGNORE INTO frames(dataset,t0,t_end,rate,n,sequence,cal_version,cal_time,cal_file,flags,"
+      "records_used,filter_model,profile,spin_period,range,mode,filter,bx,by,bz) "
+      "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+  if (sqlite3_prepare_v2(w.db_, ins, -1, &w.insert_, nullptr) != SQLITE_OK) {
+    return sql_error(w.db_, path, "cannot prepare the frame insert");
+  }
+  Stmt q;
+  if (sqlite3_prepare_v2(w.db_, "SELECT id,name,start,stop,max_span,rate FROM datasets", -1, &q.s, nullptr) !=
+      SQLITE_OK) {
+    return sql_error(w.db_, path, "cannot read the datasets");
+  }
+  while (sqlite3_step(q.s) == SQLITE_ROW) {
+    w.spans_.push_back({reinterpret_cast<const char*>(sqlite3_column_text(q.s, 1)),
+                        Span{sqlite3_column_int64(q.s, 0), sqlite3_column_double(q.s, 2), sqlite3_column_double(q.s, 3),
+                             sqlite3_column_double(q.s, 4), sqlite3_column_double(q.s, 5), false}});
+  }
+  return w;
+}
+
+ArchiveWriter::ArchiveWriter(ArchiveWriter&& o) noexcept {
+  *this = std::move(o);
+}
+
+ArchiveWriter& ArchiveWriter::operator=(ArchiveWriter&& o) noexcept {
+  if (this != &o) {
+    std::swap(db_, o.db_);
+    std::swap(insert_, o.insert_);
+    std::swap(path_, o.path_);
+    std::swap(spans_, o.spans_);
+  }
+  return *this;
+}
+
+ArchiveWriter::~ArchiveWriter() {
+  sqlite3_finalize(insert_);
+  sqlite3_close(db_);
+}
+
+Status ArchiveWriter::begin() {
+  return exec(db_, path_, "BEGIN IMMEDIATE");
+}
+
+Status ArchiveWriter::commit() {
+  if (Status st = flush_spans(); !st.is_ok()) {
+    (void)exec(db_, path_, "ROLLBACK");
+    return st;
+  }
+  return exec(db_, path_, "COMMIT");
+}
+
+Result<int64_t> ArchiveWriter::dataset_id(const std::string& name, std::string_view probe, std::string_view datatype,
+                                          std::string_view coords) {
+  for (auto& [n, s] : spans_)
+    if (n == name) return s.id;
+  Stmt q;
+  if (sqlite3_prepare_v2(db_,
+                         "INSERT INTO datasets(name,probe,datatype,coordinates,start,stop,max_span,rate,modified) "
+                         "VALUES(?,?,?,?,0,0,0,0,0)",
+                         -1, &q.s, nullptr) != SQLITE_OK) {
+    return sql_error(db_, path_, "cannot add a dataset");
+  }
+  sqlite3_bind_text(q.s, 1, name.data(), static_cast<int>(name.size()), SQLITE_TRANSIENT);
+  sqlite3_bind_text(q.s, 2, probe.data(), static_cast<int>(probe.size()), SQLITE_TRANSIENT);
+  sqlite3_bind_text(q.s, 3, datatype.data(), static_cast<int>(datatype.size()), SQLITE_TRANSIENT);
+  sqlite3_bind_text(q.s, 4, coords.data(), static_cast<int>(coords.size()), SQLITE_TRANSIENT);
+  if (sqlite3_step(q.s) != SQLITE_DONE) return sql_error(db_, path_, "cannot add a dataset");
+  const int64_t id = sqlite3_last_insert_rowid(db_);
+  // A dataset with no frame yet is not listed (datasets() reads only those
+  // with frames), so an empty span here is harmless.
+  spans_.push_back({name, Span{id, 0, 0, 0, 0, false}});
+  return id;
+}
+
+Status ArchiveWriter::insert(const themis::fgm::v1::SslFrame& f, bool* stored) {
+  *stored = false;
+  const int n = f.bx_size();
+  if (n == 0 || f.by_size() != n || f.bz_size() != n || !(f.sample_rate() > 0) || !std::isfinite(f.start_time())) {
+    return Status::invalid_argument("frame " + std::to_string(f.sequence()) + " of " + f.probe() +
+                                    ": no samples, unequal vector lengths or no usable time/rate");
+  }
+  const int dt = static_cast<int>(f.datatype()), co = static_cast<int>(f.coordinates());
+  if (dt < 0 || dt > 2 || co < 0 || co > 1) return Status::invalid_argument("frame of " + f.probe() + ": bad type");
+  const std::string name = dataset_name(f.probe(), dt, co);
+  auto id = dataset_id(name, f.probe(), kDataTypes[dt], kCoordinates[co]);
+  if (!id.is_ok()) return id.status();
+  const double t0 = f.start_time(), t_end = t0 + n / f.sample_rate();
+  sqlite3_stmt* s = insert_;
+  sqlite3_reset(s);
+  sqlite3_bind_int64(s, 1, id.value());
+  sqlite3_bind_double(s, 2, t0);
+  sqlite3_bind_double(s, 3, t_end);
+  sqlite3_bind_double(s, 4, f.sample_rate());
+  sqlite3_bind_int(s, 5, n);
+  sqlite3_bind_int64(s, 6, static_cast<int64_t>(f.sequence()));
+  sqlite3_bind_int64(s, 7, static_cast<int64_t>(f.cal_version()));
+  sqlite3_bind_double(s, 8, f.cal_time());
+  sqlite3_bind_text(s, 9, f.cal_file().data(), static_cast<int>(f.cal_file().size()), SQLITE_STATIC);
+  sqlite3_bind_int64(s, 10, f.flags());
+  sqlite3_bind_int64(s, 11, f.records_used());
+  sqlite3_bind_text(s, 12, f.filter_model().data(), static_cast<int>(f.filter_model().size()), SQLITE_STATIC);
+  sqlite3_bind_text(s, 13, f.profile().data(), static_cast<int>(f.profile().size()), SQLITE_STATIC);
+  sqlite3_bind_double(s, 14, f.spin_period());
+  sqlite3_bind_int64(s, 15, f.range());
+  sqlite3_bind_int64(s, 16, f.mode());
+  sqlite3_bind_int64(s, 17, f.filter());
+  // The repeated double fields are contiguous little-endian doubles on this
+  // (x86-64) target: the blob is their bytes, so a reader gets the exact values.
+  const int bytes = n * static_cast<int>(sizeof(double));
+  sqlite3_bind_blob(s, 18, f.bx().data(), bytes, SQLITE_STATIC);
+  sqlite3_bind_blob(s, 19, f.by().data(), bytes, SQLITE_STATIC);
+  sqlite3_bind_blob(s, 20, f.bz().data(), bytes, SQLITE_STATIC);
+  const int rc = sqlite3_step(s);
+  sqlite3_reset(s);
+  sqlite3_clear_bindings(s);
+  if (rc != SQLITE_DONE) return sql_error(db_, path_, "cannot store a frame");
+  if (sqlite3_changes(db_) == 0) return Status::ok();  // already there
+  *stored = true;
+  for (auto& [nm, sp] : spans_) {
+    if (nm != name) continue;
+    const bool first = sp.stop == 0 && sp.start == 0;
+    sp.start = first ? t0 : std::min(sp.start, t0);
+    if (first || t_end >= sp.stop) sp.rate = f.sample_rate();
+    sp.stop = first ? t_end : std::max(sp.stop, t_end);
+    sp.max_span = std::max(sp.max_span, t_end - t0);
+    sp.dirty = true;
+  }
+  return Status::ok();
+}
+
+Status ArchiveWriter::flush_spans() {
+  Stmt q;
+  if (sqlite3_prepare_v2(db_, "UPDATE datasets SET start=?,stop=?,max_span=?,rate=?,modified=? WHERE id=?", -1, &q.s,
+                         nullptr) != SQLITE_OK) {
+    return sql_error(db_, path_, "cannot update a dataset");
+  }
+  const double now = wall_now();
+  for (auto& [nm, sp] : spans_) {
+    if (!sp.dirty) continue;
+    sqlite3_reset(q.s);
+    sqlite3_bind_double(q.s, 1, sp.start);
+    sqlite3_bind_double(q.s, 2, sp.stop);
+    sqlite3_bind_double(q.s, 3, sp.max_span);
+    sqlite3_bind_double(q.s, 4, sp.rate);
+    sqlite3_bind_double(q.s, 5, now);
+    sqlite3_bind_int64(q.s, 6, sp.id);
+    if (sqlite3_step(q.s) != SQLITE_DONE) return sql_error(db_, path_, "cannot update a dataset");
+    sp.dirty = false;
+  }
+  return Status::ok();
+}
+
+Status ArchiveWriter::add_gap(const std::string& dataset, uint64_t after_sequence, uint64_t next_sequence,
+                              double time) {
+  for (auto& [nm, sp] : spans_) {
+    if (nm != dataset) continue;
+    Stmt q;
+    if (sqlite3_prepare_v2(db_, "INSERT INTO gaps(dataset,after_sequence,next_sequence,t) VALUES(?,?,?,?)", -1, &q.s,
+                           nullptr) != SQLITE_OK) {
+      return sql_error(db_, path_, "cannot record a gap");
+    }
+    sqlite3_bind_int64(q.s, 1, sp.id);
+    sqlite3_bind_int64(q.s, 2, static_cast<int64_t>(after_sequence));
+    sqlite3_bind_int64(q.s, 3, static_cast<int64_t>(next_sequence));
+    sqlite3_bind_double(q.s, 4, time);
+    if (sqlite3_step(q.s) != SQLITE_DONE) return sql_error(db_, path_, "cannot record a gap");
+    return Status::ok();
+  }
+  return Status::ok();  // a gap before any frame of the dataset: nothing to attach it to
+}
+
+Result<uint64_t> ArchiveWriter::prune(double keep_s, int max_frames) {
+  uint64_t gone = 0;
+  Stmt del, first;
+  if (sqlite3_prepare_v2(db_,
+                         "DELETE FROM frames WHERE rowid IN (SELECT rowid FROM frames WHERE dataset=? AND t0<? "
+                         "ORDER BY t0 LIMIT ?) AND t_end<?",
+                         -1, &del.s, nullptr) != SQLITE_OK ||
+      sqlite3_prepare_v2(db_, "SELECT min(t0) FROM frames WHERE dataset=?", -1, &first.s, nullptr) != SQLITE_OK) {
+    return sql_error(db_, path_, "cannot prepare the retention delete");
+  }
+  for (auto& [nm, sp] : spans_) {
+    if (sp.stop == 0) continue;
+    const double cut = sp.stop - keep_s;
+    if (sp.start >= cut) continue;
+    sqlite3_reset(del.s);
+    sqlite3_bind_int64(del.s, 1, sp.id);
+    sqlite3_bind_double(del.s, 2, cut);
+    sqlite3_bind_int(del.s, 3, max_frames);
+    sqlite3_bind_double(del.s, 4, cut);
+    if (sqlite3_step(del.s) != SQLITE_DONE) return sql_error(db_, path_, "cannot delete old frames");
+    gone += static_cast<uint64_t>(sqlite3_changes(db_));
+    sqlite3_reset(first.s);
+    sqlite3_bind_int64(first.s, 1, sp.id);
+    if (sqlite3_step(first.s) == SQLITE_ROW && sqlite3_column_type(first.s, 0) != SQLITE_NULL) {
+      sp.start = sqlite3_column_double(first.s, 0);
+      sp.dirty = true;
+    }
+    Stmt g;
+    if (sqlite3_prepare_v2(db_, "DELETE FROM gaps WHERE dataset=? AND t<?", -1, &g.s, nullptr) == SQLITE_OK) {
+      sqlite3_bind_int64(g.s, 1, sp.id);
+      sqlite3_bind_double(g.s, 2, sp.start);
+      (void)sqlite3_step(g.s);
+    }
+  }
+  return gone;
+}
+
+// ---- reader ----
+
+Result<ArchiveReader> ArchiveReader::open(const std::string& path) {
+  ArchiveReader r;
+  r.path_ = path;
+  if (sqlite3_open_v2(path.c_str(), &r.db_, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX, nullptr) != SQLITE_OK) {
+    return sql_error(r.db_, path, "cannot open read-only");
+  }
+  sqlite3_busy_timeout(r.db_, 5000);
+  return r;
+}
+
+ArchiveReader::ArchiveReader(ArchiveReader&& o) noexcept {
+  *this = std::move(o);
+}
+
+ArchiveReader& ArchiveReader::operator=(ArchiveReader&& o) noexcept {
+  if (this != &o) {
+    std::swap(db_, o.db_);
+    std::swap(path_, o.path_);
+  }
+  return *this;
+}
+
+ArchiveReader::~ArchiveReader() {
+  sqlite3_close(db_);
+}
+
+Result<std::vector<DatasetInfo>> ArchiveReader::datasets() {
+  Stmt q;
+  // Only datasets with frames: one whose frames were all pruned, or whose
+  // first transaction was lost, is not offered.
+  if (sqlite3_prepare_v2(db_,
+                         "SELECT id,name,probe,datatype,coordinates,start,stop,max_span,rate,modified FROM datasets d "
+                         "WHERE stop > 0 AND EXISTS (SELECT 1 FROM frames f WHERE f.dataset=d.id) ORDER BY name",
+                         -1, &q.s, nullptr) != SQLITE_OK) {
+    return sql_error(db_, path_, "cannot read the datasets");
+  }
+  std::vector<DatasetInfo> out;
+  int rc;
+  while ((rc = sqlite3_step(q.s)) == SQLITE_ROW) {
+    DatasetInfo d;
+    d.id = sqlite3_column_int64(q.s, 0);
+    auto text = [&](int c) { return std::string(reinterpret_cast<const char*>(sqlite3_column_text(q.s, c))); };
+    d.name = text(1);
+    d.probe = text(2);
+    d.datatype = text(3);
+    d.coordinates = text(4);
+    d.start = sqlite3_column_double(q.s, 5);
+    d.stop = sqlite3_column_double(q.s, 6);
+    d.max_span = sqlite3_column_double(q.s, 7);
+    d.rate = sqlite3_column_double(q.s, 8);
+    d.modified = sqlite3_column_double(q.s, 9);
+    out.push_back(std::move(d));
+  }
+  if (rc != SQLITE_DONE) return sql_error(db_, path_, "cannot read the datasets");
+  return out;
+}
+
+Status ArchiveReader::frames(const DatasetInfo& ds, double start, double stop,
+                             const std::function<bool(const StoredFrame&)>& fn) {
+  Stmt q;
+  // The index is on first-sample time: a frame that began up to max_span
+  // before `start` may still reach into the range.
+  if (sqlite3_prepare_v2(db_,
+                         "SELECT t0,rate,n,flags,cal_version,sequence,bx,by,bz FROM frames "
+                         "WHERE dataset=? AND t0>=? AND t0<? AND t_end>? ORDER BY t0",
+                         -1, &q.s, nullptr) != SQLITE_OK) {
+    return sql_error(db_, path_, "cannot query frames");
+  }
+  sqlite3_bind_int64(q.s, 1, ds.id);
+  sqlite3_bind_double(q.s, 2, start - ds.max_span - 1.0);
+  sqlite3_bind_double(q.s, 3, stop);
+  sqlite3_bind_double(q.s, 4, start - 1e-3);
+  int rc;
+  while ((rc = sqlite3_step(q.s)) == SQLITE_ROW) {
+    StoredFrame f;
+    f.start_time = sqlite3_column_double(q.s, 0);
+    f.sample_rate = sqlite3_column_double(q.s, 1);
+    f.samples = static_cast<uint32_t>(sqlite3_column_int(q.s, 2));
+    f.flags = static_cast<uint32_t>(sqlite3_column_int64(q.s, 3));
+    f.cal_version = static_cast<uint64_t>(sqlite3_column_int64(q.s, 4));
+    f.sequence = static_cast<uint64_t>(sqlite3_column_int64(q.s, 5));
+    f.bx = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 6));
+    f.by = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 7));
+    f.bz = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 8));
+    const size_t need = size_t{f.samples} * sizeof(double);
+    if (static_cast<size_t>(sqlite3_column_bytes(q.s, 6)) < need ||
+        static_cast<size_t>(sqlite3_column_bytes(q.s, 7)) < need ||
+        static_cast<size_t>(sqlite3_column_bytes(q.s, 8)) < need) {
+      return Status::io_error(path_ + ": frame at t0=" + std::to_string(f.start_time) + " of " + ds.name +
+                              ": blobs shorter than its sample count");
+    }
+    if (!fn(f)) return Status::ok();
+  }
+  if (rc != SQLITE_DONE) return sql_error(db_, path_, "cannot read frames");
+  return Status::ok();
+}
+
+Result<int64_t> ArchiveReader::gaps(const DatasetInfo& ds, double start, double stop) {
+  Stmt q;
+  if (sqlite3_prepare_v2(db_, "SELECT count(*) FROM gaps WHERE dataset=? AND t>=? AND t<?", -1, &q.s, nullptr) !=
+      SQLITE_OK) {
+    return sql_error(db_, path_, "cannot count gaps");
+  }
+  sqlite3_bind_int64(q.s, 1, ds.id);
+  sqlite3_bind_double(q.s, 2, start);
+  sqlite3_bind_double(q.s, 3, stop);
+  if (sqlite3_step(q.s) != SQLITE_ROW) return sql_error(db_, path_, "cannot count gaps");
+  return sqlite3_column_int64(q.s, 0);
+}
+
+}  // namespace fgmcal

@@ -1,0 +1,173 @@
+#include <cmath>
+#include <cstring>
+
+#include "fgmcal/hapi.h"
+#include "fgmcal/iso_time.h"
+
+namespace fgmcal {
+namespace {
+
+constexpr int64_t kUsPerDay = 86'400'000'000LL;
+
+bool leap(long long y) {
+  return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+}
+
+unsigned days_in_month(long long y, unsigned m) {
+  static constexpr unsigned kDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  return m == 2 && leap(y) ? 29 : kDays[m - 1];
+}
+
+// Reads exactly `n` digits at s[*pos]; false if they are not all digits.
+bool digits(std::string_view s, size_t* pos, size_t n, long long* v) {
+  if (*pos + n > s.size()) return false;
+  long long x = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const char c = s[*pos + i];
+    if (c < '0' || c > '9') return false;
+    x = x * 10 + (c - '0');
+  }
+  *pos += n;
+  *v = x;
+  return true;
+}
+
+size_t count_digits(std::string_view s, size_t pos) {
+  size_t n = 0;
+  while (pos + n < s.size() && s[pos + n] >= '0' && s[pos + n] <= '9') ++n;
+  return n;
+}
+
+// Civil date of a day count since 1970-01-01 (proleptic Gregorian): the
+// inverse of days_from_civil, by 400-year eras.
+void civil_from_days(int64_t z, long long* y, unsigned* m, unsigned* d) {
+  z += 719468;
+  const int64_t era = (z >= 0 ? z : z - 146096) / 146097;
+  const unsigned doe = static_cast<unsigned>(z - era * 146097);
+  const unsigned yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+  const unsigned doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+  const unsigned mp = (5 * doy + 2) / 153;
+  *d = doy - (153 * mp + 2) / 5 + 1;
+  *m = mp < 10 ? mp + 3 : mp - 9;
+  *y = static_cast<long long>(yoe) + era * 400 + (*m <= 2);
+}
+
+void put2(char* p, unsigned v) {
+  p[0] = static_cast<char>('0' + v / 10);
+  p[1] = static_cast<char>('0' + v % 10);
+}
+
+}  // namespace
+
+std::optional<int64_t> parse_hapi_time(std::string_view s) {
+  if (!s.empty() && s.back() == 'Z') s.remove_suffix(1);
+  size_t pos = 0;
+  long long year = 0, month = 1, day = 1, hour = 0, minute = 0, second = 0;
+  if (count_digits(s, 0) != 4 || !digits(s, &pos, 4, &year)) return std::nullopt;
+  long long days = 0;
+  if (pos < s.size() && s[pos] == '-') {
+    ++pos;
+    const size_t n = count_digits(s, pos);
+    if (n == 3) {  // day of year
+      long long doy = 0;
+      digits(s, &pos, 3, &doy);
+      if (doy < 1 || doy > (leap(year) ? 366 : 365)) return std::nullopt;
+      days = days_from_civil(year, 1, 1) + doy - 1;
+    } else if (n == 2) {
+      digits(s, &pos, 2, &month);
+      if (month < 1 || month > 12) return std::nullopt;
+      if (pos < s.size() && s[pos] == '-') {
+        ++pos;
+        if (count_digits(s, pos) != 2 || !digits(s, &pos, 2, &day)) return std::nullopt;
+        if (day < 1 || day > days_in_month(year, static_cast<unsigned>(month))) return std::nullopt;
+      }
+      days = days_from_civil(year, static_cast<unsigned>(month), static_cast<unsigned>(day));
+    } else {
+      return std::nullopt;
+    }
+  } else {
+    days = days_from_civil(year, 1, 1);
+  }
+  int64_t frac_us = 0;
+  if (pos < s.size()) {
+    if (s[pos] != 'T') return std::nullopt;
+    ++pos;
+    if (count_digits(s, pos) != 2 || !digits(s, &pos, 2, &hour)) return std::nullopt;
+    int fields = 1;
+    while (fields < 3 && pos < s.size() && s[pos] == ':') {
+      ++pos;
+      long long v = 0;
+      if (count_digits(s, pos) != 2 || !digits(s, &pos, 2, &v)) return std::nullopt;
+      (fields == 1 ? minute : second) = v;
+      ++fields;
+    }
+    if (pos < s.size() && s[pos] == '.') {
+      // A fraction of the last field given (seconds; the spec's own example
+      // "T00:00.000Z" puts one on minutes). Digits past the microsecond
+      // round up, so a start or stop between two microseconds keeps the
+      // later one: [start, stop) stays exact on the microsecond grid.
+      ++pos;
+      const size_t n = count_digits(s, pos);
+      if (n == 0 || fields < 2) return std::nullopt;
+      const int64_t unit_us = fields == 3 ? 1'000'000 : 60'000'000;
+      // The fraction as an exact decimal, scaled to the field's unit.
+      long double f = 0, scale = 1;
+      bool beyond = false;
+      for (size_t i = 0; i < n; ++i) {
+        scale /= 10;
+        f += (s[pos + i] - '0') * scale;
+      }
+      pos += n;
+      const long double us = f * unit_us;
+      frac_us = static_cast<int64_t>(std::floor(us));
+      beyond = us - static_cast<long double>(frac_us) > 1e-9L;
+      if (beyond) ++frac_us;
+    }
+    if (pos != s.size()) return std::nullopt;
+    if (minute > 59 || second > 60) return std::nullopt;
+    if (hour > 24 || (hour == 24 && (minute != 0 || second != 0 || frac_us != 0))) return std::nullopt;
+  } else if (pos != s.size()) {
+    return std::nullopt;
+  }
+  return days * kUsPerDay + ((hour * 60 + minute) * 60 + second) * 1'000'000LL + frac_us;
+}
+
+void HapiTimeFormatter::format(int64_t us, char* out) {
+  int64_t day = us / kUsPerDay, rem = us % kUsPerDay;
+  if (rem < 0) {
+    rem += kUsPerDay;
+    --day;
+  }
+  if (day != day_) {
+    long long y;
+    unsigned m, d;
+    civil_from_days(day, &y, &m, &d);
+    const unsigned yy = static_cast<unsigned>(y < 0 ? 0 : y > 9999 ? 9999 : y);
+    put2(date_, yy / 100);
+    put2(date_ + 2, yy % 100);
+    date_[4] = '-';
+    put2(date_ + 5, m);
+    date_[7] = '-';
+    put2(date_ + 8, d);
+    day_ = day;
+  }
+  std::memcpy(out, date_, 10);
+  out[10] = 'T';
+  const unsigned secs = static_cast<unsigned>(rem / 1'000'000), micro = static_cast<unsigned>(rem % 1'000'000);
+  put2(out + 11, secs / 3600);
+  out[13] = ':';
+  put2(out + 14, secs / 60 % 60);
+  out[16] = ':';
+  put2(out + 17, secs % 60);
+  out[19] = '.';
+  put2(out + 20, micro / 10000);
+  put2(out + 22, micro / 100 % 100);
+  put2(out + 24, micro % 100);
+  out[26] = 'Z';
+}
+
+int64_t sample_time_us(double start_time, double sample_rate, uint32_t i) {
+  return std::llround((start_time + i / sample_rate) * 1e6);
+}
+
+}  // namespace fgmcal

@@ -1,0 +1,316 @@
+// fgm-archive: a downstream subscriber of fgmcald that keeps every SslFrame
+// (SSL and DSL) in SQLite and serves it over HAPI 3.3 with a live quicklook
+// page (include/fgmcal/archive.h, include/fgmcal/hapi.h).
+//
+//   fgm-archive [--input EP] [--db PATH] [--http ADDRESS:PORT] [--keep-days N]
+//   fgm-archive import --db PATH FILE.fgmrec...
+//
+// Two threads carry the live feed: the receiver moves each ZeroMQ message
+// into a pending batch; the writer takes the batch at least every 200 ms,
+// stores it in one transaction and commits, so a frame is queryable well
+// within 1 s of leaving fgmcald, and kill -9 loses at most the open batch
+// (WAL: the database always opens). SIGTERM/SIGINT: the receiver stops, the
+// writer stores what is pending, commits and the program exits 0.
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <vector>
+#include <zmq.hpp>
+
+#include "fgm.pb.h"
+#include "fgmcal/archive.h"
+#include "fgmcal/exit_codes.h"
+#include "fgmcal/hapi.h"
+#include "fgmcal/recording.h"
+#include "fgmcal/zmq_transport.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+std::atomic<bool> g_stop{false};
+void on_signal(int) {
+  g_stop.store(true);
+}
+
+int g_level = 1;  // 0 debug, 1 info, 2 warning, 3 error (--log-level)
+constexpr const char* kLevelNames[] = {"debug", "info", "warning", "error"};
+#define log(level, fmt, ...)                                                                             \
+  do {                                                                                                   \
+    if ((level) >= g_level)                                                                              \
+      std::fprintf(stderr, "fgm-archive: %s: " fmt "\n", kLevelNames[level] __VA_OPT__(, ) __VA_ARGS__); \
+  } while (0)
+unsigned long long ull(uint64_t v) {
+  return v;
+}
+
+// What the live feed did; logged every 10 s and at exit.
+struct Counts {
+  uint64_t stored = 0, duplicate = 0, bad = 0, gaps = 0, commits = 0, pruned = 0;
+};
+
+// Per dataset topic: the last sequence seen, for gap detection (one source
+// per topic, as fgmcald publishes).
+struct SequenceState {
+  uint64_t last = 0;
+  bool seen = false;
+};
+
+bool split_address(const std::string& s, std::string* host, int* port) {
+  const size_t colon = s.rfind(':');
+  if (colon == std::string::npos || colon == 0) return false;
+  *host = s.substr(0, colon);
+  if (host->size() > 2 && host->front() == '[' && host->back() == ']') *host = host->substr(1, host->size() - 2);
+  try {
+    size_t used = 0;
+    *port = std::stoi(s.substr(colon + 1), &used);
+    return used == s.size() - colon - 1 && *port >= 0 && *port <= 65535;
+  } catch (...) {
+    return false;
+  }
+}
+
+// Stores one batch of payloads in one transaction. Bad payloads are counted
+// and logged (the first of each 10 s), never stop the batch.
+fgmcal::Status store_batch(fgmcal::ArchiveWriter& w, std::vector<zmq::message_t>& batch, themis::fgm::v1::SslFrame& f,
+                           std::map<std::string, SequenceState>& seqs, Counts& c, Clock::time_point* last_bad_log) {
+  if (batch.empty()) return fgmcal::Status::ok();
+  if (auto st = w.begin(); !st.is_ok()) return st;
+  for (zmq::message_t& m : batch) {
+    bool stored = false;
+    fgmcal::Status st = f.ParseFromArray(m.data(), static_cast<int>(m.size()))
+                            ? w.insert(f, &stored)
+                            : fgmcal::Status::invalid_argument("a message that is not an SslFrame (" +
+                                                               std::to_string(m.size()) + " bytes)");
+    if (!st.is_ok()) {
+      ++c.bad;
+      if (Clock::now() - *last_bad_log > std::chrono::seconds(10)) {
+        log(2, "input: frame refused: %s (counted; repeats within 10 s not logged)", st.message().c_str());
+        *last_bad_log = Clock::now();
+      }
+      continue;
+    }
+    stored ? ++c.stored : ++c.duplicate;
+    const std::string ds = fgmcal::dataset_name(f.probe(), f.datatype(), f.coordinates());
+    SequenceState& s = seqs[ds];
+    if (s.seen && f.sequence() != s.last + 1 && f.sequence() > s.last) {
+      ++c.gaps;
+      if (auto g = w.add_gap(ds, s.last, f.sequence(), f.start_time()); !g.is_ok()) return g;
+    }
+    s.last = f.sequence();
+    s.seen = true;
+  }
+  batch.clear();
+  ++c.commits;
+  return w.commit();
+}
+
+int run_import(const std::string& db, const std::vector<std::string>& files) {
+  auto w = fgmcal::ArchiveWriter::open(db);
+  if (!w.is_ok()) {
+    log(3, "%s", w.status().message().c_str());
+    return fgmcal::kExitRuntime;
+  }
+  themis::fgm::v1::SslFrame f;
+  for (const std::string& path : files) {
+    auto r = fgmcal::RecordingReader::open(path);
+    if (!r.is_ok()) {
+      log(3, "%s", r.status().message().c_str());
+      return fgmcal::kExitRuntime;
+    }
+    if (r.value().kind() != fgmcal::RecordingKind::kSsl) {
+      log(3,
+          "%s: a raw recording; import takes SSL recordings (fgm-record --kind ssl, or fgmcal apply writing .fgmrec)",
+          path.c_str());
+      return fgmcal::kExitRuntime;
+    }
+    uint64_t frames = 0, stored = 0, bad = 0;
+    fgmcal::RecordingFrame rf;
+    bool open_tx = false;
+    while (r.value().next(&rf)) {
+      if (!open_tx) {
+        if (auto st = w.value().begin(); !st.is_ok()) {
+          log(3, "%s", st.message().c_str());
+          return fgmcal::kExitRuntime;
+        }
+        open_tx = true;
+      }
+      ++frames;
+      bool s = false;
+      fgmcal::Status st =
+          f.ParseFromString(rf.payload) ? w.value().insert(f, &s) : fgmcal::Status::invalid_argument("not an SslFrame");
+      if (!st.is_ok()) {
+        if (bad++ == 0) log(2, "%s: record at byte %llu: %s", path.c_str(), ull(rf.offset), st.message().c_str());
+        continue;
+      }
+      stored += s;
+      if (frames % 2000 == 0) {
+        if (auto c = w.value().commit(); !c.is_ok()) {
+          log(3, "%s", c.message().c_str());
+          return fgmcal::kExitRuntime;
+        }
+        open_tx = false;
+      }
+    }
+    if (open_tx) {
+      if (auto c = w.value().commit(); !c.is_ok()) {
+        log(3, "%s", c.message().c_str());
+        return fgmcal::kExitRuntime;
+      }
+    }
+    if (r.value().torn_tail()) log(2, "%s", r.value().tail_message().c_str());
+    std::printf("%s: %llu frames, %llu stored, %llu already in the archive, %llu refused\n", path.c_str(), ull(frames),
+                ull(stored), ull(frames - stored - bad), ull(bad));
+  }
+  return fgmcal::kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgm-archive: keep fgmcald's calibrated frames in SQLite and serve them over HAPI 3.3 with a live page"};
+  std::string input = "tcp://127.0.0.1:7601", db = "fgm-archive.db", http = "127.0.0.1:7602", level = "info";
+  std::string contact = "the operator of this fgm-archive (set --contact)", dygraphs = "/usr/share/javascript/dygraphs";
+  double keep_days = 0, max_request_days = 31;
+  int http_threads = 32;
+  app.add_option("--input", input, "fgmcald output endpoint to subscribe to (SSL and DSL topics)");
+  app.add_option("--db", db, "SQLite database (created when missing)");
+  app.add_option("--http", http, "HAPI server and live page ADDRESS:PORT (loopback by default; 'off' = none)");
+  app.add_option("--keep-days", keep_days,
+                 "Delete frames older than this many days before each dataset's newest (0 = keep all)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--max-request-days", max_request_days, "Longest time span of one HAPI data request (longer: 1408)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--http-threads", http_threads, "HTTP request threads (each streaming response holds one)")
+      ->check(CLI::Range(4, 512));
+  app.add_option("--contact", contact, "Contact shown by /hapi/about");
+  app.add_option("--dygraphs-dir", dygraphs, "Directory of dygraph.min.js (Debian libjs-dygraphs)");
+  app.add_option("--log-level", level, "debug | info | warning | error")
+      ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
+  CLI::App* imp = app.add_subcommand("import", "Load SSL recordings (.fgmrec) into the archive; idempotent");
+  std::vector<std::string> files;
+  std::string import_db;
+  imp->add_option("--db", import_db, "SQLite database (created when missing)")->required();
+  imp->add_option("files", files, "SSL recordings")->required()->check(CLI::ExistingFile);
+  FGMCAL_CLI_PARSE(app, argc, argv);
+  g_level = level == "debug" ? 0 : level == "info" ? 1 : level == "warning" ? 2 : 3;
+  if (*imp) return run_import(import_db, files);
+
+  std::string host;
+  int port = 0;
+  const bool serve = http != "off";
+  if (serve && !split_address(http, &host, &port)) {
+    log(3, "--http '%s': not ADDRESS:PORT", http.c_str());
+    return fgmcal::kExitUsage;
+  }
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  auto w = fgmcal::ArchiveWriter::open(db);
+  if (!w.is_ok()) {
+    log(3, "%s", w.status().message().c_str());
+    return fgmcal::kExitRuntime;
+  }
+  zmq::context_t ctx(1);
+  fgmcal::transport::SocketOptions so;
+  so.hwm = 100000;
+  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, input, so);
+  if (!sock.is_ok()) {
+    log(3, "%s", sock.status().message().c_str());
+    return fgmcal::kExitRuntime;
+  }
+  fgmcal::HapiOptions ho;
+  ho.db_path = db;
+  ho.contact = contact;
+  ho.max_request_s = max_request_days * 86400.0;
+  ho.dygraphs_dir = dygraphs;
+  ho.threads = http_threads;
+  fgmcal::HapiServer hapi(ho);
+  if (serve) {
+    if (auto st = hapi.start(host, port); !st.is_ok()) {
+      log(3, "%s", st.message().c_str());
+      return fgmcal::kExitRuntime;
+    }
+    log(1, "HAPI server on http://%s:%d/hapi, live page on http://%s:%d/", host.c_str(), hapi.port(), host.c_str(),
+        hapi.port());
+  }
+  log(1, "archiving %s into %s%s", input.c_str(), db.c_str(),
+      keep_days > 0 ? (" keeping " + std::to_string(keep_days) + " days").c_str() : "");
+
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<zmq::message_t> pending;  // guarded by mu
+  bool input_done = false;              // guarded by mu
+  std::atomic<uint64_t> received{0};
+  std::thread receiver([&] {
+    try {
+      zmq::message_t topic, payload;
+      bool has_topic = false;
+      while (!g_stop.load()) {
+        const auto st = fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100);
+        if (st != fgmcal::transport::RecvStatus::kMessage) continue;
+        received.fetch_add(1, std::memory_order_relaxed);
+        std::lock_guard lk(mu);
+        pending.push_back(std::move(payload));
+        payload = zmq::message_t();
+        if (pending.size() >= 512) cv.notify_one();
+      }
+    } catch (...) {
+      g_stop.store(true);
+    }
+    std::lock_guard lk(mu);
+    input_done = true;
+    cv.notify_one();
+  });
+
+  Counts c;
+  themis::fgm::v1::SslFrame frame;
+  std::map<std::string, SequenceState> seqs;
+  std::vector<zmq::message_t> batch;
+  auto last_bad_log = Clock::now() - std::chrono::hours(1);
+  auto last_prune = Clock::now(), last_report = Clock::now();
+  int rc = fgmcal::kExitOk;
+  while (true) {
+    bool done;
+    {
+      std::unique_lock lk(mu);
+      cv.wait_for(lk, std::chrono::milliseconds(200), [&] { return input_done || pending.size() >= 512; });
+      batch.swap(pending);
+      done = input_done;
+    }
+    if (auto st = store_batch(w.value(), batch, frame, seqs, c, &last_bad_log); !st.is_ok()) {
+      log(3, "%s", st.message().c_str());
+      rc = fgmcal::kExitRuntime;
+      g_stop.store(true);
+      break;
+    }
+    if (keep_days > 0 && Clock::now() - last_prune > std::chrono::seconds(1)) {
+      last_prune = Clock::now();
+      // Small deletes between batches: retention never holds ingest up for long.
+      if (w.value().begin().is_ok()) {
+        auto gone = w.value().prune(keep_days * 86400.0, 2000);
+        if (gone.is_ok()) c.pruned += gone.value();
+        (void)w.value().commit();
+      }
+    }
+    if (Clock::now() - last_report > std::chrono::seconds(10)) {
+      last_report = Clock::now();
+      log(1, "stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned", ull(c.stored),
+          ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
+    }
+    if (done) break;
+  }
+  receiver.join();
+  hapi.stop();
+  log(1, "stopped: received %llu, stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned",
+      ull(received.load()), ull(c.stored), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
+  return rc;
+}
