@@ -119,6 +119,34 @@ if(FGMCAL_BUILD_DAEMON)
 endif()
 
 if(FGMCAL_BUILD_DAEMON)
+  # fgm-archive: the archive, its HAPI server and the live page.
+  add_executable(fgmcal_archive_tests archive/hapi_time_test.cpp)
+  target_link_libraries(fgmcal_archive_tests PRIVATE fgmcal::archive GTest::gtest_main fgmcal::options)
+  gtest_discover_tests(fgmcal_archive_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS archive)
+  function(fgmcal_add_archive_tests script)
+    foreach(t IN LISTS ARGN)
+      add_test(NAME archive.${t} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/archive/${script} ${t})
+      set_tests_properties(archive.${t} PROPERTIES LABELS archive TIMEOUT 300
+        ENVIRONMENT "FGMCAL_BUILD=${PROJECT_BINARY_DIR}")
+    endforeach()
+  endfunction()
+  fgmcal_add_archive_tests(test_hapi.py
+    HapiTest.test_values_in_every_format_equal_the_published_frames
+    HapiTest.test_metadata_endpoints_field_by_field
+    HapiTest.test_error_codes_and_their_http_statuses
+    HapiTest.test_time_forms_and_ranges_select_exactly
+    HapiTest.test_sequence_gaps_are_stored_and_sigterm_commits)
+  fgmcal_add_archive_tests(test_ingest.py
+    IngestTest.test_daemon_frames_are_queryable_within_a_second_bit_for_bit
+    IngestTest.test_import_twice_stores_once
+    IngestTest.test_retention_keeps_the_newest_days
+    IngestTest.test_kill_9_loses_at_most_the_open_batch_and_the_database_opens
+    IngestTest.test_ingest_keeps_up_while_20_clients_stream_large_requests)
+  fgmcal_add_archive_tests(test_quicklook_page.py
+    QuicklookPageTest.test_page_draws_the_chosen_probe_and_advances)
+endif()
+
+if(FGMCAL_BUILD_DAEMON)
   # The Python client package, converter and quicklook against a running fgmcald.
   add_test(NAME clients.python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/clients/test_client.py)
   set_tests_properties(clients.python PROPERTIES LABELS clients TIMEOUT 300

@@ -1,0 +1,69 @@
+// HAPI time parsing and formatting (section 3.7.6). Expected values are unix
+// microseconds computed independently (Python calendar.timegm).
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "fgmcal/hapi.h"
+
+namespace fgmcal {
+namespace {
+
+constexpr int64_t k20270115T080001 = 1800000001000000;
+
+TEST(HapiTime, AcceptsEveryRestrictedIsoForm) {
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00:01Z"), k20270115T080001);
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00:01.000Z"), k20270115T080001);
+  EXPECT_EQ(parse_hapi_time("2027-015T08:00:01Z"), k20270115T080001);   // day of year
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00:01"), k20270115T080001);  // no Z: still UTC
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00:01.5Z"), k20270115T080001 + 500000);
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08Z"), k20270115T080001 - 1000000);
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00Z"), k20270115T080001 - 1000000);
+  EXPECT_EQ(parse_hapi_time("2016-02-29Z"), 1456704000000000);
+  EXPECT_EQ(parse_hapi_time("2016-366Z"), 1483142400000000);  // leap year: day 366 = Dec 31
+  EXPECT_EQ(parse_hapi_time("2016-12-31T24:00:00Z"), 1483228800000000);
+  EXPECT_EQ(parse_hapi_time("1999Z"), 915148800000000);
+  EXPECT_EQ(parse_hapi_time("1999-02Z"), 917827200000000);
+  EXPECT_EQ(parse_hapi_time("2016-01-01T00:00.000Z"), 1451606400000000);  // the spec's own hh:mm.fff example
+}
+
+TEST(HapiTime, DigitsBeyondTheMicrosecondRoundUp) {
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00:01.0000001Z"), k20270115T080001 + 1);
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00:01.999999999Z"), k20270115T080001 + 1000000);
+  EXPECT_EQ(parse_hapi_time("2027-01-15T08:00:01.123456000Z"), k20270115T080001 + 123456);
+}
+
+TEST(HapiTime, RefusesWhatIsNotAValidTime) {
+  for (const char* bad :
+       {"", "Z", "yesterday", "2027-13-01Z", "2027-02-29Z", "2015-366Z", "2027-000Z", "2027-01-15T25:00:00Z",
+        "2027-01-15T24:00:01Z", "2027-01-15T08:60:00Z", "2027-01-15T08:00:61Z", "2027-01-15 08:00:00Z", "2027-1-15Z",
+        "27-01-15Z", "2027-01-15T08:00:01.Z", "2027-01-15T8:00Z", "2027-01-15T08:00:01+01:00", "2027-01-15TZ",
+        "2027-01-15T08:00:01ZZ"}) {
+    EXPECT_FALSE(parse_hapi_time(bad).has_value()) << bad;
+  }
+}
+
+TEST(HapiTime, FormatsOneLengthEverywhere) {
+  HapiTimeFormatter f;
+  char b[HapiTimeFormatter::kLength];
+  auto s = [&](int64_t us) {
+    f.format(us, b);
+    return std::string(b, sizeof b);
+  };
+  EXPECT_EQ(s(k20270115T080001 + 7813), "2027-01-15T08:00:01.007813Z");
+  EXPECT_EQ(s(1483228800000000 - 1), "2016-12-31T23:59:59.999999Z");  // the day cache turns over
+  EXPECT_EQ(s(1483228800000000), "2017-01-01T00:00:00.000000Z");
+  EXPECT_EQ(s(-1), "1969-12-31T23:59:59.999999Z");
+  EXPECT_EQ(s(0), "1970-01-01T00:00:00.000000Z");
+  for (int64_t us : {int64_t{0}, k20270115T080001 + 123457, int64_t{1456704000000000}}) {
+    EXPECT_EQ(parse_hapi_time(s(us)), us);  // what we write, we read back
+  }
+}
+
+TEST(HapiTime, SampleTimeIsStartPlusIOverRateRounded) {
+  EXPECT_EQ(sample_time_us(1800000001.0, 128.0, 1), k20270115T080001 + 7813);  // 7812.5 rounds up
+  EXPECT_EQ(sample_time_us(1800000001.0, 128.0, 128), k20270115T080001 + 1000000);
+}
+
+}  // namespace
+}  // namespace fgmcal
