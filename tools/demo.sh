@@ -19,10 +19,13 @@ awk -F, 'NR>1 && $2!="nan" {b=sqrt($2*$2+$3*$3+$4*$4); n++; if(n==1||b<lo)lo=b; 
 # fed by fgm-sim with counts from the inverse chain of the same cal file.
 mkdir -p "$OUT/cal"
 cp "$OUT/tha_fgmcal.txt" "$OUT/cal/tha_fgmcal.txt"
-echo "== fgmcald (embedded default config) <- fgm-sim, -> fgm-sub"
+echo "== fgmcald (embedded default config) <- fgm-sim, -> fgm-sub and fgm-archive (HAPI on 127.0.0.1:7602)"
 "$BIN/daemon/fgmcald" --cal-dir "$OUT/cal" --stats-interval 1 >"$OUT/fgmcald.log" 2>&1 &
 DAEMON=$!
-trap 'kill $DAEMON 2>/dev/null || true' EXIT
+rm -f "$OUT"/fgm-archive.db*
+"$BIN/tools/fgm-archive" --db "$OUT/fgm-archive.db" >"$OUT/fgm-archive.log" 2>&1 &
+ARCHIVE=$!
+trap 'kill $DAEMON $ARCHIVE 2>/dev/null || true' EXIT
 sleep 0.5
 "$BIN/tools/fgm-sub" --count 12 --duration 20 &
 SUB=$!
@@ -30,7 +33,26 @@ sleep 0.5
 "$BIN/tools/fgm-sim" --probe tha --cal-dir "$OUT/cal" --rate 4 --filter 2 --samples-per-frame 16 \
   --frames 12 --speed 40 --field -18.25 42.5 -27.125
 wait $SUB
-kill -TERM $DAEMON
+sleep 1
+# The archive's HAPI server: the catalog and the first calibrated rows, read
+# with nothing but the Python standard library.
+/usr/bin/python3 - <<'PY'
+import json, sys, urllib.request
+base = "http://127.0.0.1:7602/hapi"
+cat = json.load(urllib.request.urlopen(base + "/catalog"))
+ids = [d["id"] for d in cat["catalog"]]
+print("== HAPI catalog:", ", ".join(ids))
+info = json.load(urllib.request.urlopen(base + "/info?dataset=tha_fgl_ssl"))
+rows = urllib.request.urlopen(f"{base}/data?dataset=tha_fgl_ssl&start={info['startDate']}&stop={info['stopDate']}")
+rows = rows.read().decode().splitlines()
+print(f"== HAPI data tha_fgl_ssl {info['startDate']} .. {info['stopDate']}: {len(rows)} rows; first three:")
+print("\n".join(rows[:3]))
+print("== live page: http://127.0.0.1:7602/ (while fgm-archive runs)")
+sys.exit(0 if "tha_fgl_ssl" in ids and len(rows) > 0 else 1)
+PY
+kill -TERM $DAEMON $ARCHIVE
 wait $DAEMON
+wait $ARCHIVE
 trap - EXIT
 echo "== fgmcald log"; cat "$OUT/fgmcald.log"
+echo "== fgm-archive log"; cat "$OUT/fgm-archive.log"
