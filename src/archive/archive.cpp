@@ -81,7 +81,11 @@ Result<ArchiveWriter> ArchiveWriter::open(const std::string& path) {
   // WAL: readers never block the writer nor see a half-written transaction;
   // synchronous=NORMAL syncs at checkpoints, so a power cut may lose the
   // last transactions but never corrupts the file (SQLite's WAL guarantee).
-  for (const char* sql : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL", kSchema}) {
+  // 64 KiB pages (set before the first table; ignored for an existing file):
+  // a frame's blobs are tens of KiB, and with 4 KiB pages the writes go out
+  // page by page, a syscall each, which is most of ingest's cost.
+  for (const char* sql : {"PRAGMA page_size=65536", "PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL",
+                          "PRAGMA cache_size=-65536", kSchema}) {
     if (Status st = exec(w.db_, path, sql); !st.is_ok()) return st;
   }
   const char* ins =

@@ -1,0 +1,171 @@
+#!/usr/bin/python3
+"""fgm-archive speed (issue 11 item 5), printed as a table.
+
+1. Ingest against fgmcald's full end-to-end throughput: fgm-sim --max ->
+   fgmcald -> one sink, a day of FGH (128 Hz, 11 059 200 samples in 10 800
+   frames of 1024). The chain is loss-free (NODROP publishers), so a slow sink
+   slows the chain: the ratio of the wall times with fgm-record (a bare sink:
+   one write(2) a frame) and with fgm-archive is how far ingest keeps up.
+   Interleaved, best of --runs.
+2. HAPI data of that whole day in one request, binary and CSV: samples/s as
+   the client receives them (Python reading 1 MiB chunks and discarding them).
+
+Usage: /usr/bin/python3 bench/archive_hapi.py [BUILD] [--runs N]
+"""
+import argparse
+import http.client
+import json
+import os
+import re
+import sqlite3
+import subprocess
+import tempfile
+import time
+
+FRAMES, PER_FRAME, RATE = 10800, 1024, 128.0
+START = "2027-01-15T00:00:00Z"
+
+
+def exe(build, name):
+    return os.path.join(build, "daemon" if name == "fgmcald" else "tools", name)
+
+
+def write_cal(d):
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, "tha_fgmcal.txt"), "w") as f:
+        f.write("2020-01-01T00:00:00Z 1.5 -2.0 0.25 0 0 -1 0 -1 0 -1 0 0 3.0\n")
+
+
+def chain(build, tmp, tag, sink):
+    """Runs sim -> fgmcald -> sink; returns seconds from the first frame sent to the last one stored."""
+    cal = os.path.join(tmp, "cal")
+    sim_ep, out_ep = f"ipc://{tmp}/{tag}_sim", f"ipc://{tmp}/{tag}_out"
+    d = subprocess.Popen([exe(build, "fgmcald"), "--input", sim_ep, "--output", out_ep, "--cal-dir", cal,
+                          "--stats-interval", "60"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        done, s = sink(out_ep)
+        time.sleep(0.5)
+        t0 = time.time()
+        sim = subprocess.run([exe(build, "fgm-sim"), "--output", sim_ep, "--cal-dir", cal, "--probe", "tha",
+                              "--datatype", "fgh", "--samples-per-frame", str(PER_FRAME), "--frames", str(FRAMES),
+                              "--start", START, "--max", "--quiet", "--wait-subscribers", "10"],
+                             stderr=subprocess.DEVNULL, timeout=600)
+        assert sim.returncode == 0
+        done()
+        return time.time() - t0, s
+    finally:
+        d.terminate()
+        d.wait(30)
+
+
+def record_sink(tmp, tag):
+    def start(out_ep):
+        path = os.path.join(tmp, f"{tag}.fgmrec")
+        p = subprocess.Popen([exe(BUILD, "fgm-record"), "--input", out_ep, "--kind", "ssl", "--out", path,
+                              "--count", str(FRAMES)], stderr=subprocess.DEVNULL)
+
+        def done():
+            p.wait(600)
+        return done, path
+    return start
+
+
+def archive_sink(tmp, tag, keep=None):
+    def start(out_ep):
+        db = os.path.join(tmp, f"{tag}.db")
+        log = open(os.path.join(tmp, f"{tag}.log"), "w")
+        p = subprocess.Popen([exe(BUILD, "fgm-archive"), "--input", out_ep, "--db", db, "--http", "127.0.0.1:0"],
+                             stderr=log)
+
+        def done():
+            while True:  # until every frame is committed
+                try:
+                    c = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+                    n = c.execute("SELECT count(*) FROM frames").fetchone()[0]
+                    c.close()
+                except sqlite3.Error:
+                    n = 0
+                if n >= FRAMES:
+                    break
+                time.sleep(0.02)
+            if keep is not None:
+                keep.append((p, log, db))
+            else:
+                p.terminate()
+                p.wait(30)
+        return done, db
+    return start
+
+
+def fetch(port, path):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=600)
+    t0 = time.time()
+    c.request("GET", path)
+    r = c.getresponse()
+    n = 0
+    while True:
+        b = r.read(1 << 20)
+        if not b:
+            break
+        n += len(b)
+    dt = time.time() - t0
+    c.close()
+    return r.status, n, dt
+
+
+def main():
+    global BUILD
+    ap = argparse.ArgumentParser()
+    ap.add_argument("build", nargs="?", default="build/release")
+    ap.add_argument("--runs", type=int, default=3)
+    a = ap.parse_args()
+    BUILD = a.build
+    tmp = tempfile.mkdtemp(prefix="fgm-archive-bench-")
+    write_cal(os.path.join(tmp, "cal"))
+    samples = FRAMES * PER_FRAME
+    rec_t, arc_t = [], []
+    for k in range(a.runs):
+        rec_t.append(chain(BUILD, tmp, f"rec{k}", record_sink(tmp, f"rec{k}"))[0])
+        arc_t.append(chain(BUILD, tmp, f"arc{k}", archive_sink(tmp, f"arc{k}"))[0])
+    keep = []
+    chain(BUILD, tmp, "day", archive_sink(tmp, "day", keep))
+    p, log, db = keep[0]
+    log.flush()
+    port = None
+    for _ in range(100):
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/hapi", open(log.name).read())
+        if m:
+            port = int(m.group(1))
+            break
+        time.sleep(0.05)
+    c = http.client.HTTPConnection("127.0.0.1", port)
+    c.request("GET", "/hapi/info?dataset=tha_fgh_ssl")
+    info = json.loads(c.getresponse().read())
+    q = f"/hapi/data?dataset=tha_fgh_ssl&start={info['startDate']}&stop={info['stopDate']}"
+    rows = []
+    for fmt, rec_bytes in [("binary", 27 + 24 + 8), ("csv", None)]:
+        best = None
+        for _ in range(2):
+            st, n, dt = fetch(port, q + f"&format={fmt}")
+            assert st == 200, st
+            if rec_bytes:
+                assert n == samples * rec_bytes, (n, samples * rec_bytes)
+            best = dt if best is None or dt < best else best
+        rows.append((fmt, n, best))
+    p.terminate()
+    p.wait(30)
+    br, ba = min(rec_t), min(arc_t)
+    print(f"| chain (a day of FGH, {FRAMES} frames x {PER_FRAME}) | seconds (best of {a.runs}) | samples/s |")
+    print("|---|---:|---:|")
+    print(f"| fgm-sim -> fgmcald -> fgm-record (bare sink) | {br:.2f} | {samples / br / 1e6:.2f} M |")
+    print(f"| fgm-sim -> fgmcald -> fgm-archive (SQLite) | {ba:.2f} | {samples / ba / 1e6:.2f} M |")
+    print(f"| ingest / bare sink ratio | | **{br / ba:.2f}** |")
+    print()
+    print(f"| HAPI data, one request for the whole day ({samples} samples) | MB | seconds | samples/s |")
+    print("|---|---:|---:|---:|")
+    for fmt, n, dt in rows:
+        print(f"| {fmt} | {n / 1e6:.0f} | {dt:.2f} | **{samples / dt / 1e6:.2f} M** |")
+
+
+if __name__ == "__main__":
+    main()
