@@ -9,7 +9,7 @@ cd "$(dirname "$0")/../.."
 (cd "$BUILD" && cpack -G DEB >/dev/null)
 DEB=$(ls "$BUILD"/fgmcal_*_amd64.deb | head -1)
 echo "package: $DEB"
-for f in ./usr/bin/fgmcald ./usr/bin/fgmcal ./usr/bin/fgm-sim ./usr/bin/fgm-replay ./usr/bin/fgm-proxy \
+for f in ./usr/bin/fgmcald ./usr/bin/fgmcal ./usr/bin/fgm-sim ./usr/bin/fgm-replay ./usr/bin/fgm-proxy ./usr/bin/fgm-archive \
          ./lib/systemd/system/fgmcald.service ./etc/fgmcald/fgmcald.toml ./var/lib/fgmcal/cal/ \
          ./usr/share/fgmcal/preflight/tha.toml ./usr/share/fgmcal/python/fgm_pb2.py \
          ./usr/lib/python3/dist-packages/fgmcal.pth; do
@@ -18,7 +18,22 @@ done
 dpkg-deb -I "$DEB" conffiles | grep -qx /etc/fgmcald/fgmcald.toml
 apt-get install -y -qq "./$DEB" >/dev/null
 trap 'dpkg -r fgmcal >/dev/null 2>&1 || true' EXIT
-command -v fgmcald fgmcal fgm-sim >/dev/null
+command -v fgmcald fgmcal fgm-sim fgm-archive >/dev/null
+# The installed archive serves its page with the dygraphs the package depends on.
+ATMP=$(mktemp -d)
+fgm-archive --db "$ATMP/a.db" --input "ipc://$ATMP/none" --http 127.0.0.1:0 >"$ATMP/log" 2>&1 &
+APID=$!
+for _ in $(seq 50); do grep -q "HAPI server on" "$ATMP/log" && break; sleep 0.1; done
+APORT=$(grep -o 'http://127.0.0.1:[0-9]*/hapi' "$ATMP/log" | head -1 | sed 's/.*:\([0-9]*\)\/hapi/\1/')
+/usr/bin/python3 - "$APORT" <<'PY'
+import json, sys, urllib.request
+base = f"http://127.0.0.1:{sys.argv[1]}"
+assert json.load(urllib.request.urlopen(base + "/hapi/capabilities", timeout=5))["status"]["code"] == 1200
+js = urllib.request.urlopen(base + "/dygraph.min.js", timeout=5).read()
+assert js == open("/usr/share/javascript/dygraphs/dygraph.min.js", "rb").read()
+print("fgm-archive from the package: HAPI and the page's chart library served")
+PY
+kill -TERM $APID; wait $APID; rm -rf "$ATMP"
 # tools/install-deps.sh installs systemd: a unit that is not verified is a failure.
 command -v systemd-analyze >/dev/null || { echo "systemd-analyze missing: cannot verify the unit"; exit 1; }
 systemd-analyze verify /lib/systemd/system/fgmcald.service
