@@ -135,6 +135,7 @@ if(FGMCAL_BUILD_DAEMON)
     HapiTest.test_metadata_endpoints_field_by_field
     HapiTest.test_error_codes_and_their_http_statuses
     HapiTest.test_time_forms_and_ranges_select_exactly
+    HapiTest.test_the_readme_reader_reads_a_dataset
     HapiTest.test_sequence_gaps_are_stored_and_sigterm_commits)
   fgmcal_add_archive_tests(test_ingest.py
     IngestTest.test_daemon_frames_are_queryable_within_a_second_bit_for_bit

@@ -292,6 +292,21 @@ class HapiTest(at.ArchiveTestCase):
         st, _, body = a.get("/hapi/data?id=tha_fgh_ssl&time.min=2027-01-15T08:00:01Z&time.max=2027-01-15T08:00:02Z")
         self.assertEqual(rows_csv(body), count("2027-01-15T08:00:01Z", "2027-01-15T08:00:02Z"))
 
+    def test_the_readme_reader_reads_a_dataset(self):
+        frames = [at.ssl_frame(seq=k, t0=T0 + 4 * k, rate=4.0, n=16, datatype=0) for k in range(5)]
+        a = self.start(frames=frames)
+        self.wait_stop("tha_fgl_ssl", at.iso_us(round((T0 + 20) * 1e6)))
+        readme = open(os.path.join(os.path.dirname(__file__), "..", "..", "README.md")).read()
+        block = readme.split("Reading a dataset from Python")[1].split("```python\n")[1].split("```")[0]
+        block = block.replace("127.0.0.1:7602", f"127.0.0.1:{a.port}")
+        r = subprocess.run(["/usr/bin/python3", "-c", block], capture_output=True, text=True, timeout=60)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        f = frames[0]
+        self.assertTrue(r.stdout.startswith(at.iso_us(round(T0 * 1e6))[:-1]), r.stdout)
+        self.assertIn("-17.25", r.stdout)
+        norms = [math.sqrt(x * x + y * y + z * z) for g in frames for x, y, z in zip(g.bx, g.by, g.bz)]
+        self.assertAlmostEqual(float(r.stdout.split()[-1]), sum(norms) / len(norms), places=9)
+
     def test_sequence_gaps_are_stored_and_sigterm_commits(self):
         a = self.start(frames=self.standard_frames())
         self.wait_stop("tha_fgh_ssl", "2027")
