@@ -12,7 +12,7 @@ import unittest
 
 BUILD = sys.argv[1] if len(sys.argv) > 1 else "build/release"
 PROGRAMS = {"fgmcal": "src", "fgmcald": "daemon", "fgm-sim": "tools", "fgm-sub": "tools", "fgm-record": "tools",
-            "fgm-replay": "tools", "fgm-proxy": "tools"}
+            "fgm-replay": "tools", "fgm-proxy": "tools", "fgm-archive": "tools"}
 
 
 def run(name, *args, timeout=20):
@@ -72,6 +72,32 @@ class ExitCodes(unittest.TestCase):
             self.assertIn("o.csv.part: cannot open for writing: No such file or directory", p.stderr)
             p = run("fgmcal", "apply", "--cal", cal, "--in", os.path.join(d, "none.csv"), "--out", "-")
             self.assertIn("none.csv: cannot open input: No such file or directory", p.stderr)
+
+    def test_fgm_archive_usage_and_runtime_failures(self):
+        import socket
+        with tempfile.TemporaryDirectory() as d:
+            p = run("fgm-archive", "--db", os.path.join(d, "a.db"), "--http", "localhost")
+            self.assertEqual(p.returncode, 2, p.stderr)
+            self.assertIn("--http 'localhost': not ADDRESS:PORT", p.stderr)
+            p = run("fgm-archive", "--db", os.path.join(d, "no", "dir", "a.db"), "--http", "off")
+            self.assertEqual(p.returncode, 1, p.stderr)
+            self.assertIn("a.db: cannot open", p.stderr)
+            busy = socket.socket()
+            busy.bind(("127.0.0.1", 0))
+            busy.listen(1)
+            port = busy.getsockname()[1]
+            p = run("fgm-archive", "--db", os.path.join(d, "a.db"), "--input", f"ipc://{d}/x",
+                    "--http", f"127.0.0.1:{port}")
+            busy.close()
+            self.assertEqual(p.returncode, 1, p.stderr)
+            self.assertIn(f"cannot bind 127.0.0.1:{port}", p.stderr)
+            p = run("fgm-archive", "import", "--db", os.path.join(d, "a.db"), cfg := os.path.join(d, "x.fgmrec"))
+            self.assertEqual(p.returncode, 2, p.stderr)  # a missing file is a usage error (CLI11 ExistingFile)
+            with open(cfg, "w") as f:
+                f.write("not a recording")
+            p = run("fgm-archive", "import", "--db", os.path.join(d, "a.db"), cfg)
+            self.assertEqual(p.returncode, 1, p.stderr)
+            self.assertIn("x.fgmrec", p.stderr)
 
 
 if __name__ == "__main__":
