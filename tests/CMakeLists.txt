@@ -42,8 +42,10 @@ set_tests_properties(tool.spin_tone PROPERTIES LABELS tool TIMEOUT 600)
 if(FGMCAL_BUILD_DAEMON)
   add_executable(fgmcal_pipeline_tests
     pipeline/cal_registry_test.cpp
-    pipeline/daemon_config_test.cpp)
-  target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline GTest::gtest_main fgmcal::options)
+    pipeline/daemon_config_test.cpp
+    pipeline/raw_frame_decode_test.cpp)
+  target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline fgmcal::frames fgmcal::proto GTest::gtest_main
+    fgmcal::options)
   target_compile_definitions(fgmcal_pipeline_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(fgmcal_pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
 

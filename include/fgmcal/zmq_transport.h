@@ -51,6 +51,11 @@ enum class SendStatus { kSent, kWouldBlock, kError };
 // could not be queued (HWM with nodrop); once the first part is queued the
 // second is retried until it is, so a message is never half sent.
 SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, const void* data, size_t size);
+// The same, for a payload ZeroMQ takes without copying (a message made on a
+// buffer of ours with a free function, zmq_msg_init_data). On kSent the
+// message is ZeroMQ's and `payload` is left empty; on kWouldBlock nothing was
+// queued and `payload` is unchanged, to be sent again.
+SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, zmq::message_t& payload);
 
 // The socket-monitor events of a failed handshake (a refused key, a wrong
 // server key, plain against CURVE), which libzmq reports nowhere else.

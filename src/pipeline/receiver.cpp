@@ -161,32 +161,35 @@ void Receiver::run() {
     uint32_t with_cal = 0;
     for (size_t p = 0; p < kNumProbes; ++p)
       if (counters_.cal_version[p].load(std::memory_order_acquire) != 0) with_cal |= 1u << p;
-    Acceptance a = accept_frame(payload.data(), payload.size(), cfg_.max_samples, with_cal, &raw_);
+    Acceptance a = accept_frame(payload.data(), payload.size(), cfg_.max_samples, with_cal, &raw_, &view_);
     if (auto* r = std::get_if<Rejection>(&a)) {
       reject(r->reason, r->reason == Reject::kNoCal ? r->detail + " in " + cfg_.cal_dir : r->detail);
       continue;
     }
     const AcceptedFrame& f = std::get<AcceptedFrame>(a);
     // Only accepted frames move the sequence state.
-    const bool restarted = note_sequence(f.probe, raw_.sequence());
+    const bool restarted = note_sequence(f.probe, view_.sequence);
     FrameSlot* slot = acquire_slot(f.probe);
     if (!slot) {
       pending_reset_[f.probe] |= restarted;
       continue;
     }
-    const size_t n = static_cast<size_t>(raw_.b1_size());
+    const size_t n = view_.n[0];
     slot->params = f.params;
     slot->probe = f.probe;
-    slot->sequence = raw_.sequence();
-    slot->start_time = raw_.start_time();
-    slot->sun_pulse_time = raw_.sun_pulse_time();
+    slot->sequence = view_.sequence;
+    slot->start_time = view_.start_time;
+    slot->sun_pulse_time = view_.sun_pulse_time;
     slot->sequence_reset = restarted || pending_reset_[f.probe];
     pending_reset_[f.probe] = false;
     slot->n = n;
     slot->received = t_recv;
-    std::memcpy(slot->b1.data(), raw_.b1().data(), n * sizeof(int32_t));
-    std::memcpy(slot->b2.data(), raw_.b2().data(), n * sizeof(int32_t));
-    std::memcpy(slot->b3.data(), raw_.b3().data(), n * sizeof(int32_t));
+    // The one copy of the counts: from the received message (read in place,
+    // not parsed into a RawFrame first) into the slot, where they are aligned
+    // for the kernel and writable for the DAC correction.
+    view_.copy_counts(0, slot->b1.data());
+    view_.copy_counts(1, slot->b2.data());
+    view_.copy_counts(2, slot->b3.data());
     counters_.frames_in.fetch_add(1, std::memory_order_relaxed);
     counters_.samples_in.fetch_add(n, std::memory_order_relaxed);
     counters_.frames_per_probe[f.probe].fetch_add(1, std::memory_order_relaxed);

@@ -17,6 +17,7 @@
 #include "fgm.pb.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/daemon_counters.h"
+#include "fgmcal/raw_frame_check.h"
 #include "fgmcal/sequence_tracker.h"
 
 namespace fgmcal::details {
@@ -72,7 +73,8 @@ class Receiver {
   RateLimitedLog limited_;
   SequenceTracker sequences_;
   std::array<bool, kNumProbes> pending_reset_{};    // a restart seen on a frame dropped by drop-newest
-  themis::fgm::v1::RawFrame raw_;                   // decode buffer, reused
+  themis::fgm::v1::RawFrame raw_;                   // the full parser's buffer (frames not read in place), reused
+  RawFrameView view_;                               // the frame being accepted: into the message or raw_
   std::optional<Clock::time_point> reconnect_due_;  // connect mode: when to reconnect ourselves
 };
 

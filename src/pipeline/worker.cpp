@@ -16,8 +16,7 @@ Worker::Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& hando
       handoff_(handoff),
       registry_(registry),
       calibrator_(cfg.cal, dac_table),
-      limited_(std::move(log)),
-      buf_(cfg.max_samples * 3 * 9 + 4096) {
+      limited_(std::move(log)) {
   out_.mutable_bx()->Reserve(static_cast<int>(cfg.max_samples));
   out_.mutable_by()->Reserve(static_cast<int>(cfg.max_samples));
   out_.mutable_bz()->Reserve(static_cast<int>(cfg.max_samples));
@@ -157,11 +156,14 @@ void Worker::close() {
 }
 
 void Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool count) {
+  // Encoded straight into the message ZeroMQ sends (zmq_msg_init_size: the
+  // one allocation libzmq makes per message anyway), so the frame is not
+  // copied again on its way out. The bytes are the encoder's, as before.
   const size_t size = out.ByteSizeLong();
-  if (size > buf_.size()) buf_.resize(size);  // cannot happen: buf_ sized for max_samples
-  out.SerializeWithCachedSizesToArray(buf_.data());
+  zmq::message_t msg(size);
+  out.SerializeWithCachedSizesToArray(static_cast<uint8_t*>(msg.data()));
   while (true) {
-    const auto st = transport::send_two_part(pub_, topic, buf_.data(), size);
+    const auto st = transport::send_two_part(pub_, topic, msg);
     if (st == transport::SendStatus::kSent) break;
     if (st == transport::SendStatus::kError) {
       counters_.output_errors.fetch_add(1, std::memory_order_relaxed);

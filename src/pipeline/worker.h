@@ -92,7 +92,6 @@ class Worker {
   std::array<std::shared_ptr<const CalSnapshot>, kNumProbes> snaps_{};
   uint64_t seen_generation_ = ~uint64_t{0};
   themis::fgm::v1::SslFrame out_, dsl_out_;
-  std::vector<uint8_t> buf_;  // encode buffer, sized for max_samples at start-up
   std::array<std::string, kNumProbes> dsl_topics_;
 };
 

@@ -70,11 +70,13 @@ Status apply_recording(const RecordingApplyArgs& a) {
     FrameCalibrator calib(a.opts, a.dac_table ? *a.dac_table : DacTable::builtin());
     SequenceTracker seq;
     themis::fgm::v1::RawFrame raw;
+    RawFrameView view;
+    std::vector<int32_t> counts[3];
     themis::fgm::v1::SslFrame ssl;
     RecordingFrame f;
     rejected.clear();
     while (rd.value().next(&f)) {
-      Acceptance acc = accept_frame(f.payload.data(), f.payload.size(), a.max_samples, with_cal, &raw);
+      Acceptance acc = accept_frame(f.payload.data(), f.payload.size(), a.max_samples, with_cal, &raw, &view);
       if (const auto* rej = std::get_if<Rejection>(&acc)) {
         ++rejected[reject_name(rej->reason)];
         continue;
@@ -83,12 +85,16 @@ Status apply_recording(const RecordingApplyArgs& a) {
       const SampleParams params = std::get<AcceptedFrame>(acc).params;
       // As the daemon: only accepted frames move the sequence state (the
       // receiver notes it, the worker restarts the probe's DAC series).
-      if (seq.note(probe, raw.sequence()).reset) calib.reset_probe(probe);
-      const size_t n = static_cast<size_t>(raw.b1_size());
-      calib.calibrate(*cals[probe], FrameInfo{probe, raw.sequence(), raw.start_time(), params},
-                      std::span<int32_t>(raw.mutable_b1()->mutable_data(), n),
-                      std::span<int32_t>(raw.mutable_b2()->mutable_data(), n),
-                      std::span<int32_t>(raw.mutable_b3()->mutable_data(), n), &ssl);
+      if (seq.note(probe, view.sequence).reset) calib.reset_probe(probe);
+      const size_t n = view.n[0];
+      // The counts into writable, aligned storage (the DAC correction rewrites them), as the receiver does.
+      for (int c = 0; c < 3; ++c) {
+        counts[c].resize(n);
+        view.copy_counts(c, counts[c].data());
+      }
+      calib.calibrate(*cals[probe], FrameInfo{probe, view.sequence, view.start_time, params},
+                      std::span<int32_t>(counts[0].data(), n), std::span<int32_t>(counts[1].data(), n),
+                      std::span<int32_t>(counts[2].data(), n), &ssl);
       Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n));
       if (!st.is_ok()) return st;
     }

@@ -91,6 +91,19 @@ SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, const void* d
   }
 }
 
+SendStatus send_two_part(zmq::socket_t& s, std::string_view topic, zmq::message_t& payload) {
+  try {
+    if (!s.send(zmq::const_buffer(topic.data(), topic.size()), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+      return SendStatus::kWouldBlock;
+    }
+    // cppzmq leaves the message untouched on EAGAIN and empties it once sent.
+    while (!s.send(payload, zmq::send_flags::dontwait)) std::this_thread::yield();
+    return SendStatus::kSent;
+  } catch (const zmq::error_t&) {
+    return SendStatus::kError;
+  }
+}
+
 zmq::socket_t monitor_socket(zmq::context_t& ctx, zmq::socket_t& s, const std::string& endpoint, int events) {
   zmq::socket_t monitor;
   try {

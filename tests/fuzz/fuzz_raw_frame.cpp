@@ -2,6 +2,7 @@
 #include <cstddef>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "fgm.pb.h"
@@ -19,7 +20,24 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static fgmcal::Calibrator calib;
   static std::vector<double> x(4096), y(4096), z(4096);
   themis::fgm::v1::RawFrame raw;
-  if (!raw.ParseFromArray(data, static_cast<int>(size))) return 0;
+  const bool parsed = raw.ParseFromArray(data, static_cast<int>(size));
+  // The in-place decode (fgmcald's receiver) reads exactly what the parser
+  // reads, or declines and leaves the payload to it.
+  fgmcal::RawFrameView v;
+  if (fgmcal::decode_raw_frame_in_place(data, size, &v)) {
+    if (!parsed) __builtin_trap();
+    const fgmcal::RawFrameView w = fgmcal::view_of(raw);
+    if (v.probe != w.probe || v.header != w.header || v.datatype != w.datatype || v.sequence != w.sequence ||
+        std::memcmp(&v.start_time, &w.start_time, 8) || std::memcmp(&v.sample_rate, &w.sample_rate, 8) ||
+        std::memcmp(&v.spin_period, &w.spin_period, 8) || std::memcmp(&v.sun_pulse_time, &w.sun_pulse_time, 8) ||
+        v.range != w.range || v.mode != w.mode || v.filter != w.filter) {
+      __builtin_trap();
+    }
+    for (int c = 0; c < 3; ++c) {
+      if (v.n[c] != w.n[c] || (v.n[c] && std::memcmp(v.counts[c], w.counts[c], v.n[c] * 4))) __builtin_trap();
+    }
+  }
+  if (!parsed) return 0;
   fgmcal::SampleParams p;
   std::string detail;
   if (fgmcal::check_raw_frame(raw, 4096, &p, &detail) != fgmcal::Reject::kCount) return 0;
