@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <array>
+#include <cmath>
 #include <random>
 
 namespace fgmcal {
@@ -36,14 +38,76 @@ TEST(CalBuilder, StepwiseChainEqualsFoldedRecord) {
   }
 }
 
-TEST(CalBuilder, OffsetIdentity) {
-  const CalComponents c = probe1_like();
+// An oracle that shares nothing with cal_builder.cpp but the inputs: every
+// step of section 3 applied to a vector by its physical description, in plain
+// arithmetic (Rodrigues' formula for each rotation, the matrices of the
+// components as given), with every factor non-identity. The builder's folded
+// record applied as Mcal b - Ocal must give the same field.
+using V = std::array<double, 3>;
+
+V rotate(const V& v, const V& axis, double rad) {  // right-handed, Rodrigues
+  const double c = std::cos(rad), s = std::sin(rad);
+  const V k = axis;
+  const V kxv = {k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]};
+  const double kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+  V r;
+  for (int i = 0; i < 3; ++i) r[i] = v[i] * c + kxv[i] * s + k[i] * kv * (1 - c);
+  return r;
+}
+
+V times(const Eigen::Matrix3d& m, const V& v) {
+  V r{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r[i] += m(i, j) * v[j];
+  return r;
+}
+
+V independent_chain(const CalComponents& c, const V& kr_bfs) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const V ex = {1, 0, 0}, ey = {0, 1, 0}, ez = {0, 0, 1};
+  V v = {kr_bfs[0] - c.ofgm[0], kr_bfs[1] - c.ofgm[1], kr_bfs[2] - c.ofgm[2]};  // step 2, FS
+  // Mort: the FS axes are not orthogonal; y leans on x by a_xy, z on x and y by a_xz, a_yz.
+  v = {v[0], c.alpha[0] * v[0] + v[1], c.alpha[1] * v[0] + c.alpha[2] * v[1] + v[2]};
+  // Munit: beta_xy turns x towards y (about +z), beta_xz turns x towards z
+  // (about -y), beta_yz turns y towards z (about +x), in beta_order; then the
+  // rotation about z into UNIT.
+  for (BetaAxis a : c.beta_order) {
+    if (a == BetaAxis::kXy) v = rotate(v, ez, c.beta_deg[0] * kDeg);
+    if (a == BetaAxis::kXz) v = rotate(v, {-ey[0], -ey[1], -ey[2]}, c.beta_deg[1] * kDeg);
+    if (a == BetaAxis::kYz) v = rotate(v, ex, c.beta_deg[2] * kDeg);
+  }
+  v = rotate(v, ez, c.unit_z_rotation_deg * kDeg);
+  v = times(c.mprobe, v);
+  v = times(c.mspin, v);
+  v = times(c.mscale, v);
+  v = {v[0] - c.osc[0], v[1] - c.osc[1], v[2] - c.osc[2]};  // step 8, SR
+  v = rotate(v, ez, c.phi_sun_deg * kDeg);                  // Msun: SR -> SSL, +phi about z
+  return times(c.mphase, v);
+}
+
+TEST(CalBuilder, FoldedRecordMatchesAnIndependentStepByStepChain) {
+  CalComponents c = probe1_like();
+  // Every factor away from identity, and a non-default beta order.
+  c.beta_deg << 1.7, -2.3, 0.9;
+  c.beta_order = {BetaAxis::kYz, BetaAxis::kXy, BetaAxis::kXz};
+  c.unit_z_rotation_deg = -12.25;
+  c.mscale << 1.01, 0.002, -0.003, 0.001, 0.98, 0.004, -0.002, 0.003, 1.02;
+  c.mphase << std::cos(0.02), -std::sin(0.02), 0, std::sin(0.02), std::cos(0.02), 0, 0, 0, 1;
   const CalRecord r = build_record(c);
-  const Eigen::Vector3d want = r.matrix * c.ofgm + c.mphase * make_msun(c.phi_sun_deg) * c.osc;
-  EXPECT_LT((r.offset - want).cwiseAbs().maxCoeff(), 1e-12);
-  const Eigen::Matrix3d mcal =
-      c.mphase * make_msun(c.phi_sun_deg) * c.mscale * c.mspin * c.mprobe * make_munit(c) * make_mort(c.alpha);
-  EXPECT_LT((r.matrix - mcal).cwiseAbs().maxCoeff(), 1e-15);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-60000, 60000);
+  double worst = 0;
+  for (int i = 0; i < 200; ++i) {
+    const V b = {u(rng), u(rng), u(rng)};
+    const V want = independent_chain(c, b);
+    const Eigen::Vector3d got = r.matrix * Eigen::Vector3d(b[0], b[1], b[2]) - r.offset;
+    for (int k = 0; k < 3; ++k) {
+      const double err = std::abs(got[k] - want[k]);
+      ASSERT_FALSE(std::isnan(got[k])) << i;
+      worst = std::max(worst, err);
+    }
+  }
+  EXPECT_LT(worst, 1e-9) << "nT over |B| up to 1e5 nT";
 }
 
 TEST(CalBuilder, ComponentMatricesFollowTheDocumentedConventions) {

@@ -70,6 +70,83 @@ TEST(Calibrator, MatchesTheScalarOracleAcrossRecordBoundaries) {
   }
 }
 
+// An oracle sharing nothing with the calibrator but the inputs: the records
+// as numbers (the same ones the test writes as text), the record in force
+// chosen here (README "Conventions": last t_rec <= t, the first before it),
+// kr per axis 50000/2^(16+range), and Mfilter written out from the README's
+// table for each model; B = Mfilter (M (kr b) - O).
+TEST(Calibrator, MatchesAComputationFromTheRecordTextAlone) {
+  struct Rec {
+    double t, o[3], m[9], spin;
+  };
+  const double t_first = 1704067200.0;  // 2024-01-01T00:00:00Z
+  const Rec recs[] = {
+      {t_first,
+       {3.61, 11.00, 5.35},
+       {0.08291, -0.0032, -0.99635, -0.00041, -1, 0.00116, -0.99654, -0.00292, -0.08448},
+       3.0},
+      {t_first + 10.0, {100, 200, 300}, {1.01, 0.02, 0.001, -0.01, 0.99, 0.03, 0.002, 0.01, 1.02}, 2.5},
+      {t_first + 10.5, {-1, -2, -3}, {0, 1, 0, -1, 0, 0, 0, 0, 1}, 3.2},
+  };
+  auto r = CalFile::parse(
+      "2024-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 "
+      "-0.08448 3.0\n"
+      "2024-01-01T00:00:10Z 100 200 300 1.01 0.02 0.001 -0.01 0.99 0.03 0.002 0.01 1.02 2.5\n"
+      "2024-01-01T00:00:10.5Z -1 -2 -3 0 1 0 -1 0 0 0 0 1 3.2\n",
+      "text");
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  const CalFile& cal = r.value();
+  const double rate = 32.0, t0 = t_first - 2.0, pi = 3.14159265358979323846;
+  const size_t n = 32 * 20;
+  Buffers b(n);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int32_t> c(-8000000, 8000000);
+  for (size_t i = 0; i < n; ++i) b.b1[i] = c(rng), b.b2[i] = c(rng), b.b3[i] = c(rng);
+  const int ranges[3] = {7, 9, 11};
+  for (FilterModel model : {FilterModel::kNone, FilterModel::kSeed, FilterModel::kSeedCalmd, FilterModel::kSpedas}) {
+    SampleParams p;
+    p.type = DataType::kFgl;
+    p.rate_hz = rate;
+    p.filter = 2;
+    for (int k = 0; k < 3; ++k) p.range[k] = static_cast<uint8_t>(ranges[k]);
+    Calibrator calib(CalOptions{model, KrMode::kHeader, 2});
+    calib.apply(cal, 1, p, TimeAxis{t0, rate, {}}, b.in(), b.out());
+    double worst = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const double t = t0 + static_cast<double>(i) / rate;
+      const Rec* rec = &recs[0];
+      for (const Rec& x : recs)
+        if (x.t <= t) rec = &x;
+      const double cnt[3] = {static_cast<double>(b.b1[i]), static_cast<double>(b.b2[i]), static_cast<double>(b.b3[i])};
+      double v[3];
+      for (int row = 0; row < 3; ++row) {
+        v[row] = -rec->o[row];
+        for (int col = 0; col < 3; ++col)
+          v[row] += rec->m[3 * row + col] * (50000.0 / std::pow(2.0, 16 + ranges[col])) * cnt[col];
+      }
+      const double x = pi / (rate * rec->spin), a = -x, d = std::sin(x) / x;
+      double want[3] = {v[0], v[1], v[2]};
+      if (model == FilterModel::kSeed) {  // R = [[cos a, sin a], [-sin a, cos a]], then x, y / d
+        want[0] = (std::cos(a) * v[0] + std::sin(a) * v[1]) / d;
+        want[1] = (-std::sin(a) * v[0] + std::cos(a) * v[1]) / d;
+      } else if (model == FilterModel::kSeedCalmd) {  // R = [[cos a, -sin a], [sin a, cos a]]
+        want[0] = (std::cos(a) * v[0] - std::sin(a) * v[1]) / d;
+        want[1] = (std::sin(a) * v[0] + std::cos(a) * v[1]) / d;
+      } else if (model == FilterModel::kSpedas) {
+        const double g = 128.0 / rate * std::sin(pi / 128.0 / rec->spin) / std::sin(pi / rate / rec->spin);
+        want[0] = g * v[0];
+        want[1] = g * v[1];
+      }
+      const double got[3] = {b.x[i], b.y[i], b.z[i]};
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_TRUE(std::isfinite(got[k])) << i;
+        worst = std::max(worst, std::abs(got[k] - want[k]) / std::max(1.0, std::abs(want[k])));
+      }
+    }
+    EXPECT_LT(worst, 1e-12) << "model " << static_cast<int>(model);
+  }
+}
+
 TEST(Calibrator, EverySampleGetsTheRecordInForceAtItsTime) {
   auto r = CalFile::parse(
       "2024-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3\n"
