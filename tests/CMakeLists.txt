@@ -70,6 +70,12 @@ if(FGMCAL_BUILD_DAEMON)
     MissionDaemonTest.test_live_replay_and_offline_are_identical_and_match_the_whole_series
     MissionDaemonTest.test_profile_switch_in_the_config_file
     MissionDaemonTest.test_rates_other_than_the_instruments_are_rejected)
+  fgmcal_add_py_tests(test_promises.py
+    PromisesTest.test_daemon_honours_kr_filter_model_and_averaging_mode
+    PromisesTest.test_sigint_stops_the_daemon_cleanly
+    PromisesTest.test_reject_log_is_one_line_per_reason_per_5_s
+    PromisesTest.test_output_nodrop_false_never_waits_for_a_stalled_subscriber
+    PromisesTest.test_frames_spanning_a_reload_use_one_cal_version_each)
   fgmcal_add_py_tests(test_monitoring.py
     Monitoring.test_rules_pass_promtool_and_every_alert_is_complete
     Monitoring.test_dashboard_panels_have_queries_and_ids

@@ -1,6 +1,8 @@
 // The HAPI 3.3 server over the archive. Section numbers below are those of
 // hapi-3.3.0/HAPI-data-access-spec-3.3.0.md.
 #include <httplib.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <charconv>
@@ -169,6 +171,28 @@ struct DataRequest {
   bool want[kNumParams] = {true, true, true, true};
   Format format = Format::kCsv;
   bool header = false;
+};
+
+// The request threads run at a lower priority (nice +10) than ingest: on a
+// small machine twenty clients streaming CSV would otherwise take the CPU
+// the writer needs to commit within its 0.5 s.
+class NicedPool : public httplib::TaskQueue {
+ public:
+  explicit NicedPool(size_t n) : pool_(n) {}
+  void enqueue(std::function<void()> fn) override {
+    pool_.enqueue([f = std::move(fn)] {
+      thread_local const bool niced = [] {
+        (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10);
+        return true;
+      }();
+      (void)niced;
+      f();
+    });
+  }
+  void shutdown() override { pool_.shutdown(); }
+
+ private:
+  httplib::ThreadPool pool_;
 };
 
 }  // namespace
@@ -654,7 +678,7 @@ Status HapiServer::start(const std::string& address, int port) {
   m.dygraph_js = slurp(m.opts.dygraphs_dir + "/dygraph.min.js");
   m.dygraph_css = slurp(m.opts.dygraphs_dir + "/dygraph.min.css");
   const int threads = std::max(4, m.opts.threads);
-  m.svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  m.svr.new_task_queue = [threads] { return new NicedPool(static_cast<size_t>(threads)); };
   // An idle keep-alive connection holds a pool thread: keep that short.
   m.svr.set_keep_alive_timeout(2);
   m.svr.set_read_timeout(5);

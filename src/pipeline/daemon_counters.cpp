@@ -107,8 +107,8 @@ constexpr ScalarRow kScalars[] = {
      &DaemonCounters::ring_high_water},
     {"output_waits", "fgmcald_output_waits_total", "counter",
      "Publish attempts that waited for a slow subscriber (nodrop)", "", &DaemonCounters::output_waits},
-    {"output_errors", "fgmcald_output_errors_total", "counter", "Frames the output socket refused (not published)",
-     "", &DaemonCounters::output_errors},
+    {"output_errors", "fgmcald_output_errors_total", "counter", "Frames the output socket refused (not published)", "",
+     &DaemonCounters::output_errors},
     {"reloads_ok", nullptr, nullptr, nullptr, nullptr, &DaemonCounters::reloads_ok},
     {"reloads_failed", nullptr, nullptr, nullptr, nullptr, &DaemonCounters::reloads_failed},
     {"peer_disconnects", "fgmcald_input_peer_disconnects_total", "counter",
@@ -118,8 +118,7 @@ constexpr ScalarRow kScalars[] = {
      "Input reconnections made after a disconnect or a failed handshake (connect mode)", "",
      &DaemonCounters::input_reconnects},
     {"shutdown_undelivered", "fgmcald_shutdown_undelivered_total", "counter",
-     "Frames accepted but not published because shutdown.timeout_s ran out", "",
-     &DaemonCounters::shutdown_undelivered},
+     "Frames accepted but not published because shutdown.timeout_s ran out", "", &DaemonCounters::shutdown_undelivered},
     {"dsl_no_phase", "fgmcald_dsl_no_phase_total", "counter", "Frames without a phase reference (no DSL)", "",
      &DaemonCounters::dsl_no_phase},
     {"auth_denied", "fgmcald_auth_denied_total", "counter", "CURVE clients refused by ZAP (key not in the list)", "",
@@ -171,8 +170,8 @@ constexpr ProbeRow kPerProbe[] = {
      "Frames missing according to the source's sequence numbers", "", &DaemonCounters::seq_gaps},
     {"seq_gap_events", "fgmcald_sequence_gaps_total", "counter", "Gaps in the source's sequence numbers", "",
      &DaemonCounters::seq_gap_events},
-    {"seq_resets", "fgmcald_sequence_resets_total", "counter", "Sequence numbers going backwards (source restarts)",
-     "", &DaemonCounters::seq_resets},
+    {"seq_resets", "fgmcald_sequence_resets_total", "counter", "Sequence numbers going backwards (source restarts)", "",
+     &DaemonCounters::seq_resets},
     {"cal_version", "fgmcald_cal_version", "gauge", "Version of the cal file in service (0 = none)", "",
      &DaemonCounters::cal_version},
     {"dac_jumps", "fgmcald_dac_jumps_total", "counter", "DAC non-linearity jumps corrected (spedas profile)", "",
@@ -203,7 +202,8 @@ std::string DaemonCounters::to_prometheus() const {
   for (const ProbeRow& r : kPerProbe) {
     if (r.type) family(r.family, r.type, r.help);
     const auto& a = this->*r.member;
-    for (size_t p = 0; p < kNumProbes; ++p) line(r.family, std::string("probe=\"") + kProbeNames[p] + "\"" + r.labels, v(a[p]));
+    for (size_t p = 0; p < kNumProbes; ++p)
+      line(r.family, std::string("probe=\"") + kProbeNames[p] + "\"" + r.labels, v(a[p]));
   }
   family("fgmcald_rejected_total", "counter", "Input frames rejected, by reason");
   for (size_t i = 0; i < rejects.size(); ++i) {

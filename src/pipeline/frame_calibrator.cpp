@@ -13,7 +13,6 @@ FrameCalibrator::FrameCalibrator(const CalOptions& opts, const DacTable& dac_tab
       profile_(profile_name(opts.profile)) {
   if (opts.spin_tone == SpinToneMode::kLive)
     for (size_t i = 0; i < kNumProbes * 3; ++i) tone_.push_back(std::make_unique<SpinToneLive>());
-
 }
 
 void FrameCalibrator::reset_probe(size_t probe) {
@@ -61,8 +60,8 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
       tone_y_.resize(n);
     }
     SpinToneLive& live = *tone_[info.probe * 3 + static_cast<size_t>(info.params.type)];
-    r.spin_tone_corrected = live.process(info.params.type, info.start_time, info.params.rate_hz, spin_period,
-                                         rec.time, cal.file.next_change(rep.first_record), ov.x, ov.y,
+    r.spin_tone_corrected = live.process(info.params.type, info.start_time, info.params.rate_hz, spin_period, rec.time,
+                                         cal.file.next_change(rep.first_record), ov.x, ov.y,
                                          std::span<double>(tone_x_.data(), n), std::span<double>(tone_y_.data(), n));
     if (r.spin_tone_corrected) tone_flag = kFlagSpinToneEstimated;
   }

@@ -82,7 +82,8 @@ Status Pipeline::start() {
     // One ZAP domain and allow-list per CURVE server socket: the right to
     // subscribe is not the right to publish.
     if (cfg_.curve_output && cfg_.curve_allowed_subscribers.empty()) {
-      return Status::invalid_argument("security.allowed_subscribers (or allowed_clients) is required with curve_output");
+      return Status::invalid_argument(
+          "security.allowed_subscribers (or allowed_clients) is required with curve_output");
     }
     if (cfg_.curve_input && cfg_.input_bind && cfg_.curve_allowed_publishers.empty()) {
       return Status::invalid_argument("security.allowed_publishers is required for a bound CURVE input");
@@ -118,10 +119,10 @@ Status Pipeline::start() {
       sub.value().set(zmq::sockopt::unsubscribe, "");
       for (const std::string& p : cfg_.input_probes) sub.value().set(zmq::sockopt::subscribe, p);
     }
-    zmq::socket_t monitor = transport::monitor_socket(
-        impl_->ctx, sub.value(), "inproc://fgmcald.input.monitor." + std::to_string(n++),
-        ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_CONNECTED | ZMQ_EVENT_CONNECT_DELAYED | ZMQ_EVENT_CONNECT_RETRIED |
-            transport::kHandshakeFailedEvents);
+    zmq::socket_t monitor =
+        transport::monitor_socket(impl_->ctx, sub.value(), "inproc://fgmcald.input.monitor." + std::to_string(n++),
+                                  ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_CONNECTED | ZMQ_EVENT_CONNECT_DELAYED |
+                                      ZMQ_EVENT_CONNECT_RETRIED | transport::kHandshakeFailedEvents);
     return std::make_pair(std::move(sub.value()), std::move(monitor));
   };
   auto input = make_input();
@@ -141,9 +142,9 @@ Status Pipeline::start() {
   auto make_output = [this, out, n = 0]() mutable -> Result<details::SocketPair> {
     auto pub = transport::make_socket(impl_->ctx, zmq::socket_type::pub, cfg_.output_endpoint, out);
     if (!pub.is_ok()) return Status::unavailable("output " + pub.status().message());
-    zmq::socket_t monitor = transport::monitor_socket(
-        impl_->ctx, pub.value(), "inproc://fgmcald.output.monitor." + std::to_string(n++),
-        transport::kHandshakeFailedEvents);
+    zmq::socket_t monitor =
+        transport::monitor_socket(impl_->ctx, pub.value(), "inproc://fgmcald.output.monitor." + std::to_string(n++),
+                                  transport::kHandshakeFailedEvents);
     return std::make_pair(std::move(pub.value()), std::move(monitor));
   };
   auto pub = make_output();

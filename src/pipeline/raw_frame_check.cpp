@@ -94,6 +94,10 @@ bool decode_raw_frame_in_place(const void* payload, size_t size, RawFrameView* o
     switch (field) {
       case 1:
         if (type != 2 || !w.length(&v.probe)) return false;
+        // Every occurrence must be UTF-8 for the parser (proto3), not only
+        // the last one kept: anything but ASCII is left to it (found by fuzz_raw_frame).
+        for (char ch : v.probe)
+          if (static_cast<unsigned char>(ch) >= 0x80) return false;
         continue;
       case 10:
         if (type != 2 || !w.length(&v.header)) return false;

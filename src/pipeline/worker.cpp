@@ -142,7 +142,7 @@ void Worker::publish_null(const FrameSlot& s) {
   out_.set_sequence(s.sequence);
   out_.set_start_time(s.start_time);
   out_.set_sample_rate(s.params.rate_hz);
-  send(s, kProbeNames[s.probe], out_, true);
+  (void)send(s, kProbeNames[s.probe], out_, true);
 }
 
 void Worker::close() {
@@ -155,7 +155,7 @@ void Worker::close() {
   monitor_.close();
 }
 
-void Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool count) {
+bool Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool count) {
   // Encoded straight into the message ZeroMQ sends (zmq_msg_init_size: the
   // one allocation libzmq makes per message anyway), so the frame is not
   // copied again on its way out. The bytes are the encoder's, as before.
@@ -167,13 +167,25 @@ void Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool
     if (st == transport::SendStatus::kSent) break;
     if (st == transport::SendStatus::kError) {
       counters_.output_errors.fetch_add(1, std::memory_order_relaxed);
-      return;
+      return false;
     }
     // nodrop and a slow subscriber at its HWM: wait (this is the back-pressure),
     // but not past the shutdown deadline.
     if (past_deadline()) {
       if (count) counters_.shutdown_undelivered.fetch_add(1, std::memory_order_relaxed);
-      return;
+      return false;
+    }
+    // drop-oldest keeps the input live even when the output is stalled: the
+    // receiver found the ring full and asked for room, and this frame, still
+    // in its slot, is the oldest. Without this the receiver would wait on a
+    // worker that waits on the subscriber, which is what `block` does.
+    if (handoff_.drop_oldest_requests.load(std::memory_order_acquire) > 0) {
+      handoff_.drop_oldest_requests.fetch_sub(1, std::memory_order_acq_rel);
+      if (count) {
+        counters_.dropped_oldest.fetch_add(1, std::memory_order_relaxed);
+        counters_.dropped_oldest_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
+      }
+      return false;
     }
     counters_.output_waits.fetch_add(1, std::memory_order_relaxed);
     std::this_thread::sleep_for(std::chrono::microseconds(100));
@@ -191,6 +203,7 @@ void Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool
     counters_.dsl_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
     counters_.dsl_samples_out_per_probe[s.probe].fetch_add(s.n, std::memory_order_relaxed);
   }
+  return true;
 }
 
 void Worker::publish(FrameSlot& s, const CalSnapshot& cal) {
@@ -208,14 +221,14 @@ void Worker::publish(FrameSlot& s, const CalSnapshot& cal) {
   if (rep.apply.bz_unavailable) {
     counters_.bz_unavailable[s.probe].fetch_add(rep.apply.bz_unavailable, std::memory_order_relaxed);
   }
-  send(s, kProbeNames[s.probe], out_, true);
+  if (!send(s, kProbeNames[s.probe], out_, true)) return;  // not sent: no DSL twin either
   if (cfg_.output_dsl) {
     if (s.sun_pulse_time == 0.0 || !std::isfinite(s.sun_pulse_time) || !(out_.spin_period() > 0)) {
       counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
       return;
     }
     despin_frame(out_, s.sun_pulse_time, out_.spin_period(), &dsl_out_);
-    send(s, dsl_topics_[s.probe].c_str(), dsl_out_, false);
+    (void)send(s, dsl_topics_[s.probe].c_str(), dsl_out_, false);
   }
 }
 

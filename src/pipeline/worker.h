@@ -63,7 +63,10 @@ class Worker {
   void pop();
   void publish(FrameSlot& s, const CalSnapshot& cal);
   void publish_null(const FrameSlot& s);
-  void send(const FrameSlot& s, const char* topic, themis::fgm::v1::SslFrame& out, bool count);
+  // Returns false iff the frame was not sent: an output error, the shutdown
+  // deadline, or (drop-oldest) the receiver asking for room while this, the
+  // oldest frame in the ring, waits for a slow subscriber.
+  bool send(const FrameSlot& s, const char* topic, themis::fgm::v1::SslFrame& out, bool count);
   void check_revocation();
   void drain_monitor();
 

@@ -129,4 +129,5 @@ class ArchiveTestCase(fgmtest.DaemonTestCase):
     def archive(self, inp, *extra, **kw):
         a = Archive(self.tmp, inp, *extra, **kw)
         self.track(a.proc)
+        self.servers.append(a)
         return a

@@ -204,6 +204,10 @@ class DaemonTestCase(unittest.TestCase):
 
     PREFIX = "fgmcald-test-"
 
+    # What a sanitizer build writes when it finds something (the daemons' logs hold their stderr).
+    SANITIZER_MARKERS = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:",
+                         "WARNING: ThreadSanitizer")
+
     def setUp(self):
         self.tmpdir = tempfile.TemporaryDirectory(prefix=self.PREFIX)
         self.tmp = self.tmpdir.name
@@ -211,14 +215,38 @@ class DaemonTestCase(unittest.TestCase):
         self.cal_dir = os.path.join(self.tmp, "cal")
         os.makedirs(self.cal_dir)
         self.procs = []
+        self.servers = []  # daemons (anything with proc, log, log_path) stopped with SIGTERM at the end
 
     def tearDown(self):
+        # A daemon still running is stopped as an operator would (SIGTERM) and must
+        # exit 0; every daemon's log must be free of sanitizer reports (a leak shows
+        # only at a clean exit, which SIGKILL never reaches).
+        problems = []
+        for srv in self.servers:
+            if srv.proc.poll() is None:
+                srv.proc.send_signal(signal.SIGTERM)
+                try:
+                    srv.proc.wait(30)
+                    if srv.proc.returncode != 0:
+                        problems.append(f"{srv.log_path}: exit code {srv.proc.returncode} after SIGTERM")
+                except subprocess.TimeoutExpired:
+                    problems.append(f"{srv.log_path}: still running 30 s after SIGTERM")
+            if not srv.log.closed:
+                srv.log.close()
+            with open(srv.log_path, errors="replace") as f:
+                text = f.read()
+            for m in self.SANITIZER_MARKERS:
+                if m in text:
+                    at = text.index(m)
+                    problems.append(f"{srv.log_path}: {m}\n{text[max(0, at - 200):at + 3000]}")
         for p in self.procs:
             if p.poll() is None:
                 p.kill()
                 p.wait()
         self.ctx.destroy(linger=0)
         self.tmpdir.cleanup()
+        if problems:
+            self.fail("\n".join(problems))
 
     def track(self, proc):
         self.procs.append(proc)
@@ -227,4 +255,5 @@ class DaemonTestCase(unittest.TestCase):
     def daemon(self, *extra, **kw):
         d = Daemon(self.tmp, *extra, cal_dir=self.cal_dir, **kw)
         self.track(d.proc)
+        self.servers.append(d)
         return d

@@ -286,8 +286,13 @@ class DaemonTest(ft.DaemonTestCase):
 
     def test_drop_policies_count_exactly(self):
         ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
+        # output.hwm = 1: the worker blocks on the stalled subscriber after a few
+        # frames and stays blocked, so the end of the feed meets a full ring.
+        cfg = os.path.join(self.tmp, "hwm1.toml")
+        with open(cfg, "w") as fh:
+            fh.write("[output]\nhwm = 1\n")
         for policy in ("drop-newest", "drop-oldest"):
-            d = self.daemon("--ring-slots", "2", "--policy", policy, name=policy)
+            d = self.daemon("--config", cfg, "--ring-slots", "2", "--policy", policy, name=policy)
             # A subscriber that does not read: the output (nodrop) fills, the worker waits, the ring fills.
             slow = self.ctx.socket(zmq.SUB)
             slow.setsockopt(zmq.RCVHWM, 5)
@@ -316,10 +321,18 @@ class DaemonTest(ft.DaemonTestCase):
             self.assertEqual(c["messages_in"], c["frames_in"] + c["dropped_newest"], policy)
             self.assertEqual(c["frames_in"], c["frames_out"] + c["dropped_oldest"], policy)
             self.assertEqual(len(got), c["frames_out"], policy)
+            # Which frames each policy keeps: the whole feed arrived while the
+            # output stayed stalled, so the last frames met a full ring.
+            seqs = [ft.fgm_pb2.SslFrame.FromString(m[-1]).sequence for m in got]
+            self.assertEqual(seqs, sorted(seqs), policy)
             if policy == "drop-newest":
                 self.assertEqual(c["dropped_oldest"], 0)
+                # the early frames went out; the newest were the ones dropped
+                self.assertLess(seqs[-1], n // 4, policy)
             else:
                 self.assertEqual(c["dropped_newest"], 0)
+                # the newest frames always go out (the ring's last two); older ones made room
+                self.assertEqual(seqs[-2:], [n - 2, n - 1], policy)
             # The same drops by probe (only tha sent).
             for key in ("dropped_newest", "dropped_oldest"):
                 self.assertEqual(c[f"tha_{key}"], c[key], policy)

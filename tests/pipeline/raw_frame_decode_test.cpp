@@ -96,7 +96,7 @@ TEST(RawFrameDecode, SkipsUnknownFieldsAndKeepsTheLastScalarAsTheParser) {
   b += varint(51 << 3 | 2) + varint(3) + "abc";
   b += varint(52 << 3 | 5) + std::string("wxyz");
   b += varint(53 << 3 | 1) + std::string("12345678");
-  b += varint(3 << 3 | 0) + varint(42);           // sequence again: the last wins
+  b += varint(3 << 3 | 0) + varint(42);             // sequence again: the last wins
   b += varint(6 << 3 | 0) + varint(0x1'0000'0007);  // a uint32 keeps the low 32 bits
   EXPECT_TRUE(in_place_matches_parser(b));
   RawFrameView v;
@@ -111,12 +111,15 @@ TEST(RawFrameDecode, LeavesEveryOtherLayoutToTheParser) {
   std::vector<std::string> others = {
       good + varint(11 << 3 | 2) + varint(4) + std::string("\1\0\0\0", 4),  // b1 in two runs (concatenated)
       good + varint(12 << 3 | 5) + std::string("\1\0\0\0", 4),              // b2 unpacked
-      good + varint(4 << 3 | 0) + varint(7),                                // start_time as a varint: unknown to protobuf
-      good + varint(60 << 3 | 3) + varint(60 << 3 | 4),                     // a group
-      good.substr(0, good.size() - 3),                                      // truncated
-      good + varint(11 << 3 | 2) + varint(3) + "abc",                       // a run that is not whole int32s
-      std::string("\x00", 1) + good,                                        // field 0
+      good + varint(4 << 3 | 0) + varint(7),             // start_time as a varint: unknown to protobuf
+      good + varint(60 << 3 | 3) + varint(60 << 3 | 4),  // a group
+      good.substr(0, good.size() - 3),                   // truncated
+      good + varint(11 << 3 | 2) + varint(3) + "abc",    // a run that is not whole int32s
+      std::string("\x00", 1) + good,                     // field 0
   };
+  // A first probe that is not UTF-8, then a valid one: the parser fails on
+  // the first although the last would be kept (fuzz_raw_frame found it).
+  others.push_back(varint(1 << 3 | 2) + varint(3) + "\xb5he" + good);
   pb::RawFrame other = frame(8);
   other.set_probe("thx");  // not one of the five: the parser's (and refused)
   others.push_back(other.SerializeAsString());
