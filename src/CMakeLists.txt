@@ -41,9 +41,9 @@ if(FGMCAL_BUILD_DAEMON)
   # Frames: RawFrame validation and RawFrame -> SslFrame, shared by the daemon
   # and the offline tool (so live and offline are the same code).
   add_library(fgmcal_frames
-    pipeline/daemon_counters.cpp
-    pipeline/frame_calibrator.cpp
-    pipeline/raw_frame_check.cpp)
+    frames/daemon_counters.cpp
+    frames/frame_calibrator.cpp
+    frames/raw_frame_check.cpp)
   add_library(fgmcal::frames ALIAS fgmcal_frames)
   target_link_libraries(fgmcal_frames PUBLIC fgmcal::core fgmcal::proto PRIVATE fgmcal::options)
 

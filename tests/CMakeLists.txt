@@ -12,6 +12,7 @@ add_executable(fgmcal_core_tests
   core/kernel_test.cpp
   core/spin_tone_test.cpp
   core/spsc_ring_test.cpp
+  core/spsc_ring_contract_test.cpp
   support/alloc_counter.cpp)
 target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main fgmcal::options)
 target_compile_definitions(fgmcal_core_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -43,7 +44,7 @@ if(FGMCAL_BUILD_DAEMON)
   add_executable(fgmcal_pipeline_tests
     pipeline/cal_registry_test.cpp
     pipeline/daemon_config_test.cpp
-    pipeline/raw_frame_decode_test.cpp)
+    frames/raw_frame_decode_test.cpp)
   target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline fgmcal::frames fgmcal::proto GTest::gtest_main
     fgmcal::options)
   target_compile_definitions(fgmcal_pipeline_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

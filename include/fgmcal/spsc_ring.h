@@ -9,9 +9,12 @@
 //
 // Thread-safety: exactly one producer thread may call write_slot/publish and
 // exactly one consumer thread front/pop; size_approx/capacity from any thread.
+// Contracts: publish() and pop() REQUIRE a slot granted since the last call;
+// asserted in builds without NDEBUG (the debug and sanitizer presets).
 #pragma once
 
 #include <atomic>
+#include <cassert>
 #include <cstddef>
 #include <memory>
 #include <new>
@@ -37,7 +40,7 @@ class SpscRing {
   // Producer: the free slot to fill next, or nullptr iff the ring is full
   // ("full" is a value, not an error). The slot is not visible to the
   // consumer until publish().
-  T* write_slot() {
+  [[nodiscard]] T* write_slot() {
     const size_t w = write_.load(std::memory_order_relaxed);
     const size_t next = w + 1 == slots_ ? 0 : w + 1;
     if (next == read_cache_) {
@@ -45,30 +48,44 @@ class SpscRing {
       read_cache_ = read_.load(std::memory_order_acquire);
       if (next == read_cache_) return nullptr;
     }
+#ifndef NDEBUG
+    write_granted_ = true;
+#endif
     return &data_[w];
   }
 
   // Producer: makes the slot returned by the last write_slot() visible.
   // REQUIRES: write_slot() returned non-null since the last publish().
   void publish() {
+#ifndef NDEBUG
+    assert(write_granted_ && "publish() without a slot from write_slot()");
+    write_granted_ = false;
+#endif
     const size_t w = write_.load(std::memory_order_relaxed);
     // release: the slot's contents are visible before the new index.
     write_.store(w + 1 == slots_ ? 0 : w + 1, std::memory_order_release);
   }
 
   // Consumer: the oldest published slot, or nullptr iff the ring is empty.
-  T* front() {
+  [[nodiscard]] T* front() {
     const size_t r = read_.load(std::memory_order_relaxed);
     if (r == write_cache_) {
       write_cache_ = write_.load(std::memory_order_acquire);
       if (r == write_cache_) return nullptr;
     }
+#ifndef NDEBUG
+    read_granted_ = true;
+#endif
     return &data_[r];
   }
 
   // Consumer: releases the slot returned by front() back to the producer.
   // REQUIRES: front() returned non-null since the last pop().
   void pop() {
+#ifndef NDEBUG
+    assert(read_granted_ && "pop() without a slot from front()");
+    read_granted_ = false;
+#endif
     const size_t r = read_.load(std::memory_order_relaxed);
     read_.store(r + 1 == slots_ ? 0 : r + 1, std::memory_order_release);
   }
@@ -86,8 +103,14 @@ class SpscRing {
   std::unique_ptr<T[]> data_;
   alignas(kCacheLine) std::atomic<size_t> write_{0};
   alignas(kCacheLine) size_t read_cache_ = 0;  // producer's copy of read_
+#ifndef NDEBUG
+  bool write_granted_ = false;  // producer only: the REQUIRES of publish()
+#endif
   alignas(kCacheLine) std::atomic<size_t> read_{0};
   alignas(kCacheLine) size_t write_cache_ = 0;  // consumer's copy of write_
+#ifndef NDEBUG
+  bool read_granted_ = false;  // consumer only: the REQUIRES of pop()
+#endif
   char pad_[kCacheLine - sizeof(size_t)] = {};
 };
 
