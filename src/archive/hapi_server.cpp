@@ -532,6 +532,17 @@ struct HapiServer::Impl {
     }
     HapiTimeFormatter tf;
     char tbuf[HapiTimeFormatter::kLength];
+    // flags and cal_version as CSV and JSON write them: ",<flags>,<cal_version>" as requested.
+    const auto put_text_ints = [&](const StoredFrame& f) {
+      if (rq.want[kFlags]) {
+        buf += ',';
+        put_int(buf, f.flags);
+      }
+      if (rq.want[kCalVersion]) {
+        buf += ',';
+        put_int(buf, static_cast<int64_t>(f.cal_version));
+      }
+    };
     bool first = true;
     const Status s = with_samples(rq, [&](const StoredFrame& f, uint32_t i, int64_t us) {
       tf.format(us, tbuf);
@@ -545,14 +556,7 @@ struct HapiServer::Impl {
               put_csv_double(buf, v);
             }
           }
-          if (rq.want[kFlags]) {
-            buf += ',';
-            put_int(buf, f.flags);
-          }
-          if (rq.want[kCalVersion]) {
-            buf += ',';
-            put_int(buf, static_cast<int64_t>(f.cal_version));
-          }
+          put_text_ints(f);
           buf += '\n';
           break;
         case Format::kBinary: {
@@ -581,14 +585,7 @@ struct HapiServer::Impl {
             }
             buf += ']';
           }
-          if (rq.want[kFlags]) {
-            buf += ',';
-            put_int(buf, f.flags);
-          }
-          if (rq.want[kCalVersion]) {
-            buf += ',';
-            put_int(buf, static_cast<int64_t>(f.cal_version));
-          }
+          put_text_ints(f);
           buf += ']';
           break;
       }
