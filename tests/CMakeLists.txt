@@ -77,6 +77,11 @@ if(FGMCAL_BUILD_DAEMON)
     PromisesTest.test_reject_log_is_one_line_per_reason_per_5_s
     PromisesTest.test_output_nodrop_false_never_waits_for_a_stalled_subscriber
     PromisesTest.test_frames_spanning_a_reload_use_one_cal_version_each)
+  fgmcal_add_py_tests(test_tools.py
+    ToolsTest.test_record_probe_and_count
+    ToolsTest.test_record_duration_stops_on_time
+    ToolsTest.test_replay_from_to_probe_and_loop
+    ToolsTest.test_sub_csv_writes_every_sample_as_received)
   fgmcal_add_py_tests(test_monitoring.py
     Monitoring.test_rules_pass_promtool_and_every_alert_is_complete
     Monitoring.test_dashboard_panels_have_queries_and_ids
