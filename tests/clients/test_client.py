@@ -76,6 +76,22 @@ class ClientTest(unittest.TestCase):
         cls.daemon.wait(30)
         cls.tmpdir.cleanup()
 
+    def test_subscriber_counts_sequence_gaps_per_topic(self):
+        got = []
+        sub = Subscriber(self.out, probes=["tha", "dsl/tha"], timeout=3.0)
+        th = threading.Thread(target=lambda: got.extend(sub))
+        th.start()
+        time.sleep(0.5)
+        cal_dir = os.path.join(self.tmp, "cal")
+        for first in ("100", "110"):  # sequences 100-102, then 110-112: 7 missing per topic
+            subprocess.run([ft.binary("fgm-sim"), "--output", self.sim, "--cal-dir", cal_dir, "--frames", "3",
+                            "--first-sequence", first, "--samples-per-frame", "8", "--rate", "16", "--max",
+                            "--quiet"], check=True, timeout=60)
+        th.join(30)
+        sub.close()
+        self.assertEqual(len(got), 12)
+        self.assertEqual(sub.gaps, {"tha": 7, "dsl/tha": 7})
+
     def test_subscriber_yields_numpy_frames_with_times(self):
         ssl = [f for f in self.frames if f.coordinates == "ssl"]
         dsl = [f for f in self.frames if f.coordinates == "dsl"]
