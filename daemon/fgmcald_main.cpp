@@ -224,7 +224,8 @@ int main(int argc, char** argv) {
     return st.code() == fgmcal::Status::Code::kInvalidArgument ? fgmcal::kExitUsage : fgmcal::kExitRuntime;
   }
   if (c.null_forwarder) log->warn("NULL FORWARDER (benchmark baseline): output is NOT calibrated");
-  // Liveness: the worker's heartbeat must advance (it turns every ~50 us when idle).
+  // Liveness: the worker's heartbeat must advance (at least once a second when
+  // idle, at every frame and every output wait when busy).
   std::mutex health_mu;
   uint64_t last_beat = 0;
   auto last_change = std::chrono::steady_clock::now();

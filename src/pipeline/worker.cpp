@@ -188,6 +188,10 @@ bool Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool
       return false;
     }
     counters_.output_waits.fetch_add(1, std::memory_order_relaxed);
+    // Waiting on a slow subscriber is not being wedged: the heartbeat goes on,
+    // so /healthz and the systemd watchdog do not restart the daemon (and lose
+    // its ring) over a subscriber it cannot fix; output_waits shows the wait.
+    counters_.worker_heartbeat.fetch_add(1, std::memory_order_relaxed);
     std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
   if (count) {

@@ -162,6 +162,50 @@ class PromisesTest(ft.DaemonTestCase):
             pub.close()
             d.stop(timeout=30)
 
+    def test_healthz_stays_ok_while_a_subscriber_back_pressures(self):
+        import re
+        import urllib.error
+        import urllib.request
+        ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), CAL)
+        cfg = os.path.join(self.tmp, "hwm1.toml")
+        with open(cfg, "w") as fh:
+            fh.write("[output]\nhwm = 1\n")
+        d = self.daemon("--config", cfg, "--metrics", "127.0.0.1:0")
+        port = None
+        for _ in range(50):
+            m = re.search(r"metrics on http://127\.0\.0\.1:(\d+)/metrics", d.text())
+            if m:
+                port = int(m.group(1))
+                break
+            time.sleep(0.1)
+        self.assertIsNotNone(port)
+        slow = self.ctx.socket(zmq.SUB)  # subscribed, never reading: the worker waits (nodrop)
+        slow.setsockopt(zmq.RCVHWM, 1)
+        slow.setsockopt(zmq.RCVBUF, 4096)
+        slow.setsockopt(zmq.SUBSCRIBE, b"")
+        slow.connect(d.out)
+        time.sleep(0.3)
+        pub = ft.Publisher(self.ctx, d.inp)
+        for i in range(40):
+            pub.send(ft.raw_frame("tha", i, T0 + i, n=2000, rate=128.0, datatype=1))
+        d.wait_counter("output_waits", 1, timeout=10)
+
+        def healthz():
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=5) as r:
+                    return r.status, r.read()
+            except urllib.error.HTTPError as e:
+                return e.code, e.read()
+
+        # /healthz notes the heartbeat at each call; a worker whose heartbeat
+        # stood still for 2 s between two calls is reported wedged.
+        self.assertEqual(healthz(), (200, b"ok\n"))
+        time.sleep(3.0)
+        self.assertGreater(d.counters()["output_waits"], 1000)
+        self.assertEqual(healthz(), (200, b"ok\n"))
+        slow.close(linger=0)
+        pub.close()
+
     def test_frames_spanning_a_reload_use_one_cal_version_each(self):
         path = os.path.join(self.cal_dir, "tha_fgmcal.txt")
 
