@@ -29,7 +29,7 @@ struct DaemonConfig {
   std::string input_endpoint = "tcp://127.0.0.1:7600";
   bool input_bind = false;
   int input_hwm = 1000;
-  double input_max_silence_s = 0.0;  // input.max_silence_s: /healthz 503 after this long without input (0 = off)
+  double input_max_silence_s = 0.0;       // input.max_silence_s: /healthz 503 after this long without input (0 = off)
   std::vector<std::string> input_probes;  // topics to subscribe to (shards); empty = every probe
   // [output]
   std::string output_endpoint = "tcp://127.0.0.1:7601";
@@ -58,12 +58,12 @@ struct DaemonConfig {
   std::string metrics_address = "127.0.0.1";
   int metrics_port = 9464;
   // [security] CURVE (ZeroMQ's public-key encryption and authentication)
-  bool curve_input = false;            // input socket is a CURVE server (bind) or client (connect)
-  bool curve_output = false;           // output socket is a CURVE server
-  std::string curve_key_file;          // this daemon's key pair (fgmcald keygen)
+  bool curve_input = false;               // input socket is a CURVE server (bind) or client (connect)
+  bool curve_output = false;              // output socket is a CURVE server
+  std::string curve_key_file;             // this daemon's key pair (fgmcald keygen)
   std::string curve_allowed_subscribers;  // output's allow-list (security.allowed_subscribers, or allowed_clients)
   std::string curve_allowed_publishers;   // a bound CURVE input's allow-list (security.allowed_publishers)
-  std::string curve_input_server_key;  // Z85 public key of the upstream server (input connect + curve)
+  std::string curve_input_server_key;     // Z85 public key of the upstream server (input connect + curve)
   // Benchmark baseline only (--null-forwarder): the same sockets, decode,
   // validation, ring and encode, but bx,by,bz = raw counts, no calibration.
   bool null_forwarder = false;
@@ -74,6 +74,11 @@ struct DaemonConfig {
 
 // The embedded default configuration (TOML text, documented in docs/CONFIG.md).
 std::string_view default_config_toml();
+
+// Every configuration key ("section.key"), in the one table the parser reads
+// them from; docs/CONFIG.md and default_config_toml() document the same set
+// (a test compares them).
+std::vector<std::string_view> daemon_config_keys();
 
 // Parses TOML text over `base`. Errors name `name`, the key and the problem;
 // unknown keys are errors (a typo must not be silently ignored).

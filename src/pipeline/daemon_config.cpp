@@ -4,7 +4,9 @@
 
 #include <fstream>
 #include <set>
+#include <vector>
 
+#include "fgmcal/probe.h"
 #include "fgmcal/zmq_transport.h"
 
 namespace fgmcal {
@@ -88,26 +90,152 @@ stats_file = ""                     # JSON counters, rewritten every interval an
 
 namespace {
 
-struct Reader {
-  const toml::table& root;
-  const std::string& name;
-  std::string err;
-
-  template <typename T>
-  bool get(std::string_view section, std::string_view key, T* out) {
-    const toml::node* n = root.at_path(std::string(section) + "." + std::string(key)).node();
-    if (!n) return true;
-    auto v = n->value<T>();
-    if (!v) {
-      err = name + ": " + std::string(section) + "." + std::string(key) + " has the wrong type";
-      return false;
-    }
-    *out = *v;
-    return true;
-  }
+// One row per configuration key: its name and how it is read into the
+// config. The unknown-key check, the reading, daemon_config_keys() (which
+// tests compare with docs/CONFIG.md and the embedded default) all come from
+// this table, so a key is declared once.
+using ReadFn = Status (*)(const toml::node&, const std::string& where, DaemonConfig&);
+struct Key {
+  const char* name;
+  ReadFn read;
 };
 
+Status wrong_type(const std::string& where) {
+  return Status::invalid_argument(where + " has the wrong type");
+}
+
+template <typename T>
+Status get(const toml::node& n, const std::string& where, T* out) {
+  auto v = n.value<T>();
+  if (!v) return wrong_type(where);
+  *out = *v;
+  return Status::ok();
+}
+
+// An integer key within [lo, hi], stored in a member of another integer type.
+template <int64_t kLo, int64_t kHi, typename M>
+Status get_int(const toml::node& n, const std::string& where, M* out) {
+  int64_t v = 0;
+  if (Status st = get(n, where, &v); !st.is_ok()) return st;
+  if (v < kLo || v > kHi) {
+    return Status::invalid_argument(where + " = " + std::to_string(v) + " is outside " + std::to_string(kLo) + ".." +
+                                    std::to_string(kHi));
+  }
+  *out = static_cast<M>(v);
+  return Status::ok();
+}
+
+// A string key naming one value of an enum, parsed by `parse`.
+template <typename E, typename P>
+Status get_choice(const toml::node& n, const std::string& where, P parse, const char* allowed, E* out) {
+  std::string v;
+  if (Status st = get(n, where, &v); !st.is_ok()) return st;
+  const auto e = parse(v);
+  if (!e) return Status::invalid_argument(where + " '" + v + "' is not " + allowed);
+  *out = *e;
+  return Status::ok();
+}
+
+#define FGMCAL_KEY(key, expr)                                                                      \
+  Key {                                                                                            \
+    key, [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status { return expr; } \
+  }
+
+const Key kKeys[] = {
+    // The profile first: it resets every calibration option it sets, and the
+    // single calibration keys of the same text then override it (docs/CONFIG.md).
+    Key{"calibration.profile",
+        [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status {
+          Profile p = Profile::kSeed;
+          if (Status st = get_choice(n, w, parse_profile, "seed or spedas", &p); !st.is_ok()) return st;
+          const unsigned avg_keep = c.cal.averaging_mode;
+          c.cal = options_for_profile(p);
+          c.cal.averaging_mode = avg_keep;
+          return Status::ok();
+        }},
+    FGMCAL_KEY("input.endpoint", get(n, w, &c.input_endpoint)),
+    FGMCAL_KEY("input.bind", get(n, w, &c.input_bind)),
+    FGMCAL_KEY("input.hwm", (get_int<1, 10000000>(n, w, &c.input_hwm))),
+    FGMCAL_KEY("input.max_silence_s", get(n, w, &c.input_max_silence_s)),
+    Key{"input.probes",
+        [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status {
+          const toml::array* a = n.as_array();
+          if (!a) return Status::invalid_argument(w + " must be an array of probe names");
+          c.input_probes.clear();
+          for (const auto& e : *a) {
+            const std::string v = e.value_or(std::string());
+            if (probe_index(v) < 0) return Status::invalid_argument(w + ": '" + v + "' is not tha..the");
+            c.input_probes.push_back(v);
+          }
+          return Status::ok();
+        }},
+    FGMCAL_KEY("output.endpoint", get(n, w, &c.output_endpoint)),
+    FGMCAL_KEY("output.bind", get(n, w, &c.output_bind)),
+    FGMCAL_KEY("output.hwm", (get_int<1, 10000000>(n, w, &c.output_hwm))),
+    FGMCAL_KEY("output.nodrop", get(n, w, &c.output_nodrop)),
+    FGMCAL_KEY("output.linger_ms", (get_int<0, 600000>(n, w, &c.output_linger_ms))),
+    Key{"output.coordinates",
+        [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status {
+          const toml::array* a = n.as_array();
+          if (!a) return Status::invalid_argument(w + " must be an array of \"ssl\"/\"dsl\"");
+          c.output_dsl = false;
+          bool ssl = false;
+          for (const auto& e : *a) {
+            const std::string v = e.value_or(std::string());
+            if (v == "ssl") {
+              ssl = true;
+            } else if (v == "dsl") {
+              c.output_dsl = true;
+            } else {
+              return Status::invalid_argument(w + ": '" + v + "' is not ssl or dsl");
+            }
+          }
+          if (!ssl) return Status::invalid_argument(w + " must contain \"ssl\" (DSL is derived from it)");
+          return Status::ok();
+        }},
+    FGMCAL_KEY("calibration.cal_dir", get(n, w, &c.cal_dir)),
+    FGMCAL_KEY("calibration.filter_model", get_choice(n, w, parse_filter_model,
+                                                      "seed, seed-calmd, spedas or none", &c.cal.filter_model)),
+    FGMCAL_KEY("calibration.kr", get_choice(n, w, parse_kr_mode, "header or fixed", &c.cal.kr_mode)),
+    FGMCAL_KEY("calibration.dac_correction", get(n, w, &c.cal.dac_correction)),
+    FGMCAL_KEY("calibration.dac_table", get(n, w, &c.dac_table)),
+    Key{"calibration.spin_tone",
+        [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status {
+          bool on = false;
+          if (Status st = get(n, w, &on); !st.is_ok()) return st;
+          c.cal.spin_tone = on ? SpinToneMode::kLive : SpinToneMode::kOff;
+          return Status::ok();
+        }},
+    FGMCAL_KEY("calibration.averaging_mode", (get_int<0, 3>(n, w, &c.cal.averaging_mode))),
+    FGMCAL_KEY("calibration.reload_poll_ms", (get_int<10, 10000>(n, w, &c.reload_poll_ms))),
+    FGMCAL_KEY("ring.slots", (get_int<1, 65536>(n, w, &c.ring_slots))),
+    FGMCAL_KEY("ring.max_samples", (get_int<1, (1 << 22)>(n, w, &c.max_samples))),
+    FGMCAL_KEY("ring.policy", get_choice(n, w, parse_overflow_policy, "block, drop-oldest or drop-newest", &c.policy)),
+    FGMCAL_KEY("shutdown.timeout_s", get(n, w, &c.shutdown_timeout_s)),
+    FGMCAL_KEY("metrics.enabled", get(n, w, &c.metrics_enabled)),
+    FGMCAL_KEY("metrics.address", get(n, w, &c.metrics_address)),
+    FGMCAL_KEY("metrics.port", (get_int<0, 65535>(n, w, &c.metrics_port))),
+    FGMCAL_KEY("security.curve_input", get(n, w, &c.curve_input)),
+    FGMCAL_KEY("security.curve_output", get(n, w, &c.curve_output)),
+    FGMCAL_KEY("security.key_file", get(n, w, &c.curve_key_file)),
+    // The old name first, so the new one wins when both are given.
+    FGMCAL_KEY("security.allowed_clients", get(n, w, &c.curve_allowed_subscribers)),
+    FGMCAL_KEY("security.allowed_subscribers", get(n, w, &c.curve_allowed_subscribers)),
+    FGMCAL_KEY("security.allowed_publishers", get(n, w, &c.curve_allowed_publishers)),
+    FGMCAL_KEY("security.input_server_key", get(n, w, &c.curve_input_server_key)),
+    FGMCAL_KEY("log.level", get(n, w, &c.log_level)),
+    FGMCAL_KEY("log.stats_interval_s", get(n, w, &c.stats_interval_s)),
+    FGMCAL_KEY("log.stats_file", get(n, w, &c.stats_file)),
+};
+#undef FGMCAL_KEY
+
 }  // namespace
+
+std::vector<std::string_view> daemon_config_keys() {
+  std::vector<std::string_view> out;
+  for (const Key& k : kKeys) out.emplace_back(k.name);
+  return out;
+}
 
 Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::string& name, DaemonConfig c) {
   toml::table root;
@@ -117,158 +245,25 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
     return Status::parse_error(name + ":" + std::to_string(e.source().begin.line) + ": " +
                                std::string(e.description()));
   }
-  static const std::set<std::string> kKnown = {"input.endpoint",
-                                               "input.bind",
-                                               "input.hwm",
-                                               "input.max_silence_s",
-                                               "input.probes",
-                                               "output.endpoint",
-                                               "output.bind",
-                                               "output.hwm",
-                                               "output.nodrop",
-                                               "output.linger_ms",
-                                               "output.coordinates",
-                                               "calibration.cal_dir",
-                                               "calibration.profile",
-                                               "calibration.filter_model",
-                                               "calibration.dac_correction",
-                                               "calibration.dac_table",
-                                               "calibration.spin_tone",
-                                               "calibration.kr",
-                                               "calibration.averaging_mode",
-                                               "calibration.reload_poll_ms",
-                                               "ring.slots",
-                                               "ring.max_samples",
-                                               "ring.policy",
-                                               "shutdown.timeout_s",
-                                               "log.level",
-                                               "log.stats_interval_s",
-                                               "log.stats_file",
-                                               "metrics.enabled",
-                                               "metrics.address",
-                                               "metrics.port",
-                                               "security.curve_input",
-                                               "security.curve_output",
-                                               "security.key_file",
-                                               "security.allowed_clients",
-                                               "security.allowed_subscribers",
-                                               "security.allowed_publishers",
-                                               "security.input_server_key"};
   for (const auto& [sec, node] : root) {
     const toml::table* t = node.as_table();
     if (!t) return Status::invalid_argument(name + ": top-level key '" + std::string(sec.str()) + "' is not a section");
     for (const auto& [key, v] : *t) {
       (void)v;
       const std::string full = std::string(sec.str()) + "." + std::string(key.str());
-      if (!kKnown.count(full)) return Status::invalid_argument(name + ": unknown key '" + full + "'");
+      bool known = false;
+      for (const Key& k : kKeys) known = known || full == k.name;
+      if (!known) return Status::invalid_argument(name + ": unknown key '" + full + "'");
     }
   }
-  Reader r{root, name, {}};
-  int64_t hwm_in = c.input_hwm, hwm_out = c.output_hwm, linger = c.output_linger_ms, avg = c.cal.averaging_mode,
-          poll = c.reload_poll_ms, slots = static_cast<int64_t>(c.ring_slots),
-          maxs = static_cast<int64_t>(c.max_samples);
-  // A profile named in this text resets every option it sets; single keys
-  // of the same text then override it (docs/CONFIG.md).
-  if (const toml::node* n = root.at_path("calibration.profile").node()) {
-    const auto pv = n->value<std::string>();
-    const auto prof = pv ? parse_profile(*pv) : std::nullopt;
-    if (!prof) {
-      return Status::invalid_argument(name + ": calibration.profile '" + pv.value_or("?") + "' is not seed or spedas");
-    }
-    const unsigned avg_keep = c.cal.averaging_mode;
-    c.cal = options_for_profile(*prof);
-    c.cal.averaging_mode = avg_keep;
+  for (const Key& k : kKeys) {
+    const toml::node* n = root.at_path(k.name).node();
+    if (!n) continue;
+    if (Status st = k.read(*n, name + ": " + k.name, c); !st.is_ok()) return st;
   }
-  std::string fm = filter_model_name(c.cal.filter_model), kr = c.cal.kr_mode == KrMode::kFixed ? "fixed" : "header",
-              pol = overflow_policy_name(c.policy);
-  bool spin_tone = c.cal.spin_tone != SpinToneMode::kOff;
-  bool ok = r.get("calibration", "spin_tone", &spin_tone) && r.get("input", "max_silence_s", &c.input_max_silence_s) &&
-            r.get("input", "endpoint", &c.input_endpoint) && r.get("input", "bind", &c.input_bind) &&
-            r.get("input", "hwm", &hwm_in) && r.get("output", "endpoint", &c.output_endpoint) &&
-            r.get("output", "hwm", &hwm_out) && r.get("output", "nodrop", &c.output_nodrop) &&
-            r.get("output", "bind", &c.output_bind) && r.get("output", "linger_ms", &linger) &&
-            r.get("calibration", "cal_dir", &c.cal_dir) && r.get("calibration", "filter_model", &fm) &&
-            r.get("calibration", "kr", &kr) && r.get("calibration", "averaging_mode", &avg) &&
-            r.get("calibration", "dac_correction", &c.cal.dac_correction) &&
-            r.get("calibration", "dac_table", &c.dac_table) && r.get("calibration", "reload_poll_ms", &poll) &&
-            r.get("ring", "slots", &slots) && r.get("ring", "max_samples", &maxs) && r.get("ring", "policy", &pol) &&
-            r.get("log", "level", &c.log_level) && r.get("shutdown", "timeout_s", &c.shutdown_timeout_s) &&
-            r.get("log", "stats_interval_s", &c.stats_interval_s) && r.get("log", "stats_file", &c.stats_file) &&
-            r.get("metrics", "enabled", &c.metrics_enabled) && r.get("metrics", "address", &c.metrics_address) &&
-            r.get("security", "curve_input", &c.curve_input) && r.get("security", "curve_output", &c.curve_output) &&
-            r.get("security", "key_file", &c.curve_key_file) &&
-            r.get("security", "allowed_clients", &c.curve_allowed_subscribers) &&
-            r.get("security", "allowed_subscribers", &c.curve_allowed_subscribers) &&
-            r.get("security", "allowed_publishers", &c.curve_allowed_publishers) &&
-            r.get("security", "input_server_key", &c.curve_input_server_key);
-  // The daemon cannot wait for the future the exact removal needs: it runs the live estimate.
-  c.cal.spin_tone = spin_tone ? SpinToneMode::kLive : SpinToneMode::kOff;
-  int64_t mport = c.metrics_port;
-  ok = ok && r.get("metrics", "port", &mport);
-  if (!ok) return Status::invalid_argument(r.err);
-  if (const toml::node* n = root.at_path("input.probes").node()) {
-    const toml::array* a = n->as_array();
-    if (!a) return Status::invalid_argument(name + ": input.probes must be an array of probe names");
-    c.input_probes.clear();
-    for (const auto& e : *a) {
-      const std::string v = e.value_or(std::string());
-      if (v != "tha" && v != "thb" && v != "thc" && v != "thd" && v != "the") {
-        return Status::invalid_argument(name + ": input.probes: '" + v + "' is not tha..the");
-      }
-      c.input_probes.push_back(v);
-    }
-  }
-  if (const toml::node* n = root.at_path("output.coordinates").node()) {
-    const toml::array* a = n->as_array();
-    if (!a) return Status::invalid_argument(name + ": output.coordinates must be an array of \"ssl\"/\"dsl\"");
-    c.output_dsl = false;
-    bool ssl = false;
-    for (const auto& e : *a) {
-      const std::string v = e.value_or(std::string());
-      if (v == "ssl")
-        ssl = true;
-      else if (v == "dsl")
-        c.output_dsl = true;
-      else
-        return Status::invalid_argument(name + ": output.coordinates: '" + v + "' is not ssl or dsl");
-    }
-    if (!ssl)
-      return Status::invalid_argument(name + ": output.coordinates must contain \"ssl\" (DSL is derived from it)");
-  }
-  auto range = [&](const char* key, int64_t v, int64_t lo, int64_t hi) -> Status {
-    if (v < lo || v > hi) {
-      return Status::invalid_argument(name + ": " + key + " = " + std::to_string(v) + " is outside " +
-                                      std::to_string(lo) + ".." + std::to_string(hi));
-    }
-    return Status::ok();
-  };
-  for (Status s : {range("input.hwm", hwm_in, 1, 10000000), range("output.hwm", hwm_out, 1, 10000000),
-                   range("output.linger_ms", linger, 0, 600000), range("calibration.averaging_mode", avg, 0, 3),
-                   range("calibration.reload_poll_ms", poll, 10, 10000), range("ring.slots", slots, 1, 65536),
-                   range("ring.max_samples", maxs, 1, 1 << 22), range("metrics.port", mport, 0, 65535)}) {
-    if (!s.is_ok()) return s;
-  }
-  c.input_hwm = static_cast<int>(hwm_in);
-  c.output_hwm = static_cast<int>(hwm_out);
-  c.output_linger_ms = static_cast<int>(linger);
-  c.cal.averaging_mode = static_cast<unsigned>(avg);
-  c.reload_poll_ms = static_cast<int>(poll);
-  c.ring_slots = static_cast<size_t>(slots);
-  c.max_samples = static_cast<size_t>(maxs);
-  c.metrics_port = static_cast<int>(mport);
-  const auto m = parse_filter_model(fm);
-  if (!m)
-    return Status::invalid_argument(name + ": calibration.filter_model '" + fm +
-                                    "' is not seed, seed-calmd, spedas or none");
-  c.cal.filter_model = *m;
-  const auto k = parse_kr_mode(kr);
-  if (!k) return Status::invalid_argument(name + ": calibration.kr '" + kr + "' is not header or fixed");
-  c.cal.kr_mode = *k;
-  const auto policy = parse_overflow_policy(pol);
-  if (!policy) {
-    return Status::invalid_argument(name + ": ring.policy '" + pol + "' is not block, drop-oldest or drop-newest");
-  }
-  c.policy = *policy;
+  // The daemon cannot wait for the future the exact removal needs: a
+  // profile's exact spin-tone removal runs as the live estimate here.
+  if (c.cal.spin_tone != SpinToneMode::kOff) c.cal.spin_tone = SpinToneMode::kLive;
   return c;
 }
 

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <set>
 #include <sstream>
 
 namespace fgmcal {
@@ -95,6 +96,50 @@ TEST(DaemonConfig, KeyFileIsACredentialThenNextToTheConfig) {
   EXPECT_EQ(resolve_key_file("", dir.c_str(), "/etc/x.toml"), "");
   std::remove((dir + "/server.key").c_str());
   rmdir(dir.c_str());
+}
+
+}  // namespace
+}  // namespace fgmcal
+
+namespace fgmcal {
+namespace {
+
+// The keys are declared once (the parser's table); the reference table of
+// docs/CONFIG.md and the embedded default document exactly that set.
+TEST(DaemonConfigKeys, DocsAndTheEmbeddedDefaultNameExactlyTheParsersKeys) {
+  std::set<std::string> keys;
+  for (std::string_view k : daemon_config_keys()) keys.emplace(k);
+  EXPECT_GE(keys.size(), 30u);
+  std::ifstream f(std::string(FGMCAL_SOURCE_DIR) + "/docs/CONFIG.md");
+  ASSERT_TRUE(f) << "docs/CONFIG.md";
+  std::set<std::string> documented;
+  std::string line;
+  bool in_daemon_table = true;
+  while (std::getline(f, line)) {
+    if (line.rfind("## ", 0) == 0) in_daemon_table = false;  // later sections are other programs
+    if (in_daemon_table && line.rfind("| `", 0) == 0) documented.insert(line.substr(3, line.find('`', 3) - 3));
+  }
+  EXPECT_EQ(documented, keys);
+  // The default: every key, set or shown commented out ("# key = ..."), under its [section].
+  std::set<std::string> in_default;
+  std::string section;
+  std::istringstream d{std::string(default_config_toml())};
+  while (std::getline(d, line)) {
+    if (line.rfind("[", 0) == 0) section = line.substr(1, line.find(']') - 1);
+    std::string body = line.rfind("# ", 0) == 0 ? line.substr(2) : line;
+    const size_t eq = body.find(" = ");
+    if (section.empty() || eq == std::string::npos || body.empty() || body[0] == ' ') continue;
+    in_default.insert(section + "." + body.substr(0, eq));
+  }
+  EXPECT_EQ(in_default, keys);
+  // And each key the parser knows is accepted by it (no row without a reader).
+  for (const std::string& k : keys) {
+    const std::string sec = k.substr(0, k.find('.')), name = k.substr(k.find('.') + 1);
+    auto r = parse_daemon_config("[" + sec + "]\n" + name + " = 12345678\n", "x.toml");
+    if (!r.is_ok()) {
+      EXPECT_EQ(r.status().message().find("unknown key"), std::string::npos) << k;
+    }
+  }
 }
 
 }  // namespace
