@@ -6,6 +6,7 @@ add_library(fgmcal_core
   core/calibrator.cpp
   core/dac_correction.cpp
   core/spin_tone.cpp
+  core/sim_chain.cpp
   core/fgm_header.cpp
   core/iso_time.cpp
   core/kernel.cpp)

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <numbers>
 #include <thread>
 #include <vector>
@@ -22,6 +23,7 @@
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/iso_time.h"
+#include "fgmcal/sim_chain.h"
 #include "fgmcal/zmq_transport.h"
 
 namespace pb = themis::fgm::v1;
@@ -138,15 +140,16 @@ int main(int argc, char** argv) {
   sp.filter = static_cast<uint8_t>(filter);
   sp.mode = 0;
   const bool averaged = fgmcal::filter_applies(copts, sp);
-  const double kr = fgmcal::kr_for_range(range);
-  const Eigen::Vector3d dsl(field[0], field[1], field[2]);
-  // (Mcal kr)^-1 per probe and record, computed once rather than per sample.
-  std::vector<std::vector<Eigen::Matrix3d>> inverse(fgmcal::kNumProbes);
-  for (int p : probes) {
-    for (const fgmcal::CalRecord& rec : cals[static_cast<size_t>(p)].records()) {
-      inverse[static_cast<size_t>(p)].push_back((rec.matrix * kr).inverse());
-    }
-  }
+  fgmcal::SimParams simp;
+  simp.dsl = Eigen::Vector3d(field[0], field[1], field[2]);
+  simp.spin_period = spin;
+  simp.rate_hz = rate;
+  simp.phase_t0 = t0;
+  simp.range = range;
+  simp.averaged = averaged;
+  std::vector<std::unique_ptr<fgmcal::SimChain>> chains(fgmcal::kNumProbes);
+  for (int p : probes)
+    chains[static_cast<size_t>(p)] = std::make_unique<fgmcal::SimChain>(cals[static_cast<size_t>(p)], simp);
   pb::RawFrame f;
   std::string payload;
   uint64_t sent = 0;
@@ -158,7 +161,6 @@ int main(int argc, char** argv) {
                                                 std::chrono::duration<double>((ft0 - t0) / speed)));
     }
     for (int p : probes) {
-      const fgmcal::CalFile& cal = cals[static_cast<size_t>(p)];
       f.Clear();
       f.set_probe(fgmcal::kProbeNames[static_cast<size_t>(p)]);
       f.set_datatype(static_cast<pb::DataType>(type));
@@ -182,23 +184,10 @@ int main(int argc, char** argv) {
         f.set_header(hb, 16);
       }
       for (size_t i = 0; i < per_frame; ++i) {
-        const double t = ft0 + static_cast<double>(i) / rate;
-        double phi = 2.0 * std::numbers::pi * (t - t0) / spin;
-        double d = 1.0;
-        if (averaged) {  // boxcar over [t, t + 1/f_s]: centre phase, amplitude sin(x)/x
-          const double x = std::numbers::pi / (rate * spin);
-          phi += x;
-          d = std::sin(x) / x;
-        }
-        const double c = std::cos(-phi), sn = std::sin(-phi);
-        const Eigen::Vector3d b(d * (c * dsl[0] - sn * dsl[1]), d * (sn * dsl[0] + c * dsl[1]), dsl[2]);
-        const size_t r = cal.select(t);
-        Eigen::Vector3d o = cal[r].offset;
-        o[2] -= cal.bz_correction(r, t);
-        const Eigen::Vector3d counts = inverse[static_cast<size_t>(p)][r] * (b + o);
-        f.add_b1(static_cast<int32_t>(std::lround(counts[0])));
-        f.add_b2(static_cast<int32_t>(std::lround(counts[1])));
-        f.add_b3(static_cast<int32_t>(std::lround(counts[2])));
+        const auto c = chains[static_cast<size_t>(p)]->counts(ft0 + static_cast<double>(i) / rate);
+        f.add_b1(c[0]);
+        f.add_b2(c[1]);
+        f.add_b3(c[2]);
       }
       f.SerializeToString(&payload);
       const std::string topic = f.probe();
