@@ -78,7 +78,8 @@ if(FGMCAL_BUILD_DAEMON)
     PromisesTest.test_reject_log_is_one_line_per_reason_per_5_s
     PromisesTest.test_output_nodrop_false_never_waits_for_a_stalled_subscriber
     PromisesTest.test_frames_spanning_a_reload_use_one_cal_version_each
-    PromisesTest.test_healthz_stays_ok_while_a_subscriber_back_pressures)
+    PromisesTest.test_healthz_stays_ok_while_a_subscriber_back_pressures
+    PromisesTest.test_per_axis_header_ranges_give_per_axis_kr)
   fgmcal_add_py_tests(test_tools.py
     ToolsTest.test_record_probe_and_count
     ToolsTest.test_record_duration_stops_on_time

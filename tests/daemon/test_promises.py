@@ -95,6 +95,26 @@ class PromisesTest(ft.DaemonTestCase):
             differs = sum(1 for a, b in zip(got, base) if a[1:] != b[1:])
             self.assertGreater(differs, 0, f"{what}: same output as the default")
 
+    def test_per_axis_header_ranges_give_per_axis_kr(self):
+        # M = [[0,0,-1],[0,-1,0],[-1,0,0]], O = 0: bx = -kr_z b3, by = -kr_y b2, bz = -kr_x b1,
+        # each kr = 50000 / 2^(16 + that axis's header range).
+        ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
+        d = self.daemon()
+        sub = ft.Subscriber(self.ctx, d.out)
+        pub = ft.Publisher(self.ctx, d.inp)
+        rx, ry, rz = 6, 9, 12
+        header = bytearray(16)
+        header[0], header[1] = 0x04, 0x60
+        header[14] = (rx << 4) | ry
+        header[15] = (rz << 4) | 0  # rate code 0: 4 Hz
+        counts = [(1000 + i, -2000 - 3 * i, 3000 + 7 * i) for i in range(8)]
+        pub.send(ft.raw_frame("tha", 0, T0, 0.0, datatype=0, rng=3, counts=counts, header=bytes(header)))
+        (_, f), = sub.recv(1)
+        self.assertEqual((f.range, f.sample_rate), (rx, 4.0))
+        kr = [50000.0 / 2 ** (16 + r) for r in (rx, ry, rz)]
+        for i, (b1, b2, b3) in enumerate(counts):
+            self.assertEqual((f.bx[i], f.by[i], f.bz[i]), (-kr[2] * b3, -kr[1] * b2, -kr[0] * b1), i)
+
     def test_sigint_stops_the_daemon_cleanly(self):
         ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), CAL)
         d = self.daemon()
