@@ -2,8 +2,8 @@
 // configuration, build the pipeline, run, stop on SIGINT/SIGTERM.
 #include <malloc.h>
 #include <signal.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/pattern_formatter.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <systemd/sd-daemon.h>
 
@@ -18,6 +18,7 @@
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/exit_codes.h"
+#include "fgmcal/host_port.h"
 #include "fgmcal/metrics_server.h"
 #include "fgmcal/pipeline.h"
 #include "fgmcal/version.h"
@@ -159,7 +160,8 @@ int main(int argc, char** argv) {
     c.cal.averaging_mode = avg;
   }
   if (!dac.empty()) c.cal.dac_correction = dac == "on";
-  if (!spin_tone.empty()) c.cal.spin_tone = spin_tone == "on" ? fgmcal::SpinToneMode::kLive : fgmcal::SpinToneMode::kOff;
+  if (!spin_tone.empty())
+    c.cal.spin_tone = spin_tone == "on" ? fgmcal::SpinToneMode::kLive : fgmcal::SpinToneMode::kOff;
   // A profile's exact removal is, in the daemon, the live estimate.
   if (c.cal.spin_tone == fgmcal::SpinToneMode::kExact) c.cal.spin_tone = fgmcal::SpinToneMode::kLive;
   if (!filter_model.empty()) c.cal.filter_model = *fgmcal::parse_filter_model(filter_model);
@@ -174,16 +176,11 @@ int main(int argc, char** argv) {
   if (!probes.empty()) c.input_probes = probes;
   if (output_connect) c.output_bind = false;
   if (!metrics.empty()) {
-    const size_t colon = metrics.rfind(':');
-    char* end = nullptr;
-    const long port = colon == std::string::npos ? -1 : std::strtol(metrics.c_str() + colon + 1, &end, 10);
-    if (colon == std::string::npos || colon == 0 || !end || *end != '\0' || port < 0 || port > 65535) {
+    if (!fgmcal::parse_host_port(metrics, &c.metrics_address, &c.metrics_port)) {
       std::fprintf(stderr, "fgmcald: error: --metrics '%s': expected ADDRESS:PORT\n", metrics.c_str());
       return 2;
     }
     c.metrics_enabled = true;
-    c.metrics_address = metrics.substr(0, colon);
-    c.metrics_port = static_cast<int>(port);
   }
   if (auto st = fgmcal::validate_daemon_config(c); !st.is_ok()) {
     std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
@@ -236,8 +233,9 @@ int main(int argc, char** argv) {
     if (!(max_silence > 0)) return true;
     const double idle = pipeline.counters().input_idle_seconds();
     if (idle <= max_silence) return true;
-    if (why) *why = "no input for " + std::to_string(static_cast<long long>(idle)) + " s (input.max_silence_s = " +
-                    std::to_string(max_silence) + ")";
+    if (why)
+      *why = "no input for " + std::to_string(static_cast<long long>(idle)) +
+             " s (input.max_silence_s = " + std::to_string(max_silence) + ")";
     return false;
   };
   auto healthy = [&](std::string* why) {
@@ -277,7 +275,8 @@ int main(int argc, char** argv) {
       FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
       c.output_bind ? "bind" : "connect", c.cal_dir, pipeline.cal_files_loaded(), fgmcal::profile_name(c.cal.profile),
       fgmcal::filter_model_name(c.cal.filter_model), c.cal.kr_mode == fgmcal::KrMode::kFixed ? "fixed" : "header",
-      c.cal.dac_correction ? "on" : "off", fgmcal::spin_tone_mode_name(c.cal.spin_tone), c.ring_slots, c.max_samples, fgmcal::overflow_policy_name(c.policy));
+      c.cal.dac_correction ? "on" : "off", fgmcal::spin_tone_mode_name(c.cal.spin_tone), c.ring_slots, c.max_samples,
+      fgmcal::overflow_policy_name(c.policy));
 
   const auto period = std::chrono::duration<double>(c.stats_interval_s);
   auto next = std::chrono::steady_clock::now() + period;

@@ -14,6 +14,7 @@ add_executable(fgmcal_core_tests
   core/spsc_ring_test.cpp
   core/spsc_ring_contract_test.cpp
   core/sim_chain_test.cpp
+  core/host_port_test.cpp
   support/alloc_counter.cpp)
 target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main fgmcal::options)
 target_compile_definitions(fgmcal_core_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

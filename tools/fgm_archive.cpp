@@ -28,6 +28,7 @@
 #include "fgmcal/archive.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/hapi.h"
+#include "fgmcal/host_port.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
 
@@ -61,20 +62,6 @@ struct SequenceState {
   uint64_t last = 0;
   bool seen = false;
 };
-
-bool split_address(const std::string& s, std::string* host, int* port) {
-  const size_t colon = s.rfind(':');
-  if (colon == std::string::npos || colon == 0) return false;
-  *host = s.substr(0, colon);
-  if (host->size() > 2 && host->front() == '[' && host->back() == ']') *host = host->substr(1, host->size() - 2);
-  try {
-    size_t used = 0;
-    *port = std::stoi(s.substr(colon + 1), &used);
-    return used == s.size() - colon - 1 && *port >= 0 && *port <= 65535;
-  } catch (...) {
-    return false;
-  }
-}
 
 // Stores one batch of payloads in one transaction. Bad payloads are counted
 // and logged (the first of each 10 s), never stop the batch.
@@ -205,7 +192,7 @@ int main(int argc, char** argv) {
   std::string host;
   int port = 0;
   const bool serve = http != "off";
-  if (serve && !split_address(http, &host, &port)) {
+  if (serve && !fgmcal::parse_host_port(http, &host, &port)) {
     log(3, "--http '%s': not ADDRESS:PORT", http.c_str());
     return fgmcal::kExitUsage;
   }
