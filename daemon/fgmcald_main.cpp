@@ -22,6 +22,7 @@
 #include "fgmcal/metrics_server.h"
 #include "fgmcal/pipeline.h"
 #include "fgmcal/version.h"
+#include "liveness.h"
 
 namespace {
 
@@ -221,40 +222,11 @@ int main(int argc, char** argv) {
     return st.code() == fgmcal::Status::Code::kInvalidArgument ? fgmcal::kExitUsage : fgmcal::kExitRuntime;
   }
   if (c.null_forwarder) log->warn("NULL FORWARDER (benchmark baseline): output is NOT calibrated");
-  // Liveness: the worker's heartbeat must advance (at least once a second when
-  // idle, at every frame and every output wait when busy).
-  std::mutex health_mu;
-  uint64_t last_beat = 0;
-  auto last_change = std::chrono::steady_clock::now();
-  // /healthz also says 503 after input.max_silence_s without input; the
-  // watchdog does not (a restart would not bring a quiet upstream back).
-  const double max_silence = c.input_max_silence_s;
-  auto input_fresh = [&pipeline, max_silence](std::string* why) {
-    if (!(max_silence > 0)) return true;
-    const double idle = pipeline.counters().input_idle_seconds();
-    if (idle <= max_silence) return true;
-    if (why)
-      *why = "no input for " + std::to_string(static_cast<long long>(idle)) +
-             " s (input.max_silence_s = " + std::to_string(max_silence) + ")";
-    return false;
-  };
-  auto healthy = [&](std::string* why) {
-    std::lock_guard<std::mutex> lock(health_mu);
-    const uint64_t beat = pipeline.counters().worker_heartbeat.load(std::memory_order_relaxed);
-    const auto now = std::chrono::steady_clock::now();
-    if (beat != last_beat) {
-      last_beat = beat;
-      last_change = now;
-      return true;
-    }
-    if (now - last_change < std::chrono::seconds(2)) return true;
-    if (why) *why = "worker thread has not advanced for 2 s";
-    return false;
-  };
+  fgmcal::Liveness liveness(pipeline.counters(), c.input_max_silence_s);
   std::unique_ptr<fgmcal::MetricsServer> metrics_server;
   if (c.metrics_enabled) {
     metrics_server = std::make_unique<fgmcal::MetricsServer>(
-        pipeline.counters(), [&](std::string* why) { return healthy(why) && input_fresh(why); });
+        pipeline.counters(), [&liveness](std::string* why) { return liveness.healthy(why); });
     if (auto st = metrics_server->start(c.metrics_address, c.metrics_port); !st.is_ok()) {
       log->critical("start-up failed: {}", st.message());
       pipeline.request_stop();
@@ -289,7 +261,7 @@ int main(int argc, char** argv) {
     sig = sigtimedwait(&sigs, nullptr, &ts);
     if (sig == SIGINT || sig == SIGTERM) break;
     if (watchdog && std::chrono::steady_clock::now() >= next_kick) {
-      if (healthy(nullptr)) sd_notify(0, "WATCHDOG=1");
+      if (liveness.worker_alive(nullptr)) sd_notify(0, "WATCHDOG=1");
       next_kick = std::chrono::steady_clock::now() + std::chrono::microseconds(watchdog_usec / 3);
     }
     if (std::chrono::steady_clock::now() >= next) {
