@@ -166,6 +166,15 @@ int main(int argc, char** argv) {
       }
     }
   } while (loop && !g_stop.load());
+  // At the end of a recording the 30 s linger lets subscribers take the last
+  // frames; stopped by a signal (the only way out of --loop), the operator
+  // wants the tool gone, not a queue flushed to subscribers that may be gone too.
+  if (g_stop.load()) {
+    try {
+      s.set(zmq::sockopt::linger, 1000);
+    } catch (const zmq::error_t&) {
+    }
+  }
   if (tty) std::fputc('\n', stderr);
   std::fprintf(stderr, "fgm-replay: %llu frames published from %s\n", static_cast<unsigned long long>(sent),
                file.c_str());
