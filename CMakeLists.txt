@@ -17,6 +17,7 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 include(cmake/FgmcalWarnings.cmake)
+include(cmake/FgmcalLayers.cmake)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
@@ -46,6 +47,7 @@ endif()
 if(FGMCAL_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+fgmcal_check_layers()
 
 # ---- install and package (.deb) ---------------------------------------------
 include(GNUInstallDirs)

@@ -22,3 +22,9 @@ if(FGMCAL_SANITIZE)
   endif()
 endif()
 target_compile_definitions(fgmcal_options INTERFACE FGMCAL_VERSION="${PROJECT_VERSION}")
+# Contracts (FGMCAL_DCHECK, include/fgmcal/check.h) are checked in Debug and in
+# every sanitizer build, whatever its build type; release builds compile them out.
+target_compile_definitions(fgmcal_options INTERFACE $<$<CONFIG:Debug>:FGMCAL_DCHECKS=1>)
+if(FGMCAL_SANITIZE)
+  target_compile_definitions(fgmcal_options INTERFACE FGMCAL_DCHECKS=1)
+endif()

@@ -6,6 +6,7 @@ protobuf_generate(TARGET fgmcal_proto LANGUAGE cpp IMPORT_DIRS ${CMAKE_CURRENT_S
                   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
 target_include_directories(fgmcal_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(fgmcal_proto PUBLIC protobuf::libprotobuf)
+fgmcal_layer(fgmcal_proto GENERATED fgm.pb.h)
 
 # Python module for tests and clients (python3-protobuf 3.21 matches protoc 3.21).
 set(FGMCAL_PY_OUT ${PROJECT_BINARY_DIR}/python)

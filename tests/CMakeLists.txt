@@ -11,9 +11,8 @@ add_executable(fgmcal_core_tests
   core/iso_time_test.cpp
   core/kernel_test.cpp
   core/spin_tone_test.cpp
-  core/spsc_ring_test.cpp
-  core/spsc_ring_contract_test.cpp
   core/sim_chain_test.cpp
+  core/contracts_test.cpp
   core/host_port_test.cpp
   support/alloc_counter.cpp)
 target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main fgmcal::options)
@@ -46,7 +45,11 @@ if(FGMCAL_BUILD_DAEMON)
   add_executable(fgmcal_pipeline_tests
     pipeline/cal_registry_test.cpp
     pipeline/daemon_config_test.cpp
+    pipeline/spsc_ring_test.cpp
+    pipeline/spsc_ring_contract_test.cpp
     frames/raw_frame_decode_test.cpp)
+  # The pipeline's own headers (the ring, the registry) are visible to its tests only.
+  target_include_directories(fgmcal_pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)
   target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline fgmcal::frames fgmcal::proto GTest::gtest_main
     fgmcal::options)
   target_compile_definitions(fgmcal_pipeline_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

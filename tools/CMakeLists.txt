@@ -15,3 +15,6 @@ add_executable(fgm-archive fgm_archive.cpp)
 target_link_libraries(fgm-archive PRIVATE fgmcal::archive fgmcal::io fgmcal::transport fgmcal::proto CLI11::CLI11
   fgmcal::options)
 install(TARGETS fgm-archive RUNTIME DESTINATION bin)
+foreach(t fgm-sim fgm-sub fgm-record fgm-replay fgm-proxy fgm-archive)
+  fgmcal_layer(${t})
+endforeach()

@@ -19,7 +19,7 @@
 #include "fgm.pb.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/cal_math.h"
-#include "fgmcal/daemon_counters.h"
+#include "fgmcal/probe.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/iso_time.h"
@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
   std::vector<fgmcal::CalFile> cals(fgmcal::kNumProbes);
   for (size_t p = 0; p < fgmcal::kNumProbes; ++p) {
     if (probe_arg != "all" && probe_arg != fgmcal::kProbeNames[p]) continue;
-    const std::string path = cal_dir + "/" + fgmcal::kProbeNames[p] + "_fgmcal.txt";
+    const std::string path = fgmcal::cal_file_path(cal_dir, p);
     auto cal = fgmcal::CalFile::load(path);
     if (!cal.is_ok()) {
       if (probe_arg == "all") {

@@ -24,7 +24,6 @@
 #include <vector>
 #include <zmq.hpp>
 
-#include "fgmcal/daemon_counters.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -67,7 +66,13 @@ class ZapHandler {
     std::string domain, file;
   };
   using LogFn = std::function<void(const std::string&)>;
-  ZapHandler(zmq::context_t& ctx, std::vector<Domain> lists, DaemonCounters& counters, LogFn log);
+  // Where refusals and allow-list problems are counted: the caller's counters
+  // (the transport knows no counter table), which must outlive the handler.
+  struct Counters {
+    std::atomic<uint64_t>& denied;
+    std::atomic<uint64_t>& list_errors;
+  };
+  ZapHandler(zmq::context_t& ctx, std::vector<Domain> lists, Counters counters, LogFn log);
   ~ZapHandler();
   // Loads every list strictly (a malformed line stops start-up) and binds the ZAP endpoint.
   Status start();
@@ -90,7 +95,7 @@ class ZapHandler {
   void note(List& l, const std::string& state, const std::string& message);
 
   zmq::context_t& ctx_;
-  DaemonCounters& counters_;
+  Counters counters_;
   LogFn log_;
   zmq::socket_t sock_;
   std::thread thread_;

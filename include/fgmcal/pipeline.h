@@ -13,8 +13,6 @@
 #include <string>
 #include <thread>
 
-#include "fgmcal/cal_registry.h"
-#include "fgmcal/dac_correction.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/daemon_counters.h"
 #include "fgmcal/status.h"
@@ -46,8 +44,6 @@ class Pipeline {
   struct Impl;
   DaemonConfig cfg_;
   DaemonCounters counters_;
-  CalRegistry registry_;
-  DacTable dac_table_ = DacTable::builtin();  // set in start(), read-only after
   std::unique_ptr<Impl> impl_;
   size_t cal_loaded_ = 0;
 };

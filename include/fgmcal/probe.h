@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstddef>
+#include <string>
 #include <string_view>
 
 namespace fgmcal {
@@ -27,5 +28,11 @@ inline int probe_from_cal_file_name(std::string_view path) {
   if (base.size() < 10 || base.substr(3, 7) != "_fgmcal") return -1;
   return probe_index(base.substr(0, 3));
 }
+
+// The mission's name of a probe's cal file, "th?_fgmcal.txt", and its path in
+// `dir` (the daemon's calibration.dir, fgm-sim's and apply's --cal-dir).
+// REQUIRES: probe < kNumProbes.
+inline std::string cal_file_name(size_t probe) { return std::string(kProbeNames[probe]) + "_fgmcal.txt"; }
+inline std::string cal_file_path(const std::string& dir, size_t probe) { return dir + "/" + cal_file_name(probe); }
 
 }  // namespace fgmcal

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "details/fields.h"
+#include "fgmcal/check.h"
 #include "fgmcal/iso_time.h"
 
 namespace fgmcal {
@@ -124,6 +125,11 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParse
   });
   if (!st.is_ok()) return st;
   if (records.empty()) return Status::parse_error(name + ": no calibration records");
+  FGMCAL_DCHECK(!records.empty(), "from_records() without records");
+  FGMCAL_DCHECK(std::adjacent_find(records.begin(), records.end(),
+                                   [](const CalRecord& a, const CalRecord& b) { return !(a.time < b.time); }) ==
+                    records.end(),
+                "from_records() with times not strictly increasing");
   CalFile f;
   f.records_ = std::move(records);
   f.name_ = std::move(name);
@@ -149,6 +155,7 @@ CalFile CalFile::from_records(std::vector<CalRecord> records, std::string name, 
 }
 
 size_t CalFile::select(double t) const {
+  FGMCAL_DCHECK(!records_.empty(), "select() on an empty CalFile");
   // upper_bound: first record with time > t; the one before it is in force.
   const auto it =
       std::upper_bound(records_.begin(), records_.end(), t, [](double tt, const CalRecord& r) { return tt < r.time; });

@@ -1,8 +1,24 @@
 #include "fgmcal/calibrator.h"
 
+#include <cmath>
 #include <limits>
 
+#include "fgmcal/check.h"
+
 namespace fgmcal {
+
+namespace {
+
+// The REQUIRES of apply() and apply_reference(), one place for both.
+void check_apply_contract(const CalFile& cal, const SampleParams& p, const CountsView& in, const SslView& out) {
+  FGMCAL_DCHECK(!cal.empty(), "apply() with an empty CalFile");
+  FGMCAL_DCHECK(in.b2.size() == in.size() && in.b3.size() == in.size(), "CountsView axes of unequal sizes");
+  FGMCAL_DCHECK(out.y.size() == out.size() && out.z.size() == out.size(), "SslView axes of unequal sizes");
+  FGMCAL_DCHECK(out.size() >= in.size(), "output smaller than the input");
+  FGMCAL_DCHECK(p.rate_hz > 0.0 && std::isfinite(p.rate_hz), "sample rate not > 0 and finite");
+}
+
+}  // namespace
 namespace {
 
 // First index in [lo, n) whose time is >= limit (n if none). Times are
@@ -71,6 +87,7 @@ const Affine3& Calibrator::lookup(const CalFile& cal, uint64_t version, size_t r
 
 ApplyReport Calibrator::apply(const CalFile& cal, uint64_t version, const SampleParams& p, const TimeAxis& t,
                               const CountsView& in, const SslView& out) {
+  check_apply_contract(cal, p, in, out);
   ApplyReport rep;
   const size_t n = in.size();
   if (n == 0) return rep;
@@ -106,6 +123,7 @@ ApplyReport Calibrator::apply(const CalFile& cal, uint64_t version, const Sample
 
 ApplyReport Calibrator::apply_reference(const CalFile& cal, const CalOptions& opts, const SampleParams& p,
                                         const TimeAxis& t, const CountsView& in, const SslView& out) {
+  check_apply_contract(cal, p, in, out);
   ApplyReport rep;
   const size_t n = in.size();
   if (n == 0) return rep;

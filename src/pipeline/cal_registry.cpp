@@ -1,4 +1,4 @@
-#include "fgmcal/cal_registry.h"
+#include "cal_registry.h"
 
 #include <poll.h>
 #include <sys/eventfd.h>
@@ -33,7 +33,7 @@ CalWatcher::CalWatcher(std::string dir, int poll_ms, CalRegistry& reg, DaemonCou
       counters_(counters),
       log_(std::move(log)),
       stable_ms_(stable_ms < 0 ? poll_ms : stable_ms) {
-  for (size_t p = 0; p < kNumProbes; ++p) paths_[p] = dir_ + "/" + kProbeNames[p] + "_fgmcal.txt";
+  for (size_t p = 0; p < kNumProbes; ++p) paths_[p] = cal_file_path(dir_, p);
 }
 
 CalWatcher::~CalWatcher() {
@@ -52,7 +52,7 @@ CalWatcher::Sig CalWatcher::stat_file(size_t probe) const {
 }
 
 void CalWatcher::try_load(size_t probe, const Sig& sig) {
-  const std::string name = std::string(kProbeNames[probe]) + "_fgmcal.txt";
+  const std::string name = cal_file_name(probe);
   const std::string& path = paths_[probe];
   handled_[probe] = sig;
   const auto current = reg_.get(probe);

@@ -6,7 +6,9 @@
 
 #include <exception>
 
+#include "cal_registry.h"
 #include "fgmcal/curve_auth.h"
+#include "fgmcal/dac_correction.h"
 #include "fgmcal/zmq_transport.h"
 #include "receiver.h"
 #include "worker.h"
@@ -14,12 +16,13 @@
 namespace fgmcal {
 
 struct Pipeline::Impl {
-  Impl(Pipeline& p, std::shared_ptr<spdlog::logger> l)
+  Impl(Pipeline& p, std::shared_ptr<spdlog::logger> l, DacTable table)
       : log(std::move(l)),
+        dac_table(std::move(table)),
         handoff(p.cfg_.ring_slots, p.cfg_.max_samples),
         receiver(p.cfg_, p.counters_, handoff, log),
-        worker(p.cfg_, p.counters_, handoff, p.registry_, p.dac_table_, log),
-        watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, p.registry_, p.counters_,
+        worker(p.cfg_, p.counters_, handoff, registry, dac_table, log),
+        watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, registry, p.counters_,
                 [this](bool err, const std::string& m) {
                   if (err)
                     log->error("cal: {}", m);
@@ -47,6 +50,9 @@ struct Pipeline::Impl {
   std::shared_ptr<spdlog::logger> log;
   zmq::context_t ctx{1};
   std::unique_ptr<ZapHandler> zap;  // declared after ctx: stopped before the context closes
+  // Read by the worker, written by the watcher; both outlive neither.
+  CalRegistry registry;
+  const DacTable dac_table;  // read-only once the threads start
   details::Handoff handoff;
   details::Receiver receiver;
   details::Worker worker;
@@ -66,12 +72,13 @@ Pipeline::~Pipeline() {
 Status Pipeline::start() {
   auto log = spdlog::get("fgmcald");
   if (!log) log = spdlog::default_logger();
+  DacTable dac_table = DacTable::builtin();
   if (!cfg_.dac_table.empty()) {
     auto t = DacTable::load(cfg_.dac_table);
     if (!t.is_ok()) return Status::invalid_argument("calibration.dac_table: " + t.status().message());
-    dac_table_ = t.value();
+    dac_table = t.value();
   }
-  impl_ = std::make_unique<Impl>(*this, log);
+  impl_ = std::make_unique<Impl>(*this, log, std::move(dac_table));
   counters_.started_ns.store(static_cast<uint64_t>(details::Clock::now().time_since_epoch().count()),
                              std::memory_order_relaxed);
   CurveKeyPair keys;
@@ -93,7 +100,8 @@ Status Pipeline::start() {
     if (cfg_.curve_input && cfg_.input_bind) lists.push_back({kZapDomainInput, cfg_.curve_allowed_publishers});
     if (!lists.empty()) {
       auto zap_log = impl_->log;
-      impl_->zap = std::make_unique<ZapHandler>(impl_->ctx, std::move(lists), counters_,
+      impl_->zap = std::make_unique<ZapHandler>(impl_->ctx, std::move(lists),
+                                                ZapHandler::Counters{counters_.auth_denied, counters_.auth_list_errors},
                                                 [zap_log](const std::string& m) { zap_log->warn("security: {}", m); });
       if (auto st = impl_->zap->start(); !st.is_ok()) return st;
     }

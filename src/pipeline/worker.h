@@ -19,7 +19,7 @@
 #include "details/rate_limited_log.h"
 #include "details/revocation.h"
 #include "fgm.pb.h"
-#include "fgmcal/cal_registry.h"
+#include "cal_registry.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/daemon_counters.h"
 #include "fgmcal/frame_calibrator.h"

@@ -25,7 +25,7 @@ Status apply_recording(const RecordingApplyArgs& a) {
   std::array<std::shared_ptr<CalSnapshot>, kNumProbes> cals{};
   std::string why_missing[kNumProbes];
   for (size_t p = 0; p < kNumProbes; ++p) {
-    const std::string path = !a.cal_file.empty() ? a.cal_file : a.cal_dir + "/" + kProbeNames[p] + "_fgmcal.txt";
+    const std::string path = !a.cal_file.empty() ? a.cal_file : cal_file_path(a.cal_dir, p);
     CalParseOptions po;
     po.probe = !a.cal_file.empty() ? a.probe : static_cast<int>(p);
     po.bz_drift_probe_e_only = a.opts.bz_drift_probe_e_only;

@@ -148,7 +148,7 @@ std::string file_stamp(const struct stat& st) {
 
 }  // namespace
 
-ZapHandler::ZapHandler(zmq::context_t& ctx, std::vector<Domain> lists, DaemonCounters& counters, LogFn log)
+ZapHandler::ZapHandler(zmq::context_t& ctx, std::vector<Domain> lists, Counters counters, LogFn log)
     : ctx_(ctx), counters_(counters), log_(std::move(log)) {
   for (Domain& d : lists) {
     List l;
@@ -200,7 +200,7 @@ void ZapHandler::stop() {
 void ZapHandler::note(List& l, const std::string& state, const std::string& message) {
   if (l.state == state) return;  // once per state, not per handshake
   l.state = state;
-  counters_.auth_list_errors.fetch_add(1, std::memory_order_relaxed);
+  counters_.list_errors.fetch_add(1, std::memory_order_relaxed);
   if (log_) log_(message);
 }
 
@@ -230,7 +230,7 @@ void ZapHandler::refresh(List& l) {
   }
   l.state.clear();
   for (const std::string& e : list.value().errors) {
-    counters_.auth_list_errors.fetch_add(1, std::memory_order_relaxed);
+    counters_.list_errors.fetch_add(1, std::memory_order_relaxed);
     if (log_) log_(e + ": line skipped");
   }
   if (log_) {
@@ -274,7 +274,7 @@ void ZapHandler::run() {
     } else {
       why = "CURVE required";
     }
-    if (!ok) counters_.auth_denied.fetch_add(1, std::memory_order_relaxed);
+    if (!ok) counters_.denied.fetch_add(1, std::memory_order_relaxed);
     const std::string version = req.size() > 0 ? req[0].to_string() : "1.0";
     const std::string id = req.size() > 1 ? req[1].to_string() : "";
     sock_.send(zmq::buffer(version), zmq::send_flags::sndmore);

@@ -1,4 +1,4 @@
-#include "fgmcal/cal_registry.h"
+#include "cal_registry.h"
 
 #include <gtest/gtest.h>
 

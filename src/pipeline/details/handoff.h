@@ -22,7 +22,7 @@
 
 #include "details/doorbell.h"
 #include "fgmcal/cal_math.h"
-#include "fgmcal/spsc_ring.h"
+#include "details/spsc_ring.h"
 
 namespace fgmcal::details {
 

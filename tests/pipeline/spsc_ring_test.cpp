@@ -1,4 +1,4 @@
-#include "fgmcal/spsc_ring.h"
+#include "details/spsc_ring.h"
 
 #include <gtest/gtest.h>
 

@@ -10,14 +10,15 @@
 // Thread-safety: exactly one producer thread may call write_slot/publish and
 // exactly one consumer thread front/pop; size_approx/capacity from any thread.
 // Contracts: publish() and pop() REQUIRE a slot granted since the last call;
-// asserted in builds without NDEBUG (the debug and sanitizer presets).
+// checked by FGMCAL_DCHECK (debug and sanitizer builds).
 #pragma once
 
 #include <atomic>
-#include <cassert>
 #include <cstddef>
 #include <memory>
 #include <new>
+
+#include "fgmcal/check.h"
 
 namespace fgmcal {
 
@@ -31,6 +32,7 @@ class SpscRing {
   // REQUIRES: capacity >= 1.
   template <typename Init>
   SpscRing(size_t capacity, Init init) : slots_(capacity + 1), data_(new T[capacity + 1]) {
+    FGMCAL_DCHECK(capacity >= 1, "a ring of capacity 0 is always full");
     for (size_t i = 0; i < slots_; ++i) init(data_[i]);
   }
   explicit SpscRing(size_t capacity) : SpscRing(capacity, [](T&) {}) {}
@@ -48,7 +50,7 @@ class SpscRing {
       read_cache_ = read_.load(std::memory_order_acquire);
       if (next == read_cache_) return nullptr;
     }
-#ifndef NDEBUG
+#if defined(FGMCAL_DCHECKS)
     write_granted_ = true;
 #endif
     return &data_[w];
@@ -57,8 +59,8 @@ class SpscRing {
   // Producer: makes the slot returned by the last write_slot() visible.
   // REQUIRES: write_slot() returned non-null since the last publish().
   void publish() {
-#ifndef NDEBUG
-    assert(write_granted_ && "publish() without a slot from write_slot()");
+#if defined(FGMCAL_DCHECKS)
+    FGMCAL_DCHECK(write_granted_, "publish() without a slot from write_slot()");
     write_granted_ = false;
 #endif
     const size_t w = write_.load(std::memory_order_relaxed);
@@ -73,7 +75,7 @@ class SpscRing {
       write_cache_ = write_.load(std::memory_order_acquire);
       if (r == write_cache_) return nullptr;
     }
-#ifndef NDEBUG
+#if defined(FGMCAL_DCHECKS)
     read_granted_ = true;
 #endif
     return &data_[r];
@@ -82,8 +84,8 @@ class SpscRing {
   // Consumer: releases the slot returned by front() back to the producer.
   // REQUIRES: front() returned non-null since the last pop().
   void pop() {
-#ifndef NDEBUG
-    assert(read_granted_ && "pop() without a slot from front()");
+#if defined(FGMCAL_DCHECKS)
+    FGMCAL_DCHECK(read_granted_, "pop() without a slot from front()");
     read_granted_ = false;
 #endif
     const size_t r = read_.load(std::memory_order_relaxed);
@@ -103,12 +105,12 @@ class SpscRing {
   std::unique_ptr<T[]> data_;
   alignas(kCacheLine) std::atomic<size_t> write_{0};
   alignas(kCacheLine) size_t read_cache_ = 0;  // producer's copy of read_
-#ifndef NDEBUG
+#if defined(FGMCAL_DCHECKS)
   bool write_granted_ = false;  // producer only: the REQUIRES of publish()
 #endif
   alignas(kCacheLine) std::atomic<size_t> read_{0};
   alignas(kCacheLine) size_t write_cache_ = 0;  // consumer's copy of write_
-#ifndef NDEBUG
+#if defined(FGMCAL_DCHECKS)
   bool read_granted_ = false;  // consumer only: the REQUIRES of pop()
 #endif
   char pad_[kCacheLine - sizeof(size_t)] = {};

@@ -1,10 +1,12 @@
-// The ring's REQUIRES clauses are asserted. This file is compiled with
-// assertions on whatever the build type, and instantiates the ring only for
-// its own type (so no other translation unit shares the instantiation).
-#undef NDEBUG
+// The ring's REQUIRES clauses are checked. This file turns FGMCAL_DCHECK on
+// whatever the build type, and instantiates the ring only for its own type
+// (so no other translation unit shares the instantiation).
+#ifndef FGMCAL_DCHECKS
+#define FGMCAL_DCHECKS 1
+#endif
 #include <gtest/gtest.h>
 
-#include "fgmcal/spsc_ring.h"
+#include "details/spsc_ring.h"
 
 namespace fgmcal {
 namespace {
@@ -29,6 +31,10 @@ TEST(SpscRingContract, PopWithoutAGrantedSlotIsCaught) {
         r.pop();
       },
       "pop\\(\\) without a slot");
+}
+
+TEST(SpscRingContract, ACapacityOfZeroIsCaught) {
+  EXPECT_DEATH({ SpscRing<ContractItem> r(0); }, "capacity 0");
 }
 
 TEST(SpscRingContract, TheGrantedPathPasses) {

@@ -1,0 +1,14 @@
+# archive: the calibrated archive (SQLite), its HAPI server and the live page,
+# for fgm-archive, a downstream subscriber of fgmcald.
+find_package(SQLite3 REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+set(FGMCAL_QUICKLOOK_FILE ${CMAKE_CURRENT_SOURCE_DIR}/web/quicklook.html)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FGMCAL_QUICKLOOK_FILE})
+file(READ ${FGMCAL_QUICKLOOK_FILE} FGMCAL_QUICKLOOK_HTML)
+configure_file(web/quicklook_page.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/quicklook_page.h @ONLY)
+add_library(fgmcal_archive archive.cpp hapi_time.cpp hapi_server.cpp)
+add_library(fgmcal::archive ALIAS fgmcal_archive)
+target_include_directories(fgmcal_archive PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(fgmcal_archive PUBLIC fgmcal::core SQLite::SQLite3
+  PRIVATE fgmcal::proto PkgConfig::HTTPLIB fgmcal::options)
+fgmcal_layer(fgmcal_archive HEADERS archive.h hapi.h)
