@@ -137,6 +137,7 @@ class FaultTest(ft.DaemonTestCase):
 
 
 class Soak(unittest.TestCase):
+    CTEST_ENTRY = "none"  # registered by hand: label soak, release only
     SECONDS = float(os.environ.get("FGMCAL_SOAK_SECONDS", "60"))
 
     def test_soak_100x_nominal_with_reloads_and_malformed_frames(self):

@@ -438,6 +438,8 @@ class DaemonTest(ft.DaemonTestCase):
 
 
 class DaemonStartup(unittest.TestCase):
+    CTEST_ENTRY = "class"  # quick start-up cases: one CTest entry
+
     def run_daemon(self, *args):
         return subprocess.run([ft.binary("fgmcald"), *args], capture_output=True, text=True, timeout=20)
 
