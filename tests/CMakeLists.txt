@@ -46,14 +46,21 @@ if(FGMCAL_BUILD_DAEMON)
     pipeline/cal_registry_test.cpp
     pipeline/daemon_config_test.cpp
     pipeline/spsc_ring_test.cpp
-    pipeline/spsc_ring_contract_test.cpp
-    frames/raw_frame_decode_test.cpp)
+    pipeline/spsc_ring_contract_test.cpp)
   # The pipeline's own headers (the ring, the registry) are visible to its tests only.
   target_include_directories(fgmcal_pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)
   target_link_libraries(fgmcal_pipeline_tests PRIVATE fgmcal::pipeline fgmcal::frames fgmcal::proto GTest::gtest_main
     fgmcal::options)
   target_compile_definitions(fgmcal_pipeline_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(fgmcal_pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
+
+  add_executable(fgmcal_frames_tests frames/raw_frame_decode_test.cpp frames/accept_frame_test.cpp)
+  target_link_libraries(fgmcal_frames_tests PRIVATE fgmcal::frames GTest::gtest_main fgmcal::options)
+  gtest_discover_tests(fgmcal_frames_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS frames)
+
+  add_executable(fgmcal_transport_tests transport/transport_test.cpp)
+  target_link_libraries(fgmcal_transport_tests PRIVATE fgmcal::transport GTest::gtest_main fgmcal::options)
+  gtest_discover_tests(fgmcal_transport_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS transport)
 
   add_executable(fgmcal_pipeline_alloc_test pipeline/pipeline_alloc_test.cpp support/alloc_counter.cpp)
   target_link_libraries(fgmcal_pipeline_alloc_test PRIVATE fgmcal::pipeline fgmcal::proto GTest::gtest_main
