@@ -254,7 +254,11 @@ int main(int argc, char** argv) {
   auto next = std::chrono::steady_clock::now() + period;
   int sig = 0;
   while (true) {
-    const auto left = next - std::chrono::steady_clock::now();
+    // Wake for the next stats line or the next watchdog kick, whichever is first
+    // (a WatchdogSec= under 3 s needs kicks more often than once a second).
+    auto wake = std::chrono::time_point_cast<std::chrono::steady_clock::duration>(next);
+    if (watchdog) wake = std::min(wake, next_kick);
+    const auto left = wake - std::chrono::steady_clock::now();
     const double secs = std::max(0.0, std::min(1.0, std::chrono::duration<double>(left).count()));
     timespec ts{static_cast<time_t>(secs),
                 static_cast<long>((secs - static_cast<double>(static_cast<time_t>(secs))) * 1e9)};

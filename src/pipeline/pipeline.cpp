@@ -4,6 +4,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <pthread.h>
+
 #include <exception>
 
 #include "cal_registry.h"
@@ -166,8 +168,15 @@ Status Pipeline::start() {
   impl_->watcher.set_bz_drift_probe_e_only(cfg_.cal.bz_drift_probe_e_only);
   cal_loaded_ = impl_->watcher.initial_load();
   impl_->watcher.start();
-  impl_->worker_thread = std::thread([this] { impl_->guarded("worker", [this] { impl_->worker.run(); }); });
-  impl_->rx_thread = std::thread([this] { impl_->guarded("receiver", [this] { impl_->receiver.run(); }); });
+  // Named (15 characters at most) so an operator's `top -H` or /proc/PID/task/*/comm tells them apart.
+  impl_->worker_thread = std::thread([this] {
+    pthread_setname_np(pthread_self(), "fgmcald-worker");
+    impl_->guarded("worker", [this] { impl_->worker.run(); });
+  });
+  impl_->rx_thread = std::thread([this] {
+    pthread_setname_np(pthread_self(), "fgmcald-recv");
+    impl_->guarded("receiver", [this] { impl_->receiver.run(); });
+  });
   return Status::ok();
 }
 
