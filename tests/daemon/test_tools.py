@@ -1,5 +1,5 @@
 """The recording and subscriber tools' options the README promises (issue 14
-item 6): fgm-record --probe/--count/--duration, fgm-replay --from/--to/
+item 6): fgm-record --probe/--count/--duration/--bind, fgm-replay --from/--to/
 --probe/--loop, fgm-sub --csv. Real processes and sockets; recordings read
 with the test's own reader of the documented format.
 """
@@ -58,6 +58,34 @@ class ToolsTest(ft.DaemonTestCase):
         seqs = [ft.fgm_pb2.RawFrame.FromString(pl).sequence for _, _, pl in got]
         self.assertEqual(seqs, list(range(10)))
         pub.close(linger=0)
+
+    def test_record_bind_takes_connecting_publishers(self):
+        ep = f"ipc://{self.tmp}/bound"
+        out = os.path.join(self.tmp, "bound.fgmrec")
+        p = self.track(subprocess.Popen([ft.binary("fgm-record"), "--input", ep, "--bind", "--out", out,
+                                         "--count", "6"], stderr=subprocess.PIPE, text=True))
+        pubs = []
+        for name in ("tha", "thb"):  # two sources connect to the one bound recorder
+            s = self.ctx.socket(zmq.PUB)
+            s.connect(ep)
+            pubs.append((name, s))
+        seq = {"tha": 0, "thb": 0}
+        deadline = time.time() + 15
+        # PUB drops until the connection and subscription are in: send until the recorder has its count.
+        while p.poll() is None and time.time() < deadline:
+            for name, s in pubs:
+                s.send_multipart([name.encode(), ft.raw_frame(name, seq[name], T0 + seq[name]).SerializeToString()])
+                seq[name] += 1
+            time.sleep(0.05)
+        self.assertEqual(p.wait(5), 0, p.stderr.read())
+        kind, got, torn = read_recording(out)
+        self.assertEqual((kind, len(got), torn), (1, 6, False))
+        self.assertEqual({t for _, t, _ in got}, {"tha", "thb"})
+        for name in ("tha", "thb"):  # each source's frames in its order, none twice
+            seqs = [ft.fgm_pb2.RawFrame.FromString(pl).sequence for _, t, pl in got if t == name]
+            self.assertEqual(seqs, sorted(set(seqs)), name)
+        for _, s in pubs:
+            s.close(linger=0)
 
     def test_record_duration_stops_on_time(self):
         t = time.time()
