@@ -87,19 +87,20 @@ int main(int argc, char** argv) {
   app.add_option("--profile", profile,
                  "seed (the document's choices) | spedas (the mission's default processing: filter model spedas, "
                  "kr fixed, its conventions, DAC correction); the single options below override it")
-      ->check(CLI::IsMember({"seed", "spedas"}));
-  app.add_option("--filter-model", filter_model, "seed | seed-calmd | spedas | none (overrides the profile's)")
-      ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
-  app.add_option("--kr", kr, "header | fixed (overrides the profile's)")->check(CLI::IsMember({"header", "fixed"}));
+      ->check(CLI::IsMember(fgmcal::kProfileNames.names()));
+  app.add_option("--filter-model", filter_model, fgmcal::kFilterModelNames.choices() + " (overrides the profile's)")
+      ->check(CLI::IsMember(fgmcal::kFilterModelNames.names()));
+  app.add_option("--kr", kr, fgmcal::kKrModeNames.choices() + " (overrides the profile's)")
+      ->check(CLI::IsMember(fgmcal::kKrModeNames.names()));
   app.add_option("--dac-correction", dac, "DAC non-linearity correction on | off (overrides the profile's)")
-      ->check(CLI::IsMember({"on", "off"}));
+      ->check(CLI::IsMember(fgmcal::kSwitchNames.names()));
   app.add_option("--spin-tone", spin_tone,
                  "Live spin-tone estimate subtracted from SSL x, y: on | off (overrides the profile's; spedas: on)")
-      ->check(CLI::IsMember({"on", "off"}));
-  app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
-  app.add_option("--policy", policy, "Full-ring policy: block | drop-oldest | drop-newest")
-      ->check(CLI::IsMember({"block", "drop-oldest", "drop-newest"}));
+      ->check(CLI::IsMember(fgmcal::kSwitchNames.names()));
+  app.add_option("--log-level", log_level, fgmcal::kLogLevelNames.choices())
+      ->check(CLI::IsMember(fgmcal::kLogLevelNames.names()));
+  app.add_option("--policy", policy, "Full-ring policy: " + fgmcal::kOverflowPolicyNames.choices())
+      ->check(CLI::IsMember(fgmcal::kOverflowPolicyNames.names()));
   app.add_option("--stats-file", stats_file, "Write JSON counters here every interval and at exit");
   app.add_option("--stats-interval", stats_interval, "Seconds between counter lines")->check(CLI::PositiveNumber);
   app.add_option("--ring-slots", ring_slots, "Frames the ring holds")->check(CLI::Range(1, 65536));
@@ -112,7 +113,7 @@ int main(int argc, char** argv) {
   bool output_connect = false;
   app.add_option("--probes", probes, "Subscribe to these probes only (a shard)")
       ->delimiter(',')
-      ->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the"}));
+      ->check(CLI::IsMember(fgmcal::probe_name_list()));
   app.add_flag("--output-connect", output_connect, "Connect the output instead of binding (to a proxy's XSUB)");
   app.add_option("--metrics", metrics, "Serve /metrics and /healthz on ADDRESS:PORT (e.g. 127.0.0.1:9464)");
   app.add_flag("--print-default-config", print_default, "Print the embedded default configuration and exit");

@@ -13,6 +13,7 @@ add_executable(fgmcal_core_tests
   core/spin_tone_test.cpp
   core/sim_chain_test.cpp
   core/contracts_test.cpp
+  core/names_test.cpp
   core/host_port_test.cpp
   support/alloc_counter.cpp)
 target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main fgmcal::options)

@@ -28,6 +28,7 @@
 #include "fgmcal/archive.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/hapi.h"
+#include "fgmcal/names.h"
 #include "fgmcal/host_port.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
@@ -40,12 +41,16 @@ void on_signal(int) {
   g_stop.store(true);
 }
 
-int g_level = 1;  // 0 debug, 1 info, 2 warning, 3 error (--log-level)
-constexpr const char* kLevelNames[] = {"debug", "info", "warning", "error"};
-#define log(level, fmt, ...)                                                                             \
-  do {                                                                                                   \
-    if ((level) >= g_level)                                                                              \
-      std::fprintf(stderr, "fgm-archive: %s: " fmt "\n", kLevelNames[level] __VA_OPT__(, ) __VA_ARGS__); \
+// The programs' level names (fgmcal::kLogLevelNames); this program logs at
+// 0 debug, 1 info, 2 warning, 3 error, and --log-level sets the lowest shown.
+fgmcal::LogLevel g_level = fgmcal::LogLevel::kInfo;
+constexpr fgmcal::LogLevel kLevels[] = {fgmcal::LogLevel::kDebug, fgmcal::LogLevel::kInfo, fgmcal::LogLevel::kWarn,
+                                        fgmcal::LogLevel::kError};
+#define log(level, fmt, ...)                                                                  \
+  do {                                                                                        \
+    if (kLevels[level] >= g_level)                                                            \
+      std::fprintf(stderr, "fgm-archive: %s: " fmt "\n", fgmcal::kLogLevelNames.name(kLevels[level]) \
+                       __VA_OPT__(, ) __VA_ARGS__);                                           \
   } while (0)
 unsigned long long ull(uint64_t v) {
   return v;
@@ -178,15 +183,15 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(4, 512));
   app.add_option("--contact", contact, "Contact shown by /hapi/about");
   app.add_option("--dygraphs-dir", dygraphs, "Directory of dygraph.min.js (Debian libjs-dygraphs)");
-  app.add_option("--log-level", level, "debug | info | warning | error")
-      ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
+  app.add_option("--log-level", level, fgmcal::kLogLevelNames.choices())
+      ->check(CLI::IsMember(fgmcal::kLogLevelNames.names()));
   CLI::App* imp = app.add_subcommand("import", "Load SSL recordings (.fgmrec) into the archive; idempotent");
   std::vector<std::string> files;
   std::string import_db;
   imp->add_option("--db", import_db, "SQLite database (created when missing)")->required();
   imp->add_option("files", files, "SSL recordings")->required()->check(CLI::ExistingFile);
   FGMCAL_CLI_PARSE(app, argc, argv);
-  g_level = level == "debug" ? 0 : level == "info" ? 1 : level == "warning" ? 2 : 3;
+  g_level = *fgmcal::kLogLevelNames.parse(level);
   if (*imp) return run_import(import_db, files);
 
   std::string host;

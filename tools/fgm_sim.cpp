@@ -39,12 +39,14 @@ int main(int argc, char** argv) {
   bool max_speed = false, with_header = false, quiet = false;
   app.add_option("--output", output, "Endpoint to bind (XPUB)");
   app.add_option("--cal-dir", cal_dir, "Directory with th?_fgmcal.txt used for the inverse chain");
-  app.add_option("--probe", probe_arg, "tha..the or all")
-      ->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the", "all"}));
+  std::vector<std::string> probe_choices = fgmcal::probe_name_list();
+  probe_choices.emplace_back("all");
+  app.add_option("--probe", probe_arg, "tha..the or all")->check(CLI::IsMember(probe_choices));
   app.add_option("--field", field, "B in DSL, nT (three values)")->expected(3);
   app.add_option("--spin-period", spin, "Spin period, s")->check(CLI::PositiveNumber);
   app.add_option("--rate", rate, "Sample rate, Hz (fgl; fgh=128, fge=8)")->check(CLI::PositiveNumber);
-  app.add_option("--datatype", datatype, "fgl | fgh | fge")->check(CLI::IsMember({"fgl", "fgh", "fge"}));
+  app.add_option("--datatype", datatype, fgmcal::kDataTypeNames.choices())
+      ->check(CLI::IsMember(fgmcal::kDataTypeNames.names()));
   app.add_option("--filter", filter, "Header filter mode")->check(CLI::Range(0, 3));
   app.add_option("--averaging-mode", avg_mode, "Filter mode that means on-board averaging")->check(CLI::Range(0, 3));
   app.add_option("--range", range, "Header range")->check(CLI::Range(0, 15));

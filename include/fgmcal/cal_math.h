@@ -12,6 +12,7 @@
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/fgm_header.h"
+#include "fgmcal/names.h"
 
 namespace fgmcal {
 
@@ -29,30 +30,38 @@ enum class FilterModel : uint8_t {
   // No filter correction.
   kNone,
 };
-std::optional<FilterModel> parse_filter_model(std::string_view s);
-const char* filter_model_name(FilterModel m);
+inline constexpr NameTable<FilterModel, 4> kFilterModelNames{{{{FilterModel::kSeed, "seed"},
+                                                               {FilterModel::kSeedCalmd, "seed-calmd"},
+                                                               {FilterModel::kSpedas, "spedas"},
+                                                               {FilterModel::kNone, "none"}}}};
+inline std::optional<FilterModel> parse_filter_model(std::string_view s) { return kFilterModelNames.parse(s); }
+inline const char* filter_model_name(FilterModel m) { return kFilterModelNames.name(m); }
 
 enum class KrMode : uint8_t {
   kHeader,  // kr = 50000 / 2^(16+range) per axis (the document)
   kFixed,   // kr = 25000 / 2^23 for every sample (the flight-data processing)
 };
-std::optional<KrMode> parse_kr_mode(std::string_view s);
+inline constexpr NameTable<KrMode, 2> kKrModeNames{{{{KrMode::kHeader, "header"}, {KrMode::kFixed, "fixed"}}}};
+inline std::optional<KrMode> parse_kr_mode(std::string_view s) { return kKrModeNames.parse(s); }
 
 // A named set of processing choices (README "Mission processing").
 enum class Profile : uint8_t {
   kSeed,    // the design document's own choices (the default)
   kSpedas,  // the mission's default processing (SPEDAS thm_cal_fgm.pro)
 };
-std::optional<Profile> parse_profile(std::string_view s);
-const char* profile_name(Profile p);
+inline constexpr NameTable<Profile, 2> kProfileNames{{{{Profile::kSeed, "seed"}, {Profile::kSpedas, "spedas"}}}};
+inline std::optional<Profile> parse_profile(std::string_view s) { return kProfileNames.parse(s); }
+inline const char* profile_name(Profile p) { return kProfileNames.name(p); }
 
 // How the spin tone (spin_tone.h) is handled: not at all, the mission's batch
 // algorithm (offline only: it needs minutes of the future), or the causal
 // estimate (the daemon; offline too, to reproduce it).
 enum class SpinToneMode : uint8_t { kOff, kExact, kLive };
-// "off", "on" (exact), "live".
-std::optional<SpinToneMode> parse_spin_tone_mode(std::string_view s);
-const char* spin_tone_mode_name(SpinToneMode m);
+// "on" is the exact removal (offline); the daemon's switch is on/off (kSwitchNames), on = live.
+inline constexpr NameTable<SpinToneMode, 3> kSpinToneModeNames{
+    {{{SpinToneMode::kExact, "on"}, {SpinToneMode::kLive, "live"}, {SpinToneMode::kOff, "off"}}}};
+inline std::optional<SpinToneMode> parse_spin_tone_mode(std::string_view s) { return kSpinToneModeNames.parse(s); }
+inline const char* spin_tone_mode_name(SpinToneMode m) { return kSpinToneModeNames.name(m); }
 
 // A spin period a THEMIS probe can have (it spins in about 3 s). Anything
 // outside is a corrupted field, refused where it enters (cal file, frame,

@@ -20,9 +20,11 @@ enum class OverflowPolicy : uint8_t {
   kDropOldest,  // live quicklook: discard the oldest queued frame, counted
   kDropNewest,  // live quicklook: discard the incoming frame, counted
 };
-const char* overflow_policy_name(OverflowPolicy p);
-// "block" | "drop-oldest" | "drop-newest", or nullopt.
-std::optional<OverflowPolicy> parse_overflow_policy(std::string_view s);
+inline constexpr NameTable<OverflowPolicy, 3> kOverflowPolicyNames{{{{OverflowPolicy::kBlock, "block"},
+                                                                     {OverflowPolicy::kDropOldest, "drop-oldest"},
+                                                                     {OverflowPolicy::kDropNewest, "drop-newest"}}}};
+inline const char* overflow_policy_name(OverflowPolicy p) { return kOverflowPolicyNames.name(p); }
+inline std::optional<OverflowPolicy> parse_overflow_policy(std::string_view s) { return kOverflowPolicyNames.parse(s); }
 
 struct DaemonConfig {
   // [input]

@@ -15,9 +15,13 @@
 #include <span>
 #include <string_view>
 
+#include "fgmcal/names.h"
+
 namespace fgmcal {
 
 enum class DataType : uint8_t { kFgl = 0, kFgh = 1, kFge = 2 };
+inline constexpr NameTable<DataType, 3> kDataTypeNames{
+    {{{DataType::kFgl, "fgl"}, {DataType::kFgh, "fgh"}, {DataType::kFge, "fge"}}}};
 
 // Returns true iff `rate_hz` is one the mission's FGM can produce for `type`:
 // FGL 4..512 Hz in powers of two (2^(2 + rate code)), FGH 128 Hz, FGE 8 Hz.
@@ -25,7 +29,7 @@ bool valid_sample_rate(DataType type, double rate_hz);
 
 // "fgl" / "fgh" / "fge" (case-insensitive) or nullopt.
 std::optional<DataType> parse_data_type(std::string_view s);
-const char* data_type_name(DataType t);
+inline const char* data_type_name(DataType t) { return kDataTypeNames.name(t); }
 
 // Sample rate of a data type: FGL 2^(2+rate_code) Hz (4..512), FGH 128, FGE 8.
 double sample_rate_for(DataType type, unsigned rate_code);

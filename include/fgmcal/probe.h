@@ -6,12 +6,16 @@
 #include <cstddef>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace fgmcal {
 
 inline constexpr std::array<const char*, 5> kProbeNames = {"tha", "thb", "thc", "thd", "the"};
 inline constexpr size_t kNumProbes = kProbeNames.size();
 inline constexpr int kProbeE = 4;
+
+// The five names as strings (a CLI's allowed values).
+inline std::vector<std::string> probe_name_list() { return {kProbeNames.begin(), kProbeNames.end()}; }
 
 // Index of "tha".."the", or -1.
 inline int probe_index(std::string_view name) {

@@ -5,36 +5,6 @@
 
 namespace fgmcal {
 
-std::optional<FilterModel> parse_filter_model(std::string_view s) {
-  if (s == "seed") return FilterModel::kSeed;
-  if (s == "seed-calmd") return FilterModel::kSeedCalmd;
-  if (s == "spedas") return FilterModel::kSpedas;
-  if (s == "none") return FilterModel::kNone;
-  return std::nullopt;
-}
-
-const char* filter_model_name(FilterModel m) {
-  switch (m) {
-    case FilterModel::kSeed:
-      return "seed";
-    case FilterModel::kSeedCalmd:
-      return "seed-calmd";
-    case FilterModel::kSpedas:
-      return "spedas";
-    case FilterModel::kNone:
-      return "none";
-  }
-  return "?";
-}
-
-std::optional<Profile> parse_profile(std::string_view s) {
-  if (s == "seed") return Profile::kSeed;
-  if (s == "spedas") return Profile::kSpedas;
-  return std::nullopt;
-}
-
-const char* profile_name(Profile p) { return p == Profile::kSpedas ? "spedas" : "seed"; }
-
 CalOptions options_for_profile(Profile p) {
   CalOptions o;
   o.profile = p;
@@ -49,31 +19,6 @@ CalOptions options_for_profile(Profile p) {
     o.spin_tone = SpinToneMode::kExact;
   }
   return o;
-}
-
-std::optional<SpinToneMode> parse_spin_tone_mode(std::string_view s) {
-  if (s == "off") return SpinToneMode::kOff;
-  if (s == "on") return SpinToneMode::kExact;
-  if (s == "live") return SpinToneMode::kLive;
-  return std::nullopt;
-}
-
-const char* spin_tone_mode_name(SpinToneMode m) {
-  switch (m) {
-    case SpinToneMode::kExact:
-      return "on";
-    case SpinToneMode::kLive:
-      return "live";
-    case SpinToneMode::kOff:
-    default:
-      return "off";
-  }
-}
-
-std::optional<KrMode> parse_kr_mode(std::string_view s) {
-  if (s == "header") return KrMode::kHeader;
-  if (s == "fixed") return KrMode::kFixed;
-  return std::nullopt;
 }
 
 double kr_for_range(unsigned range) {

@@ -5,32 +5,11 @@
 namespace fgmcal {
 
 std::optional<DataType> parse_data_type(std::string_view s) {
+  // Case-insensitive (CSV files write FGL as often as fgl).
   if (s.size() != 3) return std::nullopt;
   char b[3];
   for (int i = 0; i < 3; ++i) b[i] = static_cast<char>(std::tolower(static_cast<unsigned char>(s[i])));
-  if (b[0] != 'f' || b[1] != 'g') return std::nullopt;
-  switch (b[2]) {
-    case 'l':
-      return DataType::kFgl;
-    case 'h':
-      return DataType::kFgh;
-    case 'e':
-      return DataType::kFge;
-    default:
-      return std::nullopt;
-  }
-}
-
-const char* data_type_name(DataType t) {
-  switch (t) {
-    case DataType::kFgl:
-      return "fgl";
-    case DataType::kFgh:
-      return "fgh";
-    case DataType::kFge:
-      return "fge";
-  }
-  return "?";
+  return kDataTypeNames.parse(std::string_view(b, 3));
 }
 
 double sample_rate_for(DataType type, unsigned rate_code) {

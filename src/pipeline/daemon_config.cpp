@@ -11,25 +11,6 @@
 
 namespace fgmcal {
 
-const char* overflow_policy_name(OverflowPolicy p) {
-  switch (p) {
-    case OverflowPolicy::kBlock:
-      return "block";
-    case OverflowPolicy::kDropOldest:
-      return "drop-oldest";
-    case OverflowPolicy::kDropNewest:
-      return "drop-newest";
-  }
-  return "?";
-}
-
-std::optional<OverflowPolicy> parse_overflow_policy(std::string_view s) {
-  if (s == "block") return OverflowPolicy::kBlock;
-  if (s == "drop-oldest") return OverflowPolicy::kDropOldest;
-  if (s == "drop-newest") return OverflowPolicy::kDropNewest;
-  return std::nullopt;
-}
-
 std::string_view default_config_toml() {
   return R"(# fgmcald embedded default configuration: runs out of the box on loopback.
 [input]
@@ -125,13 +106,13 @@ Status get_int(const toml::node& n, const std::string& where, M* out) {
   return Status::ok();
 }
 
-// A string key naming one value of an enum, parsed by `parse`.
-template <typename E, typename P>
-Status get_choice(const toml::node& n, const std::string& where, P parse, const char* allowed, E* out) {
+// A string key naming one value of an enum, one of `names`.
+template <typename E, size_t N>
+Status get_choice(const toml::node& n, const std::string& where, const NameTable<E, N>& names, E* out) {
   std::string v;
   if (Status st = get(n, where, &v); !st.is_ok()) return st;
-  const auto e = parse(v);
-  if (!e) return Status::invalid_argument(where + " '" + v + "' is not " + allowed);
+  const auto e = names.parse(v);
+  if (!e) return Status::invalid_argument(where + " '" + v + "' is not " + names.choices(", ", " or "));
   *out = *e;
   return Status::ok();
 }
@@ -147,7 +128,7 @@ const Key kKeys[] = {
     Key{"calibration.profile",
         [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status {
           Profile p = Profile::kSeed;
-          if (Status st = get_choice(n, w, parse_profile, "seed or spedas", &p); !st.is_ok()) return st;
+          if (Status st = get_choice(n, w, kProfileNames, &p); !st.is_ok()) return st;
           const unsigned avg_keep = c.cal.averaging_mode;
           c.cal = options_for_profile(p);
           c.cal.averaging_mode = avg_keep;
@@ -194,9 +175,8 @@ const Key kKeys[] = {
           return Status::ok();
         }},
     FGMCAL_KEY("calibration.cal_dir", get(n, w, &c.cal_dir)),
-    FGMCAL_KEY("calibration.filter_model", get_choice(n, w, parse_filter_model,
-                                                      "seed, seed-calmd, spedas or none", &c.cal.filter_model)),
-    FGMCAL_KEY("calibration.kr", get_choice(n, w, parse_kr_mode, "header or fixed", &c.cal.kr_mode)),
+    FGMCAL_KEY("calibration.filter_model", get_choice(n, w, kFilterModelNames, &c.cal.filter_model)),
+    FGMCAL_KEY("calibration.kr", get_choice(n, w, kKrModeNames, &c.cal.kr_mode)),
     FGMCAL_KEY("calibration.dac_correction", get(n, w, &c.cal.dac_correction)),
     FGMCAL_KEY("calibration.dac_table", get(n, w, &c.dac_table)),
     Key{"calibration.spin_tone",
@@ -210,7 +190,7 @@ const Key kKeys[] = {
     FGMCAL_KEY("calibration.reload_poll_ms", (get_int<10, 10000>(n, w, &c.reload_poll_ms))),
     FGMCAL_KEY("ring.slots", (get_int<1, 65536>(n, w, &c.ring_slots))),
     FGMCAL_KEY("ring.max_samples", (get_int<1, (1 << 22)>(n, w, &c.max_samples))),
-    FGMCAL_KEY("ring.policy", get_choice(n, w, parse_overflow_policy, "block, drop-oldest or drop-newest", &c.policy)),
+    FGMCAL_KEY("ring.policy", get_choice(n, w, kOverflowPolicyNames, &c.policy)),
     FGMCAL_KEY("shutdown.timeout_s", get(n, w, &c.shutdown_timeout_s)),
     FGMCAL_KEY("metrics.enabled", get(n, w, &c.metrics_enabled)),
     FGMCAL_KEY("metrics.address", get(n, w, &c.metrics_address)),
@@ -275,9 +255,8 @@ Status validate_daemon_config(const DaemonConfig& c) {
     return Status::invalid_argument("output.endpoint '" + c.output_endpoint + "' is not tcp://, ipc:// or inproc://");
   }
   if (c.cal_dir.empty()) return Status::invalid_argument("calibration.cal_dir is empty");
-  static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error", "critical", "off"};
-  if (!kLevels.count(c.log_level))
-    return Status::invalid_argument("log.level '" + c.log_level + "' is not trace|debug|info|warn|error");
+  if (!kLogLevelNames.parse(c.log_level))
+    return Status::invalid_argument("log.level '" + c.log_level + "' is not " + kLogLevelNames.choices(", ", " or "));
   if (!(c.stats_interval_s > 0)) return Status::invalid_argument("log.stats_interval_s must be > 0");
   if (!(c.input_max_silence_s >= 0) || c.input_max_silence_s > 86400 * 365.0) {
     return Status::invalid_argument("input.max_silence_s must be >= 0 seconds (0 = off)");

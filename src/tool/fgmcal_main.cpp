@@ -307,27 +307,27 @@ int main(int argc, char** argv) {
                    "spedas: the mission's default processing: filter model spedas, kr fixed, dfilt at every "
                    "rate, FGE calibrated whatever its mode, cal tokens 14-15 for probe E only, probe E Bz NaN "
                    "from 2024-05-25, DAC correction on, spin-tone removal on. Single options below override the profile")
-      ->check(CLI::IsMember({"seed", "spedas"}));
+      ->check(CLI::IsMember(fgmcal::kProfileNames.names()));
   apply
       ->add_option("--spin-tone", a.spin_tone,
                    "Spin-tone removal of SSL x, y: on (the mission's batch algorithm over the whole input; "
                    "the spedas profile's), live (the daemon's causal estimate, to reproduce it), off "
                    "(overrides the profile's)")
-      ->check(CLI::IsMember({"on", "live", "off"}));
+      ->check(CLI::IsMember(fgmcal::kSpinToneModeNames.names()));
   apply->add_option("--filter-model", a.filter_model, "Mfilter model (overrides the profile's)")
-      ->check(CLI::IsMember({"seed", "seed-calmd", "spedas", "none"}));
+      ->check(CLI::IsMember(fgmcal::kFilterModelNames.names()));
   apply
       ->add_option("--kr", a.kr,
                    "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23) (overrides the profile's)")
-      ->check(CLI::IsMember({"header", "fixed"}));
+      ->check(CLI::IsMember(fgmcal::kKrModeNames.names()));
   apply->add_option("--dac-correction", a.dac, "DAC non-linearity correction on|off (overrides the profile's)")
-      ->check(CLI::IsMember({"on", "off"}));
+      ->check(CLI::IsMember(fgmcal::kSwitchNames.names()));
   apply
       ->add_option("--dac-table", a.dac_table,
                    "DAC tables (default: the built-in deploy/dac/thm_fgm_dac_corrections.txt)")
       ->check(CLI::ExistingFile);
   apply->add_option("--probe", a.probe, "Probe of --cal when its name is not th?_fgmcal.txt")
-      ->check(CLI::IsMember({"tha", "thb", "thc", "thd", "the"}));
+      ->check(CLI::IsMember(fgmcal::probe_name_list()));
   apply->add_option("--rate", a.rate, "Sample rate for fgl rows without rate_hz (Hz)")->check(CLI::PositiveNumber);
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));

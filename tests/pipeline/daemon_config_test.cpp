@@ -48,7 +48,7 @@ TEST(DaemonConfig, OverridesAndErrorsNameTheKey) {
   EXPECT_EQ(validate_daemon_config(d).message(), "output.endpoint 'udp://x' is not tcp://, ipc:// or inproc://");
   d = DaemonConfig{};
   d.log_level = "loud";
-  EXPECT_EQ(validate_daemon_config(d).message(), "log.level 'loud' is not trace|debug|info|warn|error");
+  EXPECT_EQ(validate_daemon_config(d).message(), "log.level 'loud' is not trace, debug, info, warn, warning, error, critical or off");
 }
 
 std::string slurp(const std::string& path) {
