@@ -85,7 +85,14 @@ bool decode_raw_frame_in_place(const void* payload, size_t size, RawFrameView* o
   bool seen_counts[3] = {false, false, false};
   while (w.p < w.end) {
     uint64_t tag = 0;
+    const unsigned char* tag_at = w.p;
     if (!w.varint(&tag) || tag > 0xffffffffu) return false;
+    // Encoders write a tag in its shortest form; protobuf's parser refuses a
+    // tag longer than 5 bytes (a 6-byte overlong tag was read here and
+    // refused there: found by fuzz_raw_frame), so any overlong tag is its.
+    size_t shortest = 1;
+    for (uint64_t t = tag >> 7; t; t >>= 7) ++shortest;
+    if (static_cast<size_t>(w.p - tag_at) != shortest) return false;
     const uint32_t field = static_cast<uint32_t>(tag >> 3), type = static_cast<uint32_t>(tag & 7);
     if (field == 0) return false;
     uint64_t u = 0;
@@ -136,23 +143,8 @@ bool decode_raw_frame_in_place(const void* payload, size_t size, RawFrameView* o
         v.n[c] = run.size() / 4;
         continue;
       }
-      default: {  // an unknown field: skipped, as protobuf does
-        bool ok = false;
-        if (type == 0) {
-          ok = w.varint(&u);
-        } else if (type == 1) {
-          double d;
-          ok = w.fixed64(&d);
-        } else if (type == 2) {
-          std::string_view skip;
-          ok = w.length(&skip);
-        } else if (type == 5 && w.end - w.p >= 4) {
-          w.p += 4;
-          ok = true;
-        }  // else groups (3, 4) or no such wire type: the parser's
-        if (!ok) return false;
-        continue;
-      }
+      default:  // an unknown field (a newer sender, or noise): the parser's, which knows every rule for it
+        return false;
     }
   }
   // proto3 strings must be UTF-8 or the parse fails; one of the five names

@@ -90,12 +90,8 @@ TEST(RawFrameDecode, ReadsWhatEncodersWriteExactlyAsTheParser) {
   EXPECT_TRUE(in_place_matches_parser(empty.SerializeAsString()));
 }
 
-TEST(RawFrameDecode, SkipsUnknownFieldsAndKeepsTheLastScalarAsTheParser) {
+TEST(RawFrameDecode, KeepsTheLastScalarAsTheParser) {
   std::string b = frame(8).SerializeAsString();
-  b += varint(50 << 3 | 0) + varint(123456789);
-  b += varint(51 << 3 | 2) + varint(3) + "abc";
-  b += varint(52 << 3 | 5) + std::string("wxyz");
-  b += varint(53 << 3 | 1) + std::string("12345678");
   b += varint(3 << 3 | 0) + varint(42);             // sequence again: the last wins
   b += varint(6 << 3 | 0) + varint(0x1'0000'0007);  // a uint32 keeps the low 32 bits
   EXPECT_TRUE(in_place_matches_parser(b));
@@ -116,6 +112,13 @@ TEST(RawFrameDecode, LeavesEveryOtherLayoutToTheParser) {
       good.substr(0, good.size() - 3),                   // truncated
       good + varint(11 << 3 | 2) + varint(3) + "abc",    // a run that is not whole int32s
       std::string("\x00", 1) + good,                     // field 0
+      good + varint(50 << 3 | 0) + varint(123456789),    // unknown fields, of every wire type
+      good + varint(51 << 3 | 2) + varint(3) + "abc",
+      good + varint(52 << 3 | 5) + std::string("wxyz"),
+      good + varint(53 << 3 | 1) + std::string("12345678"),
+      std::string("\x8a\x00", 2) + varint(3) + "tha" + good,  // an overlong tag (field 1 in 2 bytes)
+      // A 6-byte tag, which the parser refuses (fuzz_raw_frame found it read here).
+      good + std::string("\x8a\x8a\x8a\x8a\x8a\x00", 6) + varint(0),
   };
   // A first probe that is not UTF-8, then a valid one: the parser fails on
   // the first although the last would be kept (fuzz_raw_frame found it).
