@@ -13,16 +13,14 @@
 #include <cstdlib>
 #include <fstream>
 #include <mutex>
-#include <sstream>
 
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/exit_codes.h"
-#include "fgmcal/host_port.h"
 #include "fgmcal/metrics_server.h"
 #include "fgmcal/pipeline.h"
 #include "fgmcal/version.h"
-#include "liveness.h"
+#include "fgmcal/liveness.h"
 
 namespace {
 
@@ -74,48 +72,41 @@ void write_stats(const std::string& path, const std::string& json) {
 int main(int argc, char** argv) {
   CLI::App app{"fgmcald " FGMCAL_VERSION ": THEMIS FGM streaming calibration daemon (RawFrame in, SslFrame out)"};
   app.set_version_flag("--version", FGMCAL_VERSION);
-  std::string config_path, input, output, cal_dir, profile, filter_model, kr, dac, spin_tone, log_level, policy,
-      stats_file;
-  bool input_bind = false, print_default = false;
-  double stats_interval = 0;
-  size_t ring_slots = 0, max_samples = 0;
-  app.add_option("--config", config_path, "TOML configuration (default: the embedded one)")->check(CLI::ExistingFile);
-  app.add_option("--input", input, "Input endpoint (SUB), e.g. tcp://127.0.0.1:7600");
-  app.add_flag("--input-bind", input_bind, "Bind the input socket instead of connecting");
-  app.add_option("--output", output, "Output endpoint (PUB, binds)");
-  app.add_option("--cal-dir", cal_dir, "Directory holding th?_fgmcal.txt");
-  app.add_option("--profile", profile,
+  fgmcal::DaemonFlags f;
+  bool print_default = false;
+  app.add_option("--config", f.config_path, "TOML configuration (default: the embedded one)")->check(CLI::ExistingFile);
+  app.add_option("--input", f.input, "Input endpoint (SUB), e.g. tcp://127.0.0.1:7600");
+  app.add_flag("--input-bind", f.input_bind, "Bind the input socket instead of connecting");
+  app.add_option("--output", f.output, "Output endpoint (PUB, binds)");
+  app.add_option("--cal-dir", f.cal_dir, "Directory holding th?_fgmcal.txt");
+  app.add_option("--profile", f.profile,
                  "seed (the document's choices) | spedas (the mission's default processing: filter model spedas, "
                  "kr fixed, its conventions, DAC correction); the single options below override it")
       ->check(CLI::IsMember(fgmcal::kProfileNames.names()));
-  app.add_option("--filter-model", filter_model, fgmcal::kFilterModelNames.choices() + " (overrides the profile's)")
+  app.add_option("--filter-model", f.filter_model, fgmcal::kFilterModelNames.choices() + " (overrides the profile's)")
       ->check(CLI::IsMember(fgmcal::kFilterModelNames.names()));
-  app.add_option("--kr", kr, fgmcal::kKrModeNames.choices() + " (overrides the profile's)")
+  app.add_option("--kr", f.kr, fgmcal::kKrModeNames.choices() + " (overrides the profile's)")
       ->check(CLI::IsMember(fgmcal::kKrModeNames.names()));
-  app.add_option("--dac-correction", dac, "DAC non-linearity correction on | off (overrides the profile's)")
+  app.add_option("--dac-correction", f.dac, "DAC non-linearity correction on | off (overrides the profile's)")
       ->check(CLI::IsMember(fgmcal::kSwitchNames.names()));
-  app.add_option("--spin-tone", spin_tone,
+  app.add_option("--spin-tone", f.spin_tone,
                  "Live spin-tone estimate subtracted from SSL x, y: on | off (overrides the profile's; spedas: on)")
       ->check(CLI::IsMember(fgmcal::kSwitchNames.names()));
-  app.add_option("--log-level", log_level, fgmcal::kLogLevelNames.choices())
+  app.add_option("--log-level", f.log_level, fgmcal::kLogLevelNames.choices())
       ->check(CLI::IsMember(fgmcal::kLogLevelNames.names()));
-  app.add_option("--policy", policy, "Full-ring policy: " + fgmcal::kOverflowPolicyNames.choices())
+  app.add_option("--policy", f.policy, "Full-ring policy: " + fgmcal::kOverflowPolicyNames.choices())
       ->check(CLI::IsMember(fgmcal::kOverflowPolicyNames.names()));
-  app.add_option("--stats-file", stats_file, "Write JSON counters here every interval and at exit");
-  app.add_option("--stats-interval", stats_interval, "Seconds between counter lines")->check(CLI::PositiveNumber);
-  app.add_option("--ring-slots", ring_slots, "Frames the ring holds")->check(CLI::Range(1, 65536));
-  app.add_option("--max-samples", max_samples, "Largest frame accepted (samples)")->check(CLI::Range(1, 1 << 22));
-  bool null_forwarder = false;
-  app.add_flag("--null-forwarder", null_forwarder,
+  app.add_option("--stats-file", f.stats_file, "Write JSON counters here every interval and at exit");
+  app.add_option("--stats-interval", f.stats_interval_s, "Seconds between counter lines")->check(CLI::PositiveNumber);
+  app.add_option("--ring-slots", f.ring_slots, "Frames the ring holds")->check(CLI::Range(1, 65536));
+  app.add_option("--max-samples", f.max_samples, "Largest frame accepted (samples)")->check(CLI::Range(1, 1 << 22));
+  app.add_flag("--null-forwarder", f.null_forwarder,
                "Benchmark baseline: same sockets/decode/encode, counts copied out uncalibrated");
-  std::string metrics;
-  std::vector<std::string> probes;
-  bool output_connect = false;
-  app.add_option("--probes", probes, "Subscribe to these probes only (a shard)")
+  app.add_option("--probes", f.probes, "Subscribe to these probes only (a shard)")
       ->delimiter(',')
       ->check(CLI::IsMember(fgmcal::probe_name_list()));
-  app.add_flag("--output-connect", output_connect, "Connect the output instead of binding (to a proxy's XSUB)");
-  app.add_option("--metrics", metrics, "Serve /metrics and /healthz on ADDRESS:PORT (e.g. 127.0.0.1:9464)");
+  app.add_flag("--output-connect", f.output_connect, "Connect the output instead of binding (to a proxy's XSUB)");
+  app.add_option("--metrics", f.metrics, "Serve /metrics and /healthz on ADDRESS:PORT (e.g. 127.0.0.1:9464)");
   app.add_flag("--print-default-config", print_default, "Print the embedded default configuration and exit");
   std::string keygen_out;
   bool keygen_force = false;
@@ -139,55 +130,12 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  auto cfg = fgmcal::parse_daemon_config(fgmcal::default_config_toml(), "<embedded default>");
-  if (cfg.is_ok() && !config_path.empty()) {
-    std::ifstream f(config_path);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    cfg = fgmcal::parse_daemon_config(ss.str(), config_path, cfg.value());
-  }
+  auto cfg = fgmcal::load_daemon_config(f, std::getenv("CREDENTIALS_DIRECTORY"));
   if (!cfg.is_ok()) {
     std::fprintf(stderr, "fgmcald: error: %s\n", cfg.status().message().c_str());
     return 2;
   }
-  fgmcal::DaemonConfig c = cfg.value();
-  c.curve_key_file = fgmcal::resolve_key_file(c.curve_key_file, std::getenv("CREDENTIALS_DIRECTORY"), config_path);
-  if (!input.empty()) c.input_endpoint = input;
-  if (input_bind) c.input_bind = true;
-  if (!output.empty()) c.output_endpoint = output;
-  if (!cal_dir.empty()) c.cal_dir = cal_dir;
-  if (!profile.empty()) {
-    const unsigned avg = c.cal.averaging_mode;
-    c.cal = fgmcal::options_for_profile(*fgmcal::parse_profile(profile));
-    c.cal.averaging_mode = avg;
-  }
-  if (!dac.empty()) c.cal.dac_correction = dac == "on";
-  if (!spin_tone.empty())
-    c.cal.spin_tone = spin_tone == "on" ? fgmcal::SpinToneMode::kLive : fgmcal::SpinToneMode::kOff;
-  // A profile's exact removal is, in the daemon, the live estimate.
-  if (c.cal.spin_tone == fgmcal::SpinToneMode::kExact) c.cal.spin_tone = fgmcal::SpinToneMode::kLive;
-  if (!filter_model.empty()) c.cal.filter_model = *fgmcal::parse_filter_model(filter_model);
-  if (!kr.empty()) c.cal.kr_mode = *fgmcal::parse_kr_mode(kr);
-  if (!log_level.empty()) c.log_level = log_level;
-  if (!policy.empty()) c.policy = *fgmcal::parse_overflow_policy(policy);  // CLI11 checked the name
-  if (!stats_file.empty()) c.stats_file = stats_file;
-  if (stats_interval > 0) c.stats_interval_s = stats_interval;
-  if (ring_slots) c.ring_slots = ring_slots;
-  if (max_samples) c.max_samples = max_samples;
-  if (null_forwarder) c.null_forwarder = true;
-  if (!probes.empty()) c.input_probes = probes;
-  if (output_connect) c.output_bind = false;
-  if (!metrics.empty()) {
-    if (!fgmcal::parse_host_port(metrics, &c.metrics_address, &c.metrics_port)) {
-      std::fprintf(stderr, "fgmcald: error: --metrics '%s': expected ADDRESS:PORT\n", metrics.c_str());
-      return 2;
-    }
-    c.metrics_enabled = true;
-  }
-  if (auto st = fgmcal::validate_daemon_config(c); !st.is_ok()) {
-    std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
-    return 2;
-  }
+  const fgmcal::DaemonConfig c = std::move(cfg.value());
 
   // libzmq mallocs every message; keeping freed memory in the heap (no trim,
   // no per-message mmap) avoids first-touch page faults on each large frame.
@@ -200,9 +148,9 @@ int main(int argc, char** argv) {
     // Under systemd, stderr goes to the journal: a "<N>" syslog priority
     // prefix per line (sd-daemon(3)) gives each line its level there, and the
     // journal adds the timestamp itself.
-    auto f = std::make_unique<spdlog::pattern_formatter>();
-    f->add_flag<JournalPriority>('*').set_pattern("%*%l [%n] %v");
-    log->set_formatter(std::move(f));
+    auto fmt = std::make_unique<spdlog::pattern_formatter>();
+    fmt->add_flag<JournalPriority>('*').set_pattern("%*%l [%n] %v");
+    log->set_formatter(std::move(fmt));
   } else {
     log->set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ [%n] %v");
   }

@@ -63,6 +63,10 @@ if(FGMCAL_BUILD_DAEMON)
   target_link_libraries(fgmcal_transport_tests PRIVATE fgmcal::transport GTest::gtest_main fgmcal::options)
   gtest_discover_tests(fgmcal_transport_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS transport)
 
+  add_executable(fgmcal_ops_tests ops/liveness_test.cpp)
+  target_link_libraries(fgmcal_ops_tests PRIVATE fgmcal::ops GTest::gtest_main fgmcal::options)
+  gtest_discover_tests(fgmcal_ops_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ops)
+
   add_executable(fgmcal_pipeline_alloc_test pipeline/pipeline_alloc_test.cpp support/alloc_counter.cpp)
   target_link_libraries(fgmcal_pipeline_alloc_test PRIVATE fgmcal::pipeline fgmcal::proto GTest::gtest_main
     fgmcal::options)

@@ -97,4 +97,24 @@ std::string resolve_key_file(const std::string& key_file, const char* credential
 // Checks cross-field constraints (endpoints, sizes); error names the key.
 Status validate_daemon_config(const DaemonConfig& c);
 
+// The command line's settings, each left unset (empty, 0, false) unless given.
+struct DaemonFlags {
+  std::string config_path;  // --config: read over the embedded default
+  std::string input, output, cal_dir, profile, filter_model, kr, dac, spin_tone, log_level, policy, stats_file;
+  std::string metrics;  // ADDRESS:PORT
+  bool input_bind = false, output_connect = false, null_forwarder = false;
+  double stats_interval_s = 0;
+  size_t ring_slots = 0, max_samples = 0;
+  std::vector<std::string> probes;
+};
+
+// fgmcald's configuration: the embedded default, the file of --config over
+// it, the flags over both (a flag wins over any file), the key file resolved
+// (resolve_key_file with `credentials_dir`), then validated. A --profile
+// replaces the calibration options as the profile key does (keeping
+// averaging_mode); a profile's exact spin-tone removal is the live estimate
+// here. Returns the error of the first bad place: file:line and key, or the
+// flag and what it expects (names from their tables).
+Result<DaemonConfig> load_daemon_config(const DaemonFlags& flags, const char* credentials_dir);
+
 }  // namespace fgmcal

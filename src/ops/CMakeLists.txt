@@ -2,4 +2,4 @@
 add_library(fgmcal_ops metrics_server.cpp)
 add_library(fgmcal::ops ALIAS fgmcal_ops)
 target_link_libraries(fgmcal_ops PUBLIC fgmcal::frames PRIVATE fgmcal::options)
-fgmcal_layer(fgmcal_ops HEADERS metrics_server.h)
+fgmcal_layer(fgmcal_ops HEADERS liveness.h metrics_server.h)

@@ -142,5 +142,109 @@ TEST(DaemonConfigKeys, DocsAndTheEmbeddedDefaultNameExactlyTheParsersKeys) {
   }
 }
 
+
+// load_daemon_config: file over the default, flags over the file.
+struct TempConfig {
+  std::string path;
+  explicit TempConfig(const std::string& text) {
+    char tmpl[] = "/tmp/fgmcald_cfg_XXXXXX";
+    const int fd = mkstemp(tmpl);
+    path = tmpl;
+    std::ofstream(path) << text;
+    close(fd);
+  }
+  ~TempConfig() { unlink(path.c_str()); }
+};
+
+TEST(DaemonFlags, AFlagWinsOverTheFileWhichWinsOverTheDefault) {
+  TempConfig file("[input]\nendpoint = \"ipc:///tmp/from-file\"\n[ring]\nslots = 8\npolicy = \"drop-oldest\"\n"
+                  "[calibration]\naveraging_mode = 3\n");
+  DaemonFlags f;
+  f.config_path = file.path;
+  auto c = load_daemon_config(f, nullptr);
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(c.value().input_endpoint, "ipc:///tmp/from-file");
+  EXPECT_EQ(c.value().ring_slots, 8u);
+  EXPECT_EQ(c.value().output_endpoint, "tcp://127.0.0.1:7601");  // the default's
+  f.input = "ipc:///tmp/from-flag";
+  f.policy = "drop-newest";
+  f.ring_slots = 16;
+  f.output_connect = true;
+  f.metrics = "127.0.0.1:9999";
+  f.probes = {"thb"};
+  c = load_daemon_config(f, nullptr);
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(c.value().input_endpoint, "ipc:///tmp/from-flag");
+  EXPECT_EQ(c.value().policy, OverflowPolicy::kDropNewest);
+  EXPECT_EQ(c.value().ring_slots, 16u);
+  EXPECT_FALSE(c.value().output_bind);
+  EXPECT_TRUE(c.value().metrics_enabled);
+  EXPECT_EQ(c.value().metrics_address, "127.0.0.1");
+  EXPECT_EQ(c.value().metrics_port, 9999);
+  EXPECT_EQ(c.value().input_probes, std::vector<std::string>{"thb"});
+  EXPECT_EQ(c.value().cal.averaging_mode, 3u);
+}
+
+TEST(DaemonFlags, AProfileFlagReplacesTheCalibrationOptionsButKeepsTheAveragingModeAndSingleFlagsWin) {
+  TempConfig file("[calibration]\naveraging_mode = 3\nfilter_model = \"none\"\n");
+  DaemonFlags f;
+  f.config_path = file.path;
+  f.profile = "spedas";
+  auto c = load_daemon_config(f, nullptr);
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(c.value().cal.profile, Profile::kSpedas);
+  EXPECT_EQ(c.value().cal.filter_model, FilterModel::kSpedas);  // the profile's, over the file's
+  EXPECT_EQ(c.value().cal.kr_mode, KrMode::kFixed);
+  EXPECT_TRUE(c.value().cal.dac_correction);
+  EXPECT_EQ(c.value().cal.spin_tone, SpinToneMode::kLive);  // the profile's exact removal, live here
+  EXPECT_EQ(c.value().cal.averaging_mode, 3u);
+  f.kr = "header";
+  f.dac = "off";
+  f.spin_tone = "off";
+  f.filter_model = "seed-calmd";
+  c = load_daemon_config(f, nullptr);
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(c.value().cal.kr_mode, KrMode::kHeader);
+  EXPECT_FALSE(c.value().cal.dac_correction);
+  EXPECT_EQ(c.value().cal.spin_tone, SpinToneMode::kOff);
+  EXPECT_EQ(c.value().cal.filter_model, FilterModel::kSeedCalmd);
+}
+
+TEST(DaemonFlags, BadFlagsAndFilesNameTheirPlace) {
+  DaemonFlags f;
+  f.metrics = "9464";
+  EXPECT_EQ(load_daemon_config(f, nullptr).status().message(), "--metrics '9464': expected ADDRESS:PORT");
+  f = {};
+  f.kr = "auto";
+  EXPECT_EQ(load_daemon_config(f, nullptr).status().message(), "--kr 'auto' is not header or fixed");
+  f = {};
+  f.log_level = "loud";
+  EXPECT_NE(load_daemon_config(f, nullptr).status().message().find("log.level 'loud'"), std::string::npos);
+  f = {};
+  f.input = "udp://x";
+  EXPECT_NE(load_daemon_config(f, nullptr).status().message().find("input.endpoint 'udp://x'"), std::string::npos);
+  TempConfig bad("[ring]\nslots = 0\n");
+  f = {};
+  f.config_path = bad.path;
+  EXPECT_NE(load_daemon_config(f, nullptr).status().message().find(bad.path + ": ring.slots"), std::string::npos);
+  f.config_path = bad.path + ".missing";
+  EXPECT_NE(load_daemon_config(f, nullptr).status().message().find("cannot open"), std::string::npos);
+}
+
+TEST(DaemonFlags, TheKeyFileIsResolvedAgainstTheCredentialsDirectory) {
+  char dir[] = "/tmp/fgmcald_cred_XXXXXX";
+  ASSERT_NE(mkdtemp(dir), nullptr);
+  const std::string key = std::string(dir) + "/server.key";
+  std::ofstream(key) << "x";
+  TempConfig file("[security]\nkey_file = \"server.key\"\n");
+  DaemonFlags f;
+  f.config_path = file.path;
+  auto c = load_daemon_config(f, dir);
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(c.value().curve_key_file, key);
+  unlink(key.c_str());
+  rmdir(dir);
+}
+
 }  // namespace
 }  // namespace fgmcal
