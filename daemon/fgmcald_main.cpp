@@ -17,10 +17,10 @@
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/exit_codes.h"
+#include "fgmcal/liveness.h"
 #include "fgmcal/metrics_server.h"
 #include "fgmcal/pipeline.h"
 #include "fgmcal/version.h"
-#include "fgmcal/liveness.h"
 
 namespace {
 
@@ -67,13 +67,9 @@ void write_stats(const std::string& path, const std::string& json) {
   std::rename(tmp.c_str(), path.c_str());
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"fgmcald " FGMCAL_VERSION ": THEMIS FGM streaming calibration daemon (RawFrame in, SslFrame out)"};
-  app.set_version_flag("--version", FGMCAL_VERSION);
-  fgmcal::DaemonFlags f;
-  bool print_default = false;
+// The command line: every setting lands in `f` (load_daemon_config lays it
+// over the file); allowed values come from the name tables.
+void add_flags(CLI::App& app, fgmcal::DaemonFlags& f) {
   app.add_option("--config", f.config_path, "TOML configuration (default: the embedded one)")->check(CLI::ExistingFile);
   app.add_option("--input", f.input, "Input endpoint (SUB), e.g. tcp://127.0.0.1:7600");
   app.add_flag("--input-bind", f.input_bind, "Bind the input socket instead of connecting");
@@ -107,6 +103,92 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember(fgmcal::probe_name_list()));
   app.add_flag("--output-connect", f.output_connect, "Connect the output instead of binding (to a proxy's XSUB)");
   app.add_option("--metrics", f.metrics, "Serve /metrics and /healthz on ADDRESS:PORT (e.g. 127.0.0.1:9464)");
+}
+
+// `fgmcald keygen`: a new key pair under `prefix`; prints the public key.
+int run_keygen(const std::string& prefix, bool force) {
+  auto k = fgmcal::generate_curve_keypair();
+  fgmcal::Status st = k.is_ok() ? fgmcal::write_curve_keypair(k.value(), prefix, force) : k.status();
+  if (!st.is_ok()) {
+    std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
+    return 1;
+  }
+  std::printf("%s\n", k.value().public_key.c_str());
+  std::fprintf(stderr, "fgmcald keygen: wrote %s.key and %s.pub\n", prefix.c_str(), prefix.c_str());
+  return 0;
+}
+
+std::shared_ptr<spdlog::logger> make_logger(const fgmcal::DaemonConfig& c) {
+  auto log = spdlog::stderr_color_mt("fgmcald");
+  log->set_level(spdlog::level::from_str(c.log_level));
+  if (std::getenv("JOURNAL_STREAM")) {
+    // Under systemd, stderr goes to the journal: a "<N>" syslog priority
+    // prefix per line (sd-daemon(3)) gives each line its level there, and the
+    // journal adds the timestamp itself.
+    auto fmt = std::make_unique<spdlog::pattern_formatter>();
+    fmt->add_flag<JournalPriority>('*').set_pattern("%*%l [%n] %v");
+    log->set_formatter(std::move(fmt));
+  } else {
+    log->set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ [%n] %v");
+  }
+  log->flush_on(spdlog::level::info);
+
+  return log;
+}
+
+void log_started(spdlog::logger& log, const fgmcal::DaemonConfig& c, const fgmcal::Pipeline& pipeline) {
+  log.info(
+      "fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), profile {}, "
+      "filter model {}, kr {}, DAC correction {}, spin tone {}, ring {} slots x {} samples, policy {}",
+      FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
+      c.output_bind ? "bind" : "connect", c.cal_dir, pipeline.cal_files_loaded(), fgmcal::profile_name(c.cal.profile),
+      fgmcal::filter_model_name(c.cal.filter_model), fgmcal::kKrModeNames.name(c.cal.kr_mode),
+      fgmcal::kSwitchNames.name(c.cal.dac_correction), fgmcal::spin_tone_mode_name(c.cal.spin_tone), c.ring_slots,
+      c.max_samples, fgmcal::overflow_policy_name(c.policy));
+}
+
+// Runs until SIGINT or SIGTERM (returned): a counters line and the stats file
+// every stats interval, and, under a systemd watchdog, WATCHDOG=1 every third
+// of WatchdogSec while the worker is alive (liveness.h: a wedged worker is
+// restarted by the manager, an idle one is not).
+int wait_for_stop(const sigset_t& sigs, const fgmcal::DaemonConfig& c, const fgmcal::Pipeline& pipeline,
+                  fgmcal::Liveness& liveness, spdlog::logger& log) {
+  uint64_t watchdog_usec = 0;
+  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  auto next_kick = std::chrono::steady_clock::now();
+  const auto period = std::chrono::duration<double>(c.stats_interval_s);
+  auto next = std::chrono::steady_clock::now() + period;
+  while (true) {
+    // Wake for the next stats line or the next watchdog kick, whichever is first
+    // (a WatchdogSec= under 3 s needs kicks more often than once a second).
+    auto wake = std::chrono::time_point_cast<std::chrono::steady_clock::duration>(next);
+    if (watchdog) wake = std::min(wake, next_kick);
+    const auto left = wake - std::chrono::steady_clock::now();
+    const double secs = std::max(0.0, std::min(1.0, std::chrono::duration<double>(left).count()));
+    timespec ts{static_cast<time_t>(secs),
+                static_cast<long>((secs - static_cast<double>(static_cast<time_t>(secs))) * 1e9)};
+    const int sig = sigtimedwait(&sigs, nullptr, &ts);
+    if (sig == SIGINT || sig == SIGTERM) return sig;
+    if (watchdog && std::chrono::steady_clock::now() >= next_kick) {
+      if (liveness.worker_alive(nullptr)) sd_notify(0, "WATCHDOG=1");
+      next_kick = std::chrono::steady_clock::now() + std::chrono::microseconds(watchdog_usec / 3);
+    }
+    if (std::chrono::steady_clock::now() >= next) {
+      log.info("counters: {}", pipeline.counters().summary_line());
+      write_stats(c.stats_file, pipeline.counters().to_json());
+      next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgmcald " FGMCAL_VERSION ": THEMIS FGM streaming calibration daemon (RawFrame in, SslFrame out)"};
+  app.set_version_flag("--version", FGMCAL_VERSION);
+  fgmcal::DaemonFlags f;
+  bool print_default = false;
+  add_flags(app, f);
   app.add_flag("--print-default-config", print_default, "Print the embedded default configuration and exit");
   std::string keygen_out;
   bool keygen_force = false;
@@ -114,17 +196,7 @@ int main(int argc, char** argv) {
   keygen->add_option("--out", keygen_out, "File prefix, e.g. /etc/fgmcald/server")->required();
   keygen->add_flag("--force", keygen_force, "Replace an existing PREFIX.key / PREFIX.pub");
   FGMCAL_CLI_PARSE(app, argc, argv);
-  if (keygen->parsed()) {
-    auto k = fgmcal::generate_curve_keypair();
-    fgmcal::Status st = k.is_ok() ? fgmcal::write_curve_keypair(k.value(), keygen_out, keygen_force) : k.status();
-    if (!st.is_ok()) {
-      std::fprintf(stderr, "fgmcald: error: %s\n", st.message().c_str());
-      return 1;
-    }
-    std::printf("%s\n", k.value().public_key.c_str());
-    std::fprintf(stderr, "fgmcald keygen: wrote %s.key and %s.pub\n", keygen_out.c_str(), keygen_out.c_str());
-    return 0;
-  }
+  if (keygen->parsed()) return run_keygen(keygen_out, keygen_force);
   if (print_default) {
     std::fputs(std::string(fgmcal::default_config_toml()).c_str(), stdout);
     return 0;
@@ -142,19 +214,7 @@ int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 64 << 20);
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
 
-  auto log = spdlog::stderr_color_mt("fgmcald");
-  log->set_level(spdlog::level::from_str(c.log_level));
-  if (std::getenv("JOURNAL_STREAM")) {
-    // Under systemd, stderr goes to the journal: a "<N>" syslog priority
-    // prefix per line (sd-daemon(3)) gives each line its level there, and the
-    // journal adds the timestamp itself.
-    auto fmt = std::make_unique<spdlog::pattern_formatter>();
-    fmt->add_flag<JournalPriority>('*').set_pattern("%*%l [%n] %v");
-    log->set_formatter(std::move(fmt));
-  } else {
-    log->set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ [%n] %v");
-  }
-  log->flush_on(spdlog::level::info);
+  auto log = make_logger(c);
 
   // Signals are taken synchronously by this thread (sigtimedwait), so no
   // handler runs inside the pipeline threads, which inherit the blocked mask.
@@ -184,45 +244,11 @@ int main(int argc, char** argv) {
     }
     log->info("metrics on http://{}:{}/metrics (and /healthz)", c.metrics_address, metrics_server->port());
   }
-  // systemd Type=notify: READY once the sockets are up; WATCHDOG only while healthy.
-  uint64_t watchdog_usec = 0;
-  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  // systemd Type=notify: READY once the sockets are up; WATCHDOG only while the worker is alive.
   sd_notifyf(0, "READY=1\nSTATUS=calibrating: input %s, output %s", c.input_endpoint.c_str(),
              c.output_endpoint.c_str());
-  auto next_kick = std::chrono::steady_clock::now();
-  log->info(
-      "fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), profile {}, "
-      "filter model {}, kr {}, DAC correction {}, spin tone {}, ring {} slots x {} samples, policy {}",
-      FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
-      c.output_bind ? "bind" : "connect", c.cal_dir, pipeline.cal_files_loaded(), fgmcal::profile_name(c.cal.profile),
-      fgmcal::filter_model_name(c.cal.filter_model), c.cal.kr_mode == fgmcal::KrMode::kFixed ? "fixed" : "header",
-      c.cal.dac_correction ? "on" : "off", fgmcal::spin_tone_mode_name(c.cal.spin_tone), c.ring_slots, c.max_samples,
-      fgmcal::overflow_policy_name(c.policy));
-
-  const auto period = std::chrono::duration<double>(c.stats_interval_s);
-  auto next = std::chrono::steady_clock::now() + period;
-  int sig = 0;
-  while (true) {
-    // Wake for the next stats line or the next watchdog kick, whichever is first
-    // (a WatchdogSec= under 3 s needs kicks more often than once a second).
-    auto wake = std::chrono::time_point_cast<std::chrono::steady_clock::duration>(next);
-    if (watchdog) wake = std::min(wake, next_kick);
-    const auto left = wake - std::chrono::steady_clock::now();
-    const double secs = std::max(0.0, std::min(1.0, std::chrono::duration<double>(left).count()));
-    timespec ts{static_cast<time_t>(secs),
-                static_cast<long>((secs - static_cast<double>(static_cast<time_t>(secs))) * 1e9)};
-    sig = sigtimedwait(&sigs, nullptr, &ts);
-    if (sig == SIGINT || sig == SIGTERM) break;
-    if (watchdog && std::chrono::steady_clock::now() >= next_kick) {
-      if (liveness.worker_alive(nullptr)) sd_notify(0, "WATCHDOG=1");
-      next_kick = std::chrono::steady_clock::now() + std::chrono::microseconds(watchdog_usec / 3);
-    }
-    if (std::chrono::steady_clock::now() >= next) {
-      log->info("counters: {}", pipeline.counters().summary_line());
-      write_stats(c.stats_file, pipeline.counters().to_json());
-      next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
-    }
-  }
+  log_started(*log, c, pipeline);
+  const int sig = wait_for_stop(sigs, c, pipeline, liveness, *log);
   log->info("{} received: stopping input, draining the ring", sig == SIGINT ? "SIGINT" : "SIGTERM");
   sd_notify(0, "STOPPING=1\nSTATUS=draining");
   pipeline.request_stop();

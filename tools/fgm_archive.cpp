@@ -28,8 +28,8 @@
 #include "fgmcal/archive.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/hapi.h"
-#include "fgmcal/names.h"
 #include "fgmcal/host_port.h"
+#include "fgmcal/names.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
 
@@ -46,11 +46,11 @@ void on_signal(int) {
 fgmcal::LogLevel g_level = fgmcal::LogLevel::kInfo;
 constexpr fgmcal::LogLevel kLevels[] = {fgmcal::LogLevel::kDebug, fgmcal::LogLevel::kInfo, fgmcal::LogLevel::kWarn,
                                         fgmcal::LogLevel::kError};
-#define log(level, fmt, ...)                                                                  \
-  do {                                                                                        \
-    if (kLevels[level] >= g_level)                                                            \
-      std::fprintf(stderr, "fgm-archive: %s: " fmt "\n", fgmcal::kLogLevelNames.name(kLevels[level]) \
-                       __VA_OPT__(, ) __VA_ARGS__);                                           \
+#define log(level, fmt, ...)                                                                \
+  do {                                                                                      \
+    if (kLevels[level] >= g_level)                                                          \
+      std::fprintf(stderr, "fgm-archive: %s: " fmt "\n",                                    \
+                   fgmcal::kLogLevelNames.name(kLevels[level]) __VA_OPT__(, ) __VA_ARGS__); \
   } while (0)
 unsigned long long ull(uint64_t v) {
   return v;

@@ -19,10 +19,10 @@
 #include "fgm.pb.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/cal_math.h"
-#include "fgmcal/probe.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/iso_time.h"
+#include "fgmcal/probe.h"
 #include "fgmcal/sim_chain.h"
 #include "fgmcal/zmq_transport.h"
 

@@ -34,15 +34,21 @@ inline constexpr NameTable<FilterModel, 4> kFilterModelNames{{{{FilterModel::kSe
                                                                {FilterModel::kSeedCalmd, "seed-calmd"},
                                                                {FilterModel::kSpedas, "spedas"},
                                                                {FilterModel::kNone, "none"}}}};
-inline std::optional<FilterModel> parse_filter_model(std::string_view s) { return kFilterModelNames.parse(s); }
-inline const char* filter_model_name(FilterModel m) { return kFilterModelNames.name(m); }
+inline std::optional<FilterModel> parse_filter_model(std::string_view s) {
+  return kFilterModelNames.parse(s);
+}
+inline const char* filter_model_name(FilterModel m) {
+  return kFilterModelNames.name(m);
+}
 
 enum class KrMode : uint8_t {
   kHeader,  // kr = 50000 / 2^(16+range) per axis (the document)
   kFixed,   // kr = 25000 / 2^23 for every sample (the flight-data processing)
 };
 inline constexpr NameTable<KrMode, 2> kKrModeNames{{{{KrMode::kHeader, "header"}, {KrMode::kFixed, "fixed"}}}};
-inline std::optional<KrMode> parse_kr_mode(std::string_view s) { return kKrModeNames.parse(s); }
+inline std::optional<KrMode> parse_kr_mode(std::string_view s) {
+  return kKrModeNames.parse(s);
+}
 
 // A named set of processing choices (README "Mission processing").
 enum class Profile : uint8_t {
@@ -50,8 +56,12 @@ enum class Profile : uint8_t {
   kSpedas,  // the mission's default processing (SPEDAS thm_cal_fgm.pro)
 };
 inline constexpr NameTable<Profile, 2> kProfileNames{{{{Profile::kSeed, "seed"}, {Profile::kSpedas, "spedas"}}}};
-inline std::optional<Profile> parse_profile(std::string_view s) { return kProfileNames.parse(s); }
-inline const char* profile_name(Profile p) { return kProfileNames.name(p); }
+inline std::optional<Profile> parse_profile(std::string_view s) {
+  return kProfileNames.parse(s);
+}
+inline const char* profile_name(Profile p) {
+  return kProfileNames.name(p);
+}
 
 // How the spin tone (spin_tone.h) is handled: not at all, the mission's batch
 // algorithm (offline only: it needs minutes of the future), or the causal
@@ -60,14 +70,20 @@ enum class SpinToneMode : uint8_t { kOff, kExact, kLive };
 // "on" is the exact removal (offline); the daemon's switch is on/off (kSwitchNames), on = live.
 inline constexpr NameTable<SpinToneMode, 3> kSpinToneModeNames{
     {{{SpinToneMode::kExact, "on"}, {SpinToneMode::kLive, "live"}, {SpinToneMode::kOff, "off"}}}};
-inline std::optional<SpinToneMode> parse_spin_tone_mode(std::string_view s) { return kSpinToneModeNames.parse(s); }
-inline const char* spin_tone_mode_name(SpinToneMode m) { return kSpinToneModeNames.name(m); }
+inline std::optional<SpinToneMode> parse_spin_tone_mode(std::string_view s) {
+  return kSpinToneModeNames.parse(s);
+}
+inline const char* spin_tone_mode_name(SpinToneMode m) {
+  return kSpinToneModeNames.name(m);
+}
 
 // A spin period a THEMIS probe can have (it spins in about 3 s). Anything
 // outside is a corrupted field, refused where it enters (cal file, frame,
 // CSV row): a finite 1e-308 s made the filter factor infinite.
 inline constexpr double kMinSpinPeriod = 0.5, kMaxSpinPeriod = 60.0;
-inline bool valid_spin_period(double s) { return s >= kMinSpinPeriod && s <= kMaxSpinPeriod; }
+inline bool valid_spin_period(double s) {
+  return s >= kMinSpinPeriod && s <= kMaxSpinPeriod;
+}
 
 // Probe E's Bz sensor is not usable from this time on (2024-05-25T00:00:00Z,
 // thm_cal_fgm.pro); under the spedas profile its Bz is NaN with kFlagBzUnavailable.

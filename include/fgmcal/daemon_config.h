@@ -23,8 +23,12 @@ enum class OverflowPolicy : uint8_t {
 inline constexpr NameTable<OverflowPolicy, 3> kOverflowPolicyNames{{{{OverflowPolicy::kBlock, "block"},
                                                                      {OverflowPolicy::kDropOldest, "drop-oldest"},
                                                                      {OverflowPolicy::kDropNewest, "drop-newest"}}}};
-inline const char* overflow_policy_name(OverflowPolicy p) { return kOverflowPolicyNames.name(p); }
-inline std::optional<OverflowPolicy> parse_overflow_policy(std::string_view s) { return kOverflowPolicyNames.parse(s); }
+inline const char* overflow_policy_name(OverflowPolicy p) {
+  return kOverflowPolicyNames.name(p);
+}
+inline std::optional<OverflowPolicy> parse_overflow_policy(std::string_view s) {
+  return kOverflowPolicyNames.parse(s);
+}
 
 struct DaemonConfig {
   // [input]

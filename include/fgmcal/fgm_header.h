@@ -29,7 +29,9 @@ bool valid_sample_rate(DataType type, double rate_hz);
 
 // "fgl" / "fgh" / "fge" (case-insensitive) or nullopt.
 std::optional<DataType> parse_data_type(std::string_view s);
-inline const char* data_type_name(DataType t) { return kDataTypeNames.name(t); }
+inline const char* data_type_name(DataType t) {
+  return kDataTypeNames.name(t);
+}
 
 // Sample rate of a data type: FGL 2^(2+rate_code) Hz (4..512), FGH 128, FGE 8.
 double sample_rate_for(DataType type, unsigned rate_code);

@@ -15,7 +15,9 @@ inline constexpr size_t kNumProbes = kProbeNames.size();
 inline constexpr int kProbeE = 4;
 
 // The five names as strings (a CLI's allowed values).
-inline std::vector<std::string> probe_name_list() { return {kProbeNames.begin(), kProbeNames.end()}; }
+inline std::vector<std::string> probe_name_list() {
+  return {kProbeNames.begin(), kProbeNames.end()};
+}
 
 // Index of "tha".."the", or -1.
 inline int probe_index(std::string_view name) {
@@ -36,7 +38,11 @@ inline int probe_from_cal_file_name(std::string_view path) {
 // The mission's name of a probe's cal file, "th?_fgmcal.txt", and its path in
 // `dir` (the daemon's calibration.dir, fgm-sim's and apply's --cal-dir).
 // REQUIRES: probe < kNumProbes.
-inline std::string cal_file_name(size_t probe) { return std::string(kProbeNames[probe]) + "_fgmcal.txt"; }
-inline std::string cal_file_path(const std::string& dir, size_t probe) { return dir + "/" + cal_file_name(probe); }
+inline std::string cal_file_name(size_t probe) {
+  return std::string(kProbeNames[probe]) + "_fgmcal.txt";
+}
+inline std::string cal_file_path(const std::string& dir, size_t probe) {
+  return dir + "/" + cal_file_name(probe);
+}
 
 }  // namespace fgmcal

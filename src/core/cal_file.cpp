@@ -1,5 +1,4 @@
 #include "fgmcal/cal_file.h"
-#include "fgmcal/cal_math.h"
 
 #include <Eigen/LU>
 #include <algorithm>
@@ -12,6 +11,7 @@
 #include <sstream>
 
 #include "details/fields.h"
+#include "fgmcal/cal_math.h"
 #include "fgmcal/check.h"
 #include "fgmcal/iso_time.h"
 
@@ -126,10 +126,10 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParse
   if (!st.is_ok()) return st;
   if (records.empty()) return Status::parse_error(name + ": no calibration records");
   FGMCAL_DCHECK(!records.empty(), "from_records() without records");
-  FGMCAL_DCHECK(std::adjacent_find(records.begin(), records.end(),
-                                   [](const CalRecord& a, const CalRecord& b) { return !(a.time < b.time); }) ==
-                    records.end(),
-                "from_records() with times not strictly increasing");
+  FGMCAL_DCHECK(
+      std::adjacent_find(records.begin(), records.end(),
+                         [](const CalRecord& a, const CalRecord& b) { return !(a.time < b.time); }) == records.end(),
+      "from_records() with times not strictly increasing");
   CalFile f;
   f.records_ = std::move(records);
   f.name_ = std::move(name);

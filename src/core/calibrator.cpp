@@ -36,8 +36,7 @@ size_t first_at_or_after(const TimeAxis& t, size_t lo, size_t n, double limit) {
 }
 
 // Probe E's Bz from kProbeEBzUnusableFrom: NaN (the mission does not publish it as measured).
-size_t blank_unusable_bz(const CalFile& cal, const CalOptions& opts, const TimeAxis& t, size_t n,
-                         const SslView& out) {
+size_t blank_unusable_bz(const CalFile& cal, const CalOptions& opts, const TimeAxis& t, size_t n, const SslView& out) {
   if (!opts.probe_e_bz_unusable || cal.probe() != kProbeE) return 0;
   const size_t from = first_at_or_after(t, 0, n, kProbeEBzUnusableFrom);
   for (size_t i = from; i < n; ++i) out.z[i] = std::numeric_limits<double>::quiet_NaN();

@@ -334,8 +334,7 @@ Status apply_flags(const DaemonFlags& f, DaemonConfig& c) {
     c.cal.spin_tone = on ? SpinToneMode::kLive : SpinToneMode::kOff;
   }
   if (!f.filter_model.empty()) {
-    if (Status st = flag_choice("--filter-model", f.filter_model, kFilterModelNames, &c.cal.filter_model);
-        !st.is_ok())
+    if (Status st = flag_choice("--filter-model", f.filter_model, kFilterModelNames, &c.cal.filter_model); !st.is_ok())
       return st;
   }
   if (!f.kr.empty()) {

@@ -2,9 +2,8 @@
 // (receiver.cpp) and the Worker (worker.cpp), the cal watcher and the threads.
 #include "fgmcal/pipeline.h"
 
-#include <spdlog/spdlog.h>
-
 #include <pthread.h>
+#include <spdlog/spdlog.h>
 
 #include <exception>
 
@@ -24,13 +23,12 @@ struct Pipeline::Impl {
         handoff(p.cfg_.ring_slots, p.cfg_.max_samples),
         receiver(p.cfg_, p.counters_, handoff, log),
         worker(p.cfg_, p.counters_, handoff, registry, dac_table, log),
-        watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, registry, p.counters_,
-                [this](bool err, const std::string& m) {
-                  if (err)
-                    log->error("cal: {}", m);
-                  else
-                    log->info("cal: {}", m);
-                }) {}
+        watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, registry, p.counters_, [this](bool err, const std::string& m) {
+          if (err)
+            log->error("cal: {}", m);
+          else
+            log->info("cal: {}", m);
+        }) {}
 
   // A thread body that lets no exception out: it is logged, and the
   // pipeline stops as if asked (the receiver's stop ends the worker too).

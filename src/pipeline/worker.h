@@ -15,11 +15,11 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "cal_registry.h"
 #include "details/handoff.h"
 #include "details/rate_limited_log.h"
 #include "details/revocation.h"
 #include "fgm.pb.h"
-#include "cal_registry.h"
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/daemon_counters.h"
 #include "fgmcal/frame_calibrator.h"

@@ -180,10 +180,10 @@ int run_apply(const ApplyArgs& a) {
     if (!p.is_ok()) return fail(p.status().message() + "; no output written to " + a.out);
     plan = std::make_unique<fgmcal::DacPlan>(std::move(p.value()));
   }
-  auto reader = plan && exact_tone
-                    ? fgmcal::Result<std::unique_ptr<fgmcal::CsvSampleReader>>(
-                          fgmcal::CsvSampleReader::replay(&kept, in_path))
-                    : fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate, cal.value().probe()});
+  auto reader =
+      plan && exact_tone
+          ? fgmcal::Result<std::unique_ptr<fgmcal::CsvSampleReader>>(fgmcal::CsvSampleReader::replay(&kept, in_path))
+          : fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate, cal.value().probe()});
   if (!reader.is_ok()) return fail(reader.status().message());
 
   // Write to a temporary next to the target and rename on success, so a
@@ -248,9 +248,9 @@ int run_apply(const ApplyArgs& a) {
                static_cast<unsigned long long>(stats.bz_unavailable),
                static_cast<unsigned long long>(stats.spin_tone_corrected), fgmcal::spin_tone_mode_name(opts.spin_tone));
   if (stats.missing_counts) {
-    std::fprintf(stderr,
-                 "fgmcal apply: warning: %llu rows had an empty or NaN count; they are NaN in the output (flag bit 9)\n",
-                 static_cast<unsigned long long>(stats.missing_counts));
+    std::fprintf(
+        stderr, "fgmcal apply: warning: %llu rows had an empty or NaN count; they are NaN in the output (flag bit 9)\n",
+        static_cast<unsigned long long>(stats.missing_counts));
   }
   if (stats.time_backwards) {
     std::fprintf(stderr,
@@ -302,11 +302,12 @@ int main(int argc, char** argv) {
   apply->add_option("--out-format", a.out_format, "For recording input: csv or recording (default: by extension)")
       ->check(CLI::IsMember({"csv", "recording"}));
   apply
-      ->add_option("--profile", a.profile,
-                   "seed (default): the document's choices (filter model seed, kr header, no DAC correction). "
-                   "spedas: the mission's default processing: filter model spedas, kr fixed, dfilt at every "
-                   "rate, FGE calibrated whatever its mode, cal tokens 14-15 for probe E only, probe E Bz NaN "
-                   "from 2024-05-25, DAC correction on, spin-tone removal on. Single options below override the profile")
+      ->add_option(
+          "--profile", a.profile,
+          "seed (default): the document's choices (filter model seed, kr header, no DAC correction). "
+          "spedas: the mission's default processing: filter model spedas, kr fixed, dfilt at every "
+          "rate, FGE calibrated whatever its mode, cal tokens 14-15 for probe E only, probe E Bz NaN "
+          "from 2024-05-25, DAC correction on, spin-tone removal on. Single options below override the profile")
       ->check(CLI::IsMember(fgmcal::kProfileNames.names()));
   apply
       ->add_option("--spin-tone", a.spin_tone,

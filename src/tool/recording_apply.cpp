@@ -52,8 +52,9 @@ Status apply_recording(const RecordingApplyArgs& a) {
   } else {
     csv = std::fopen(tmp.c_str(), "wb");
     if (!csv) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
-    std::fputs(a.opts.spin_tone == SpinToneMode::kOff ? "time,bx,by,bz,flags,cal_time,probe,sequence\n"
-                                                      : "time,bx,by,bz,flags,cal_time,probe,sequence,spin_tone_x,spin_tone_y\n",
+    std::fputs(a.opts.spin_tone == SpinToneMode::kOff
+                   ? "time,bx,by,bz,flags,cal_time,probe,sequence\n"
+                   : "time,bx,by,bz,flags,cal_time,probe,sequence,spin_tone_x,spin_tone_y\n",
                csv);
   }
   uint32_t with_cal = 0;
@@ -204,7 +205,8 @@ Status apply_recording(const RecordingApplyArgs& a) {
   rec.reset();
   if (std::rename(tmp.c_str(), a.out.c_str()) != 0)
     return Status::io_error(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno));
-  std::fprintf(stderr, "fgmcal apply: %llu frames, %llu samples calibrated from %s (spin tone %s: %llu samples corrected)\n",
+  std::fprintf(stderr,
+               "fgmcal apply: %llu frames, %llu samples calibrated from %s (spin tone %s: %llu samples corrected)\n",
                static_cast<unsigned long long>(frames), static_cast<unsigned long long>(samples), a.in.c_str(),
                spin_tone_mode_name(a.opts.spin_tone), static_cast<unsigned long long>(tone_corrected));
   if (!torn.empty()) std::fprintf(stderr, "fgmcal apply: %s\n", torn.c_str());

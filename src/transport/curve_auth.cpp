@@ -2,8 +2,8 @@
 
 #include <fcntl.h>
 #include <sys/stat.h>
-#include <unistd.h>
 #include <toml++/toml.h>
+#include <unistd.h>
 #include <zmq.h>
 
 #include <cerrno>
@@ -158,7 +158,9 @@ ZapHandler::ZapHandler(zmq::context_t& ctx, std::vector<Domain> lists, Counters 
   }
 }
 
-ZapHandler::~ZapHandler() { stop(); }
+ZapHandler::~ZapHandler() {
+  stop();
+}
 
 Status ZapHandler::start() {
   for (List& l : lists_) {
@@ -207,16 +209,17 @@ void ZapHandler::note(List& l, const std::string& state, const std::string& mess
 void ZapHandler::refresh(List& l) {
   struct stat st {};
   if (::stat(l.file.c_str(), &st) != 0) {
-    note(l, "missing", l.file + ": cannot stat (" + std::strerror(errno) + "): keeping the last list of " +
-                           std::to_string(l.allowed.size()) + " keys (deleting the file does not revoke)");
+    note(l, "missing",
+         l.file + ": cannot stat (" + std::strerror(errno) + "): keeping the last list of " +
+             std::to_string(l.allowed.size()) + " keys (deleting the file does not revoke)");
     return;
   }
   const std::string stamp = file_stamp(st);
   if (stamp == l.stamp) return;
   auto list = read_key_list(l.file);
   if (!list.is_ok()) {  // retried at the next handshake
-    note(l, "unreadable " + stamp, list.status().message() + ": keeping the last list of " +
-                                       std::to_string(l.allowed.size()) + " keys");
+    note(l, "unreadable " + stamp,
+         list.status().message() + ": keeping the last list of " + std::to_string(l.allowed.size()) + " keys");
     return;
   }
   size_t removed = 0;
@@ -226,7 +229,8 @@ void ZapHandler::refresh(List& l) {
   if (removed) {
     // Release: the socket's owner reads the new generation and cuts its connections.
     l.revoked->fetch_add(1, std::memory_order_release);
-    if (log_) log_(l.file + ": " + std::to_string(removed) + " keys removed: cutting the open connections of " + l.domain);
+    if (log_)
+      log_(l.file + ": " + std::to_string(removed) + " keys removed: cutting the open connections of " + l.domain);
   }
   l.state.clear();
   for (const std::string& e : list.value().errors) {

@@ -1,7 +1,6 @@
 #include "fgmcal/zmq_transport.h"
 
 #include <cstring>
-
 #include <thread>
 
 namespace fgmcal::transport {

@@ -49,13 +49,18 @@ TEST(CalFileParse, ToleratesCrlfBlankLinesCommentsAndEnDashes) {
 TEST(CalFileParse, ReadsTheUnicodeMinusSignAsMinus) {
   // U+2212 MINUS SIGN (E2 88 92) in an offset and a matrix element, as the
   // README's conventions table promises.
-  const std::string text = "2007-03-02T00:00:00Z \xE2\x88\x92" "2.25 2 3 1 0 0 0 \xE2\x88\x92" "1 0 0 0 1 3\n";
+  const std::string text =
+      "2007-03-02T00:00:00Z \xE2\x88\x92"
+      "2.25 2 3 1 0 0 0 \xE2\x88\x92"
+      "1 0 0 0 1 3\n";
   auto r = CalFile::parse(text, "f");
   ASSERT_TRUE(r.is_ok()) << r.status().message();
   EXPECT_EQ(r.value()[0].offset[0], -2.25);
   EXPECT_EQ(r.value()[0].matrix(1, 1), -1.0);
   // Any other non-ASCII sign is an error naming the place, not a silent 0.
-  EXPECT_NE(err_of("2007-03-02T00:00:00Z \xE2\x88\x93" "2.25 2 3 1 0 0 0 1 0 0 0 1 3\n").find(":1:"),
+  EXPECT_NE(err_of("2007-03-02T00:00:00Z \xE2\x88\x93"
+                   "2.25 2 3 1 0 0 0 1 0 0 0 1 3\n")
+                .find(":1:"),
             std::string::npos);
 }
 

@@ -60,8 +60,7 @@ TEST(Contracts, ApplyAtAZeroRateIsCaught) {
         std::vector<double> o(4);
         const CalFile f = CalFile::from_records({record_at(0.0)}, "tha_fgmcal.txt");
         SampleParams p;  // rate_hz stays 0
-        Calibrator::apply_reference(f, CalOptions{}, p, TimeAxis{0.0, 4.0, {}}, CountsView{c, c, c},
-                                    SslView{o, o, o});
+        Calibrator::apply_reference(f, CalOptions{}, p, TimeAxis{0.0, 4.0, {}}, CountsView{c, c, c}, SslView{o, o, o});
       },
       "sample rate");
 }
@@ -73,8 +72,11 @@ TEST(Contracts, SelectOnAnEmptyCalFileIsCaught) {
 
 TEST(Contracts, RecordsOutOfOrderAreCaught) {
   if (!kChecked) GTEST_SKIP() << "contracts are compiled out of this build";
-  EXPECT_DEATH({ static_cast<void>(CalFile::from_records({record_at(10.0), record_at(10.0)}, "x")); },
-               "not strictly increasing");
+  EXPECT_DEATH(
+      {
+        static_cast<void>(CalFile::from_records({record_at(10.0), record_at(10.0)}, "x"));
+      },
+      "not strictly increasing");
 }
 
 TEST(Contracts, TheContractsHoldOnTheNormalPath) {

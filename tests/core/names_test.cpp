@@ -1,6 +1,8 @@
 // The name tables: each value has one printed name that parses back to it,
 // aliases parse but are never printed, and the lists the CLI and messages
 // use are the table's, in order.
+#include "fgmcal/names.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
@@ -8,7 +10,6 @@
 
 #include "fgmcal/cal_math.h"
 #include "fgmcal/fgm_header.h"
-#include "fgmcal/names.h"
 #include "fgmcal/probe.h"
 
 namespace fgmcal {

@@ -1,6 +1,6 @@
 // libFuzzer: RawFrame decode + validation + calibration of what is accepted.
-#include <cstddef>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <vector>

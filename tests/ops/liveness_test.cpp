@@ -13,7 +13,9 @@ namespace {
 
 using std::chrono::milliseconds;
 
-uint64_t now_ns() { return static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()); }
+uint64_t now_ns() {
+  return static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+}
 
 TEST(Liveness, AStillHeartbeatIsAWedgedWorkerAfter2sAndABeatRevivesIt) {
   DaemonCounters c;
@@ -33,7 +35,7 @@ TEST(Liveness, AStillHeartbeatIsAWedgedWorkerAfter2sAndABeatRevivesIt) {
 TEST(Liveness, ABeatingWorkerStaysAliveAndSilentInputFailsOnlyHealthz) {
   DaemonCounters c;
   c.started_ns.store(now_ns());
-  Liveness l(c, 1.0);  // input.max_silence_s = 1
+  Liveness l(c, 1.0);             // input.max_silence_s = 1
   for (int i = 0; i < 11; ++i) {  // 2.2 s of an idle worker beating every 200 ms
     c.worker_heartbeat.fetch_add(1);
     EXPECT_TRUE(l.worker_alive(nullptr)) << i;

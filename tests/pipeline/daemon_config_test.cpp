@@ -48,7 +48,8 @@ TEST(DaemonConfig, OverridesAndErrorsNameTheKey) {
   EXPECT_EQ(validate_daemon_config(d).message(), "output.endpoint 'udp://x' is not tcp://, ipc:// or inproc://");
   d = DaemonConfig{};
   d.log_level = "loud";
-  EXPECT_EQ(validate_daemon_config(d).message(), "log.level 'loud' is not trace, debug, info, warn, warning, error, critical or off");
+  EXPECT_EQ(validate_daemon_config(d).message(),
+            "log.level 'loud' is not trace, debug, info, warn, warning, error, critical or off");
 }
 
 std::string slurp(const std::string& path) {
@@ -142,7 +143,6 @@ TEST(DaemonConfigKeys, DocsAndTheEmbeddedDefaultNameExactlyTheParsersKeys) {
   }
 }
 
-
 // load_daemon_config: file over the default, flags over the file.
 struct TempConfig {
   std::string path;
@@ -157,8 +157,9 @@ struct TempConfig {
 };
 
 TEST(DaemonFlags, AFlagWinsOverTheFileWhichWinsOverTheDefault) {
-  TempConfig file("[input]\nendpoint = \"ipc:///tmp/from-file\"\n[ring]\nslots = 8\npolicy = \"drop-oldest\"\n"
-                  "[calibration]\naveraging_mode = 3\n");
+  TempConfig file(
+      "[input]\nendpoint = \"ipc:///tmp/from-file\"\n[ring]\nslots = 8\npolicy = \"drop-oldest\"\n"
+      "[calibration]\naveraging_mode = 3\n");
   DaemonFlags f;
   f.config_path = file.path;
   auto c = load_daemon_config(f, nullptr);

@@ -124,8 +124,8 @@ TEST(CurveAuth, TheZapHandlerRefusesAnUnknownKeyAndCountsItWhereItIsTold) {
   bool has_topic = false;
   while (std::chrono::steady_clock::now() < deadline && (!good_got || denied.load() == 0)) {
     transport::send_two_part(pub.value(), "t", "x", 1);
-    good_got = good_got || transport::recv_frame(good.value(), topic, payload, &has_topic, 10) ==
-                               transport::RecvStatus::kMessage;
+    good_got = good_got ||
+               transport::recv_frame(good.value(), topic, payload, &has_topic, 10) == transport::RecvStatus::kMessage;
   }
   EXPECT_TRUE(good_got) << "the listed key was not served";
   EXPECT_GE(denied.load(), 1u) << "the unknown key was not counted as refused";

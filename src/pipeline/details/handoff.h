@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "details/doorbell.h"
-#include "fgmcal/cal_math.h"
 #include "details/spsc_ring.h"
+#include "fgmcal/cal_math.h"
 
 namespace fgmcal::details {
 

@@ -98,7 +98,9 @@ class SpscRing {
     const size_t r = read_.load(std::memory_order_acquire);
     return w >= r ? w - r : w + slots_ - r;
   }
-  size_t capacity() const { return slots_ - 1; }
+  size_t capacity() const {
+    return slots_ - 1;
+  }
 
  private:
   const size_t slots_;
