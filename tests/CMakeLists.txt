@@ -21,6 +21,7 @@ target_compile_definitions(fgmcal_core_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJEC
 gtest_discover_tests(fgmcal_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 
 add_executable(fgmcal_io_tests
+  io/calibrated_csv_test.cpp
   io/components_toml_test.cpp
   io/csv_samples_test.cpp
   io/recording_test.cpp)

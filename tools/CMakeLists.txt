@@ -1,7 +1,7 @@
 add_executable(fgm-sim fgm_sim.cpp)
 target_link_libraries(fgm-sim PRIVATE fgmcal::core fgmcal::transport fgmcal::proto CLI11::CLI11 fgmcal::options)
 add_executable(fgm-sub fgm_sub.cpp)
-target_link_libraries(fgm-sub PRIVATE fgmcal::core fgmcal::transport fgmcal::proto CLI11::CLI11 fgmcal::options)
+target_link_libraries(fgm-sub PRIVATE fgmcal::io fgmcal::transport fgmcal::proto CLI11::CLI11 fgmcal::options)
 install(TARGETS fgm-sim fgm-sub RUNTIME DESTINATION bin)
 add_executable(fgm-record fgm_record.cpp)
 target_link_libraries(fgm-record PRIVATE fgmcal::io fgmcal::transport CLI11::CLI11 fgmcal::options)

@@ -10,7 +10,7 @@
 #include <zmq.hpp>
 
 #include "fgm.pb.h"
-#include "fgmcal/cal_file.h"
+#include "fgmcal/calibrated_csv.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/zmq_transport.h"
 
@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "fgm-sub: error: %s: cannot open: %s\n", csv.c_str(), std::strerror(errno));
       return 1;
     }
-    std::fputs("time,bx,by,bz,flags,cal_time,probe,sequence\n", out);
+    std::fputs(fgmcal::calibrated_csv_header({.frame = true, .spin_tone = false}).data(), out);
   }
   pb::SslFrame f;
   zmq::message_t topic, payload;
@@ -69,12 +69,19 @@ int main(int argc, char** argv) {
     last = std::chrono::steady_clock::now();
     const int n = f.bx_size();
     if (out) {
+      char line[fgmcal::kMaxCalibratedRowChars];
+      fgmcal::CalibratedRow row;
+      row.flags = f.flags();
+      row.cal_time = f.cal_time();
+      row.probe = std::string_view(f.probe()).substr(0, 16);
+      row.sequence = f.sequence();
       for (int i = 0; i < n; ++i) {
-        const double t = f.start_time() + static_cast<double>(i) / f.sample_rate();
-        std::fprintf(out, "%s,%s,%s,%s,%u,%s,%s,%llu\n", fgmcal::format_double(t).c_str(),
-                     fgmcal::format_double(f.bx(i)).c_str(), fgmcal::format_double(f.by(i)).c_str(),
-                     fgmcal::format_double(f.bz(i)).c_str(), f.flags(), fgmcal::format_double(f.cal_time()).c_str(),
-                     f.probe().c_str(), static_cast<unsigned long long>(f.sequence()));
+        row.t = f.start_time() + static_cast<double>(i) / f.sample_rate();
+        row.x = f.bx(i);
+        row.y = f.by(i);
+        row.z = f.bz(i);
+        const char* end = fgmcal::write_calibrated_row(line, row, {.frame = true, .spin_tone = false});
+        std::fwrite(line, 1, static_cast<size_t>(end - line), out);
       }
     }
     if (!quiet && csv != "-") {

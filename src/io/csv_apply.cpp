@@ -9,6 +9,8 @@
 #include <thread>
 #include <vector>
 
+#include "fgmcal/calibrated_csv.h"
+
 namespace fgmcal {
 namespace {
 
@@ -93,7 +95,7 @@ void SpinTonePlan::solve(const CalFile& cal) {
 }
 
 Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats) {
-  if (std::fputs("time,bx,by,bz,flags,cal_time,spin_tone_x,spin_tone_y\n", out) < 0)
+  if (std::fputs(calibrated_csv_header({.frame = false, .spin_tone = true}).data(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   for (const Series& s : series_)
     for (uint8_t m : s.mask) stats->spin_tone_corrected += m;
@@ -102,7 +104,7 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats) {
   // written in order.
   const size_t workers = std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
   constexpr size_t kSlice = 32768;
-  std::vector<std::vector<char>> text(workers, std::vector<char>(kSlice * 224));
+  std::vector<std::vector<char>> text(workers, std::vector<char>(kSlice * kMaxCalibratedRowChars));
   std::vector<size_t> bytes(workers);
   std::array<size_t, 3> at{};  // next row of each series
   const auto format = [&](size_t w, size_t r0, size_t r1, std::array<size_t, 3> pos) {
@@ -110,18 +112,16 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats) {
     for (size_t r = r0; r < r1; ++r) {
       const Series& s = series_[order_[r]];
       const size_t i = pos[order_[r]]++;
-      p = write_double(p, s.t[i]);
-      for (double v : {s.x[i], s.y[i], s.z[i]}) {
-        *p++ = ',';
-        p = write_double(p, v);
-      }
-      *p++ = ',';
-      p = std::to_chars(p, p + 12, s.flags[i] | (s.mask[i] ? kFlagSpinTone : 0u)).ptr;
-      for (double v : {s.cal_time[i], s.ox[i], s.oy[i]}) {
-        *p++ = ',';
-        p = write_double(p, v);
-      }
-      *p++ = '\n';
+      CalibratedRow row;
+      row.t = s.t[i];
+      row.x = s.x[i];
+      row.y = s.y[i];
+      row.z = s.z[i];
+      row.flags = s.flags[i] | (s.mask[i] ? kFlagSpinTone : 0u);
+      row.cal_time = s.cal_time[i];
+      row.tone_x = s.ox[i];
+      row.tone_y = s.oy[i];
+      p = write_calibrated_row(p, row, {.frame = false, .spin_tone = true});
     }
     bytes[w] = static_cast<size_t>(p - text[w].data());
   };
@@ -172,13 +172,11 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
   std::vector<int32_t> b1(kBatch), b2(kBatch), b3(kBatch);
   std::vector<double> t(kBatch), x(kBatch), y(kBatch), z(kBatch), cal_time(kBatch);
   std::vector<uint32_t> flags(kBatch), dac_flag(kBatch);
-  std::vector<char> text(kBatch * 224);
+  std::vector<char> text(kBatch * kMaxCalibratedRowChars);
   CsvApplyStats st;
   std::array<double, 3> last_time{};
   std::array<bool, 3> have_last{};
-  if (!collecting &&
-      std::fputs(tone_columns ? "time,bx,by,bz,flags,cal_time,spin_tone_x,spin_tone_y\n" : "time,bx,by,bz,flags,cal_time\n",
-                 out) < 0)
+  if (!collecting && std::fputs(calibrated_csv_header({.frame = false, .spin_tone = tone_columns}).data(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   while (true) {
     rows.clear();
@@ -254,12 +252,10 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
         const SampleParams& p = rows[i].params;
         const size_t rec = cal.select(t[i]);
         const double spin_period = p.spin_period > 0 ? p.spin_period : cal[rec].spin_period;
-        if (lives[static_cast<size_t>(p.type)]->process(p.type, t[i], p.rate_hz, spin_period, cal[rec].time,
-                                                        cal.next_change(rec),
-                                                        std::span<double>(x.data() + i, 1),
-                                                        std::span<double>(y.data() + i, 1),
-                                                        std::span<double>(stx.data() + i, 1),
-                                                        std::span<double>(sty.data() + i, 1))) {
+        if (lives[static_cast<size_t>(p.type)]->process(
+                p.type, t[i], p.rate_hz, spin_period, cal[rec].time, cal.next_change(rec),
+                std::span<double>(x.data() + i, 1), std::span<double>(y.data() + i, 1),
+                std::span<double>(stx.data() + i, 1), std::span<double>(sty.data() + i, 1))) {
           flags[i] |= kFlagSpinToneEstimated;
           ++st.spin_tone_corrected;
         }
@@ -267,24 +263,18 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
     }
     char* p = text.data();
     for (size_t i = 0; i < n; ++i) {
-      p = write_double(p, t[i]);
-      *p++ = ',';
-      p = write_double(p, x[i]);
-      *p++ = ',';
-      p = write_double(p, y[i]);
-      *p++ = ',';
-      p = write_double(p, z[i]);
-      *p++ = ',';
-      p = std::to_chars(p, p + 12, flags[i]).ptr;
-      *p++ = ',';
-      p = write_double(p, cal_time[i]);
+      CalibratedRow row;
+      row.t = t[i];
+      row.x = x[i];
+      row.y = y[i];
+      row.z = z[i];
+      row.flags = flags[i];
+      row.cal_time = cal_time[i];
       if (tone_columns) {
-        *p++ = ',';
-        p = write_double(p, stx[i]);
-        *p++ = ',';
-        p = write_double(p, sty[i]);
+        row.tone_x = stx[i];
+        row.tone_y = sty[i];
       }
-      *p++ = '\n';
+      p = write_calibrated_row(p, row, {.frame = false, .spin_tone = tone_columns});
     }
     const size_t bytes = static_cast<size_t>(p - text.data());
     if (std::fwrite(text.data(), 1, bytes, out) != bytes)

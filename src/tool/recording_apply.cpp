@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 
+#include "fgmcal/calibrated_csv.h"
 #include "fgmcal/frame_calibrator.h"
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/recording.h"
@@ -52,10 +53,7 @@ Status apply_recording(const RecordingApplyArgs& a) {
   } else {
     csv = std::fopen(tmp.c_str(), "wb");
     if (!csv) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
-    std::fputs(a.opts.spin_tone == SpinToneMode::kOff
-                   ? "time,bx,by,bz,flags,cal_time,probe,sequence\n"
-                   : "time,bx,by,bz,flags,cal_time,probe,sequence,spin_tone_x,spin_tone_y\n",
-               csv);
+    std::fputs(calibrated_csv_header({.frame = true, .spin_tone = a.opts.spin_tone != SpinToneMode::kOff}).data(), csv);
   }
   uint32_t with_cal = 0;
   for (size_t p = 0; p < kNumProbes; ++p)
@@ -142,7 +140,7 @@ Status apply_recording(const RecordingApplyArgs& a) {
   }
   std::vector<uint8_t> row_tone;
   std::string payload;
-  std::vector<char> line(320);
+  std::vector<char> line(kMaxCalibratedRowChars);
   const bool tone_columns = exact || a.opts.spin_tone == SpinToneMode::kLive;
   Status st = for_each_frame([&](const RecordingFrame& f, uint8_t probe, themis::fgm::v1::SslFrame& ssl,
                                  std::span<const double> live_x, std::span<const double> live_y) {
@@ -177,26 +175,21 @@ Status apply_recording(const RecordingApplyArgs& a) {
     const uint32_t tone_bits = kFlagSpinTone | kFlagSpinToneEstimated;
     for (size_t i = 0; i < n; ++i) {
       const int ii = static_cast<int>(i);
-      char* p = line.data();
-      p = write_double(p, sample_time(ssl, i));
-      *p++ = ',';
-      p = write_double(p, ssl.bx(ii));
-      *p++ = ',';
-      p = write_double(p, ssl.by(ii));
-      *p++ = ',';
-      p = write_double(p, ssl.bz(ii));
-      const uint32_t flags = (ssl.flags() & ~tone_bits) | (row_tone[i] ? (ssl.flags() & tone_bits) : 0u);
-      p += std::snprintf(p, 16, ",%u,", flags);
-      p = write_double(p, ssl.cal_time());
-      p += std::snprintf(p, 48, ",%s,%llu", ssl.probe().c_str(), static_cast<unsigned long long>(ssl.sequence()));
+      CalibratedRow row;
+      row.t = sample_time(ssl, i);
+      row.x = ssl.bx(ii);
+      row.y = ssl.by(ii);
+      row.z = ssl.bz(ii);
+      row.flags = (ssl.flags() & ~tone_bits) | (row_tone[i] ? (ssl.flags() & tone_bits) : 0u);
+      row.cal_time = ssl.cal_time();
+      row.probe = ssl.probe();
+      row.sequence = ssl.sequence();
       if (tone_columns) {
-        *p++ = ',';
-        p = write_double(p, exact ? ssl.spin_tone_x(ii) : live_x[i]);
-        *p++ = ',';
-        p = write_double(p, exact ? ssl.spin_tone_y(ii) : live_y[i]);
+        row.tone_x = exact ? ssl.spin_tone_x(ii) : live_x[i];
+        row.tone_y = exact ? ssl.spin_tone_y(ii) : live_y[i];
       }
-      *p++ = '\n';
-      std::fwrite(line.data(), 1, static_cast<size_t>(p - line.data()), csv);
+      const char* end = write_calibrated_row(line.data(), row, {.frame = true, .spin_tone = tone_columns});
+      std::fwrite(line.data(), 1, static_cast<size_t>(end - line.data()), csv);
     }
     return Status::ok();
   });
