@@ -125,11 +125,6 @@ Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParse
   });
   if (!st.is_ok()) return st;
   if (records.empty()) return Status::parse_error(name + ": no calibration records");
-  FGMCAL_DCHECK(!records.empty(), "from_records() without records");
-  FGMCAL_DCHECK(
-      std::adjacent_find(records.begin(), records.end(),
-                         [](const CalRecord& a, const CalRecord& b) { return !(a.time < b.time); }) == records.end(),
-      "from_records() with times not strictly increasing");
   CalFile f;
   f.records_ = std::move(records);
   f.name_ = std::move(name);
@@ -147,6 +142,11 @@ Result<CalFile> CalFile::load(const std::string& path, CalParseOptions opts) {
 }
 
 CalFile CalFile::from_records(std::vector<CalRecord> records, std::string name, int probe) {
+  FGMCAL_DCHECK(!records.empty(), "from_records() without records");
+  FGMCAL_DCHECK(
+      std::adjacent_find(records.begin(), records.end(),
+                         [](const CalRecord& a, const CalRecord& b) { return !(a.time < b.time); }) == records.end(),
+      "from_records() with times not strictly increasing");
   CalFile f;
   f.records_ = std::move(records);
   f.name_ = std::move(name);
