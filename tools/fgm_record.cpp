@@ -53,14 +53,11 @@ int main(int argc, char** argv) {
   fgmcal::transport::SocketOptions so;
   so.bind = bind;
   so.hwm = 100000;
+  if (!probes.empty()) so.subscribe = probes;
   auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, input, so);
   if (!sock.is_ok()) {
     std::fprintf(stderr, "fgm-record: error: %s\n", sock.status().message().c_str());
     return 1;
-  }
-  if (!probes.empty()) {
-    sock.value().set(zmq::sockopt::unsubscribe, "");
-    for (const auto& p : probes) sock.value().set(zmq::sockopt::subscribe, p);
   }
   zmq::message_t topic, payload;
   bool has_topic = false;

@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
 
   zmq::context_t ctx(1);
   fgmcal::transport::SocketOptions so;
-  so.subscribe = probe;
+  so.subscribe = {probe};
   so.hwm = 100000;
   auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, input, so);
   if (!sock.is_ok()) {

@@ -36,8 +36,9 @@ struct DaemonCounters {
   C ring_high_water{0};
   C reloads_ok{0}, reloads_failed{0};
   C peer_disconnects{0};
-  C input_reconnects{0};  // connect mode: new connections made after a disconnect
-  C shutdown_undelivered{0};  // frames accepted but not published because shutdown.timeout_s ran out
+  C input_reconnects{0};                 // connect mode: new connections made after a disconnect
+  C input_errors{0};                     // receive calls on the input socket that failed (a ZeroMQ error), retried
+  C shutdown_undelivered{0};             // frames accepted but not published because shutdown.timeout_s ran out
   C dsl_frames_out{0}, dsl_no_phase{0};  // despin stage (output.coordinates has "dsl")
   std::array<C, kNumProbes> dsl_frames_out_per_probe{};
   // The same events by probe (the totals above stay for the log line and JSON).
@@ -52,14 +53,14 @@ struct DaemonCounters {
   std::array<C, kNumProbes> samples_per_probe{};
   std::array<C, kNumProbes> frames_out_per_probe{};
   std::array<C, kNumProbes> samples_out_per_probe{};
-  C ring_depth{0};        // gauge: frames queued after the last push/pop
+  C ring_depth{0};  // gauge: frames queued after the last push/pop
   // Steady-clock nanoseconds of the last input message (0 = none since start).
   C last_input_ns{0};
   C started_ns{0};  // steady-clock nanoseconds at start (set by the owner)
   // Seconds since the last input message (since start if none), for /healthz and /metrics.
   double input_idle_seconds() const;
-  C auth_denied{0};       // CURVE clients refused by the ZAP handler
-  C auth_list_errors{0};  // allow-list problems: malformed lines skipped, a list missing or unreadable
+  C auth_denied{0};           // CURVE clients refused by the ZAP handler
+  C auth_list_errors{0};      // allow-list problems: malformed lines skipped, a list missing or unreadable
   C auth_connections_cut{0};  // sockets replaced after a revocation (their open connections cut)
   C auth_handshake_failed_input{0}, auth_handshake_failed_output{0};  // failed handshakes, ZAP or before it
   C worker_heartbeat{0};  // advances every worker loop turn (watchdog, /healthz)
@@ -74,9 +75,9 @@ struct DaemonCounters {
   std::array<C, kNumProbes> seq_resets{};      // sequence went backwards (source restart)
   std::array<C, kNumProbes> cal_version{};
   // Mission processing (spedas profile).
-  std::array<C, kNumProbes> dac_jumps{};        // DAC jumps corrected (a component's correction became non-zero)
-  std::array<C, kNumProbes> dac_corrections{};  // component samples given a non-zero DAC correction
-  std::array<C, kNumProbes> bz_unavailable{};   // probe-E samples whose Bz is NaN (sensor unusable)
+  std::array<C, kNumProbes> dac_jumps{};            // DAC jumps corrected (a component's correction became non-zero)
+  std::array<C, kNumProbes> dac_corrections{};      // component samples given a non-zero DAC correction
+  std::array<C, kNumProbes> bz_unavailable{};       // probe-E samples whose Bz is NaN (sensor unusable)
   std::array<C, kNumProbes> spin_tone_estimated{};  // samples with the live spin-tone estimate subtracted
 
   void add_reject(Reject r) { rejects[static_cast<size_t>(r)].fetch_add(1, std::memory_order_relaxed); }

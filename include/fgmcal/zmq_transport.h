@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 #include <zmq.hpp>
 
 #include "fgmcal/status.h"
@@ -20,12 +21,12 @@
 namespace fgmcal::transport {
 
 struct SocketOptions {
-  int hwm = 1000;                  // ZMQ_SNDHWM / ZMQ_RCVHWM (messages)
-  int linger_ms = 0;               // ZMQ_LINGER
-  int64_t max_message_bytes = -1;  // ZMQ_MAXMSGSIZE (SUB); -1 = unlimited
-  bool nodrop = false;             // ZMQ_XPUB_NODROP (PUB): back-pressure instead of dropping at HWM
-  bool bind = false;               // bind instead of connect
-  std::string subscribe;           // SUB: subscription prefix ("" = everything)
+  int hwm = 1000;                             // ZMQ_SNDHWM / ZMQ_RCVHWM (messages)
+  int linger_ms = 0;                          // ZMQ_LINGER
+  int64_t max_message_bytes = -1;             // ZMQ_MAXMSGSIZE (SUB); -1 = unlimited
+  bool nodrop = false;                        // ZMQ_XPUB_NODROP (PUB): back-pressure instead of dropping at HWM
+  bool bind = false;                          // bind instead of connect
+  std::vector<std::string> subscribe = {""};  // SUB: subscription prefixes ({""}: everything; {}: nothing)
   // CURVE: server (public+secret set, server_key empty) or client (server_key set).
   std::string curve_public, curve_secret, curve_server_key;
   std::string zap_domain = "fgmcald";

@@ -143,7 +143,17 @@ void CalWatcher::start() {
     inotify_fd_ = -1;  // polling fallback (e.g. directory missing or no inotify)
   }
   wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-  thread_ = std::thread([this] { run(); });
+  thread_ = std::thread([this] {
+    try {
+      run();
+    } catch (const std::exception& e) {  // (bad_alloc): the versions in service stay; counted and logged
+      counters_.reloads_failed.fetch_add(1, std::memory_order_relaxed);
+      try {
+        if (log_) log_(true, std::string("watcher stopped: ") + e.what() + "; cal files are no longer reloaded");
+      } catch (...) {  // the message itself could not be made: the count says it
+      }
+    }
+  });
 }
 
 void CalWatcher::stop() {

@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include <exception>
+#include <system_error>
 
 #include "cal_registry.h"
 #include "fgmcal/curve_auth.h"
@@ -47,6 +48,54 @@ struct Pipeline::Impl {
     handoff.frame_ready.ring();
   }
 
+  // With CURVE on either socket: loads the key pair into *keys and, for each
+  // CURVE server socket, starts the ZAP handler on its allow-list (one
+  // domain per socket: the right to subscribe is not the right to publish).
+  Status start_security(const DaemonConfig& cfg, DaemonCounters& counters, CurveKeyPair* keys) {
+    if (!cfg.curve_input && !cfg.curve_output) return Status::ok();
+    auto k = load_curve_keypair(cfg.curve_key_file);
+    if (!k.is_ok()) return k.status();
+    *keys = k.value();
+    if (cfg.curve_output && cfg.curve_allowed_subscribers.empty()) {
+      return Status::invalid_argument(
+          "security.allowed_subscribers (or allowed_clients) is required with curve_output");
+    }
+    if (cfg.curve_input && cfg.input_bind && cfg.curve_allowed_publishers.empty()) {
+      return Status::invalid_argument("security.allowed_publishers is required for a bound CURVE input");
+    }
+    std::vector<ZapHandler::Domain> lists;
+    if (cfg.curve_output) lists.push_back({kZapDomainOutput, cfg.curve_allowed_subscribers});
+    if (cfg.curve_input && cfg.input_bind) lists.push_back({kZapDomainInput, cfg.curve_allowed_publishers});
+    if (lists.empty()) return Status::ok();
+    auto zap_log = log;
+    zap = std::make_unique<ZapHandler>(ctx, std::move(lists),
+                                       ZapHandler::Counters{counters.auth_denied, counters.auth_list_errors},
+                                       [zap_log](const std::string& m) { zap_log->warn("security: {}", m); });
+    return zap->start();
+  }
+
+  // The two threads, named (15 characters at most) so an operator's `top -H`
+  // or /proc/PID/task/*/comm tells them apart.
+  Status start_threads() {
+    try {
+      worker_thread = std::thread([this] {
+        pthread_setname_np(pthread_self(), "fgmcald-worker");
+        guarded("worker", [this] { worker.run(); });
+      });
+      rx_thread = std::thread([this] {
+        pthread_setname_np(pthread_self(), "fgmcald-recv");
+        guarded("receiver", [this] { receiver.run(); });
+      });
+    } catch (const std::system_error& e) {  // no thread to be had: the worker, if started, is stopped
+      receiver.request_stop();
+      handoff.input_done.store(true, std::memory_order_release);
+      handoff.frame_ready.ring();
+      if (worker_thread.joinable()) worker_thread.join();
+      return Status::unavailable(std::string("cannot start the pipeline's threads: ") + e.what());
+    }
+    return Status::ok();
+  }
+
   std::shared_ptr<spdlog::logger> log;
   zmq::context_t ctx{1};
   std::unique_ptr<ZapHandler> zap;  // declared after ctx: stopped before the context closes
@@ -82,30 +131,7 @@ Status Pipeline::start() {
   counters_.started_ns.store(static_cast<uint64_t>(details::Clock::now().time_since_epoch().count()),
                              std::memory_order_relaxed);
   CurveKeyPair keys;
-  if (cfg_.curve_input || cfg_.curve_output) {
-    auto k = load_curve_keypair(cfg_.curve_key_file);
-    if (!k.is_ok()) return k.status();
-    keys = k.value();
-    // One ZAP domain and allow-list per CURVE server socket: the right to
-    // subscribe is not the right to publish.
-    if (cfg_.curve_output && cfg_.curve_allowed_subscribers.empty()) {
-      return Status::invalid_argument(
-          "security.allowed_subscribers (or allowed_clients) is required with curve_output");
-    }
-    if (cfg_.curve_input && cfg_.input_bind && cfg_.curve_allowed_publishers.empty()) {
-      return Status::invalid_argument("security.allowed_publishers is required for a bound CURVE input");
-    }
-    std::vector<ZapHandler::Domain> lists;
-    if (cfg_.curve_output) lists.push_back({kZapDomainOutput, cfg_.curve_allowed_subscribers});
-    if (cfg_.curve_input && cfg_.input_bind) lists.push_back({kZapDomainInput, cfg_.curve_allowed_publishers});
-    if (!lists.empty()) {
-      auto zap_log = impl_->log;
-      impl_->zap = std::make_unique<ZapHandler>(impl_->ctx, std::move(lists),
-                                                ZapHandler::Counters{counters_.auth_denied, counters_.auth_list_errors},
-                                                [zap_log](const std::string& m) { zap_log->warn("security: {}", m); });
-      if (auto st = impl_->zap->start(); !st.is_ok()) return st;
-    }
-  }
+  if (Status st = impl_->start_security(cfg_, counters_, &keys); !st.is_ok()) return st;
   transport::SocketOptions in;
   if (cfg_.curve_input) {
     in.curve_public = keys.public_key;
@@ -115,18 +141,16 @@ Status Pipeline::start() {
   }
   in.hwm = cfg_.input_hwm;
   in.bind = cfg_.input_bind;
-  in.max_message_bytes = cfg_.max_message_bytes() * 2;  // ZeroMQ drops the peer above this; we count the rest
+  in.max_message_bytes = cfg_.max_message_bytes() * 2;
+  if (!cfg_.input_probes.empty())
+    in.subscribe =
+        cfg_.input_probes;  // a shard: its probes' topics only  // ZeroMQ drops the peer above this; we count the rest
   // The socket factories: used at start and again when an allow-list loses
   // a key (ZAP runs at the handshake only, so a revoked key's open
   // connection is cut by replacing its socket; the others reconnect).
   auto make_input = [this, in, n = 0]() mutable -> Result<details::SocketPair> {
     auto sub = transport::make_socket(impl_->ctx, zmq::socket_type::sub, cfg_.input_endpoint, in);
     if (!sub.is_ok()) return Status::unavailable("input " + sub.status().message());
-    if (!cfg_.input_probes.empty()) {
-      // A shard: subscribe to its probes only (the topic is the probe name).
-      sub.value().set(zmq::sockopt::unsubscribe, "");
-      for (const std::string& p : cfg_.input_probes) sub.value().set(zmq::sockopt::subscribe, p);
-    }
     zmq::socket_t monitor =
         transport::monitor_socket(impl_->ctx, sub.value(), "inproc://fgmcald.input.monitor." + std::to_string(n++),
                                   ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_CONNECTED | ZMQ_EVENT_CONNECT_DELAYED |
@@ -166,16 +190,7 @@ Status Pipeline::start() {
   impl_->watcher.set_bz_drift_probe_e_only(cfg_.cal.bz_drift_probe_e_only);
   cal_loaded_ = impl_->watcher.initial_load();
   impl_->watcher.start();
-  // Named (15 characters at most) so an operator's `top -H` or /proc/PID/task/*/comm tells them apart.
-  impl_->worker_thread = std::thread([this] {
-    pthread_setname_np(pthread_self(), "fgmcald-worker");
-    impl_->guarded("worker", [this] { impl_->worker.run(); });
-  });
-  impl_->rx_thread = std::thread([this] {
-    pthread_setname_np(pthread_self(), "fgmcald-recv");
-    impl_->guarded("receiver", [this] { impl_->receiver.run(); });
-  });
-  return Status::ok();
+  return impl_->start_threads();
 }
 
 void Pipeline::request_stop() {

@@ -147,7 +147,15 @@ void Receiver::run() {
     // 100 ms timeout bounds how long a stop request waits (10 wake-ups/s idle).
     if (stop_.load(std::memory_order_acquire)) break;
     const auto st = transport::recv_frame(sub_, topic, payload, &has_topic, 100);
-    if (st == transport::RecvStatus::kTimeout || st == transport::RecvStatus::kError) continue;
+    if (st == transport::RecvStatus::kTimeout) continue;
+    if (st == transport::RecvStatus::kError) {
+      // Not a time-out: counted, logged (rate-limited), and not retried at
+      // once, so an error that persists cannot turn this loop into a spin.
+      counters_.input_errors.fetch_add(1, std::memory_order_relaxed);
+      limited_.warn(RateLimitedLog::kKeyReceiveError, "input: a receive failed (ZeroMQ error); retrying in 10 ms");
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      continue;
+    }
     const Clock::time_point t_recv = Clock::now();
     counters_.messages_in.fetch_add(1, std::memory_order_relaxed);
     counters_.last_input_ns.store(static_cast<uint64_t>(t_recv.time_since_epoch().count()), std::memory_order_relaxed);

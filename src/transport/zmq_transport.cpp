@@ -35,7 +35,8 @@ Result<zmq::socket_t> make_socket(zmq::context_t& ctx, zmq::socket_type type, co
     if (type == zmq::socket_type::sub || type == zmq::socket_type::xsub) {
       s.set(zmq::sockopt::rcvhwm, o.hwm);
       if (o.max_message_bytes > 0) s.set(zmq::sockopt::maxmsgsize, o.max_message_bytes);
-      if (type == zmq::socket_type::sub) s.set(zmq::sockopt::subscribe, o.subscribe);
+      if (type == zmq::socket_type::sub)
+        for (const std::string& prefix : o.subscribe) s.set(zmq::sockopt::subscribe, prefix);
     } else {
       s.set(zmq::sockopt::sndhwm, o.hwm);
       if (o.nodrop && (type == zmq::socket_type::pub || type == zmq::socket_type::xpub)) {

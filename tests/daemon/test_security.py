@@ -88,7 +88,9 @@ class Curve(ft.DaemonTestCase):
         self.write_list("subs.pub", ["# subscribers", k1[0].decode(), "this-is-not-a-key"])
         s2 = self.curve_sub(d.out, *k2)
         s1 = self.curve_sub(d.out, *k1)
-        self.assertTrue(self.served(s1, pub, 100), "k1 is still allowed")
+        if not self.served(s1, pub, 100):
+            self.fail(f"k1 is still allowed, but not served: output path exists "
+                      f"{os.path.exists(d.out[len('ipc://'):])}, counters {d.counters()}\n{d.text()}")
         self.assertFalse(self.served(s2, pub, 200, timeout=1.5), "the revoked key was served")
         c = d.wait_counter("auth_list_errors", 1)
         self.assertEqual(c["auth_list_errors"], 1)

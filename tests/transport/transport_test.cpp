@@ -56,7 +56,7 @@ TEST(Transport, TwoPartFramesArriveWithTheirTopicOverIpc) {
   auto pub = transport::make_socket(ctx, zmq::socket_type::pub, ep, bind);
   ASSERT_TRUE(pub.is_ok()) << pub.status().message();
   transport::SocketOptions conn;
-  conn.subscribe = "tha";
+  conn.subscribe = {"tha"};
   auto sub = transport::make_socket(ctx, zmq::socket_type::sub, ep, conn);
   ASSERT_TRUE(sub.is_ok()) << sub.status().message();
   zmq::message_t topic, payload;
@@ -112,7 +112,6 @@ TEST(CurveAuth, TheZapHandlerRefusesAnUnknownKeyAndCountsItWhereItIsTold) {
     o.curve_public = k.public_key;
     o.curve_secret = k.secret_key;
     o.curve_server_key = server.value().public_key;
-    o.subscribe = "";
     return transport::make_socket(ctx, zmq::socket_type::sub, ep, o);
   };
   auto good = client(known.value());
