@@ -72,6 +72,12 @@ struct MonitorEvent {
 // the inproc endpoint `endpoint`, unique per monitored socket); an empty
 // socket when libzmq refuses (the events are then not seen, nothing else).
 zmq::socket_t monitor_socket(zmq::context_t& ctx, zmq::socket_t& s, const std::string& endpoint, int events);
+// Stops `s`'s monitor, then closes the monitor's reader `monitor`; call it
+// before closing `s`. In this order because libzmq's I/O thread sends each
+// event to the monitor with a blocking send: an event for a monitor whose
+// reader is gone blocks that thread, and with it every socket of the context
+// (seen: a refused handshake during a key revocation froze fgmcald's input).
+void stop_monitor(zmq::socket_t& s, zmq::socket_t& monitor);
 // Reads one pending event of a socket monitor (PAIR) without waiting.
 std::optional<MonitorEvent> next_monitor_event(zmq::socket_t& monitor);
 // True iff `e` is a failed handshake; `why` then says what failed, in words.

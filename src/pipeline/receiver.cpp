@@ -213,10 +213,7 @@ void Receiver::run() {
 }
 
 void Receiver::close() {
-  if (monitor_) {
-    zmq_socket_monitor(sub_.handle(), nullptr, 0);
-    monitor_.close();
-  }
+  transport::stop_monitor(sub_, monitor_);
   sub_.close();
 }
 

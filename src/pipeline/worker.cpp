@@ -151,8 +151,8 @@ void Worker::close() {
                         Clock::time_point(Clock::duration(deadline_ns_.load(std::memory_order_acquire))) - Clock::now())
                         .count();
   if (left < cfg_.output_linger_ms) pub_.set(zmq::sockopt::linger, static_cast<int>(std::max<int64_t>(0, left)));
+  transport::stop_monitor(pub_, monitor_);
   pub_.close();
-  monitor_.close();
 }
 
 bool Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool count) {

@@ -118,6 +118,11 @@ zmq::socket_t monitor_socket(zmq::context_t& ctx, zmq::socket_t& s, const std::s
   return monitor;
 }
 
+void stop_monitor(zmq::socket_t& s, zmq::socket_t& monitor) {
+  if (s) zmq_socket_monitor(s.handle(), nullptr, 0);  // C API: no exception; fails only for a closed socket
+  if (monitor) monitor.close();
+}
+
 std::optional<MonitorEvent> next_monitor_event(zmq::socket_t& monitor) {
   if (!monitor) return std::nullopt;
   try {

@@ -88,9 +88,11 @@ class Curve(ft.DaemonTestCase):
         self.write_list("subs.pub", ["# subscribers", k1[0].decode(), "this-is-not-a-key"])
         s2 = self.curve_sub(d.out, *k2)
         s1 = self.curve_sub(d.out, *k1)
+        # (This step failed about once in ten under load until the revocation's
+        # socket replacement stopped the old socket's monitor before closing its
+        # reader: libzmq's I/O thread blocked on the next event and the input froze.)
         if not self.served(s1, pub, 100):
-            self.fail(f"k1 is still allowed, but not served: output path exists "
-                      f"{os.path.exists(d.out[len('ipc://'):])}, counters {d.counters()}\n{d.text()}")
+            self.fail(f"k1 is still allowed, but not served; counters {d.counters()}\n{d.text()[-3000:]}")
         self.assertFalse(self.served(s2, pub, 200, timeout=1.5), "the revoked key was served")
         c = d.wait_counter("auth_list_errors", 1)
         self.assertEqual(c["auth_list_errors"], 1)

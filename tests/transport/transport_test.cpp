@@ -73,6 +73,43 @@ TEST(Transport, TwoPartFramesArriveWithTheirTopicOverIpc) {
   EXPECT_EQ(payload.to_string(), "frame");
 }
 
+// After stop_monitor, events of the monitored socket go nowhere and the
+// context's I/O thread runs on: connections still come and go, and another
+// socket pair of the same context still delivers. (Closing the monitor's
+// reader while the monitor ran left libzmq's I/O thread blocked on the next
+// event, which froze every socket of the context.)
+TEST(Transport, StoppingAMonitorBeforeItsReaderLeavesTheContextRunning) {
+  TempDir d;
+  zmq::context_t ctx;
+  transport::SocketOptions bind;
+  bind.bind = true;
+  const std::string watched_ep = "ipc://" + (d.path / "watched").string();
+  auto watched = transport::make_socket(ctx, zmq::socket_type::pub, watched_ep, bind);
+  ASSERT_TRUE(watched.is_ok());
+  zmq::socket_t monitor = transport::monitor_socket(ctx, watched.value(), "inproc://test.monitor",
+                                                    ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED);
+  ASSERT_TRUE(monitor);
+  transport::stop_monitor(watched.value(), monitor);
+  for (int i = 0; i < 20; ++i) {  // events the stopped monitor must not try to deliver
+    zmq::socket_t c(ctx, zmq::socket_type::sub);
+    c.set(zmq::sockopt::linger, 0);
+    c.connect(watched_ep);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  const std::string ep = "ipc://" + (d.path / "other").string();
+  auto pub = transport::make_socket(ctx, zmq::socket_type::pub, ep, bind);
+  auto sub = transport::make_socket(ctx, zmq::socket_type::sub, ep, {});
+  ASSERT_TRUE(pub.is_ok() && sub.is_ok());
+  zmq::message_t topic, payload;
+  bool has_topic = false;
+  bool got = false;
+  for (int i = 0; i < 100 && !got; ++i) {
+    transport::send_two_part(pub.value(), "t", "x", 1);
+    got = transport::recv_frame(sub.value(), topic, payload, &has_topic, 20) == transport::RecvStatus::kMessage;
+  }
+  EXPECT_TRUE(got) << "the context stopped delivering after the monitor was stopped";
+}
+
 TEST(CurveAuth, AnAllowListNamesEachBadLineAndKeepsTheGoodOnes) {
   TempDir d;
   const auto k = generate_curve_keypair();

@@ -12,6 +12,7 @@
 #include <zmq.hpp>
 
 #include "fgmcal/status.h"
+#include "fgmcal/zmq_transport.h"
 
 namespace fgmcal::details {
 
@@ -22,10 +23,14 @@ using RemakeSockets = std::function<Result<SocketPair>()>;
 // for up to 1 s (libzmq's I/O thread releases a TCP port shortly after the
 // close) or until *stop. Returns ok, or the last attempt's error (the sockets
 // are then closed: sends fail and are counted; the caller tries again later).
+inline constexpr int kNoLinger = 0;
+
 inline Status remake_sockets(SocketPair& sockets, const RemakeSockets& remake, const std::atomic<bool>* stop) {
-  sockets.second.close();
-  sockets.first.set(zmq::sockopt::linger, 0);
-  sockets.first.close();
+  transport::stop_monitor(sockets.first, sockets.second);
+  if (sockets.first) {  // closed already when the previous attempt failed
+    zmq_setsockopt(sockets.first.handle(), ZMQ_LINGER, &kNoLinger, sizeof kNoLinger);  // C API: no exception
+    sockets.first.close();
+  }
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
   while (true) {
     auto fresh = remake();
