@@ -50,6 +50,7 @@ class DaemonTest(ft.DaemonTestCase):
         rng = random.Random(5)
         frames, t = [], T0 - 4.0
         rows = []
+        sent = {}  # sequence -> (t0, rate, n, mode, filter, data type) as the daemon must read them
         for seq in range(120):
             kind = rng.choice(["fgl", "fgl", "fgh", "fge", "hdr"])
             mode = rng.choice([0, 0, 0, 1])
@@ -71,6 +72,7 @@ class DaemonTest(ft.DaemonTestCase):
                                  rng=rg, mode=mode, filt=filt, spin=spin, counts=counts)
             frames.append(f)
             eff_filt = 0 if typ == "fge" else filt
+            sent[seq] = (t, rate, n, mode, eff_filt, typ)
             for i, c in enumerate(counts):
                 rows.append(f"{t + i / rate!r},{c[0]},{c[1]},{c[2]},{typ},{rate!r},{rg},{mode},{eff_filt},"
                             f"{'' if spin == 0 else repr(spin)}\n")
@@ -107,6 +109,30 @@ class DaemonTest(ft.DaemonTestCase):
         self.assertEqual({f.sequence for _, f in got}, set(range(120)))
         self.assertEqual({f.cal_file for _, f in got}, {"the_fgmcal.txt"})
         self.assertTrue(any(f.records_used > 1 for _, f in got), "no frame spanned a record change")
+        # Each frame's metadata from the test's own reading of MIXED_CAL and of
+        # README's flag rules (seed profile: Mfilter for header filter 2 below
+        # 128 Hz and not FGE; every record here has a Bz drift term).
+        rec_t = [T0, T0 + 30.125, T0 + 70.0]
+
+        def in_force(tt):
+            return max([k for k, r in enumerate(rec_t) if r <= tt], default=0)
+
+        kinds = set()
+        for _, f in got:
+            t0, rate, n, mode, filt, typ = sent[f.sequence]
+            flags = 4 if t0 < rec_t[0] else 0
+            if mode != 0:
+                flags |= 1
+                used = 1
+            else:
+                used = len({in_force(t0 + i / rate) for i in range(n)})
+                flags |= 16 | (8 if used > 1 else 0)
+                if filt == 2 and rate < 128 and typ != "fge":
+                    flags |= 2
+            self.assertEqual((f.flags, f.cal_time, f.records_used), (flags, rec_t[in_force(t0)], used),
+                             f"frame {f.sequence}")
+            kinds.add(flags)
+        self.assertTrue({1, 2 | 16, 16, 4 | 16} <= {k & ~8 for k in kinds}, kinds)
         self.assertEqual(d.stop(), 0)
 
     def test_topic_filtering_per_probe(self):
