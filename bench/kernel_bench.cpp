@@ -11,7 +11,7 @@
 
 #include "fgmcal/calibrator.h"
 #include "fgmcal/dac_correction.h"
-#include "fgmcal/kernel.h"
+#include "kernel.h"  // src/core (core-private)
 
 namespace {
 

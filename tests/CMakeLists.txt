@@ -17,6 +17,8 @@ add_executable(fgmcal_core_tests
   core/host_port_test.cpp
   support/alloc_counter.cpp)
 target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main fgmcal::options)
+# The core's own headers (the kernel) are visible to its tests only.
+target_include_directories(fgmcal_core_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/core)
 target_compile_definitions(fgmcal_core_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fgmcal_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 

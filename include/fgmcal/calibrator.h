@@ -18,7 +18,7 @@
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/cal_math.h"
-#include "fgmcal/kernel.h"
+#include "fgmcal/sample_views.h"
 
 namespace fgmcal {
 

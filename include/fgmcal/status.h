@@ -11,9 +11,12 @@
 #include <utility>
 #include <variant>
 
+#include "fgmcal/check.h"
+
 namespace fgmcal {
 
-class Status {
+// [[nodiscard]]: a Status dropped on the floor is an error nobody handles.
+class [[nodiscard]] Status {
  public:
   enum class Code { kOk = 0, kInvalidArgument, kParseError, kNotFound, kIoError, kUnavailable };
 
@@ -40,15 +43,21 @@ class Status {
 // Result<T>: a T or a non-ok Status (a small stand-in for std::expected, which
 // clang 14 cannot use with libstdc++ 12, and clang builds the fuzzers).
 template <typename T>
-class Result {
+class [[nodiscard]] Result {
  public:
   Result(T value) : v_(std::move(value)) {}         // NOLINT: implicit by design
   Result(Status status) : v_(std::move(status)) {}  // NOLINT: implicit by design
 
   bool is_ok() const { return std::holds_alternative<T>(v_); }
   // REQUIRES: is_ok().
-  T& value() { return std::get<T>(v_); }
-  const T& value() const { return std::get<T>(v_); }
+  T& value() {
+    FGMCAL_DCHECK(is_ok(), "Result::value() of an error");
+    return std::get<T>(v_);
+  }
+  const T& value() const {
+    FGMCAL_DCHECK(is_ok(), "Result::value() of an error");
+    return std::get<T>(v_);
+  }
   // Returns the error, or an ok Status when a value is held.
   Status status() const { return is_ok() ? Status::ok() : std::get<Status>(v_); }
 

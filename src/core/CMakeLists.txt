@@ -24,4 +24,5 @@ find_package(Threads REQUIRED)
 target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE Threads::Threads fgmcal::options)
 fgmcal_layer(fgmcal_core HEADERS
   cal_builder.h cal_file.h cal_math.h calibrator.h check.h dac_correction.h exit_codes.h fgm_header.h
-  host_port.h iso_time.h kernel.h names.h probe.h sim_chain.h spin_tone.h status.h version.h)
+  sample_views.h
+  host_port.h iso_time.h names.h probe.h sim_chain.h spin_tone.h status.h version.h)

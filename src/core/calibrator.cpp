@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "fgmcal/check.h"
+#include "kernel.h"
 
 namespace fgmcal {
 

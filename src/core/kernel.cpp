@@ -1,4 +1,4 @@
-#include "fgmcal/kernel.h"
+#include "kernel.h"
 
 #include <limits>
 

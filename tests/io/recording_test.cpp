@@ -60,7 +60,7 @@ TEST(Recording, EveryTornTailIsReadUpToTheLastCompleteFrame) {
   const fs::path p = temp("torn.fgmrec");
   {
     auto w = RecordingWriter::create(p.string(), RecordingKind::kRaw);
-    for (int i = 0; i < 3; ++i) w.value().append(i, "tha", "payload-of-frame", 16);
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(w.value().append(i, "tha", "payload-of-frame", 16).is_ok());
   }
   const auto full = fs::file_size(p);
   const uint64_t rec = 18 + 3 + 16;
@@ -78,7 +78,7 @@ TEST(Recording, EveryTornTailIsReadUpToTheLastCompleteFrame) {
     // Restore the full file for the next cut.
     fs::remove(p);
     auto w = RecordingWriter::create(p.string(), RecordingKind::kRaw);
-    for (int i = 0; i < 3; ++i) w.value().append(i, "tha", "payload-of-frame", 16);
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(w.value().append(i, "tha", "payload-of-frame", 16).is_ok());
   }
   fs::remove(p);
 }
@@ -87,8 +87,8 @@ TEST(Recording, CorruptionAndBadFilesAreReported) {
   const fs::path p = temp("bad.fgmrec");
   {
     auto w = RecordingWriter::create(p.string(), RecordingKind::kRaw);
-    w.value().append(1, "tha", "abcdef", 6);
-    w.value().append(2, "tha", "ghijkl", 6);
+    ASSERT_TRUE(w.value().append(1, "tha", "abcdef", 6).is_ok());
+    ASSERT_TRUE(w.value().append(2, "tha", "ghijkl", 6).is_ok());
   }
   {
     std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
@@ -113,7 +113,7 @@ TEST(Recording, ImplausibleLengthIsATornTailWithoutAllocating) {
   const fs::path p = temp("len.fgmrec");
   {
     auto w = RecordingWriter::create(p.string(), RecordingKind::kRaw);
-    w.value().append(1, "tha", "abc", 3);
+    ASSERT_TRUE(w.value().append(1, "tha", "abc", 3).is_ok());
   }
   {
     std::ofstream f(p, std::ios::app | std::ios::binary);

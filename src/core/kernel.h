@@ -6,6 +6,7 @@
 // performs the same IEEE operations in the same order as the scalar loop and
 // the results are bit-identical (no FMA contraction).
 // Thread-safety: pure functions; no allocation.
+// Core-private: the calibrator is its only user outside tests and benches.
 #pragma once
 
 #include <cstddef>
@@ -13,22 +14,9 @@
 #include <span>
 
 #include "fgmcal/cal_math.h"
+#include "fgmcal/sample_views.h"
 
 namespace fgmcal {
-
-struct CountsView {
-  std::span<const int32_t> b1, b2, b3;  // REQUIRES: equal sizes
-  size_t size() const { return b1.size(); }
-  CountsView subview(size_t off, size_t n) const {
-    return {b1.subspan(off, n), b2.subspan(off, n), b3.subspan(off, n)};
-  }
-};
-
-struct SslView {
-  std::span<double> x, y, z;  // REQUIRES: equal sizes
-  size_t size() const { return x.size(); }
-  SslView subview(size_t off, size_t n) const { return {x.subspan(off, n), y.subspan(off, n), z.subspan(off, n)}; }
-};
 
 // REQUIRES: out.size() >= in.size(); in and out do not overlap.
 void apply_affine(const Affine3& f, const CountsView& in, const SslView& out);
