@@ -8,18 +8,15 @@ import gzip
 import json
 import math
 import os
-import signal
 import sqlite3
 import struct
 import subprocess
 import sys
-import threading
 import time
 import unittest
 
 sys.path.insert(0, os.path.dirname(__file__))
 import archivetest as at  # noqa: E402
-from archivetest import fgmtest  # noqa: E402
 
 T0 = 1_800_000_000.0  # 2027-01-15T08:00:00Z
 N = 128
@@ -301,7 +298,6 @@ class HapiTest(at.ArchiveTestCase):
         block = block.replace("127.0.0.1:7602", f"127.0.0.1:{a.port}")
         r = subprocess.run(["/usr/bin/python3", "-c", block], capture_output=True, text=True, timeout=60)
         self.assertEqual(r.returncode, 0, r.stderr)
-        f = frames[0]
         self.assertTrue(r.stdout.startswith(at.iso_us(round(T0 * 1e6))[:-1]), r.stdout)
         self.assertIn("-17.25", r.stdout)
         norms = [math.sqrt(x * x + y * y + z * z) for g in frames for x, y, z in zip(g.bx, g.by, g.bz)]

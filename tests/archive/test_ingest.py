@@ -3,7 +3,6 @@ kill -9, and ingest while 20 clients stream large requests.
 """
 import json
 import os
-import signal
 import sqlite3
 import struct
 import subprocess

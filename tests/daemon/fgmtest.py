@@ -48,6 +48,23 @@ def daemon_env(extra=None):
     return e
 
 
+RAW_CSV_HEADER = "time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period\n"
+
+
+def apply_offline(tmp, cal, raw_lines, *flags):
+    """`fgmcal apply --cal CAL` over the raw CSV lines (RAW_CSV_HEADER columns):
+    the SSL CSV's rows, each split into its fields (the header row left out)."""
+    raw = os.path.join(tmp, "raw.csv")
+    with open(raw, "w") as fh:
+        fh.write(RAW_CSV_HEADER)
+        fh.writelines(raw_lines)
+    out = os.path.join(tmp, "ssl.csv")
+    subprocess.run([binary("fgmcal"), "apply", "--cal", cal, "--in", raw, "--out", out, *flags], check=True,
+                   capture_output=True)
+    with open(out) as fh:
+        return [line.split(",") for line in fh.read().splitlines()[1:]]
+
+
 class Daemon:
     def __init__(self, tmp, *extra, cal_dir=None, name="d", bind_input=True, inp=None, out=None, env=None):
         self.tmp = tmp

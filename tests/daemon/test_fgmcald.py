@@ -8,7 +8,6 @@ import math
 import os
 import random
 import signal
-import struct
 import subprocess
 import sys
 import tempfile
@@ -81,15 +80,7 @@ class DaemonTest(ft.DaemonTestCase):
             pub.send(f, topic="the")
         got = sub.recv(len(frames))
         self.assertEqual(len(got), len(frames))
-        raw_csv = os.path.join(self.tmp, "raw.csv")
-        with open(raw_csv, "w") as fh:
-            fh.write("time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period\n")
-            fh.writelines(rows)
-        ssl_csv = os.path.join(self.tmp, "ssl.csv")
-        subprocess.run([ft.binary("fgmcal"), "apply", "--cal", os.path.join(self.cal_dir, "the_fgmcal.txt"),
-                        "--in", raw_csv, "--out", ssl_csv], check=True, capture_output=True)
-        with open(ssl_csv) as fh:
-            offline = [line.split(",") for line in fh.read().splitlines()[1:]]
+        offline = ft.apply_offline(self.tmp, os.path.join(self.cal_dir, "the_fgmcal.txt"), rows)
         live = []
         for topic, f in got:
             self.assertEqual(topic, "the")

@@ -8,7 +8,6 @@ switch in the config file.
 
 usage: FGMCAL_BUILD=build/release test_mission.py [TestClass.test_name]
 """
-import json
 import math
 import os
 import struct

@@ -7,7 +7,6 @@ import math
 import os
 import random
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -56,15 +55,7 @@ class PromisesTest(ft.DaemonTestCase):
         return [(f.start_time + i / f.sample_rate, f.bx[i], f.by[i], f.bz[i]) for _, f in got for i in range(len(f.bx))]
 
     def offline(self, rows, *flags):
-        raw = os.path.join(self.tmp, "raw.csv")
-        with open(raw, "w") as fh:
-            fh.write("time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period\n")
-            fh.writelines(rows)
-        out = os.path.join(self.tmp, "ssl.csv")
-        subprocess.run([ft.binary("fgmcal"), "apply", "--cal", os.path.join(self.cal_dir, "tha_fgmcal.txt"),
-                        "--in", raw, "--out", out, *flags], check=True, capture_output=True)
-        with open(out) as fh:
-            return [line.split(",") for line in fh.read().splitlines()[1:]]
+        return ft.apply_offline(self.tmp, os.path.join(self.cal_dir, "tha_fgmcal.txt"), rows, *flags)
 
     def assert_bit_equal(self, live, offline, what):
         self.assertEqual(len(live), len(offline), what)
