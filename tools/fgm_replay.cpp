@@ -104,11 +104,11 @@ int main(int argc, char** argv) {
   so.bind = !connect;
   so.nodrop = true;
   so.linger_ms = 30000;
+  so.xpub_verbose = true;  // count every subscriber, not one per topic
   auto sock = fgmcal::transport::make_socket(ctx, connect ? zmq::socket_type::pub : zmq::socket_type::xpub, output, so);
   if (!sock.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", sock.status().message().c_str()), 1;
   zmq::socket_t& s = sock.value();
   if (!connect) {
-    s.set(zmq::sockopt::xpub_verbose, 1);  // count every subscriber, not one per topic
     const unsigned subs = fgmcal::transport::wait_for_subscribers(s, subscribers, wait_s, &g_stop);
     if (subs < subscribers) {
       std::fprintf(stderr, "fgm-replay: error: only %u of %u subscribers after %.1f s\n", subs, subscribers, wait_s);

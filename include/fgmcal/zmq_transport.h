@@ -25,6 +25,7 @@ struct SocketOptions {
   int linger_ms = 0;                          // ZMQ_LINGER
   int64_t max_message_bytes = -1;             // ZMQ_MAXMSGSIZE (SUB); -1 = unlimited
   bool nodrop = false;                        // ZMQ_XPUB_NODROP (PUB): back-pressure instead of dropping at HWM
+  bool xpub_verbose = false;                  // ZMQ_XPUB_VERBOSE (XPUB): every subscription seen, not one per topic
   bool bind = false;                          // bind instead of connect
   std::vector<std::string> subscribe = {""};  // SUB: subscription prefixes ({""}: everything; {}: nothing)
   // CURVE: server (public+secret set, server_key empty) or client (server_key set).

@@ -42,6 +42,7 @@ Result<zmq::socket_t> make_socket(zmq::context_t& ctx, zmq::socket_type type, co
       if (o.nodrop && (type == zmq::socket_type::pub || type == zmq::socket_type::xpub)) {
         s.set(zmq::sockopt::xpub_nodrop, 1);
       }
+      if (o.xpub_verbose && type == zmq::socket_type::xpub) s.set(zmq::sockopt::xpub_verbose, 1);
     }
     if (o.bind)
       s.bind(endpoint);
