@@ -17,14 +17,15 @@
 
 namespace fgmcal {
 
-Status apply_recording(const RecordingApplyArgs& a) {
-  auto reader = RecordingReader::open(a.in);
-  if (!reader.is_ok()) return reader.status();
-  if (reader.value().kind() != RecordingKind::kRaw) {
-    return Status::invalid_argument(a.in + ": a recording of SSL frames, not raw frames");
-  }
-  std::array<std::shared_ptr<CalSnapshot>, kNumProbes> cals{};
-  std::string why_missing[kNumProbes];
+namespace {
+
+namespace pb = themis::fgm::v1;
+using Cals = std::array<std::shared_ptr<CalSnapshot>, kNumProbes>;
+
+// Each probe's cal file (one --cal for all, or th?_fgmcal.txt in --cal-dir,
+// where a probe without one is left empty: its frames are skipped as no_cal).
+Result<Cals> load_cals(const RecordingApplyArgs& a) {
+  Cals cals{};
   for (size_t p = 0; p < kNumProbes; ++p) {
     const std::string path = !a.cal_file.empty() ? a.cal_file : cal_file_path(a.cal_dir, p);
     CalParseOptions po;
@@ -33,7 +34,6 @@ Status apply_recording(const RecordingApplyArgs& a) {
     auto c = CalFile::load(path, po);
     if (!c.is_ok()) {
       if (!a.cal_file.empty()) return c.status();
-      why_missing[p] = c.status().message();
       continue;
     }
     auto snap = std::make_shared<CalSnapshot>();
@@ -43,167 +43,223 @@ Status apply_recording(const RecordingApplyArgs& a) {
     snap->file_name = slash == std::string::npos ? path : path.substr(slash + 1);
     cals[p] = std::move(snap);
   }
-  std::FILE* csv = nullptr;
-  std::unique_ptr<RecordingWriter> rec;
+  return cals;
+}
+
+double sample_time(const pb::SslFrame& ssl, size_t i) {
+  return ssl.start_time() + static_cast<double>(i) / ssl.sample_rate();
+}
+
+// What one pass over the recording met besides its frames.
+struct PassReport {
+  std::map<std::string, uint64_t> rejected;  // frames skipped, by reason
+  std::string torn;                          // the torn tail's message, if any
+};
+
+// Every accepted frame of the recording, calibrated as the daemon does (the
+// same acceptance, sequence rule and FrameCalibrator), in order, handed to
+// fn(frame, probe, ssl, live tone x, live tone y).
+template <typename Fn>
+Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport* report, const Fn& fn) {
+  auto rd = RecordingReader::open(a.in);
+  if (!rd.is_ok()) return rd.status();
+  uint32_t with_cal = 0;
+  for (size_t p = 0; p < kNumProbes; ++p)
+    if (cals[p]) with_cal |= 1u << p;
+  FrameCalibrator calib(a.opts, a.dac_table ? *a.dac_table : DacTable::builtin());
+  SequenceTracker seq;
+  pb::RawFrame raw;
+  RawFrameView view;
+  std::vector<int32_t> counts[3];
+  pb::SslFrame ssl;
+  RecordingFrame f;
+  report->rejected.clear();
+  while (rd.value().next(&f)) {
+    Acceptance acc = accept_frame(f.payload.data(), f.payload.size(), a.max_samples, with_cal, &raw, &view);
+    if (const auto* rej = std::get_if<Rejection>(&acc)) {
+      ++report->rejected[reject_name(rej->reason)];
+      continue;
+    }
+    const auto probe = std::get<AcceptedFrame>(acc).probe;
+    const SampleParams params = std::get<AcceptedFrame>(acc).params;
+    // As the daemon: only accepted frames move the sequence state (the
+    // receiver notes it, the worker restarts the probe's DAC series).
+    if (seq.note(probe, view.sequence).reset) calib.reset_probe(probe);
+    const size_t n = view.n[0];
+    // The counts into writable, aligned storage (the DAC correction rewrites them), as the receiver does.
+    for (int c = 0; c < 3; ++c) {
+      counts[c].resize(n);
+      view.copy_counts(c, counts[c].data());
+    }
+    calib.calibrate(*cals[probe], FrameInfo{probe, view.sequence, view.start_time, params},
+                    std::span<int32_t>(counts[0].data(), n), std::span<int32_t>(counts[1].data(), n),
+                    std::span<int32_t>(counts[2].data(), n), &ssl);
+    if (Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n)); !st.is_ok()) return st;
+  }
+  report->torn = rd.value().torn_tail() ? rd.value().tail_message() : std::string();
+  return Status::ok();
+}
+
+// The exact spin-tone removal needs each probe's and data type's whole
+// series: a first pass collects them, the mission's algorithm runs over each,
+// the second pass subtracts the offsets in the same order.
+struct ToneSeries {
+  std::vector<double> t, x, y, ox, oy;
+  std::vector<uint8_t> mask;
+  size_t at = 0;  // next sample of the second pass
+};
+
+Status solve_spin_tone(const RecordingApplyArgs& a, const Cals& cals, std::vector<ToneSeries>& series) {
+  PassReport ignored;
+  Status st = for_each_frame(a, cals, &ignored,
+                             [&](const RecordingFrame&, uint8_t probe, const pb::SslFrame& ssl, std::span<const double>,
+                                 std::span<const double>) {
+                               ToneSeries& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())];
+                               for (int i = 0; i < ssl.bx_size(); ++i) {
+                                 s.t.push_back(sample_time(ssl, static_cast<size_t>(i)));
+                                 s.x.push_back(ssl.bx(i));
+                                 s.y.push_back(ssl.by(i));
+                               }
+                               return Status::ok();
+                             });
+  if (!st.is_ok()) return st;
+  for (size_t k = 0; k < series.size(); ++k) {
+    ToneSeries& s = series[k];
+    if (s.t.empty()) continue;
+    s.ox.resize(s.t.size());
+    s.oy.resize(s.t.size());
+    s.mask.resize(s.t.size());
+    remove_spin_tone_exact(s.t, s.x, s.y, static_cast<DataType>(k % 3), cals[k / 3]->file, s.ox, s.oy, s.mask);
+    std::vector<double>().swap(s.t);
+    std::vector<double>().swap(s.x);
+    std::vector<double>().swap(s.y);
+  }
+  return Status::ok();
+}
+
+// Subtracts the solved offsets from the frame (second pass); returns per row
+// whether it was corrected.
+void subtract_spin_tone(ToneSeries& s, pb::SslFrame& ssl, std::vector<uint8_t>& row_tone) {
+  const size_t n = static_cast<size_t>(ssl.bx_size());
+  ssl.mutable_spin_tone_x()->Resize(static_cast<int>(n), 0.0);
+  ssl.mutable_spin_tone_y()->Resize(static_cast<int>(n), 0.0);
+  bool any = false;
+  for (size_t i = 0; i < n && s.at < s.ox.size(); ++i, ++s.at) {
+    const int ii = static_cast<int>(i);
+    ssl.set_bx(ii, ssl.bx(ii) - s.ox[s.at]);
+    ssl.set_by(ii, ssl.by(ii) - s.oy[s.at]);
+    ssl.set_spin_tone_x(ii, s.ox[s.at]);
+    ssl.set_spin_tone_y(ii, s.oy[s.at]);
+    row_tone[i] = s.mask[s.at];
+    any = any || s.mask[s.at];
+  }
+  if (any) ssl.set_flags(ssl.flags() | kFlagSpinTone);
+}
+
+// The frame's rows as calibrated CSV: the frame's flags, the spin-tone bit
+// only where that row was corrected. Returns false on a write error.
+bool write_rows(std::FILE* csv, const pb::SslFrame& ssl, const std::vector<uint8_t>& row_tone, bool exact,
+                bool tone_columns, std::span<const double> live_x, std::span<const double> live_y) {
+  const uint32_t tone_bits = kFlagSpinTone | kFlagSpinToneEstimated;
+  char line[kMaxCalibratedRowChars];
+  for (size_t i = 0; i < row_tone.size(); ++i) {
+    const int ii = static_cast<int>(i);
+    CalibratedRow row;
+    row.t = sample_time(ssl, i);
+    row.x = ssl.bx(ii);
+    row.y = ssl.by(ii);
+    row.z = ssl.bz(ii);
+    row.flags = (ssl.flags() & ~tone_bits) | (row_tone[i] ? (ssl.flags() & tone_bits) : 0u);
+    row.cal_time = ssl.cal_time();
+    row.probe = ssl.probe();
+    row.sequence = ssl.sequence();
+    if (tone_columns) {
+      row.tone_x = exact ? ssl.spin_tone_x(ii) : live_x[i];
+      row.tone_y = exact ? ssl.spin_tone_y(ii) : live_y[i];
+    }
+    const char* end = write_calibrated_row(line, row, {.frame = true, .spin_tone = tone_columns});
+    const size_t len = static_cast<size_t>(end - line);
+    if (std::fwrite(line, 1, len, csv) != len) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Status apply_recording(const RecordingApplyArgs& a) {
+  auto reader = RecordingReader::open(a.in);
+  if (!reader.is_ok()) return reader.status();
+  if (reader.value().kind() != RecordingKind::kRaw) {
+    return Status::invalid_argument(a.in + ": a recording of SSL frames, not raw frames");
+  }
+  auto loaded = load_cals(a);
+  if (!loaded.is_ok()) return loaded.status();
+  const Cals& cals = loaded.value();
+  const bool exact = a.opts.spin_tone == SpinToneMode::kExact;
+  const bool tone_columns = exact || a.opts.spin_tone == SpinToneMode::kLive;
+  std::vector<ToneSeries> series(kNumProbes * 3);
+  if (exact) {
+    if (Status st = solve_spin_tone(a, cals, series); !st.is_ok()) return st;
+  }
+  // Written under a temporary name and renamed at the end: a failed run leaves no partial output.
   const std::string tmp = a.out + ".part";
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> csv(nullptr, std::fclose);
+  std::unique_ptr<RecordingWriter> rec;
   if (a.out_recording) {
     auto w = RecordingWriter::create(tmp, RecordingKind::kSsl, false, profile_name(a.opts.profile));
     if (!w.is_ok()) return w.status();
     rec = std::make_unique<RecordingWriter>(std::move(w.value()));
   } else {
-    csv = std::fopen(tmp.c_str(), "wb");
+    csv.reset(std::fopen(tmp.c_str(), "wb"));
     if (!csv) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
-    std::fputs(calibrated_csv_header({.frame = true, .spin_tone = a.opts.spin_tone != SpinToneMode::kOff}).data(), csv);
+    std::fputs(calibrated_csv_header({.frame = true, .spin_tone = tone_columns}).data(), csv.get());
   }
-  uint32_t with_cal = 0;
-  for (size_t p = 0; p < kNumProbes; ++p)
-    if (cals[p]) with_cal |= 1u << p;
-  std::map<std::string, uint64_t> rejected;
-  uint64_t frames = 0, samples = 0, tone_corrected = 0;
-  std::string torn;
-  // Every accepted frame of the recording, calibrated as the daemon does
-  // (the same validation, sequence rule and FrameCalibrator), in order.
-  const auto for_each_frame = [&](const auto& fn) -> Status {
-    auto rd = RecordingReader::open(a.in);
-    if (!rd.is_ok()) return rd.status();
-    FrameCalibrator calib(a.opts, a.dac_table ? *a.dac_table : DacTable::builtin());
-    SequenceTracker seq;
-    themis::fgm::v1::RawFrame raw;
-    RawFrameView view;
-    std::vector<int32_t> counts[3];
-    themis::fgm::v1::SslFrame ssl;
-    RecordingFrame f;
-    rejected.clear();
-    while (rd.value().next(&f)) {
-      Acceptance acc = accept_frame(f.payload.data(), f.payload.size(), a.max_samples, with_cal, &raw, &view);
-      if (const auto* rej = std::get_if<Rejection>(&acc)) {
-        ++rejected[reject_name(rej->reason)];
-        continue;
-      }
-      const auto probe = std::get<AcceptedFrame>(acc).probe;
-      const SampleParams params = std::get<AcceptedFrame>(acc).params;
-      // As the daemon: only accepted frames move the sequence state (the
-      // receiver notes it, the worker restarts the probe's DAC series).
-      if (seq.note(probe, view.sequence).reset) calib.reset_probe(probe);
-      const size_t n = view.n[0];
-      // The counts into writable, aligned storage (the DAC correction rewrites them), as the receiver does.
-      for (int c = 0; c < 3; ++c) {
-        counts[c].resize(n);
-        view.copy_counts(c, counts[c].data());
-      }
-      calib.calibrate(*cals[probe], FrameInfo{probe, view.sequence, view.start_time, params},
-                      std::span<int32_t>(counts[0].data(), n), std::span<int32_t>(counts[1].data(), n),
-                      std::span<int32_t>(counts[2].data(), n), &ssl);
-      Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n));
-      if (!st.is_ok()) return st;
-    }
-    torn = rd.value().torn_tail() ? rd.value().tail_message() : std::string();
-    return Status::ok();
+  const auto fail = [&](Status st) {
+    csv.reset();
+    rec.reset();
+    std::remove(tmp.c_str());
+    return st;
   };
-  const auto sample_time = [](const themis::fgm::v1::SslFrame& ssl, size_t i) {
-    return ssl.start_time() + static_cast<double>(i) / ssl.sample_rate();
-  };
-
-  // The exact spin-tone removal: a first pass collects each probe's and data
-  // type's calibrated series, the mission's algorithm runs over each, the
-  // second pass subtracts the offsets in the same order.
-  const bool exact = a.opts.spin_tone == SpinToneMode::kExact;
-  struct Series {
-    std::vector<double> t, x, y, ox, oy;
-    std::vector<uint8_t> mask;
-    size_t at = 0;
-  };
-  std::vector<Series> series(kNumProbes * 3);
-  if (exact) {
-    Status st = for_each_frame([&](const RecordingFrame&, uint8_t probe, const themis::fgm::v1::SslFrame& ssl,
-                                   std::span<const double>, std::span<const double>) {
-      Series& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())];
-      for (int i = 0; i < ssl.bx_size(); ++i) {
-        s.t.push_back(sample_time(ssl, static_cast<size_t>(i)));
-        s.x.push_back(ssl.bx(i));
-        s.y.push_back(ssl.by(i));
-      }
-      return Status::ok();
-    });
-    if (!st.is_ok()) return st;
-    for (size_t k = 0; k < series.size(); ++k) {
-      Series& s = series[k];
-      if (s.t.empty()) continue;
-      s.ox.resize(s.t.size());
-      s.oy.resize(s.t.size());
-      s.mask.resize(s.t.size());
-      remove_spin_tone_exact(s.t, s.x, s.y, static_cast<DataType>(k % 3), cals[k / 3]->file, s.ox, s.oy, s.mask);
-      std::vector<double>().swap(s.t);
-      std::vector<double>().swap(s.x);
-      std::vector<double>().swap(s.y);
-    }
-  }
   std::vector<uint8_t> row_tone;
   std::string payload;
-  std::vector<char> line(kMaxCalibratedRowChars);
-  const bool tone_columns = exact || a.opts.spin_tone == SpinToneMode::kLive;
-  Status st = for_each_frame([&](const RecordingFrame& f, uint8_t probe, themis::fgm::v1::SslFrame& ssl,
-                                 std::span<const double> live_x, std::span<const double> live_y) {
-    const size_t n = static_cast<size_t>(ssl.bx_size());
-    row_tone.assign(n, 0);
-    if (exact) {
-      Series& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())];
-      ssl.mutable_spin_tone_x()->Resize(static_cast<int>(n), 0.0);
-      ssl.mutable_spin_tone_y()->Resize(static_cast<int>(n), 0.0);
-      bool any = false;
-      for (size_t i = 0; i < n && s.at < s.ox.size(); ++i, ++s.at) {
-        const int ii = static_cast<int>(i);
-        ssl.set_bx(ii, ssl.bx(ii) - s.ox[s.at]);
-        ssl.set_by(ii, ssl.by(ii) - s.oy[s.at]);
-        ssl.set_spin_tone_x(ii, s.ox[s.at]);
-        ssl.set_spin_tone_y(ii, s.oy[s.at]);
-        row_tone[i] = s.mask[s.at];
-        any = any || s.mask[s.at];
-      }
-      if (any) ssl.set_flags(ssl.flags() | kFlagSpinTone);
-    } else if (!live_x.empty() && (ssl.flags() & kFlagSpinToneEstimated)) {
-      for (size_t i = 0; i < n; ++i) row_tone[i] = live_x[i] != 0.0 || live_y[i] != 0.0;
-    }
-    for (uint8_t m : row_tone) tone_corrected += m;
-    ++frames;
-    samples += n;
-    if (rec) {
-      ssl.SerializeToString(&payload);
-      return rec->append(f.recv_time, kProbeNames[probe], payload.data(), payload.size());
-    }
-    // Per row: the frame's flags, the spin-tone bit only where that row was corrected.
-    const uint32_t tone_bits = kFlagSpinTone | kFlagSpinToneEstimated;
-    for (size_t i = 0; i < n; ++i) {
-      const int ii = static_cast<int>(i);
-      CalibratedRow row;
-      row.t = sample_time(ssl, i);
-      row.x = ssl.bx(ii);
-      row.y = ssl.by(ii);
-      row.z = ssl.bz(ii);
-      row.flags = (ssl.flags() & ~tone_bits) | (row_tone[i] ? (ssl.flags() & tone_bits) : 0u);
-      row.cal_time = ssl.cal_time();
-      row.probe = ssl.probe();
-      row.sequence = ssl.sequence();
-      if (tone_columns) {
-        row.tone_x = exact ? ssl.spin_tone_x(ii) : live_x[i];
-        row.tone_y = exact ? ssl.spin_tone_y(ii) : live_y[i];
-      }
-      const char* end = write_calibrated_row(line.data(), row, {.frame = true, .spin_tone = tone_columns});
-      std::fwrite(line.data(), 1, static_cast<size_t>(end - line.data()), csv);
-    }
-    return Status::ok();
-  });
-  if (!st.is_ok()) return st;
-  if (csv && std::fclose(csv) != 0) return Status::io_error(tmp + ": write failed: " + std::strerror(errno));
+  uint64_t frames = 0, samples = 0, tone_corrected = 0;
+  PassReport report;
+  Status st =
+      for_each_frame(a, cals, &report,
+                     [&](const RecordingFrame& f, uint8_t probe, pb::SslFrame& ssl, std::span<const double> live_x,
+                         std::span<const double> live_y) {
+                       const size_t n = static_cast<size_t>(ssl.bx_size());
+                       row_tone.assign(n, 0);
+                       if (exact) {
+                         subtract_spin_tone(series[probe * 3 + static_cast<size_t>(ssl.datatype())], ssl, row_tone);
+                       } else if (!live_x.empty() && (ssl.flags() & kFlagSpinToneEstimated)) {
+                         for (size_t i = 0; i < n; ++i) row_tone[i] = live_x[i] != 0.0 || live_y[i] != 0.0;
+                       }
+                       for (uint8_t m : row_tone) tone_corrected += m;
+                       ++frames;
+                       samples += n;
+                       if (rec) {
+                         ssl.SerializeToString(&payload);
+                         return rec->append(f.recv_time, kProbeNames[probe], payload.data(), payload.size());
+                       }
+                       if (!write_rows(csv.get(), ssl, row_tone, exact, tone_columns, live_x, live_y)) {
+                         return Status::io_error(tmp + ": write failed: " + std::strerror(errno));
+                       }
+                       return Status::ok();
+                     });
+  if (!st.is_ok()) return fail(st);
+  if (csv && (std::fflush(csv.get()) != 0 || std::ferror(csv.get()) || std::fclose(csv.release()) != 0)) {
+    return fail(Status::io_error(tmp + ": write failed: " + std::strerror(errno)));
+  }
   rec.reset();
   if (std::rename(tmp.c_str(), a.out.c_str()) != 0)
-    return Status::io_error(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno));
+    return fail(Status::io_error(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno)));
   std::fprintf(stderr,
                "fgmcal apply: %llu frames, %llu samples calibrated from %s (spin tone %s: %llu samples corrected)\n",
                static_cast<unsigned long long>(frames), static_cast<unsigned long long>(samples), a.in.c_str(),
                spin_tone_mode_name(a.opts.spin_tone), static_cast<unsigned long long>(tone_corrected));
-  if (!torn.empty()) std::fprintf(stderr, "fgmcal apply: %s\n", torn.c_str());
-  for (const auto& [why, n] : rejected) {
+  if (!report.torn.empty()) std::fprintf(stderr, "fgmcal apply: %s\n", report.torn.c_str());
+  for (const auto& [why, n] : report.rejected) {
     std::fprintf(stderr, "fgmcal apply: %llu frames skipped (%s)\n", static_cast<unsigned long long>(n), why.c_str());
   }
   return Status::ok();
