@@ -86,7 +86,7 @@ fgmcal::CalOptions resolve_options(const ApplyArgs& a) {
   fgmcal::CalOptions o = fgmcal::options_for_profile(*fgmcal::parse_profile(a.profile));  // CLI11 checked names
   if (!a.filter_model.empty()) o.filter_model = *fgmcal::parse_filter_model(a.filter_model);
   if (!a.kr.empty()) o.kr_mode = *fgmcal::parse_kr_mode(a.kr);
-  if (!a.dac.empty()) o.dac_correction = a.dac == "on";
+  if (!a.dac.empty()) o.dac_correction = *fgmcal::kSwitchNames.parse(a.dac);
   if (!a.spin_tone.empty()) o.spin_tone = *fgmcal::parse_spin_tone_mode(a.spin_tone);
   o.averaging_mode = a.averaging_mode;
   return o;
@@ -120,123 +120,84 @@ fgmcal::Status spool_stdin(TempFile* tmp) {
   return fgmcal::Status::ok();
 }
 
-int run_apply(const ApplyArgs& a) {
-  if (a.cal.empty() == a.cal_dir.empty()) return usage("apply needs exactly one of --cal FILE or --cal-dir DIR");
-  const fgmcal::CalOptions opts = resolve_options(a);
-  fgmcal::DacTable dac_table = fgmcal::DacTable::builtin();
-  if (!a.dac_table.empty()) {
-    auto t = fgmcal::DacTable::load(a.dac_table);
-    if (!t.is_ok()) return fail(t.status().message());
-    dac_table = t.value();
-  }
-  fgmcal::CalParseOptions parse_opts;
-  parse_opts.probe = a.probe.empty() ? -1 : fgmcal::probe_index(a.probe);
-  parse_opts.bz_drift_probe_e_only = opts.bz_drift_probe_e_only;
 #if FGMCAL_WITH_RECORDINGS
-  if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
-    fgmcal::RecordingApplyArgs r;
-    r.in = a.in;
-    r.out = a.out;
-    r.cal_file = a.cal;
-    r.cal_dir = a.cal_dir;
-    r.out_recording = a.out_format == "recording" ||
-                      (a.out_format.empty() && a.out.size() > 7 && a.out.substr(a.out.size() - 7) == ".fgmrec");
-    r.opts = opts;
-    r.dac_table = &dac_table;
-    r.probe = parse_opts.probe;
-    const fgmcal::Status st = fgmcal::apply_recording(r);
-    if (!st.is_ok()) {
-      std::remove((a.out + ".part").c_str());
-      return fail(st.message() + "; no output written to " + a.out);
-    }
-    return 0;
-  }
+// Recording input: every frame through the daemon's own functions.
+int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, const fgmcal::DacTable& dac_table,
+                        int probe) {
+  fgmcal::RecordingApplyArgs r;
+  r.in = a.in;
+  r.out = a.out;
+  r.cal_file = a.cal;
+  r.cal_dir = a.cal_dir;
+  r.out_recording = a.out_format == "recording" ||
+                    (a.out_format.empty() && a.out.size() > 7 && a.out.substr(a.out.size() - 7) == ".fgmrec");
+  r.opts = opts;
+  r.dac_table = &dac_table;
+  r.probe = probe;
+  const fgmcal::Status st = fgmcal::apply_recording(r);
+  if (!st.is_ok()) return fail(st.message() + "; no output written to " + a.out);
+  return 0;
+}
 #endif
-  if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
-  auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
-  if (!cal.is_ok()) return fail(cal.status().message());
-  std::string in_path = a.in;
+
+// The CSV input as calibrate_csv reads it: stdin spooled to a file when the
+// DAC correction must read it twice, the DAC plan from the first pass, and
+// (with the exact spin-tone removal) the rows kept from that pass.
+struct CsvInput {
   TempFile spooled;
   std::unique_ptr<fgmcal::DacPlan> plan;
+  std::vector<fgmcal::CsvSample> kept;  // the reader may replay these: CsvInput is not moved
+  std::unique_ptr<fgmcal::CsvSampleReader> reader;
+};
+
+fgmcal::Status open_csv_input(const ApplyArgs& a, const fgmcal::CalOptions& opts, const fgmcal::CalFile& cal,
+                              const fgmcal::DacTable& dac_table, CsvInput* in) {
+  std::string in_path = a.in;
   const bool exact_tone = opts.spin_tone == fgmcal::SpinToneMode::kExact;
-  std::vector<fgmcal::CsvSample> kept;
   if (opts.dac_correction && in_path == "-") {
-    if (auto st = spool_stdin(&spooled); !st.is_ok()) return fail(st.message());
-    in_path = spooled.path;
+    if (auto st = spool_stdin(&in->spooled); !st.is_ok()) return st;
+    in_path = in->spooled.path;
   }
+  const fgmcal::CsvDefaults defaults{a.rate, cal.probe()};
   if (opts.dac_correction) {
-    const int probe = cal.value().probe();
-    if (probe < 0) {
-      return fail(a.cal +
-                  ": the DAC correction needs the probe (its tables are per probe): name the cal file "
-                  "th?_fgmcal.txt, pass --probe, or --dac-correction off");
+    if (cal.probe() < 0) {
+      return fgmcal::Status::invalid_argument(
+          a.cal +
+          ": the DAC correction needs the probe (its tables are per probe): name the cal file "
+          "th?_fgmcal.txt, pass --probe, or --dac-correction off");
     }
-    auto first = fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate, cal.value().probe()});
-    if (!first.is_ok()) return fail(first.status().message());
+    auto first = fgmcal::CsvSampleReader::open(in_path, defaults);
+    if (!first.is_ok()) return first.status();
     // With the exact spin-tone removal every row is kept in memory anyway:
     // the second pass reads them back instead of parsing again.
-    if (exact_tone) first.value()->keep_rows(&kept);
-    auto p = fgmcal::DacPlan::build(*first.value(), dac_table, static_cast<size_t>(probe));
-    if (!p.is_ok()) return fail(p.status().message() + "; no output written to " + a.out);
-    plan = std::make_unique<fgmcal::DacPlan>(std::move(p.value()));
+    if (exact_tone) first.value()->keep_rows(&in->kept);
+    auto p = fgmcal::DacPlan::build(*first.value(), dac_table, static_cast<size_t>(cal.probe()));
+    if (!p.is_ok()) return fgmcal::Status::invalid_argument(p.status().message() + "; no output written to " + a.out);
+    in->plan = std::make_unique<fgmcal::DacPlan>(std::move(p.value()));
   }
-  auto reader =
-      plan && exact_tone
-          ? fgmcal::Result<std::unique_ptr<fgmcal::CsvSampleReader>>(fgmcal::CsvSampleReader::replay(&kept, in_path))
-          : fgmcal::CsvSampleReader::open(in_path, fgmcal::CsvDefaults{a.rate, cal.value().probe()});
-  if (!reader.is_ok()) return fail(reader.status().message());
+  auto reader = in->plan && exact_tone ? fgmcal::Result<std::unique_ptr<fgmcal::CsvSampleReader>>(
+                                             fgmcal::CsvSampleReader::replay(&in->kept, in_path))
+                                       : fgmcal::CsvSampleReader::open(in_path, defaults);
+  if (!reader.is_ok()) return reader.status();
+  in->reader = std::move(reader.value());
+  return fgmcal::Status::ok();
+}
 
-  // Write to a temporary next to the target and rename on success, so a
-  // failed run never leaves a half-written file under the requested name.
-  const bool to_stdout = a.out == "-";
-  const std::string tmp = to_stdout ? std::string() : a.out + ".part";
-  std::FILE* out = to_stdout ? stdout : std::fopen(tmp.c_str(), "wb");
-  if (!out) return fail(tmp + ": cannot open for writing: " + std::strerror(errno));
-  std::vector<char> obuf(1 << 20);
-  std::setvbuf(out, obuf.data(), _IOFBF, obuf.size());
-
-  const bool tty = isatty(STDERR_FILENO) != 0;
+// On a terminal: a progress line at most every 250 ms.
+fgmcal::ProgressFn progress_line() {
+  if (isatty(STDERR_FILENO) == 0) return {};
   const auto t0 = std::chrono::steady_clock::now();
-  auto last = t0;
-  fgmcal::ProgressFn progress;
-  if (tty) {
-    progress = [&](const fgmcal::CsvApplyStats& s, uint64_t bytes) {
-      const auto now = std::chrono::steady_clock::now();
-      if (now - last < std::chrono::milliseconds(250)) return;
-      last = now;
-      const double secs = std::chrono::duration<double>(now - t0).count();
-      std::fprintf(stderr, "\rfgmcal apply: %llu samples, %.1f MB read, %.0f samples/s   ",
-                   static_cast<unsigned long long>(s.samples), bytes / 1e6, s.samples / (secs > 0 ? secs : 1));
-    };
-  }
-  fgmcal::CsvApplyStats stats;
-  // The exact spin-tone removal needs each series whole: the rows are kept,
-  // the mission's algorithm runs over each series, then they are written.
-  fgmcal::SpinTonePlan tone;
-  fgmcal::Status st =
-      fgmcal::calibrate_csv(cal.value(), opts, *reader.value(), out, &stats, progress, plan.get(), &tone);
-  if (st.is_ok() && exact_tone) {
-    tone.solve(cal.value());
-    st = tone.write(out, &stats);
-  }
-  if (tty) std::fputc('\n', stderr);
-  const bool flushed = std::fflush(out) == 0;
-  if (!to_stdout) {
-    const bool closed = std::fclose(out) == 0;
-    if (st.is_ok() && (!flushed || !closed))
-      st = fgmcal::Status::io_error(tmp + ": write failed: " + std::strerror(errno));
-    if (!st.is_ok()) {
-      std::remove(tmp.c_str());
-      return fail(st.message() + "; no output written to " + a.out);
-    }
-    if (std::rename(tmp.c_str(), a.out.c_str()) != 0) {
-      std::remove(tmp.c_str());
-      return fail(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno));
-    }
-  } else if (!st.is_ok()) {
-    return fail(st.message() + "; output on stdout is incomplete (" + std::to_string(stats.samples) +
-                " samples written before the error)");
-  }
+  return [t0, last = t0](const fgmcal::CsvApplyStats& s, uint64_t bytes) mutable {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last < std::chrono::milliseconds(250)) return;
+    last = now;
+    const double secs = std::chrono::duration<double>(now - t0).count();
+    std::fprintf(stderr, "\rfgmcal apply: %llu samples, %.1f MB read, %.0f samples/s   ",
+                 static_cast<unsigned long long>(s.samples), bytes / 1e6, s.samples / (secs > 0 ? secs : 1));
+  };
+}
+
+void print_summary(const fgmcal::CalOptions& opts, const fgmcal::CsvApplyStats& stats) {
   std::fprintf(stderr,
                "fgmcal apply: profile %s: %llu samples calibrated (%llu NaN for non-standard mode, %llu "
                "filter-corrected, %llu DAC-corrected in %llu jumps, %llu probe-E Bz unavailable, %llu spin-tone "
@@ -258,6 +219,66 @@ int run_apply(const ApplyArgs& a) {
                  "going backwards); they were calibrated with the record in force at their own time\n",
                  static_cast<unsigned long long>(stats.time_backwards));
   }
+}
+
+int run_apply(const ApplyArgs& a) {
+  if (a.cal.empty() == a.cal_dir.empty()) return usage("apply needs exactly one of --cal FILE or --cal-dir DIR");
+  const fgmcal::CalOptions opts = resolve_options(a);
+  fgmcal::DacTable dac_table = fgmcal::DacTable::builtin();
+  if (!a.dac_table.empty()) {
+    auto t = fgmcal::DacTable::load(a.dac_table);
+    if (!t.is_ok()) return fail(t.status().message());
+    dac_table = t.value();
+  }
+  fgmcal::CalParseOptions parse_opts;
+  parse_opts.probe = a.probe.empty() ? -1 : fgmcal::probe_index(a.probe);
+  parse_opts.bz_drift_probe_e_only = opts.bz_drift_probe_e_only;
+#if FGMCAL_WITH_RECORDINGS
+  if (a.in != "-" && fgmcal::is_recording_file(a.in)) return run_apply_recording(a, opts, dac_table, parse_opts.probe);
+#endif
+  if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
+  auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
+  if (!cal.is_ok()) return fail(cal.status().message());
+  CsvInput in;
+  if (auto st = open_csv_input(a, opts, cal.value(), dac_table, &in); !st.is_ok()) return fail(st.message());
+
+  // Write to a temporary next to the target and rename on success, so a
+  // failed run never leaves a half-written file under the requested name.
+  const bool to_stdout = a.out == "-";
+  const std::string tmp = to_stdout ? std::string() : a.out + ".part";
+  std::FILE* out = to_stdout ? stdout : std::fopen(tmp.c_str(), "wb");
+  if (!out) return fail(tmp + ": cannot open for writing: " + std::strerror(errno));
+  std::vector<char> obuf(1 << 20);
+  std::setvbuf(out, obuf.data(), _IOFBF, obuf.size());
+  const fgmcal::ProgressFn progress = progress_line();
+  fgmcal::CsvApplyStats stats;
+  // The exact spin-tone removal needs each series whole: the rows are kept,
+  // the mission's algorithm runs over each series, then they are written.
+  fgmcal::SpinTonePlan tone;
+  fgmcal::Status st = fgmcal::calibrate_csv(cal.value(), opts, *in.reader, out, &stats, progress, in.plan.get(), &tone);
+  if (st.is_ok() && opts.spin_tone == fgmcal::SpinToneMode::kExact) {
+    tone.solve(cal.value());
+    st = tone.write(out, &stats);
+  }
+  if (progress) std::fputc('\n', stderr);
+  const bool flushed = std::fflush(out) == 0;
+  if (!to_stdout) {
+    const bool closed = std::fclose(out) == 0;
+    if (st.is_ok() && (!flushed || !closed))
+      st = fgmcal::Status::io_error(tmp + ": write failed: " + std::strerror(errno));
+    if (!st.is_ok()) {
+      std::remove(tmp.c_str());
+      return fail(st.message() + "; no output written to " + a.out);
+    }
+    if (std::rename(tmp.c_str(), a.out.c_str()) != 0) {
+      std::remove(tmp.c_str());
+      return fail(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno));
+    }
+  } else if (!st.is_ok()) {
+    return fail(st.message() + "; output on stdout is incomplete (" + std::to_string(stats.samples) +
+                " samples written before the error)");
+  }
+  print_summary(opts, stats);
   return 0;
 }
 
