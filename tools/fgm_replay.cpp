@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <set>
 #include <thread>
+#include <tuple>
 #include <zmq.hpp>
 
 #include "fgm.pb.h"
@@ -40,51 +41,160 @@ bool frame_info(fgmcal::RecordingKind kind, const std::string& payload, std::str
   }
   return true;
 }
-}  // namespace
 
-int main(int argc, char** argv) {
-  CLI::App app{"fgm-replay: publish a recording (RawFrame or SslFrame stream)"};
+struct ReplayArgs {
   std::string file, output = "tcp://127.0.0.1:7600", speed = "realtime", from, to;
   std::vector<std::string> probes;
   bool loop = false, connect = false;
   double wait_s = 10;
   unsigned subscribers = 1;
-  app.add_option("file", file, "Recording")->required()->check(CLI::ExistingFile);
-  app.add_option("--output", output,
-                 "Endpoint (binds; --connect to connect to a bound input such as fgmcald --input-bind)");
-  app.add_flag("--connect", connect, "Connect instead of bind");
-  app.add_option("--speed", speed, "realtime | <factor> | max");
-  app.add_option("--from", from, "Skip frames whose data time is before this ISO time");
-  app.add_option("--to", to, "Stop at frames whose data time is after this ISO time");
-  app.add_option("--probe", probes, "Only these probes");
-  app.add_flag("--loop", loop, "Start again at the end");
-  app.add_option("--wait-subscribers", wait_s, "Seconds to wait for subscribers (bind mode)");
-  app.add_option("--subscribers", subscribers, "Subscriptions to wait for (bind mode)");
-  FGMCAL_CLI_PARSE(app, argc, argv);
+};
 
-  double factor = 1.0;
-  const bool max = speed == "max";
-  if (!max && speed != "realtime") {
+void add_flags(CLI::App& app, ReplayArgs& a) {
+  app.add_option("file", a.file, "Recording")->required()->check(CLI::ExistingFile);
+  app.add_option("--output", a.output,
+                 "Endpoint (binds; --connect to connect to a bound input such as fgmcald --input-bind)");
+  app.add_flag("--connect", a.connect, "Connect instead of bind");
+  app.add_option("--speed", a.speed, "realtime | <factor> | max");
+  app.add_option("--from", a.from, "Skip frames whose data time is before this ISO time");
+  app.add_option("--to", a.to, "Stop at frames whose data time is after this ISO time");
+  app.add_option("--probe", a.probes, "Only these probes");
+  app.add_flag("--loop", a.loop, "Start again at the end");
+  app.add_option("--wait-subscribers", a.wait_s, "Seconds to wait for subscribers (bind mode)");
+  app.add_option("--subscribers", a.subscribers, "Subscriptions to wait for (bind mode)");
+}
+
+// What to send and how fast, from the flags.
+struct Selection {
+  bool max = false;     // as fast as the receiver takes it
+  double factor = 1.0;  // real-time factor otherwise
+  double from = -INFINITY, to = INFINITY;
+  std::set<std::string> probes;  // empty: all
+};
+
+// Returns the selection, or false after saying on stderr which flag is wrong.
+bool parse_selection(const ReplayArgs& a, Selection* sel) {
+  sel->max = a.speed == "max";
+  if (!sel->max && a.speed != "realtime") {
     char* end = nullptr;
-    factor = std::strtod(speed.c_str(), &end);
-    if (!end || *end != '\0' || !(factor > 0) || !std::isfinite(factor)) {
-      std::fprintf(stderr, "fgm-replay: error: --speed '%s' is not realtime, a factor > 0 or max\n", speed.c_str());
-      return 2;
+    sel->factor = std::strtod(a.speed.c_str(), &end);
+    if (!end || *end != '\0' || !(sel->factor > 0) || !std::isfinite(sel->factor)) {
+      std::fprintf(stderr, "fgm-replay: error: --speed '%s' is not realtime, a factor > 0 or max\n", a.speed.c_str());
+      return false;
     }
   }
-  double t_from = -INFINITY, t_to = INFINITY;
-  if (!from.empty()) {
-    auto t = fgmcal::parse_iso_time(from);
-    if (!t) return std::fprintf(stderr, "fgm-replay: error: --from '%s' is not an ISO time\n", from.c_str()), 2;
-    t_from = *t;
+  for (const auto& [flag, text, out] :
+       {std::tuple{"--from", &a.from, &sel->from}, std::tuple{"--to", &a.to, &sel->to}}) {
+    if (text->empty()) continue;
+    const auto t = fgmcal::parse_iso_time(*text);
+    if (!t) {
+      std::fprintf(stderr, "fgm-replay: error: %s '%s' is not an ISO time\n", flag, text->c_str());
+      return false;
+    }
+    *out = *t;
   }
-  if (!to.empty()) {
-    auto t = fgmcal::parse_iso_time(to);
-    if (!t) return std::fprintf(stderr, "fgm-replay: error: --to '%s' is not an ISO time\n", to.c_str()), 2;
-    t_to = *t;
+  sel->probes = std::set<std::string>(a.probes.begin(), a.probes.end());
+  return true;
+}
+
+// The publisher: bound (waiting for `subscribers`) or connected. Returns
+// false after saying why on stderr.
+bool open_output(zmq::context_t& ctx, const ReplayArgs& a, zmq::socket_t* out) {
+  fgmcal::transport::SocketOptions so;
+  so.bind = !a.connect;
+  so.nodrop = true;
+  so.linger_ms = 30000;
+  so.xpub_verbose = true;  // count every subscriber, not one per topic
+  auto sock =
+      fgmcal::transport::make_socket(ctx, a.connect ? zmq::socket_type::pub : zmq::socket_type::xpub, a.output, so);
+  if (!sock.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", sock.status().message().c_str()), false;
+  *out = std::move(sock.value());
+  if (a.connect) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the connection and subscription settle
+    return true;
   }
-  const std::set<std::string> want(probes.begin(), probes.end());
-  auto reader = fgmcal::RecordingReader::open(file);
+  const unsigned subs = fgmcal::transport::wait_for_subscribers(*out, a.subscribers, a.wait_s, &g_stop);
+  if (subs < a.subscribers) {
+    std::fprintf(stderr, "fgm-replay: error: only %u of %u subscribers after %.1f s\n", subs, a.subscribers, a.wait_s);
+    return false;
+  }
+  return true;
+}
+
+// On a terminal, at most every 250 ms: frames sent, data time, rate and ETA.
+class Progress {
+ public:
+  explicit Progress(uint64_t total) : total_(total) {}
+  void frame_sent(uint64_t sent, uint64_t seen, double data_t) {
+    if (!tty_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ <= std::chrono::milliseconds(250)) return;
+    last_ = now;
+    const double el = std::chrono::duration<double>(now - t0_).count();
+    const double rate = el > 0 ? static_cast<double>(sent) / el : 0;
+    const uint64_t pos = total_ ? seen % total_ : 0;
+    const double left = rate > 0 ? static_cast<double>(total_ - pos) / rate : 0.0;
+    std::fprintf(stderr, "\rfgm-replay: %llu/%llu frames, data time %s, %.0f frames/s, ETA %.0f s   ",
+                 static_cast<unsigned long long>(sent), static_cast<unsigned long long>(total_),
+                 fgmcal::format_iso_time(data_t).c_str(), rate, left);
+  }
+  void done() const {
+    if (tty_) std::fputc('\n', stderr);
+  }
+
+ private:
+  const uint64_t total_;
+  const bool tty_ = isatty(STDERR_FILENO) != 0;
+  const std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_ = t0_;
+};
+
+// One pass over the recording: the selected frames, paced. Returns frames sent.
+uint64_t replay_pass(fgmcal::RecordingReader& reader, const Selection& sel, zmq::socket_t& s, Progress& progress,
+                     uint64_t sent, uint64_t* seen) {
+  reader.rewind();
+  bool first = true;
+  double rec0 = 0;
+  const auto pass0 = std::chrono::steady_clock::now();
+  fgmcal::RecordingFrame f;
+  std::string probe;
+  while (!g_stop.load() && reader.next(&f)) {
+    ++*seen;
+    double t = 0;
+    if (!frame_info(reader.kind(), f.payload, &probe, &t)) continue;
+    if (!sel.probes.empty() && !sel.probes.count(probe)) continue;
+    if (t < sel.from) continue;
+    if (t > sel.to) break;
+    if (first) {
+      rec0 = f.recv_time;
+      first = false;
+    }
+    if (!sel.max) {
+      const double due = (f.recv_time - rec0) / sel.factor;
+      std::this_thread::sleep_until(
+          pass0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(due)));
+    }
+    const std::string_view topic = f.topic.empty() ? std::string_view(probe) : std::string_view(f.topic);
+    while (fgmcal::transport::send_two_part(s, topic, f.payload.data(), f.payload.size()) ==
+               fgmcal::transport::SendStatus::kWouldBlock &&
+           !g_stop.load()) {
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+    progress.frame_sent(++sent, *seen, t);
+  }
+  return sent;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgm-replay: publish a recording (RawFrame or SslFrame stream)"};
+  ReplayArgs a;
+  add_flags(app, a);
+  FGMCAL_CLI_PARSE(app, argc, argv);
+  Selection sel;
+  if (!parse_selection(a, &sel)) return 2;
+  auto reader = fgmcal::RecordingReader::open(a.file);
   if (!reader.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", reader.status().message().c_str()), 1;
   // Count frames up front for the progress display / ETA.
   uint64_t total = 0;
@@ -94,89 +204,27 @@ int main(int argc, char** argv) {
     if (reader.value().torn_tail()) std::fprintf(stderr, "fgm-replay: %s\n", reader.value().tail_message().c_str());
     reader.value().rewind();
   }
-
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   zmq::context_t ctx(1);
-  fgmcal::transport::SocketOptions so;
-  so.bind = !connect;
-  so.nodrop = true;
-  so.linger_ms = 30000;
-  so.xpub_verbose = true;  // count every subscriber, not one per topic
-  auto sock = fgmcal::transport::make_socket(ctx, connect ? zmq::socket_type::pub : zmq::socket_type::xpub, output, so);
-  if (!sock.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", sock.status().message().c_str()), 1;
-  zmq::socket_t& s = sock.value();
-  if (!connect) {
-    const unsigned subs = fgmcal::transport::wait_for_subscribers(s, subscribers, wait_s, &g_stop);
-    if (subs < subscribers) {
-      std::fprintf(stderr, "fgm-replay: error: only %u of %u subscribers after %.1f s\n", subs, subscribers, wait_s);
-      return 1;
-    }
-  } else {
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the connection and subscription settle
-  }
-  const bool tty = isatty(STDERR_FILENO) != 0;
+  zmq::socket_t s;
+  if (!open_output(ctx, a, &s)) return 1;
+  Progress progress(total);
   uint64_t sent = 0, seen = 0;
-  const auto wall0 = std::chrono::steady_clock::now();
-  auto last_print = wall0;
-  double data_t = 0;
-  fgmcal::RecordingFrame f;
-  std::string probe;
   do {
-    reader.value().rewind();
-    bool first = true;
-    double rec0 = 0;
-    const auto pass0 = std::chrono::steady_clock::now();
-    while (!g_stop.load() && reader.value().next(&f)) {
-      ++seen;
-      double t = 0;
-      if (!frame_info(reader.value().kind(), f.payload, &probe, &t)) continue;
-      if (!want.empty() && !want.count(probe)) continue;
-      if (t < t_from) continue;
-      if (t > t_to) break;
-      if (first) {
-        rec0 = f.recv_time;
-        first = false;
-      }
-      if (!max) {
-        const double due = (f.recv_time - rec0) / factor;
-        std::this_thread::sleep_until(pass0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                  std::chrono::duration<double>(due)));
-      }
-      const std::string_view topic = f.topic.empty() ? std::string_view(probe) : std::string_view(f.topic);
-      while (fgmcal::transport::send_two_part(s, topic, f.payload.data(), f.payload.size()) ==
-                 fgmcal::transport::SendStatus::kWouldBlock &&
-             !g_stop.load()) {
-        std::this_thread::sleep_for(std::chrono::microseconds(50));
-      }
-      ++sent;
-      data_t = t;
-      const auto now = std::chrono::steady_clock::now();
-      if (tty && now - last_print > std::chrono::milliseconds(250)) {
-        last_print = now;
-        const double el = std::chrono::duration<double>(now - wall0).count();
-        const double rate = el > 0 ? static_cast<double>(sent) / el : 0;
-        const uint64_t pos = total ? seen % total : 0;
-        const double left = rate > 0 ? static_cast<double>(total - pos) / rate : 0.0;
-        std::fprintf(stderr, "\rfgm-replay: %llu/%llu frames, data time %s, %.0f frames/s, ETA %.0f s   ",
-                     static_cast<unsigned long long>(sent), static_cast<unsigned long long>(total),
-                     fgmcal::format_iso_time(data_t).c_str(), rate, left);
-      }
-    }
-  } while (loop && !g_stop.load());
+    sent = replay_pass(reader.value(), sel, s, progress, sent, &seen);
+  } while (a.loop && !g_stop.load());
   // At the end of a recording the 30 s linger lets subscribers take the last
   // frames; stopped by a signal (the only way out of --loop), the operator
   // wants the tool gone, not a queue flushed to subscribers that may be gone too.
   if (g_stop.load()) {
-    try {
-      s.set(zmq::sockopt::linger, 1000);
-    } catch (const zmq::error_t&) {
-    }
+    const int linger_ms = 1000;
+    zmq_setsockopt(s.handle(), ZMQ_LINGER, &linger_ms, sizeof linger_ms);  // C API: no exception
   }
-  if (tty) std::fputc('\n', stderr);
+  progress.done();
   std::fprintf(stderr, "fgm-replay: %llu frames published from %s\n", static_cast<unsigned long long>(sent),
-               file.c_str());
+               a.file.c_str());
   return 0;
 }
