@@ -163,42 +163,143 @@ int run_import(const std::string& db, const std::vector<std::string>& files) {
   return fgmcal::kExitOk;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"fgm-archive: keep fgmcald's calibrated frames in SQLite and serve them over HAPI 3.3 with a live page"};
+struct ArchiveArgs {
   std::string input = "tcp://127.0.0.1:7601", db = "fgm-archive.db", http = "127.0.0.1:7602", level = "info";
   std::string contact = "the operator of this fgm-archive (set --contact)", dygraphs = "/usr/share/javascript/dygraphs";
   double keep_days = 0, max_request_days = 31;
   int http_threads = 32;
-  app.add_option("--input", input, "fgmcald output endpoint to subscribe to (SSL and DSL topics)");
-  app.add_option("--db", db, "SQLite database (created when missing)");
-  app.add_option("--http", http, "HAPI server and live page ADDRESS:PORT (loopback by default; 'off' = none)");
-  app.add_option("--keep-days", keep_days,
+  std::vector<std::string> files;  // import
+  std::string import_db;
+};
+
+CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
+  app.add_option("--input", a.input, "fgmcald output endpoint to subscribe to (SSL and DSL topics)");
+  app.add_option("--db", a.db, "SQLite database (created when missing)");
+  app.add_option("--http", a.http, "HAPI server and live page ADDRESS:PORT (loopback by default; 'off' = none)");
+  app.add_option("--keep-days", a.keep_days,
                  "Delete frames older than this many days before each dataset's newest (0 = keep all)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--max-request-days", max_request_days, "Longest time span of one HAPI data request (longer: 1408)")
+  app.add_option("--max-request-days", a.max_request_days, "Longest time span of one HAPI data request (longer: 1408)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--http-threads", http_threads, "HTTP request threads (each streaming response holds one)")
+  app.add_option("--http-threads", a.http_threads, "HTTP request threads (each streaming response holds one)")
       ->check(CLI::Range(4, 512));
-  app.add_option("--contact", contact, "Contact shown by /hapi/about");
-  app.add_option("--dygraphs-dir", dygraphs, "Directory of dygraph.min.js (Debian libjs-dygraphs)");
-  app.add_option("--log-level", level, fgmcal::kLogLevelNames.choices())
+  app.add_option("--contact", a.contact, "Contact shown by /hapi/about");
+  app.add_option("--dygraphs-dir", a.dygraphs, "Directory of dygraph.min.js (Debian libjs-dygraphs)");
+  app.add_option("--log-level", a.level, fgmcal::kLogLevelNames.choices())
       ->check(CLI::IsMember(fgmcal::kLogLevelNames.names()));
   CLI::App* imp = app.add_subcommand("import", "Load SSL recordings (.fgmrec) into the archive; idempotent");
-  std::vector<std::string> files;
-  std::string import_db;
-  imp->add_option("--db", import_db, "SQLite database (created when missing)")->required();
-  imp->add_option("files", files, "SSL recordings")->required()->check(CLI::ExistingFile);
+  imp->add_option("--db", a.import_db, "SQLite database (created when missing)")->required();
+  imp->add_option("files", a.files, "SSL recordings")->required()->check(CLI::ExistingFile);
+  return imp;
+}
+
+// The input thread: receives SslFrame payloads into `pending`, handed to the
+// storing thread in batches (take), so a slow commit never stalls the socket.
+class Feed {
+ public:
+  explicit Feed(zmq::socket_t& sock) : sock_(sock), thread_([this] { run(); }) {}
+  ~Feed() { join(); }
+  // After the input ended (or g_stop): the thread is done, received() final.
+  void join() {
+    if (thread_.joinable()) thread_.join();
+  }
+
+  // Waits up to 200 ms for 512 messages or the end of input; moves what came
+  // into `batch`. Returns false once the input has ended (the batch holds the rest).
+  bool take(std::vector<zmq::message_t>& batch) {
+    std::unique_lock lk(mu_);
+    cv_.wait_for(lk, std::chrono::milliseconds(200), [&] { return input_done_ || pending_.size() >= 512; });
+    batch.swap(pending_);
+    return !input_done_;
+  }
+  uint64_t received() const { return received_.load(std::memory_order_relaxed); }
+
+ private:
+  void run() {
+    try {
+      zmq::message_t topic, payload;
+      bool has_topic = false;
+      while (!g_stop.load()) {
+        const auto st = fgmcal::transport::recv_frame(sock_, topic, payload, &has_topic, 100);
+        if (st != fgmcal::transport::RecvStatus::kMessage) continue;
+        received_.fetch_add(1, std::memory_order_relaxed);
+        std::lock_guard lk(mu_);
+        pending_.push_back(std::move(payload));
+        payload = zmq::message_t();
+        if (pending_.size() >= 512) cv_.notify_one();
+      }
+    } catch (const std::exception& e) {  // bad_alloc: stop as if asked, what came is stored
+      log(3, "input: %s; stopping", e.what());
+      g_stop.store(true);
+    }
+    std::lock_guard lk(mu_);
+    input_done_ = true;
+    cv_.notify_one();
+  }
+
+  zmq::socket_t& sock_;
+  std::atomic<uint64_t> received_{0};
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<zmq::message_t> pending_;  // guarded by mu_
+  bool input_done_ = false;              // guarded by mu_
+  std::thread thread_;                   // last: started once the members above exist
+};
+
+// Retention between batches: small deletes (2000 frames per dataset), so it
+// never holds ingest up for long. A failure is logged and retried next time.
+void prune_step(fgmcal::ArchiveWriter& w, double keep_days, Counts& c) {
+  if (auto st = w.begin(); !st.is_ok()) {
+    log(2, "retention: %s", st.message().c_str());
+    return;
+  }
+  auto gone = w.prune(keep_days * 86400.0, 2000);
+  if (gone.is_ok()) c.pruned += gone.value();
+  if (auto st = gone.is_ok() ? w.commit() : gone.status(); !st.is_ok()) log(2, "retention: %s", st.message().c_str());
+}
+
+// Stores batches until the input ends or a store fails; returns the exit code.
+int ingest(fgmcal::ArchiveWriter& w, Feed& feed, double keep_days, Counts& c) {
+  themis::fgm::v1::SslFrame frame;
+  std::map<std::string, SequenceState> seqs;
+  std::vector<zmq::message_t> batch;
+  auto last_bad_log = Clock::now() - std::chrono::hours(1);
+  auto last_prune = Clock::now(), last_report = Clock::now();
+  while (true) {
+    const bool more = feed.take(batch);
+    if (auto st = store_batch(w, batch, frame, seqs, c, &last_bad_log); !st.is_ok()) {
+      log(3, "%s", st.message().c_str());
+      g_stop.store(true);
+      return fgmcal::kExitRuntime;
+    }
+    if (keep_days > 0 && Clock::now() - last_prune > std::chrono::seconds(1)) {
+      last_prune = Clock::now();
+      prune_step(w, keep_days, c);
+    }
+    if (Clock::now() - last_report > std::chrono::seconds(10)) {
+      last_report = Clock::now();
+      log(1, "stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned", ull(c.stored),
+          ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
+    }
+    if (!more) return fgmcal::kExitOk;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgm-archive: keep fgmcald's calibrated frames in SQLite and serve them over HAPI 3.3 with a live page"};
+  ArchiveArgs a;
+  CLI::App* imp = add_flags(app, a);
   FGMCAL_CLI_PARSE(app, argc, argv);
-  g_level = *fgmcal::kLogLevelNames.parse(level);
-  if (*imp) return run_import(import_db, files);
+  g_level = *fgmcal::kLogLevelNames.parse(a.level);
+  if (*imp) return run_import(a.import_db, a.files);
 
   std::string host;
   int port = 0;
-  const bool serve = http != "off";
-  if (serve && !fgmcal::parse_host_port(http, &host, &port)) {
-    log(3, "--http '%s': not ADDRESS:PORT", http.c_str());
+  const bool serve = a.http != "off";
+  if (serve && !fgmcal::parse_host_port(a.http, &host, &port)) {
+    log(3, "--http '%s': not ADDRESS:PORT", a.http.c_str());
     return fgmcal::kExitUsage;
   }
   struct sigaction sa {};
@@ -206,7 +307,7 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  auto w = fgmcal::ArchiveWriter::open(db);
+  auto w = fgmcal::ArchiveWriter::open(a.db);
   if (!w.is_ok()) {
     log(3, "%s", w.status().message().c_str());
     return fgmcal::kExitRuntime;
@@ -214,17 +315,17 @@ int main(int argc, char** argv) {
   zmq::context_t ctx(1);
   fgmcal::transport::SocketOptions so;
   so.hwm = 100000;
-  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, input, so);
+  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, a.input, so);
   if (!sock.is_ok()) {
     log(3, "%s", sock.status().message().c_str());
     return fgmcal::kExitRuntime;
   }
   fgmcal::HapiOptions ho;
-  ho.db_path = db;
-  ho.contact = contact;
-  ho.max_request_s = max_request_days * 86400.0;
-  ho.dygraphs_dir = dygraphs;
-  ho.threads = http_threads;
+  ho.db_path = a.db;
+  ho.contact = a.contact;
+  ho.max_request_s = a.max_request_days * 86400.0;
+  ho.dygraphs_dir = a.dygraphs;
+  ho.threads = a.http_threads;
   fgmcal::HapiServer hapi(ho);
   if (serve) {
     if (auto st = hapi.start(host, port); !st.is_ok()) {
@@ -234,75 +335,19 @@ int main(int argc, char** argv) {
     log(1, "HAPI server on http://%s:%d/hapi, live page on http://%s:%d/", host.c_str(), hapi.port(), host.c_str(),
         hapi.port());
   }
-  log(1, "archiving %s into %s%s", input.c_str(), db.c_str(),
-      keep_days > 0 ? (" keeping " + std::to_string(keep_days) + " days").c_str() : "");
-
-  std::mutex mu;
-  std::condition_variable cv;
-  std::vector<zmq::message_t> pending;  // guarded by mu
-  bool input_done = false;              // guarded by mu
-  std::atomic<uint64_t> received{0};
-  std::thread receiver([&] {
-    try {
-      zmq::message_t topic, payload;
-      bool has_topic = false;
-      while (!g_stop.load()) {
-        const auto st = fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100);
-        if (st != fgmcal::transport::RecvStatus::kMessage) continue;
-        received.fetch_add(1, std::memory_order_relaxed);
-        std::lock_guard lk(mu);
-        pending.push_back(std::move(payload));
-        payload = zmq::message_t();
-        if (pending.size() >= 512) cv.notify_one();
-      }
-    } catch (...) {
-      g_stop.store(true);
-    }
-    std::lock_guard lk(mu);
-    input_done = true;
-    cv.notify_one();
-  });
-
+  log(1, "archiving %s into %s%s", a.input.c_str(), a.db.c_str(),
+      a.keep_days > 0 ? (" keeping " + std::to_string(a.keep_days) + " days").c_str() : "");
   Counts c;
-  themis::fgm::v1::SslFrame frame;
-  std::map<std::string, SequenceState> seqs;
-  std::vector<zmq::message_t> batch;
-  auto last_bad_log = Clock::now() - std::chrono::hours(1);
-  auto last_prune = Clock::now(), last_report = Clock::now();
+  uint64_t received = 0;
   int rc = fgmcal::kExitOk;
-  while (true) {
-    bool done;
-    {
-      std::unique_lock lk(mu);
-      cv.wait_for(lk, std::chrono::milliseconds(200), [&] { return input_done || pending.size() >= 512; });
-      batch.swap(pending);
-      done = input_done;
-    }
-    if (auto st = store_batch(w.value(), batch, frame, seqs, c, &last_bad_log); !st.is_ok()) {
-      log(3, "%s", st.message().c_str());
-      rc = fgmcal::kExitRuntime;
-      g_stop.store(true);
-      break;
-    }
-    if (keep_days > 0 && Clock::now() - last_prune > std::chrono::seconds(1)) {
-      last_prune = Clock::now();
-      // Small deletes between batches: retention never holds ingest up for long.
-      if (w.value().begin().is_ok()) {
-        auto gone = w.value().prune(keep_days * 86400.0, 2000);
-        if (gone.is_ok()) c.pruned += gone.value();
-        (void)w.value().commit();
-      }
-    }
-    if (Clock::now() - last_report > std::chrono::seconds(10)) {
-      last_report = Clock::now();
-      log(1, "stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned", ull(c.stored),
-          ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
-    }
-    if (done) break;
+  {
+    Feed feed(sock.value());
+    rc = ingest(w.value(), feed, a.keep_days, c);
+    feed.join();
+    received = feed.received();
   }
-  receiver.join();
   hapi.stop();
   log(1, "stopped: received %llu, stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned",
-      ull(received.load()), ull(c.stored), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
+      ull(received), ull(c.stored), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
   return rc;
 }
