@@ -103,7 +103,12 @@ bool open_output(zmq::context_t& ctx, const ReplayArgs& a, zmq::socket_t* out) {
   fgmcal::transport::SocketOptions so;
   so.bind = !a.connect;
   so.nodrop = true;
-  so.linger_ms = 30000;
+  // At the end of a recording a 30 s linger lets slow subscribers take the
+  // last frames. --loop has no end (only a signal stops it), so 1 s: libzmq
+  // copies the linger into each connection's session when it is made, so
+  // lowering it on the socket at the signal does not shorten the wait of a
+  // connection already open (under ASan the exit took 30 s about 1 run in 8).
+  so.linger_ms = a.loop ? 1000 : 30000;
   so.xpub_verbose = true;  // count every subscriber, not one per topic
   auto sock =
       fgmcal::transport::make_socket(ctx, a.connect ? zmq::socket_type::pub : zmq::socket_type::xpub, a.output, so);
@@ -216,9 +221,8 @@ int main(int argc, char** argv) {
   do {
     sent = replay_pass(reader.value(), sel, s, progress, sent, &seen);
   } while (a.loop && !g_stop.load());
-  // At the end of a recording the 30 s linger lets subscribers take the last
-  // frames; stopped by a signal (the only way out of --loop), the operator
-  // wants the tool gone, not a queue flushed to subscribers that may be gone too.
+  // Stopped by a signal the operator wants the tool gone: a shorter linger for
+  // what is still unsent (connections made before keep the linger they had).
   if (g_stop.load()) {
     const int linger_ms = 1000;
     zmq_setsockopt(s.handle(), ZMQ_LINGER, &linger_ms, sizeof linger_ms);  // C API: no exception
