@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 add_executable(fgmcal_kernel_bench kernel_bench.cpp)
-target_link_libraries(fgmcal_kernel_bench PRIVATE fgmcal::core benchmark::benchmark fgmcal::options)
+target_link_libraries(fgmcal_kernel_bench PRIVATE fgmcal::mission benchmark::benchmark fgmcal::options)
 target_include_directories(fgmcal_kernel_bench PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # the core-private kernel.h
 if(FGMCAL_BUILD_DAEMON)
   add_executable(fgm-bench fgm_bench.cpp)

@@ -3,6 +3,7 @@
 # cmake/check_layers.py fails the build when an #include crosses a layer the
 # target does not link.
 add_subdirectory(core)
+add_subdirectory(mission)
 add_subdirectory(io)
 if(FGMCAL_BUILD_DAEMON)
   add_subdirectory(frames)
@@ -11,4 +12,4 @@ if(FGMCAL_BUILD_DAEMON)
   add_subdirectory(ops)
   add_subdirectory(archive)
 endif()
-add_subdirectory(tool)
+add_subdirectory(offline)

@@ -6,11 +6,9 @@ add_executable(fgmcal_core_tests
   core/cal_file_test.cpp
   core/cal_math_test.cpp
   core/calibrator_test.cpp
-  core/dac_correction_test.cpp
   core/fgm_header_test.cpp
   core/iso_time_test.cpp
   core/kernel_test.cpp
-  core/spin_tone_test.cpp
   core/sim_chain_test.cpp
   core/contracts_test.cpp
   core/names_test.cpp
@@ -21,6 +19,13 @@ target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main f
 target_include_directories(fgmcal_core_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/core)
 target_compile_definitions(fgmcal_core_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fgmcal_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
+
+add_executable(fgmcal_mission_tests
+  mission/dac_correction_test.cpp
+  mission/spin_tone_test.cpp)
+target_link_libraries(fgmcal_mission_tests PRIVATE fgmcal::mission GTest::gtest_main fgmcal::options)
+target_compile_definitions(fgmcal_mission_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(fgmcal_mission_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mission)
 
 add_executable(fgmcal_io_tests
   io/calibrated_csv_test.cpp

@@ -1,3 +1,22 @@
+# Every program's main is here, one file named after the program
+# (fgm-sim -> fgm_sim.cpp), except the daemon's (daemon/). A main parses its
+# flags and calls a library target under src/ for everything else.
+#
+# The offline tool `fgmcal`: CSV and (with the daemon layers) recordings.
+add_executable(fgmcal fgmcal.cpp)
+# Where the tests, benches and demo have always found it.
+set_target_properties(fgmcal PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)
+target_link_libraries(fgmcal PRIVATE fgmcal::offline CLI11::CLI11 fgmcal::options)
+if(FGMCAL_BUILD_DAEMON)
+  target_link_libraries(fgmcal PRIVATE fgmcal::frames)
+  target_compile_definitions(fgmcal PRIVATE FGMCAL_WITH_RECORDINGS=1)
+endif()
+fgmcal_layer(fgmcal)
+install(TARGETS fgmcal RUNTIME DESTINATION bin)
+if(NOT FGMCAL_BUILD_DAEMON)
+  return()
+endif()
+
 add_executable(fgm-sim fgm_sim.cpp)
 target_link_libraries(fgm-sim PRIVATE fgmcal::core fgmcal::transport fgmcal::proto CLI11::CLI11 fgmcal::options)
 add_executable(fgm-sub fgm_sub.cpp)

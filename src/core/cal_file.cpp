@@ -10,7 +10,7 @@
 #include <limits>
 #include <sstream>
 
-#include "details/fields.h"
+#include "fgmcal/line_fields.h"
 #include "fgmcal/cal_math.h"
 #include "fgmcal/check.h"
 #include "fgmcal/iso_time.h"

@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "dac_table_builtin.h"
-#include "details/fields.h"  // generated from deploy/dac/thm_fgm_dac_corrections.txt
+#include "fgmcal/line_fields.h"  // generated from deploy/dac/thm_fgm_dac_corrections.txt
 
 namespace fgmcal {
 namespace {

@@ -22,7 +22,7 @@
 #include "fgmcal/version.h"
 #if FGMCAL_WITH_RECORDINGS
 #include "fgmcal/recording.h"
-#include "recording_apply.h"
+#include "fgmcal/recording_apply.h"
 #endif
 
 namespace {

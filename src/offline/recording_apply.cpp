@@ -1,4 +1,4 @@
-#include "recording_apply.h"
+#include "fgmcal/recording_apply.h"
 
 #include <cerrno>
 #include <charconv>
