@@ -4,6 +4,7 @@
 # target does not link.
 add_subdirectory(core)
 add_subdirectory(mission)
+add_subdirectory(products)
 add_subdirectory(io)
 if(FGMCAL_BUILD_DAEMON)
   add_subdirectory(frames)

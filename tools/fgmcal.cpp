@@ -19,6 +19,7 @@
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/iso_time.h"
+#include "fgmcal/offline_products.h"
 #include "fgmcal/version.h"
 #if FGMCAL_WITH_RECORDINGS
 #include "fgmcal/recording.h"
@@ -77,6 +78,7 @@ int run_build(const BuildArgs& a) {
 
 struct ApplyArgs {
   std::string cal, cal_dir, in, out, profile = "seed", filter_model, kr, dac, dac_table, probe, out_format, spin_tone;
+  std::string coordinates = "ssl", attitude, spin_fits;
   double rate = 0.0;
   unsigned averaging_mode = 2;
 };
@@ -120,10 +122,40 @@ fgmcal::Status spool_stdin(TempFile* tmp) {
   return fgmcal::Status::ok();
 }
 
+// --coordinates, --attitude and --spin-fits (offline_products.h).
+fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
+  fgmcal::ProductOptions p;
+  if (fgmcal::Status st = fgmcal::parse_coordinates(a.coordinates, &p); !st.is_ok()) return st;
+  p.spin_fits_path = a.spin_fits;
+  if ((p.gse || p.gsm) && a.attitude.empty())
+    return fgmcal::Status::invalid_argument("--coordinates gse or gsm needs --attitude FILE (time,spinras,spindec)");
+  if (!a.attitude.empty()) {
+    auto att = fgmcal::Attitude::load(a.attitude);
+    if (!att.is_ok()) return att.status();
+    p.attitude = std::make_shared<fgmcal::Attitude>(std::move(att.value()));
+  }
+  return p;
+}
+
+void print_products(const fgmcal::ProductOptions& o, const fgmcal::ProductStats& s) {
+  if (!o.any()) return;
+  if (s.no_phase)
+    std::fprintf(stderr, "fgmcal apply: %llu rows without a phase reference (sun_pulse_time): no DSL, GSE, GSM or "
+                 "spin fit for them\n", static_cast<unsigned long long>(s.no_phase));
+  if (s.beyond_attitude)
+    std::fprintf(stderr, "fgmcal apply: warning: %llu rows outside the attitude's span: GSE/GSM extrapolated "
+                 "linearly from its first or last two rows, as SPEDAS does\n",
+                 static_cast<unsigned long long>(s.beyond_attitude));
+  for (const std::string& f : s.files) std::fprintf(stderr, "fgmcal apply: spin fits written to %s\n", f.c_str());
+  if (!o.spin_fits_path.empty())
+    std::fprintf(stderr, "fgmcal apply: %llu spins, %llu with a fit\n", static_cast<unsigned long long>(s.spins),
+                 static_cast<unsigned long long>(s.fitted));
+}
+
 #if FGMCAL_WITH_RECORDINGS
 // Recording input: every frame through the daemon's own functions.
 int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, const fgmcal::DacTable& dac_table,
-                        int probe) {
+                        int probe, const fgmcal::ProductOptions& products) {
   fgmcal::RecordingApplyArgs r;
   r.in = a.in;
   r.out = a.out;
@@ -134,8 +166,11 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
   r.opts = opts;
   r.dac_table = &dac_table;
   r.probe = probe;
-  const fgmcal::Status st = fgmcal::apply_recording(r);
+  r.products = products;
+  fgmcal::ProductStats pstats;
+  const fgmcal::Status st = fgmcal::apply_recording(r, &pstats);
   if (!st.is_ok()) return fail(st.message() + "; no output written to " + a.out);
+  print_products(products, pstats);
   return 0;
 }
 #endif
@@ -233,8 +268,11 @@ int run_apply(const ApplyArgs& a) {
   fgmcal::CalParseOptions parse_opts;
   parse_opts.probe = a.probe.empty() ? -1 : fgmcal::probe_index(a.probe);
   parse_opts.bz_drift_probe_e_only = opts.bz_drift_probe_e_only;
+  auto products = product_options(a);
+  if (!products.is_ok()) return fail(products.status().message());
 #if FGMCAL_WITH_RECORDINGS
-  if (a.in != "-" && fgmcal::is_recording_file(a.in)) return run_apply_recording(a, opts, dac_table, parse_opts.probe);
+  if (a.in != "-" && fgmcal::is_recording_file(a.in))
+    return run_apply_recording(a, opts, dac_table, parse_opts.probe, products.value());
 #endif
   if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
@@ -255,11 +293,16 @@ int run_apply(const ApplyArgs& a) {
   // The exact spin-tone removal needs each series whole: the rows are kept,
   // the mission's algorithm runs over each series, then they are written.
   fgmcal::SpinTonePlan tone;
-  fgmcal::Status st = fgmcal::calibrate_csv(cal.value(), opts, *in.reader, out, &stats, progress, in.plan.get(), &tone);
+  fgmcal::OfflineProducts prod(products.value());
+  fgmcal::OfflineProducts* pp = products.value().any() ? &prod : nullptr;
+  fgmcal::Status st =
+      fgmcal::calibrate_csv(cal.value(), opts, *in.reader, out, &stats, progress, in.plan.get(), &tone, pp);
   if (st.is_ok() && opts.spin_tone == fgmcal::SpinToneMode::kExact) {
     tone.solve(cal.value());
-    st = tone.write(out, &stats);
+    st = tone.write(out, &stats, pp);
   }
+  if (st.is_ok()) st = prod.finish();
+  if (!st.is_ok()) prod.abandon();
   if (progress) std::fputc('\n', stderr);
   const bool flushed = std::fflush(out) == 0;
   if (!to_stdout) {
@@ -279,6 +322,7 @@ int run_apply(const ApplyArgs& a) {
                 " samples written before the error)");
   }
   print_summary(opts, stats);
+  print_products(products.value(), prod.stats());
   return 0;
 }
 
@@ -351,6 +395,21 @@ int main(int argc, char** argv) {
   apply->add_option("--probe", a.probe, "Probe of --cal when its name is not th?_fgmcal.txt")
       ->check(CLI::IsMember(fgmcal::probe_name_list()));
   apply->add_option("--rate", a.rate, "Sample rate for fgl rows without rate_hz (Hz)")->check(CLI::PositiveNumber);
+  apply
+      ->add_option("--coordinates", a.coordinates,
+                   "Also write the vector in these systems, comma-separated from ssl,dsl,gse,gsm (default ssl): "
+                   "columns bx_dsl,by_dsl,bz_dsl / bx_gse,... / bx_gsm,... after the others. DSL needs a phase "
+                   "reference per row (CSV column sun_pulse_time; recordings carry it), NaN without; GSE and GSM "
+                   "need --attitude")
+      ->default_str("ssl");
+  apply->add_option("--attitude", a.attitude,
+                    "Spin-axis attitude CSV time,spinras,spindec (unix s or ISO; degrees, GEI of date) for GSE/GSM")
+      ->check(CLI::ExistingFile);
+  apply
+      ->add_option("--spin-fits", a.spin_fits,
+                   "Write the spin fits (the mission's ground fit, one row per spin) to this CSV: "
+                   "time,bx,by,bz,a,sigma,npoints (bx,by,bz in DSL), then GSE/GSM columns as --coordinates asks; "
+                   "a further series goes to <name>_<series>.csv");
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));
 

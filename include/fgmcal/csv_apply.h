@@ -2,7 +2,7 @@
 //
 // Streams in fixed batches (constant memory), groups consecutive samples with
 // equal acquisition state into kernel runs, and writes
-//   time,bx,by,bz,flags,cal_time[,spin_tone_x,spin_tone_y]
+//   time,bx,by,bz,flags,cal_time[,spin_tone_x,spin_tone_y][,bx_dsl,...][,bx_gse,...][,bx_gsm,...]
 // with every number in shortest round-trip form and NaN as "nan".
 // Thread-safety: none needed; one call per thread.
 #pragma once
@@ -11,9 +11,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "fgmcal/cal_file.h"
+#include "fgmcal/calibrated_csv.h"
 #include "fgmcal/calibrator.h"
 #include "fgmcal/csv_samples.h"
 #include "fgmcal/dac_correction.h"
@@ -34,26 +36,31 @@ struct CsvApplyStats {
   uint64_t missing_counts = 0;       // rows with an empty or NaN count (output NaN, kFlagMissingCount)
 };
 
+struct CollectedSeries;  // collected_series.h, offline's own
+class OfflineProducts;   // offline_products.h
+
 // The offline spin-tone removal (spin_tone.h) needs each data type's whole
 // calibrated series: calibrate_csv on an unsolved plan keeps every row here
-// instead of writing it (62 bytes a sample with the offsets), solve() runs the mission's
+// instead of writing it (~80 bytes a sample with the offsets), solve() runs the mission's
 // algorithm over each series, write() prints the rows in input order with the
 // offsets subtracted and in columns spin_tone_x, spin_tone_y.
 class SpinTonePlan {
  public:
-  void collect(DataType type, double t, double x, double y, double z, uint32_t flags, double cal_time);
+  SpinTonePlan();
+  ~SpinTonePlan();
+  SpinTonePlan(SpinTonePlan&&) noexcept;
+  void collect(DataType type, double t, double x, double y, double z, uint32_t flags, double cal_time,
+               double sun_pulse_time, double spin_period);
   void solve(const CalFile& cal);
   bool solved() const { return solved_; }
-  // REQUIRES: solved(). Adds the corrected rows to stats->spin_tone_corrected.
-  Status write(std::FILE* out, CsvApplyStats* stats);
+  // REQUIRES: solved(). Adds the corrected rows to stats->spin_tone_corrected;
+  // `products` (may be null) adds its columns and takes each row in order.
+  Status write(std::FILE* out, CsvApplyStats* stats, OfflineProducts* products);
 
  private:
-  struct Series {
-    std::vector<double> t, x, y, z, cal_time, ox, oy;
-    std::vector<uint32_t> flags;
-    std::vector<uint8_t> mask;
-  };
-  std::array<Series, 3> series_{};
+  Status format_slice(size_t r0, size_t r1, std::array<size_t, 3> pos, CalibratedCsvColumns cols,
+                      OfflineProducts* products, char* text, size_t* bytes) const;
+  std::array<std::unique_ptr<CollectedSeries>, 3> series_;
   std::vector<uint8_t> order_;  // the data type of each input row
   bool solved_ = false;
 };
@@ -99,8 +106,9 @@ using ProgressFn = std::function<void(const CsvApplyStats&, uint64_t bytes_read)
 // prints them). With kLive each data type's rows go through a SpinToneLive in
 // order and end in spin_tone_x,spin_tone_y (what was subtracted).
 // Output flags per row: the ApplyFlag bits of that sample.
+// `products` (may be null): the coordinate columns and spin fits (offline_products.h).
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
                      CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac = nullptr,
-                     SpinTonePlan* spin = nullptr);
+                     SpinTonePlan* spin = nullptr, OfflineProducts* products = nullptr);
 
 }  // namespace fgmcal

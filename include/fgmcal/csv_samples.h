@@ -7,6 +7,9 @@
 //   range, mode, filter      header fields (defaults 8, 0, 0)
 //   spin_period              seconds (empty or 0: from the cal record)
 //   probe                    tha..the; must be the cal file's probe
+//   sun_pulse_time           unix s of the last sun pulse at or before the row
+//                            (empty or nan: no phase reference); with the spin
+//                            period it gives the spin phase, as the daemon's DSL
 // Header names are case-insensitive. Counts may be written as integral
 // floats (numpy's savetxt: -9.44e+03); a non-integral count is an error. A
 // time far beyond any unix-seconds date (> 1e11 s, year 5138) is refused with
@@ -18,6 +21,7 @@
 
 #include <cstdint>
 #include <istream>
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -35,6 +39,8 @@ struct CsvSample {
   // A count was empty or NaN: the row is output as NaN with kFlagMissingCount
   // and takes no part in the DAC series (b is 0 where missing).
   bool missing = false;
+  // The phase reference (NaN: none).
+  double sun_pulse_time = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct CsvDefaults {
@@ -53,8 +59,14 @@ class CsvColumns {
   size_t count() const { return ncols_; }
 
  private:
-  enum Col { kTime, kB1, kB2, kB3, kType, kRate, kRange, kMode, kFilter, kSpin, kProbe, kNumCols };
-  int index_[kNumCols] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
+  enum Col { kTime, kB1, kB2, kB3, kType, kRate, kRange, kMode, kFilter, kSpin, kProbe, kSun, kNumCols };
+  static const char* const kNames[kNumCols];
+  struct Row;
+  Status parse_time(const Row& r, CsvSample* s) const;
+  Status parse_counts(const Row& r, CsvSample* s) const;
+  Status parse_state(const Row& r, const CsvDefaults& d, SampleParams* p) const;
+  Status parse_rate(const Row& r, const CsvDefaults& d, SampleParams* p) const;
+  int index_[kNumCols] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
   size_t ncols_ = 0;
 };
 

@@ -8,6 +8,7 @@
 
 #include "fgmcal/cal_math.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/offline_products.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -21,10 +22,12 @@ struct RecordingApplyArgs {
   const DacTable* dac_table = nullptr;  // nullptr: the built-in table
   int probe = -1;                       // probe of cal_file when its name does not say (-1: from the name)
   size_t max_samples = 1 << 22;
+  ProductOptions products;  // --coordinates, --attitude, --spin-fits (CSV output; spin fits for either)
 };
 
 // Writes SSL as CSV or as an SslFrame recording. Frames the daemon would
 // reject are skipped and counted in the summary printed to stderr.
-Status apply_recording(const RecordingApplyArgs& a);
+// `product_stats` (may be null) receives what the products met.
+Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats = nullptr);
 
 }  // namespace fgmcal

@@ -6,5 +6,5 @@ add_library(fgmcal_frames
   frame_calibrator.cpp
   raw_frame_check.cpp)
 add_library(fgmcal::frames ALIAS fgmcal_frames)
-target_link_libraries(fgmcal_frames PUBLIC fgmcal::mission fgmcal::proto PRIVATE fgmcal::options)
+target_link_libraries(fgmcal_frames PUBLIC fgmcal::mission fgmcal::products fgmcal::proto PRIVATE fgmcal::options)
 fgmcal_layer(fgmcal_frames HEADERS daemon_counters.h frame_calibrator.h raw_frame_check.h sequence_tracker.h)

@@ -1,5 +1,7 @@
 #include "fgmcal/frame_calibrator.h"
 
+#include "fgmcal/coordinates.h"
+
 #include <cmath>
 #include <numbers>
 
@@ -107,15 +109,13 @@ void despin_frame(const themis::fgm::v1::SslFrame& ssl, double sun_pulse_time, d
   double* x = dsl->mutable_bx()->mutable_data();
   double* y = dsl->mutable_by()->mutable_data();
   double* z = dsl->mutable_bz()->mutable_data();
-  const double w = 2.0 * std::numbers::pi / spin_period;
   for (int i = 0; i < n; ++i) {
     const double t = ssl.start_time() + static_cast<double>(i) / ssl.sample_rate();
-    // At the sun pulse SSL x looks at the sun: phi = 0 there, then grows with the spin.
-    const double phi = w * (t - sun_pulse_time);
-    const double c = std::cos(phi), s = std::sin(phi);
-    x[i] = c * ssl.bx(i) - s * ssl.by(i);
-    y[i] = s * ssl.bx(i) + c * ssl.by(i);
-    z[i] = ssl.bz(i);
+    // The convention (phi = 0 at the sun pulse) is coordinates.h's, shared with `fgmcal apply`.
+    const Vec3 v = ssl_to_dsl(spin_phase(t, sun_pulse_time, spin_period), ssl.bx(i), ssl.by(i), ssl.bz(i));
+    x[i] = v[0];
+    y[i] = v[1];
+    z[i] = v[2];
   }
 }
 

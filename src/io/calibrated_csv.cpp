@@ -2,18 +2,21 @@
 
 #include <charconv>
 #include <cstring>
+#include <utility>
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/check.h"
 
 namespace fgmcal {
 
-std::string_view calibrated_csv_header(CalibratedCsvColumns c) {
-  if (c.frame) {
-    return c.spin_tone ? "time,bx,by,bz,flags,cal_time,probe,sequence,spin_tone_x,spin_tone_y\n"
-                       : "time,bx,by,bz,flags,cal_time,probe,sequence\n";
-  }
-  return c.spin_tone ? "time,bx,by,bz,flags,cal_time,spin_tone_x,spin_tone_y\n" : "time,bx,by,bz,flags,cal_time\n";
+std::string calibrated_csv_header(CalibratedCsvColumns c) {
+  std::string h = "time,bx,by,bz,flags,cal_time";
+  if (c.frame) h += ",probe,sequence";
+  if (c.spin_tone) h += ",spin_tone_x,spin_tone_y";
+  if (c.dsl) h += ",bx_dsl,by_dsl,bz_dsl";
+  if (c.gse) h += ",bx_gse,by_gse,bz_gse";
+  if (c.gsm) h += ",bx_gsm,by_gsm,bz_gsm";
+  return h + "\n";
 }
 
 char* write_calibrated_row(char* p, const CalibratedRow& r, CalibratedCsvColumns c) {
@@ -39,6 +42,13 @@ char* write_calibrated_row(char* p, const CalibratedRow& r, CalibratedCsvColumns
     p = write_double(p, r.tone_x);
     *p++ = ',';
     p = write_double(p, r.tone_y);
+  }
+  for (const auto& [on, v] : {std::pair{c.dsl, r.dsl}, std::pair{c.gse, r.gse}, std::pair{c.gsm, r.gsm}}) {
+    if (!on) continue;
+    for (int k = 0; k < 3; ++k) {
+      *p++ = ',';
+      p = write_double(p, v[k]);
+    }
   }
   *p++ = '\n';
   return p;

@@ -71,6 +71,10 @@ bool to_count(std::string_view s, int32_t* out, const char** why) {
   return true;
 }
 
+bool is_nan_text(std::string_view c) {
+  return c.size() == 3 && (c[0] | 0x20) == 'n' && (c[1] | 0x20) == 'a' && (c[2] | 0x20) == 'n';
+}
+
 std::string shown(std::string_view s) {
   std::string r(s.substr(0, 40));
   if (s.size() > 40) r += "...";
@@ -79,9 +83,11 @@ std::string shown(std::string_view s) {
 
 }  // namespace
 
+// The columns by name, in CsvColumns::Col order.
+const char* const CsvColumns::kNames[kNumCols] = {"time",  "b1",   "b2",     "b3",          "datatype",   "rate_hz",
+                                                  "range", "mode", "filter", "spin_period", "probe", "sun_pulse_time"};
+
 Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string& name) {
-  static const char* const kNames[kNumCols] = {"time",  "b1",   "b2",     "b3",          "datatype", "rate_hz",
-                                               "range", "mode", "filter", "spin_period", "probe"};
   CsvColumns c;
   header = trim(header);
   if (header.size() >= 3 && header.substr(0, 3) == "\xEF\xBB\xBF") header.remove_prefix(3);  // UTF-8 BOM
@@ -113,115 +119,146 @@ Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string&
   return c;
 }
 
-Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
-                                        size_t line_no) const {
-  static const char* const kNames[kNumCols] = {"time",  "b1",   "b2",     "b3",          "datatype", "rate_hz",
-                                               "range", "mode", "filter", "spin_period", "probe"};
-  // Fields beyond the header's count are only counted (the row is then
-  // rejected), so kMaxColumns bounds every index used below.
+// A data row's fields: parsing is split by what each part reads (the time,
+// the counts, the acquisition state), all reporting through Row::bad.
+struct CsvColumns::Row {
+  const CsvColumns& cols;
+  std::string where;
   std::string_view f[kMaxColumns];
-  const size_t maxcols = kMaxColumns;
-  size_t n = 0, pos = 0;
-  while (true) {
-    const size_t comma = row.find(',', pos);
-    if (n < maxcols)
-      f[n] = trim(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
-    ++n;
-    if (comma == std::string_view::npos) break;
-    pos = comma + 1;
-  }
-  const std::string where = name + ":" + std::to_string(line_no) + ": ";
-  if (n != ncols_) {
-    return Status::parse_error(where + "expected " + std::to_string(ncols_) + " fields, found " + std::to_string(n));
-  }
-  auto field = [&](int k) -> std::string_view { return index_[k] >= 0 ? f[index_[k]] : std::string_view(); };
-  auto bad = [&](int k, const std::string& what) {
+  std::string_view field(int k) const { return cols.index_[k] >= 0 ? f[cols.index_[k]] : std::string_view(); }
+  Status bad(int k, const std::string& what) const {
     return Status::parse_error(where + "column '" + kNames[k] + "': " + what + " " + shown(field(k)));
-  };
-  CsvSample s;
-  const std::string_view tf = field(kTime);
-  if (!to_double(tf, &s.time)) {
-    const auto iso = parse_iso_time(tf);
-    if (!iso) return bad(kTime, "not a unix time or ISO time");
-    s.time = *iso;
   }
-  if (!std::isfinite(s.time)) return bad(kTime, "not finite");
-  if (std::fabs(s.time) >= 1e11) {
+};
+
+Status CsvColumns::parse_time(const Row& r, CsvSample* s) const {
+  const std::string_view tf = r.field(kTime);
+  if (!to_double(tf, &s->time)) {
+    const auto iso = parse_iso_time(tf);
+    if (!iso) return r.bad(kTime, "not a unix time or ISO time");
+    s->time = *iso;
+  }
+  if (!std::isfinite(s->time)) return r.bad(kTime, "not finite");
+  if (std::fabs(s->time) >= 1e11) {
     // Not unix seconds (1e11 s is the year 5138): say what it looks like.
-    const double a = std::fabs(s.time);
+    const double a = std::fabs(s->time);
     const char* unit = a < 1e14   ? "milliseconds"
                        : a < 1e17 ? "microseconds"
                                   : "nanoseconds (CDF TT2000, nanoseconds since J2000, or unix ns)";
-    return bad(kTime, std::string("is not unix seconds (beyond the year 5000); it looks like ") + unit +
-                          ": convert the column to unix seconds UTC");
+    return r.bad(kTime, std::string("is not unix seconds (beyond the year 5000); it looks like ") + unit +
+                            ": convert the column to unix seconds UTC");
   }
+  // The phase reference: empty or NaN is "none" (no DSL, GSE, GSM or spin fit for the row).
+  const std::string_view sp = r.field(kSun);
+  if (!sp.empty() && !is_nan_text(sp)) {
+    if (!to_double(sp, &s->sun_pulse_time) || !std::isfinite(s->sun_pulse_time))
+      return r.bad(kSun, "not a unix time");
+    if (s->sun_pulse_time > s->time) return r.bad(kSun, "after the row's time (the last pulse at or before it):");
+  }
+  return Status::ok();
+}
+
+Status CsvColumns::parse_counts(const Row& r, CsvSample* s) const {
   for (int k = kB1; k <= kB3; ++k) {
     // An empty or NaN count (what numpy writes for a missing value) is a
     // missing sample: kept as a NaN row, not a stopped run.
-    const std::string_view c = field(k);
-    if (c.empty() || (c.size() == 3 && (c[0] | 0x20) == 'n' && (c[1] | 0x20) == 'a' && (c[2] | 0x20) == 'n')) {
-      s.missing = true;
-      s.b[k - kB1] = 0;
+    const std::string_view c = r.field(k);
+    if (c.empty() || is_nan_text(c)) {
+      s->missing = true;
+      s->b[k - kB1] = 0;
       continue;
     }
     const char* why = "";
-    if (!to_count(c, &s.b[k - kB1], &why)) return bad(k, why);
+    if (!to_count(c, &s->b[k - kB1], &why)) return r.bad(k, why);
   }
-  if (!field(kProbe).empty()) {
-    const int probe = probe_index(field(kProbe));
-    if (probe < 0) return bad(kProbe, "not tha..the");
+  return Status::ok();
+}
+
+Status CsvColumns::parse_state(const Row& r, const CsvDefaults& d, SampleParams* p) const {
+  if (!r.field(kProbe).empty()) {
+    const int probe = probe_index(r.field(kProbe));
+    if (probe < 0) return r.bad(kProbe, "not tha..the");
     if (d.probe >= 0 && probe != d.probe) {
-      return bad(kProbe, std::string("differs from the cal file's probe ") + kProbeNames[d.probe] + ":");
+      return r.bad(kProbe, std::string("differs from the cal file's probe ") + kProbeNames[d.probe] + ":");
     }
   }
-  SampleParams& p = s.params;
-  if (!field(kType).empty()) {
-    const auto t = parse_data_type(field(kType));
-    if (!t) return bad(kType, "not fgl, fgh or fge");
-    p.type = *t;
+  if (!r.field(kType).empty()) {
+    const auto t = parse_data_type(r.field(kType));
+    if (!t) return r.bad(kType, "not fgl, fgh or fge");
+    p->type = *t;
   }
-  p.rate_hz = 0.0;
-  if (!field(kRate).empty()) {
-    if (!to_double(field(kRate), &p.rate_hz) || !std::isfinite(p.rate_hz) || !(p.rate_hz > 0.0)) {
-      return bad(kRate, "not a rate > 0 Hz");
-    }
-  }
-  if (p.rate_hz == 0.0) {
-    if (p.type == DataType::kFgl) {
-      if (!(d.rate_hz > 0.0)) {
-        return Status::parse_error(where + "no sample rate for fgl data (give a rate_hz column value or --rate)");
-      }
-      p.rate_hz = d.rate_hz;
-    } else {
-      p.rate_hz = sample_rate_for(p.type, 0);
-    }
-  }
-  // FGH is always 128 Hz and FGE 8 Hz (the document and the mission's code);
-  // another rate claimed for them is an input error, not a rate to calibrate at.
-  if (!valid_sample_rate(p.type, p.rate_hz)) {
-    return bad(kRate, std::string(data_type_name(p.type)) + " is " +
-                          (p.type == DataType::kFgh   ? "always 128 Hz"
-                           : p.type == DataType::kFge ? "always 8 Hz"
-                                                      : "4..512 Hz in powers of two") +
-                          ", not");
-  }
+  if (Status st = parse_rate(r, d, p); !st.is_ok()) return st;
   auto small = [&](int k, long long maxv, uint8_t* out) -> bool {
-    if (field(k).empty()) return true;
+    if (r.field(k).empty()) return true;
     long long v;
-    if (!to_int64(field(k), &v) || v < 0 || v > maxv) return false;
+    if (!to_int64(r.field(k), &v) || v < 0 || v > maxv) return false;
     *out = static_cast<uint8_t>(v);
     return true;
   };
   uint8_t range = 8;
-  if (!small(kRange, 15, &range)) return bad(kRange, "not an integer 0..15");
-  p.range[0] = p.range[1] = p.range[2] = range;
-  if (!small(kMode, 3, &p.mode)) return bad(kMode, "not an integer 0..3");
-  if (!small(kFilter, 3, &p.filter)) return bad(kFilter, "not an integer 0..3");
-  if (!field(kSpin).empty()) {
-    if (!to_double(field(kSpin), &p.spin_period) || !(p.spin_period == 0.0 || valid_spin_period(p.spin_period))) {
-      return bad(kSpin, "not a spin period of 0.5..60 s (0 or empty: the cal record's)");
+  if (!small(kRange, 15, &range)) return r.bad(kRange, "not an integer 0..15");
+  p->range[0] = p->range[1] = p->range[2] = range;
+  if (!small(kMode, 3, &p->mode)) return r.bad(kMode, "not an integer 0..3");
+  if (!small(kFilter, 3, &p->filter)) return r.bad(kFilter, "not an integer 0..3");
+  if (!r.field(kSpin).empty()) {
+    if (!to_double(r.field(kSpin), &p->spin_period) ||
+        !(p->spin_period == 0.0 || valid_spin_period(p->spin_period))) {
+      return r.bad(kSpin, "not a spin period of 0.5..60 s (0 or empty: the cal record's)");
     }
   }
+  return Status::ok();
+}
+
+Status CsvColumns::parse_rate(const Row& r, const CsvDefaults& d, SampleParams* p) const {
+  p->rate_hz = 0.0;
+  if (!r.field(kRate).empty()) {
+    if (!to_double(r.field(kRate), &p->rate_hz) || !std::isfinite(p->rate_hz) || !(p->rate_hz > 0.0)) {
+      return r.bad(kRate, "not a rate > 0 Hz");
+    }
+  }
+  if (p->rate_hz == 0.0) {
+    if (p->type == DataType::kFgl) {
+      if (!(d.rate_hz > 0.0)) {
+        return Status::parse_error(r.where + "no sample rate for fgl data (give a rate_hz column value or --rate)");
+      }
+      p->rate_hz = d.rate_hz;
+    } else {
+      p->rate_hz = sample_rate_for(p->type, 0);
+    }
+  }
+  // FGH is always 128 Hz and FGE 8 Hz (the document and the mission's code);
+  // another rate claimed for them is an input error, not a rate to calibrate at.
+  if (!valid_sample_rate(p->type, p->rate_hz)) {
+    return r.bad(kRate, std::string(data_type_name(p->type)) + " is " +
+                            (p->type == DataType::kFgh   ? "always 128 Hz"
+                             : p->type == DataType::kFge ? "always 8 Hz"
+                                                         : "4..512 Hz in powers of two") +
+                            ", not");
+  }
+  return Status::ok();
+}
+
+Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
+                                        size_t line_no) const {
+  Row r{*this, name + ":" + std::to_string(line_no) + ": ", {}};
+  // Fields beyond the header's count are only counted (the row is then
+  // rejected), so kMaxColumns bounds every index used below.
+  size_t n = 0, pos = 0;
+  while (true) {
+    const size_t comma = row.find(',', pos);
+    if (n < kMaxColumns)
+      r.f[n] = trim(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
+    ++n;
+    if (comma == std::string_view::npos) break;
+    pos = comma + 1;
+  }
+  if (n != ncols_) {
+    return Status::parse_error(r.where + "expected " + std::to_string(ncols_) + " fields, found " + std::to_string(n));
+  }
+  CsvSample s;
+  if (Status st = parse_time(r, &s); !st.is_ok()) return st;
+  if (Status st = parse_counts(r, &s); !st.is_ok()) return st;
+  if (Status st = parse_state(r, d, &s.params); !st.is_ok()) return st;
   return s;
 }
 

@@ -9,7 +9,9 @@
 #include <thread>
 #include <vector>
 
+#include "collected_series.h"
 #include "fgmcal/calibrated_csv.h"
+#include "fgmcal/offline_products.h"
 
 namespace fgmcal {
 namespace {
@@ -72,59 +74,73 @@ Result<DacPlan> DacPlan::build(CsvSampleReader& in, const DacTable& table, size_
   return plan;
 }
 
-void SpinTonePlan::collect(DataType type, double t, double x, double y, double z, uint32_t flags, double cal_time) {
-  Series& s = series_[static_cast<size_t>(type)];
+SpinTonePlan::SpinTonePlan() {
+  for (auto& s : series_) s = std::make_unique<CollectedSeries>();
+}
+SpinTonePlan::~SpinTonePlan() = default;
+SpinTonePlan::SpinTonePlan(SpinTonePlan&&) noexcept = default;
+
+void SpinTonePlan::collect(DataType type, double t, double x, double y, double z, uint32_t flags, double cal_time,
+                           double sun_pulse_time, double spin_period) {
+  CollectedSeries& s = *series_[static_cast<size_t>(type)];
   s.t.push_back(t);
   s.x.push_back(x);
   s.y.push_back(y);
   s.z.push_back(z);
   s.flags.push_back(flags);
   s.cal_time.push_back(cal_time);
+  s.sun_pulse_time.push_back(sun_pulse_time);
+  s.spin_period.push_back(spin_period);
   order_.push_back(static_cast<uint8_t>(type));
 }
 
 void SpinTonePlan::solve(const CalFile& cal) {
-  for (size_t k = 0; k < series_.size(); ++k) {
-    Series& s = series_[k];
-    s.ox.assign(s.t.size(), 0.0);
-    s.oy.assign(s.t.size(), 0.0);
-    s.mask.assign(s.t.size(), 0);
-    remove_spin_tone_exact(s.t, s.x, s.y, static_cast<DataType>(k), cal, s.ox, s.oy, s.mask);
-  }
+  for (size_t k = 0; k < series_.size(); ++k) remove_spin_tone(*series_[k], static_cast<DataType>(k), cal);
   solved_ = true;
 }
 
-Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats) {
-  if (std::fputs(calibrated_csv_header({.frame = false, .spin_tone = true}).data(), out) < 0)
+Status SpinTonePlan::format_slice(size_t r0, size_t r1, std::array<size_t, 3> pos, CalibratedCsvColumns cols,
+                                  OfflineProducts* products, char* text, size_t* bytes) const {
+  char* p = text;
+  for (size_t r = r0; r < r1; ++r) {
+    const CollectedSeries& s = *series_[order_[r]];
+    const size_t i = pos[order_[r]]++;
+    CalibratedRow row;
+    row.t = s.t[i];
+    row.x = s.x[i];
+    row.y = s.y[i];
+    row.z = s.z[i];
+    row.flags = s.flags[i] | (s.tone_mask[i] ? kFlagSpinTone : 0u);
+    row.cal_time = s.cal_time[i];
+    row.tone_x = s.tone_x[i];
+    row.tone_y = s.tone_y[i];
+    if (products) {
+      const auto type = static_cast<DataType>(order_[r]);
+      if (Status st = products->on_row(data_type_name(type), row, s.sun_pulse_time[i], s.spin_period[i]); !st.is_ok())
+        return st;
+    }
+    p = write_calibrated_row(p, row, cols);
+  }
+  *bytes = static_cast<size_t>(p - text);
+  return Status::ok();
+}
+
+Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts* products) {
+  CalibratedCsvColumns cols{.frame = false, .spin_tone = true};
+  if (products) cols = products->columns(cols);
+  if (std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
-  for (const Series& s : series_)
-    for (uint8_t m : s.mask) stats->spin_tone_corrected += m;
+  for (const auto& s : series_)
+    for (uint8_t m : s->tone_mask) stats->spin_tone_corrected += m;
   // Formatting the numbers is most of the cost here: slices of rows are
   // formatted on the machine's cores (at most 4) into their own buffers and
-  // written in order.
-  const size_t workers = std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
+  // written in order. The products take rows in order (the spin fits): then one.
+  const size_t workers = products ? 1 : std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
   constexpr size_t kSlice = 32768;
   std::vector<std::vector<char>> text(workers, std::vector<char>(kSlice * kMaxCalibratedRowChars));
   std::vector<size_t> bytes(workers);
+  std::vector<Status> status(workers, Status::ok());
   std::array<size_t, 3> at{};  // next row of each series
-  const auto format = [&](size_t w, size_t r0, size_t r1, std::array<size_t, 3> pos) {
-    char* p = text[w].data();
-    for (size_t r = r0; r < r1; ++r) {
-      const Series& s = series_[order_[r]];
-      const size_t i = pos[order_[r]]++;
-      CalibratedRow row;
-      row.t = s.t[i];
-      row.x = s.x[i];
-      row.y = s.y[i];
-      row.z = s.z[i];
-      row.flags = s.flags[i] | (s.mask[i] ? kFlagSpinTone : 0u);
-      row.cal_time = s.cal_time[i];
-      row.tone_x = s.ox[i];
-      row.tone_y = s.oy[i];
-      p = write_calibrated_row(p, row, {.frame = false, .spin_tone = true});
-    }
-    bytes[w] = static_cast<size_t>(p - text[w].data());
-  };
   for (size_t r0 = 0; r0 < order_.size(); r0 += workers * kSlice) {
     std::vector<std::thread> pool;
     std::vector<bool> threaded(workers, false);
@@ -138,18 +154,22 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats) {
       for (size_t r = a0; r < a1; ++r) ++pos[order_[r]];
     }
     at = pos;
+    const auto format = [&](size_t w) {
+      status[w] = format_slice(range[w].first, range[w].second, starts[w], cols, products, text[w].data(), &bytes[w]);
+    };
     for (size_t w = 1; w < workers; ++w) {
       try {
-        pool.emplace_back([&, w] { format(w, range[w].first, range[w].second, starts[w]); });
+        pool.emplace_back([&, w] { format(w); });
         threaded[w] = true;
       } catch (...) {  // no thread: formatted below
       }
     }
-    format(0, range[0].first, range[0].second, starts[0]);
+    format(0);
     for (std::thread& t : pool) t.join();
     for (size_t w = 1; w < workers; ++w)
-      if (!threaded[w]) format(w, range[w].first, range[w].second, starts[w]);
+      if (!threaded[w]) format(w);
     for (size_t w = 0; w < workers; ++w) {
+      if (!status[w].is_ok()) return status[w];
       if (std::fwrite(text[w].data(), 1, bytes[w], out) != bytes[w])
         return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
     }
@@ -157,128 +177,173 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats) {
   return Status::ok();
 }
 
+namespace {
+
+// One batch of input rows through the steps of calibrate_csv.
+struct CsvBatch {
+  std::vector<CsvSample> rows;
+  std::vector<int32_t> b1, b2, b3;
+  std::vector<double> t, x, y, z, cal_time, spin_period, stx, sty;
+  std::vector<uint32_t> flags, dac_flag;
+  std::vector<char> text;
+  CsvBatch()
+      : b1(kBatch), b2(kBatch), b3(kBatch), t(kBatch), x(kBatch), y(kBatch), z(kBatch), cal_time(kBatch),
+        spin_period(kBatch), stx(kBatch), sty(kBatch), flags(kBatch), dac_flag(kBatch),
+        text(kBatch * kMaxCalibratedRowChars) {
+    rows.reserve(kBatch);
+  }
+};
+
+// Per-type time order is noted, counts are copied out and the DAC plan's corrections added.
+void take_counts(CsvBatch& b, size_t n, DacPlan* dac, std::array<double, 3>& last_time,
+                 std::array<bool, 3>& have_last, CsvApplyStats& st) {
+  for (size_t i = 0; i < n; ++i) {
+    const CsvSample& r = b.rows[i];
+    const auto series = static_cast<size_t>(r.params.type);
+    if (have_last[series] && r.time < last_time[series]) ++st.time_backwards;
+    have_last[series] = true;
+    last_time[series] = r.time;
+    b.b1[i] = r.b[0];
+    b.b2[i] = r.b[1];
+    b.b3[i] = r.b[2];
+    b.t[i] = r.time;
+    b.dac_flag[i] = 0;
+    if (dac && !r.missing) {
+      const DataType type = r.params.type;
+      const int32_t s1 = dac->next(type, 0), s2 = dac->next(type, 1), s3 = dac->next(type, 2);
+      if (s1 | s2 | s3) {
+        b.b1[i] = add_correction(b.b1[i], s1);
+        b.b2[i] = add_correction(b.b2[i], s2);
+        b.b3[i] = add_correction(b.b3[i], s3);
+        b.dac_flag[i] = kFlagDacCorrected;
+        ++st.dac_corrected;
+      }
+    }
+  }
+}
+
+// Runs of equal acquisition state through the kernel; each row's flags and record.
+void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n, CsvApplyStats& st) {
+  size_t off = 0;
+  while (off < n) {
+    size_t end = off + 1;
+    while (end < n && same_state(b.rows[end].params, b.rows[off].params) && b.rows[end].time >= b.rows[end - 1].time)
+      ++end;
+    const size_t len = end - off;
+    const SampleParams& p = b.rows[off].params;
+    TimeAxis axis;
+    axis.times = std::span<const double>(b.t.data() + off, len);
+    CountsView cv{std::span<const int32_t>(b.b1.data() + off, len), std::span<const int32_t>(b.b2.data() + off, len),
+                  std::span<const int32_t>(b.b3.data() + off, len)};
+    SslView sv{std::span<double>(b.x.data() + off, len), std::span<double>(b.y.data() + off, len),
+               std::span<double>(b.z.data() + off, len)};
+    const ApplyReport rep = calib.apply(cal, 1, p, axis, cv, sv);
+    for (size_t i = off; i < end; ++i) {
+      b.flags[i] = (rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected)) | b.dac_flag[i];
+      const size_t rec = cal.select(b.t[i]);
+      b.cal_time[i] = cal[rec].time;
+      // The spin period of the row's frame, as the daemon's: the row's own, else the record's.
+      b.spin_period[i] = p.spin_period > 0 ? p.spin_period : cal[rec].spin_period;
+      // Per row, not per run: a run that spans a record change may mix records with and without drift.
+      if ((rep.flags & kFlagBzDrift) && cal[rec].has_bz_drift) b.flags[i] |= kFlagBzDrift;
+      if (b.t[i] < cal[0].time) b.flags[i] |= kFlagBeforeFirstRecord;
+      if ((rep.flags & kFlagBzUnavailable) && b.t[i] >= kProbeEBzUnusableFrom) b.flags[i] |= kFlagBzUnavailable;
+      if (b.rows[i].missing) {
+        b.x[i] = b.y[i] = b.z[i] = std::numeric_limits<double>::quiet_NaN();
+        b.flags[i] = kFlagMissingCount;
+        ++st.missing_counts;
+      }
+    }
+    st.nan_samples += rep.nan_samples;
+    st.bz_unavailable += rep.bz_unavailable;
+    if (rep.flags & kFlagFilterCorrected) st.filter_corrected += len;
+    off = end;
+  }
+}
+
+// The daemon's causal spin-tone estimate, row by row per data type.
+void live_spin_tone(const CalFile& cal, std::array<std::unique_ptr<SpinToneLive>, 3>& lives, CsvBatch& b, size_t n,
+                    CsvApplyStats& st) {
+  for (size_t i = 0; i < n; ++i) {
+    const SampleParams& p = b.rows[i].params;
+    const size_t rec = cal.select(b.t[i]);
+    if (lives[static_cast<size_t>(p.type)]->process(
+            p.type, b.t[i], p.rate_hz, b.spin_period[i], cal[rec].time, cal.next_change(rec),
+            std::span<double>(b.x.data() + i, 1), std::span<double>(b.y.data() + i, 1),
+            std::span<double>(b.stx.data() + i, 1), std::span<double>(b.sty.data() + i, 1))) {
+      b.flags[i] |= kFlagSpinToneEstimated;
+      ++st.spin_tone_corrected;
+    }
+  }
+}
+
+Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProducts* products, std::FILE* out) {
+  char* p = b.text.data();
+  for (size_t i = 0; i < n; ++i) {
+    CalibratedRow row;
+    row.t = b.t[i];
+    row.x = b.x[i];
+    row.y = b.y[i];
+    row.z = b.z[i];
+    row.flags = b.flags[i];
+    row.cal_time = b.cal_time[i];
+    if (cols.spin_tone) {
+      row.tone_x = b.stx[i];
+      row.tone_y = b.sty[i];
+    }
+    if (products) {
+      if (Status st = products->on_row(data_type_name(b.rows[i].params.type), row, b.rows[i].sun_pulse_time,
+                                       b.spin_period[i]);
+          !st.is_ok())
+        return st;
+    }
+    p = write_calibrated_row(p, row, cols);
+  }
+  const size_t bytes = static_cast<size_t>(p - b.text.data());
+  if (std::fwrite(b.text.data(), 1, bytes, out) != bytes)
+    return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
+  return Status::ok();
+}
+
+}  // namespace
+
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
-                     CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac, SpinTonePlan* spin) {
+                     CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac, SpinTonePlan* spin,
+                     OfflineProducts* products) {
   const bool collecting = spin && !spin->solved() && opts.spin_tone == SpinToneMode::kExact;
   const bool live = opts.spin_tone == SpinToneMode::kLive;
-  const bool tone_columns = live;
-  std::vector<std::unique_ptr<SpinToneLive>> lives;
+  CalibratedCsvColumns cols{.frame = false, .spin_tone = live};
+  if (products) cols = products->columns(cols);
+  std::array<std::unique_ptr<SpinToneLive>, 3> lives;
   if (live)
-    for (int k = 0; k < 3; ++k) lives.push_back(std::make_unique<SpinToneLive>());
-  std::vector<double> stx(kBatch), sty(kBatch);
+    for (auto& l : lives) l = std::make_unique<SpinToneLive>();
   Calibrator calib(opts);
-  std::vector<CsvSample> rows;
-  rows.reserve(kBatch);
-  std::vector<int32_t> b1(kBatch), b2(kBatch), b3(kBatch);
-  std::vector<double> t(kBatch), x(kBatch), y(kBatch), z(kBatch), cal_time(kBatch);
-  std::vector<uint32_t> flags(kBatch), dac_flag(kBatch);
-  std::vector<char> text(kBatch * kMaxCalibratedRowChars);
+  auto batch = std::make_unique<CsvBatch>();
+  CsvBatch& b = *batch;
   CsvApplyStats st;
   std::array<double, 3> last_time{};
   std::array<bool, 3> have_last{};
-  if (!collecting && std::fputs(calibrated_csv_header({.frame = false, .spin_tone = tone_columns}).data(), out) < 0)
+  if (!collecting && std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   while (true) {
-    rows.clear();
-    auto got = in.read(rows, kBatch);
+    b.rows.clear();
+    auto got = in.read(b.rows, kBatch);
     if (!got.is_ok()) {
       if (stats) *stats = st;
       return got.status();
     }
     const size_t n = got.value();
     if (n == 0) break;
-    for (size_t i = 0; i < n; ++i) {
-      const auto series = static_cast<size_t>(rows[i].params.type);
-      if (have_last[series] && rows[i].time < last_time[series]) ++st.time_backwards;
-      have_last[series] = true;
-      last_time[series] = rows[i].time;
-      b1[i] = rows[i].b[0];
-      b2[i] = rows[i].b[1];
-      b3[i] = rows[i].b[2];
-      t[i] = rows[i].time;
-      dac_flag[i] = 0;
-      if (dac && !rows[i].missing) {
-        const DataType type = rows[i].params.type;
-        const int32_t s1 = dac->next(type, 0), s2 = dac->next(type, 1), s3 = dac->next(type, 2);
-        if (s1 | s2 | s3) {
-          b1[i] = add_correction(b1[i], s1);
-          b2[i] = add_correction(b2[i], s2);
-          b3[i] = add_correction(b3[i], s3);
-          dac_flag[i] = kFlagDacCorrected;
-          ++st.dac_corrected;
-        }
-      }
-    }
-    size_t off = 0;
-    while (off < n) {
-      size_t end = off + 1;
-      while (end < n && same_state(rows[end].params, rows[off].params) && rows[end].time >= rows[end - 1].time) ++end;
-      const size_t len = end - off;
-      const SampleParams& p = rows[off].params;
-      TimeAxis axis;
-      axis.times = std::span<const double>(t.data() + off, len);
-      CountsView cv{std::span<const int32_t>(b1.data() + off, len), std::span<const int32_t>(b2.data() + off, len),
-                    std::span<const int32_t>(b3.data() + off, len)};
-      SslView sv{std::span<double>(x.data() + off, len), std::span<double>(y.data() + off, len),
-                 std::span<double>(z.data() + off, len)};
-      const ApplyReport rep = calib.apply(cal, 1, p, axis, cv, sv);
-      for (size_t i = off; i < end; ++i) {
-        flags[i] = (rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected)) | dac_flag[i];
-        const size_t rec = cal.select(t[i]);
-        cal_time[i] = cal[rec].time;
-        // Per row, not per run: a run that spans a record change may mix records with and without drift.
-        if ((rep.flags & kFlagBzDrift) && cal[rec].has_bz_drift) flags[i] |= kFlagBzDrift;
-        if (t[i] < cal[0].time) flags[i] |= kFlagBeforeFirstRecord;
-        if ((rep.flags & kFlagBzUnavailable) && t[i] >= kProbeEBzUnusableFrom) flags[i] |= kFlagBzUnavailable;
-        if (rows[i].missing) {
-          x[i] = y[i] = z[i] = std::numeric_limits<double>::quiet_NaN();
-          flags[i] = kFlagMissingCount;
-          ++st.missing_counts;
-        }
-      }
-      st.nan_samples += rep.nan_samples;
-      st.bz_unavailable += rep.bz_unavailable;
-      if (rep.flags & kFlagFilterCorrected) st.filter_corrected += len;
-      off = end;
-    }
+    take_counts(b, n, dac, last_time, have_last, st);
+    calibrate_runs(cal, calib, b, n, st);
     if (collecting) {
-      for (size_t i = 0; i < n; ++i) spin->collect(rows[i].params.type, t[i], x[i], y[i], z[i], flags[i], cal_time[i]);
-      st.samples += n;
-      if (progress) progress(st, in.bytes_read());
-      continue;
+      for (size_t i = 0; i < n; ++i)
+        spin->collect(b.rows[i].params.type, b.t[i], b.x[i], b.y[i], b.z[i], b.flags[i], b.cal_time[i],
+                      b.rows[i].sun_pulse_time, b.spin_period[i]);
+    } else {
+      if (live) live_spin_tone(cal, lives, b, n, st);
+      if (Status w = write_batch(b, n, cols, products, out); !w.is_ok()) return w;
     }
-    if (live) {
-      for (size_t i = 0; i < n; ++i) {
-        const SampleParams& p = rows[i].params;
-        const size_t rec = cal.select(t[i]);
-        const double spin_period = p.spin_period > 0 ? p.spin_period : cal[rec].spin_period;
-        if (lives[static_cast<size_t>(p.type)]->process(
-                p.type, t[i], p.rate_hz, spin_period, cal[rec].time, cal.next_change(rec),
-                std::span<double>(x.data() + i, 1), std::span<double>(y.data() + i, 1),
-                std::span<double>(stx.data() + i, 1), std::span<double>(sty.data() + i, 1))) {
-          flags[i] |= kFlagSpinToneEstimated;
-          ++st.spin_tone_corrected;
-        }
-      }
-    }
-    char* p = text.data();
-    for (size_t i = 0; i < n; ++i) {
-      CalibratedRow row;
-      row.t = t[i];
-      row.x = x[i];
-      row.y = y[i];
-      row.z = z[i];
-      row.flags = flags[i];
-      row.cal_time = cal_time[i];
-      if (tone_columns) {
-        row.tone_x = stx[i];
-        row.tone_y = sty[i];
-      }
-      p = write_calibrated_row(p, row, {.frame = false, .spin_tone = tone_columns});
-    }
-    const size_t bytes = static_cast<size_t>(p - text.data());
-    if (std::fwrite(text.data(), 1, bytes, out) != bytes)
-      return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
     st.samples += n;
     if (progress) progress(st, in.bytes_read());
   }

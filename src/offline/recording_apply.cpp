@@ -5,10 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
 
+#include "collected_series.h"
 #include "fgmcal/calibrated_csv.h"
+#include "fgmcal/offline_products.h"
 #include "fgmcal/frame_calibrator.h"
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/recording.h"
@@ -58,7 +61,7 @@ struct PassReport {
 
 // Every accepted frame of the recording, calibrated as the daemon does (the
 // same acceptance, sequence rule and FrameCalibrator), in order, handed to
-// fn(frame, probe, ssl, live tone x, live tone y).
+// fn(frame, probe, ssl, live tone x, live tone y, sun pulse time (NaN: no phase reference)).
 template <typename Fn>
 Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport* report, const Fn& fn) {
   auto rd = RecordingReader::open(a.in);
@@ -94,18 +97,21 @@ Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport*
     calib.calibrate(*cals[probe], FrameInfo{probe, view.sequence, view.start_time, params},
                     std::span<int32_t>(counts[0].data(), n), std::span<int32_t>(counts[1].data(), n),
                     std::span<int32_t>(counts[2].data(), n), &ssl);
-    if (Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n)); !st.is_ok()) return st;
+    // The daemon's rule for a phase reference (worker.cpp): a pulse time that is set and finite.
+    const double sun_pulse = view.sun_pulse_time != 0.0 && std::isfinite(view.sun_pulse_time)
+                                 ? view.sun_pulse_time
+                                 : std::numeric_limits<double>::quiet_NaN();
+    if (Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n), sun_pulse); !st.is_ok()) return st;
   }
   report->torn = rd.value().torn_tail() ? rd.value().tail_message() : std::string();
   return Status::ok();
 }
 
 // The exact spin-tone removal needs each probe's and data type's whole
-// series: a first pass collects them, the mission's algorithm runs over each,
-// the second pass subtracts the offsets in the same order.
+// series: a first pass collects them (t, x, y), the mission's algorithm runs
+// over each, the second pass subtracts the offsets in the same order.
 struct ToneSeries {
-  std::vector<double> t, x, y, ox, oy;
-  std::vector<uint8_t> mask;
+  CollectedSeries s;
   size_t at = 0;  // next sample of the second pass
 };
 
@@ -113,8 +119,8 @@ Status solve_spin_tone(const RecordingApplyArgs& a, const Cals& cals, std::vecto
   PassReport ignored;
   Status st = for_each_frame(a, cals, &ignored,
                              [&](const RecordingFrame&, uint8_t probe, const pb::SslFrame& ssl, std::span<const double>,
-                                 std::span<const double>) {
-                               ToneSeries& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())];
+                                 std::span<const double>, double) {
+                               CollectedSeries& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())].s;
                                for (int i = 0; i < ssl.bx_size(); ++i) {
                                  s.t.push_back(sample_time(ssl, static_cast<size_t>(i)));
                                  s.x.push_back(ssl.bx(i));
@@ -124,43 +130,49 @@ Status solve_spin_tone(const RecordingApplyArgs& a, const Cals& cals, std::vecto
                              });
   if (!st.is_ok()) return st;
   for (size_t k = 0; k < series.size(); ++k) {
-    ToneSeries& s = series[k];
-    if (s.t.empty()) continue;
-    s.ox.resize(s.t.size());
-    s.oy.resize(s.t.size());
-    s.mask.resize(s.t.size());
-    remove_spin_tone_exact(s.t, s.x, s.y, static_cast<DataType>(k % 3), cals[k / 3]->file, s.ox, s.oy, s.mask);
-    std::vector<double>().swap(s.t);
-    std::vector<double>().swap(s.x);
-    std::vector<double>().swap(s.y);
+    CollectedSeries& s = series[k].s;
+    if (s.size() == 0) continue;
+    remove_spin_tone(s, static_cast<DataType>(k % 3), cals[k / 3]->file);
+    s.release_samples();
   }
   return Status::ok();
 }
 
 // Subtracts the solved offsets from the frame (second pass); returns per row
 // whether it was corrected.
-void subtract_spin_tone(ToneSeries& s, pb::SslFrame& ssl, std::vector<uint8_t>& row_tone) {
+void subtract_spin_tone(ToneSeries& ts, pb::SslFrame& ssl, std::vector<uint8_t>& row_tone) {
+  const CollectedSeries& s = ts.s;
+  size_t& at = ts.at;
   const size_t n = static_cast<size_t>(ssl.bx_size());
   ssl.mutable_spin_tone_x()->Resize(static_cast<int>(n), 0.0);
   ssl.mutable_spin_tone_y()->Resize(static_cast<int>(n), 0.0);
   bool any = false;
-  for (size_t i = 0; i < n && s.at < s.ox.size(); ++i, ++s.at) {
+  for (size_t i = 0; i < n && at < s.tone_x.size(); ++i, ++at) {
     const int ii = static_cast<int>(i);
-    ssl.set_bx(ii, ssl.bx(ii) - s.ox[s.at]);
-    ssl.set_by(ii, ssl.by(ii) - s.oy[s.at]);
-    ssl.set_spin_tone_x(ii, s.ox[s.at]);
-    ssl.set_spin_tone_y(ii, s.oy[s.at]);
-    row_tone[i] = s.mask[s.at];
-    any = any || s.mask[s.at];
+    ssl.set_bx(ii, ssl.bx(ii) - s.tone_x[at]);
+    ssl.set_by(ii, ssl.by(ii) - s.tone_y[at]);
+    ssl.set_spin_tone_x(ii, s.tone_x[at]);
+    ssl.set_spin_tone_y(ii, s.tone_y[at]);
+    row_tone[i] = s.tone_mask[at];
+    any = any || s.tone_mask[at];
   }
   if (any) ssl.set_flags(ssl.flags() | kFlagSpinTone);
 }
 
+// How a frame's rows are written: the columns, the products (may be null).
+struct RowOutput {
+  std::FILE* csv;
+  bool exact;
+  CalibratedCsvColumns cols;
+  OfflineProducts* products;
+};
+
 // The frame's rows as calibrated CSV: the frame's flags, the spin-tone bit
-// only where that row was corrected. Returns false on a write error.
-bool write_rows(std::FILE* csv, const pb::SslFrame& ssl, const std::vector<uint8_t>& row_tone, bool exact,
-                bool tone_columns, std::span<const double> live_x, std::span<const double> live_y) {
+// only where that row was corrected; the products take each row in order.
+Status write_rows(const RowOutput& o, const pb::SslFrame& ssl, const std::vector<uint8_t>& row_tone,
+                  std::span<const double> live_x, std::span<const double> live_y, double sun_pulse) {
   const uint32_t tone_bits = kFlagSpinTone | kFlagSpinToneEstimated;
+  const std::string series = ssl.probe() + "_" + data_type_name(static_cast<DataType>(ssl.datatype()));
   char line[kMaxCalibratedRowChars];
   for (size_t i = 0; i < row_tone.size(); ++i) {
     const int ii = static_cast<int>(i);
@@ -173,20 +185,24 @@ bool write_rows(std::FILE* csv, const pb::SslFrame& ssl, const std::vector<uint8
     row.cal_time = ssl.cal_time();
     row.probe = ssl.probe();
     row.sequence = ssl.sequence();
-    if (tone_columns) {
-      row.tone_x = exact ? ssl.spin_tone_x(ii) : live_x[i];
-      row.tone_y = exact ? ssl.spin_tone_y(ii) : live_y[i];
+    if (o.cols.spin_tone) {
+      row.tone_x = o.exact ? ssl.spin_tone_x(ii) : live_x[i];
+      row.tone_y = o.exact ? ssl.spin_tone_y(ii) : live_y[i];
     }
-    const char* end = write_calibrated_row(line, row, {.frame = true, .spin_tone = tone_columns});
+    if (o.products) {
+      if (Status st = o.products->on_row(series, row, sun_pulse, ssl.spin_period()); !st.is_ok()) return st;
+    }
+    if (!o.csv) continue;  // a recording output: only the products' files
+    const char* end = write_calibrated_row(line, row, o.cols);
     const size_t len = static_cast<size_t>(end - line);
-    if (std::fwrite(line, 1, len, csv) != len) return false;
+    if (std::fwrite(line, 1, len, o.csv) != len) return Status::io_error(std::string("write failed: ") + std::strerror(errno));
   }
-  return true;
+  return Status::ok();
 }
 
 }  // namespace
 
-Status apply_recording(const RecordingApplyArgs& a) {
+Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats) {
   auto reader = RecordingReader::open(a.in);
   if (!reader.is_ok()) return reader.status();
   if (reader.value().kind() != RecordingKind::kRaw) {
@@ -212,12 +228,17 @@ Status apply_recording(const RecordingApplyArgs& a) {
   } else {
     csv.reset(std::fopen(tmp.c_str(), "wb"));
     if (!csv) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
-    std::fputs(calibrated_csv_header({.frame = true, .spin_tone = tone_columns}).data(), csv.get());
   }
+  OfflineProducts products(a.products);
+  RowOutput out{csv.get(), exact, products.columns({.frame = true, .spin_tone = tone_columns}),
+                a.products.any() ? &products : nullptr};
+  if (csv && std::fputs(calibrated_csv_header(out.cols).c_str(), csv.get()) < 0)
+    return Status::io_error(tmp + ": write failed: " + std::strerror(errno));
   const auto fail = [&](Status st) {
     csv.reset();
     rec.reset();
     std::remove(tmp.c_str());
+    products.abandon();
     return st;
   };
   std::vector<uint8_t> row_tone;
@@ -227,7 +248,7 @@ Status apply_recording(const RecordingApplyArgs& a) {
   Status st =
       for_each_frame(a, cals, &report,
                      [&](const RecordingFrame& f, uint8_t probe, pb::SslFrame& ssl, std::span<const double> live_x,
-                         std::span<const double> live_y) {
+                         std::span<const double> live_y, double sun_pulse) {
                        const size_t n = static_cast<size_t>(ssl.bx_size());
                        row_tone.assign(n, 0);
                        if (exact) {
@@ -240,11 +261,12 @@ Status apply_recording(const RecordingApplyArgs& a) {
                        samples += n;
                        if (rec) {
                          ssl.SerializeToString(&payload);
-                         return rec->append(f.recv_time, kProbeNames[probe], payload.data(), payload.size());
+                         if (Status ap = rec->append(f.recv_time, kProbeNames[probe], payload.data(), payload.size());
+                             !ap.is_ok() || !out.products)
+                           return ap;
                        }
-                       if (!write_rows(csv.get(), ssl, row_tone, exact, tone_columns, live_x, live_y)) {
-                         return Status::io_error(tmp + ": write failed: " + std::strerror(errno));
-                       }
+                       if (Status wr = write_rows(out, ssl, row_tone, live_x, live_y, sun_pulse); !wr.is_ok())
+                         return Status::io_error(tmp + ": " + wr.message());
                        return Status::ok();
                      });
   if (!st.is_ok()) return fail(st);
@@ -252,6 +274,8 @@ Status apply_recording(const RecordingApplyArgs& a) {
     return fail(Status::io_error(tmp + ": write failed: " + std::strerror(errno)));
   }
   rec.reset();
+  if (Status ps = products.finish(); !ps.is_ok()) return fail(ps);
+  if (product_stats) *product_stats = products.stats();
   if (std::rename(tmp.c_str(), a.out.c_str()) != 0)
     return fail(Status::io_error(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno)));
   std::fprintf(stderr,

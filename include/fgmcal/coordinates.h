@@ -1,0 +1,97 @@
+// The coordinate systems of the products: SSL -> DSL (despin), DSL -> GSE ->
+// GSM as SPEDAS thm_cotrans computes them (MISSION_PROCESSING.md section 5),
+// evaluated in double precision (as pyspedas does; SPEDAS uses single
+// precision for the sun, dipole and GSM angle: up to ~3e-3 nT apart at 6500 nT).
+//
+// Conventions (stated once, here):
+//  - phase: phi = (2 pi / spin_period) (t - sun_pulse_time); at the sun pulse
+//    SSL x looks at the sun. B_dsl = Rz(phi) B_ssl.
+//  - attitude: the spin axis right ascension and declination in GEI of date,
+//    degrees, the values to use (spin-axis corrections already applied).
+//  - times: unix seconds UTC, no leap seconds.
+// Thread-safety: pure functions; an Attitude is immutable after load.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fgmcal/status.h"
+
+namespace fgmcal {
+
+using Vec3 = std::array<double, 3>;
+
+// The spin phase of a sample at t. REQUIRES: spin_period > 0.
+inline double spin_phase(double t, double sun_pulse_time, double spin_period) {
+  const double w = 2.0 * std::numbers::pi / spin_period;
+  return w * (t - sun_pulse_time);
+}
+
+// B_dsl = Rz(phi) B_ssl. The daemon's DSL frames and `fgmcal apply
+// --coordinates dsl` both call this, so the two agree bit for bit.
+inline Vec3 ssl_to_dsl(double phi, double x, double y, double z) {
+  const double c = std::cos(phi), s = std::sin(phi);
+  return {c * x - s * y, s * x + c * y, z};
+}
+
+// The spin axis attitude over time: rows (time, ra, dec), strictly
+// increasing times, at least two rows. Right ascension is unwrapped at load
+// (a step of more than 180 degrees between rows is taken as a crossing of
+// 0/360), where SPEDAS interpolates the raw values; the two differ only
+// between rows that straddle 0/360.
+class Attitude {
+ public:
+  struct Row {
+    double time, ra, dec;  // unix s, degrees, degrees
+  };
+  // Parses CSV text with the header `time,spinras,spindec` (time in unix s
+  // or ISO-8601 UTC). Errors name `source:line` and the reason.
+  static Result<Attitude> parse(std::string_view text, const std::string& source);
+  static Result<Attitude> load(const std::string& path);
+
+  // The attitude at t (IDL INTERPOL: linear within a row pair, extrapolated
+  // linearly from the first two or last two rows outside the span).
+  // Returns {ra, dec} in degrees.
+  std::array<double, 2> at(double t) const;
+  // Returns true iff t lies within [first row, last row].
+  bool covers(double t) const { return t >= rows_.front().time && t <= rows_.back().time; }
+  double first_time() const { return rows_.front().time; }
+  double last_time() const { return rows_.back().time; }
+  size_t size() const { return rows_.size(); }
+
+ private:
+  std::vector<Row> rows_;
+};
+
+// The Earth-related geometry of one instant (the sun direction, the GEI ->
+// GSE matrix and the GSE -> GSM rotation), as cotrans_lib computes them.
+struct GeoFrame {
+  std::array<Vec3, 3> gei_to_gse;  // rows: sun (gs), gegs, ecliptic pole (ge)
+  double gsm_cos = 1.0, gsm_sin = 0.0;  // cdze, sdze: the rotation about GSE x into GSM
+  double gst_deg = 0.0;                 // Greenwich sidereal time
+};
+GeoFrame geo_frame(double t);
+
+// The dipole axis in GEO (cdipdir): constant through each UT day.
+Vec3 dipole_direction_geo(int year, int day_of_year);
+
+// DSL -> GSE with the spin axis (ra, dec in degrees) at t: the DSL axes
+// expressed in GSE, applied to b. REQUIRES: g = geo_frame(t).
+Vec3 dsl_to_gse(const GeoFrame& g, double ra_deg, double dec_deg, const Vec3& b);
+// GSE -> GSM: a rotation about x.
+inline Vec3 gse_to_gsm(const GeoFrame& g, const Vec3& b) {
+  return {b[0], g.gsm_cos * b[1] + g.gsm_sin * b[2], -g.gsm_sin * b[1] + g.gsm_cos * b[2]};
+}
+
+// The transform of one instant, from DSL: GSE and GSM of b at t.
+struct GeoVectors {
+  Vec3 gse, gsm;
+};
+GeoVectors dsl_to_geo(const Attitude& att, double t, const Vec3& b_dsl);
+
+}  // namespace fgmcal

@@ -1,0 +1,78 @@
+// What `fgmcal apply` writes beyond the SSL waveform (issue 22): the vector in
+// DSL, GSE, GSM as extra columns of each row (--coordinates), and the spin
+// fits of each series to their own CSV (--spin-fits). One unit for the CSV
+// and the recording paths, so each product is computed once for both.
+//
+// Rows without a phase reference get NaN in DSL, GSE and GSM (the daemon
+// publishes no DSL for such a frame). Outside the attitude's span GSE/GSM are
+// extrapolated linearly, as SPEDAS does, and counted.
+//
+// Spin-fit files: header `time,bx,by,bz,a,sigma,npoints` (bx, by, bz in DSL),
+// then bx_gse,... and bx_gsm,... where --coordinates asks for them. The first
+// series met (data type, or probe and data type for recordings) is written to
+// the given path, any other to `<path without .csv>_<series>.csv`.
+// Thread-safety: one OfflineProducts per thread.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fgmcal/calibrated_csv.h"
+#include "fgmcal/coordinates.h"
+#include "fgmcal/spin_fit.h"
+#include "fgmcal/status.h"
+
+namespace fgmcal {
+
+struct ProductOptions {
+  bool dsl = false, gse = false, gsm = false;
+  std::shared_ptr<const Attitude> attitude;  // REQUIRES: set when gse or gsm
+  std::string spin_fits_path;                // empty: no spin fits
+  bool any() const { return dsl || gse || gsm || !spin_fits_path.empty(); }
+};
+
+// Parses --coordinates: a comma-separated subset of ssl,dsl,gse,gsm.
+Status parse_coordinates(const std::string& list, ProductOptions* out);
+
+struct ProductStats {
+  uint64_t no_phase = 0;          // rows without a phase reference (NaN coordinates, no spin)
+  uint64_t beyond_attitude = 0;   // rows outside the attitude's span (extrapolated)
+  uint64_t spins = 0, fitted = 0;  // spins written; of them with a fit (npoints > 5)
+  std::vector<std::string> files;  // spin-fit files written
+};
+
+class OfflineProducts {
+ public:
+  explicit OfflineProducts(ProductOptions o) : o_(std::move(o)) {}
+  // The waveform's columns with the coordinates asked for.
+  CalibratedCsvColumns columns(CalibratedCsvColumns base) const;
+  // Fills row's coordinate columns and feeds the row to its series' spin
+  // fitter. `series` names the series (e.g. "fgl", "thb_fgh").
+  // sun_pulse_time NaN: no phase reference. Returns a write error of a spin-fit file.
+  Status on_row(const std::string& series, CalibratedRow& row, double sun_pulse_time, double spin_period);
+  // Flushes and closes the spin-fit files (written under .part names and
+  // renamed here). Returns the first write error.
+  Status finish();
+  // Removes the partial spin-fit files of a failed run.
+  void abandon();
+  const ProductStats& stats() const { return st_; }
+
+ private:
+  struct Series {
+    std::string name, path;
+    SpinFitter fitter;
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> out{nullptr, std::fclose};
+  };
+  Result<Series*> series(const std::string& name);
+  Status write_fit(Series& s, const SpinFit& f);
+
+  ProductOptions o_;
+  std::vector<std::unique_ptr<Series>> series_;
+  ProductStats st_;
+  Status write_error_ = Status::ok();
+};
+
+}  // namespace fgmcal

@@ -1,0 +1,149 @@
+#include "fgmcal/offline_products.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "fgmcal/cal_file.h"
+
+namespace fgmcal {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+void set3(double* d, const Vec3& v) {
+  for (int k = 0; k < 3; ++k) d[k] = v[k];
+}
+
+std::string write_failed(const std::string& path) { return path + ": write failed: " + std::strerror(errno); }
+
+}  // namespace
+
+Status parse_coordinates(const std::string& list, ProductOptions* out) {
+  size_t pos = 0;
+  while (pos <= list.size()) {
+    const size_t comma = std::min(list.find(',', pos), list.size());
+    const std::string name = list.substr(pos, comma - pos);
+    if (name == "dsl")
+      out->dsl = true;
+    else if (name == "gse")
+      out->gse = true;
+    else if (name == "gsm")
+      out->gsm = true;
+    else if (name != "ssl")
+      return Status::invalid_argument("--coordinates: '" + name + "' is not one of ssl,dsl,gse,gsm");
+    pos = comma + 1;
+  }
+  return Status::ok();
+}
+
+CalibratedCsvColumns OfflineProducts::columns(CalibratedCsvColumns base) const {
+  base.dsl = o_.dsl;
+  base.gse = o_.gse;
+  base.gsm = o_.gsm;
+  return base;
+}
+
+Result<OfflineProducts::Series*> OfflineProducts::series(const std::string& name) {
+  for (auto& s : series_)
+    if (s->name == name) return s.get();
+  auto s = std::make_unique<Series>();
+  s->name = name;
+  if (series_.empty()) {
+    s->path = o_.spin_fits_path;
+  } else {
+    const std::string& p = o_.spin_fits_path;
+    const std::string stem = p.size() > 4 && p.compare(p.size() - 4, 4, ".csv") == 0 ? p.substr(0, p.size() - 4) : p;
+    s->path = stem + "_" + name + ".csv";
+  }
+  const std::string tmp = s->path + ".part";
+  s->out.reset(std::fopen(tmp.c_str(), "wb"));
+  if (!s->out) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
+  std::string h = "time,bx,by,bz,a,sigma,npoints";
+  if (o_.gse) h += ",bx_gse,by_gse,bz_gse";
+  if (o_.gsm) h += ",bx_gsm,by_gsm,bz_gsm";
+  h += "\n";
+  if (std::fputs(h.c_str(), s->out.get()) < 0) return Status::io_error(write_failed(tmp));
+  series_.push_back(std::move(s));
+  return series_.back().get();
+}
+
+Status OfflineProducts::write_fit(Series& s, const SpinFit& f) {
+  char line[16 * kMaxDoubleChars];
+  char* p = line;
+  p = write_double(p, f.time);
+  for (double v : {f.bx, f.by, f.bz, f.a, f.sigma}) {
+    *p++ = ',';
+    p = write_double(p, v);
+  }
+  p += std::snprintf(p, 16, ",%u", f.npoints);
+  if (o_.gse || o_.gsm) {
+    const GeoVectors g = dsl_to_geo(*o_.attitude, f.time, Vec3{f.bx, f.by, f.bz});
+    for (const auto& [on, v] : {std::pair{o_.gse, g.gse}, std::pair{o_.gsm, g.gsm}}) {
+      if (!on) continue;
+      for (double c : v) {
+        *p++ = ',';
+        p = write_double(p, c);
+      }
+    }
+  }
+  *p++ = '\n';
+  const size_t len = static_cast<size_t>(p - line);
+  ++st_.spins;
+  if (f.npoints > kSpinFitMinPoints) ++st_.fitted;
+  if (std::fwrite(line, 1, len, s.out.get()) != len) return Status::io_error(write_failed(s.path + ".part"));
+  return Status::ok();
+}
+
+Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, double sun_pulse_time,
+                               double spin_period) {
+  const bool phase = std::isfinite(sun_pulse_time) && std::isfinite(spin_period) && spin_period > 0.0;
+  if (!phase) ++st_.no_phase;
+  if (o_.dsl || o_.gse || o_.gsm) {
+    Vec3 dsl{kNaN, kNaN, kNaN};
+    GeoVectors g{{kNaN, kNaN, kNaN}, {kNaN, kNaN, kNaN}};
+    if (phase) {
+      dsl = ssl_to_dsl(spin_phase(row.t, sun_pulse_time, spin_period), row.x, row.y, row.z);
+      if (o_.gse || o_.gsm) {
+        if (!o_.attitude->covers(row.t)) ++st_.beyond_attitude;
+        g = dsl_to_geo(*o_.attitude, row.t, dsl);
+      }
+    }
+    set3(row.dsl, dsl);
+    set3(row.gse, g.gse);
+    set3(row.gsm, g.gsm);
+  }
+  if (o_.spin_fits_path.empty()) return Status::ok();
+  auto s = series(name);
+  if (!s.is_ok()) return s.status();
+  Series& ser = *s.value();
+  Status st = Status::ok();
+  ser.fitter.push(row.t, row.x, row.z, phase ? sun_pulse_time : kNaN, spin_period, [&](const SpinFit& f) {
+    if (st.is_ok()) st = write_fit(ser, f);
+  });
+  return st;
+}
+
+Status OfflineProducts::finish() {
+  for (auto& s : series_) {
+    const std::string tmp = s->path + ".part";
+    if (std::fflush(s->out.get()) != 0 || std::ferror(s->out.get()) || std::fclose(s->out.release()) != 0)
+      return Status::io_error(write_failed(tmp));
+    if (std::rename(tmp.c_str(), s->path.c_str()) != 0)
+      return Status::io_error(s->path + ": cannot rename " + tmp + ": " + std::strerror(errno));
+    st_.files.push_back(s->path);
+  }
+  series_.clear();
+  return Status::ok();
+}
+
+void OfflineProducts::abandon() {
+  for (auto& s : series_) {
+    s->out.reset();
+    std::remove((s->path + ".part").c_str());
+  }
+  series_.clear();
+}
+
+}  // namespace fgmcal

@@ -1,0 +1,103 @@
+// The spin-axis attitude file and its interpolation to sample times.
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "fgmcal/coordinates.h"
+#include "fgmcal/iso_time.h"
+
+namespace fgmcal {
+namespace {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+bool parse_number(std::string_view tok, double* out) {
+  const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), *out);
+  return ec == std::errc() && ptr == tok.data() + tok.size() && std::isfinite(*out);
+}
+
+bool parse_time(std::string_view tok, double* out) {
+  if (parse_number(tok, out)) return true;
+  const auto iso = parse_iso_time(tok);
+  if (!iso) return false;
+  *out = *iso;
+  return true;
+}
+
+// Splits "a,b,c" into exactly three trimmed fields.
+bool three_fields(std::string_view line, std::array<std::string_view, 3>* f) {
+  for (size_t i = 0; i < 3; ++i) {
+    const size_t comma = line.find(',');
+    if ((comma == std::string_view::npos) != (i == 2)) return false;
+    (*f)[i] = trim(line.substr(0, comma));
+    if (comma != std::string_view::npos) line.remove_prefix(comma + 1);
+  }
+  return true;
+}
+
+}  // namespace
+
+Result<Attitude> Attitude::parse(std::string_view text, const std::string& source) {
+  Attitude a;
+  bool header = false;
+  size_t line_no = 0;
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // a UTF-8 BOM
+  while (!text.empty()) {
+    const size_t nl = text.find('\n');
+    const std::string_view line = trim(text.substr(0, nl));
+    text = nl == std::string_view::npos ? std::string_view() : text.substr(nl + 1);
+    ++line_no;
+    if (line.empty() || line.front() == '#') continue;
+    const std::string where = source + ":" + std::to_string(line_no) + ": ";
+    std::array<std::string_view, 3> f;
+    if (!three_fields(line, &f)) return Status::parse_error(where + "expected 3 comma-separated fields");
+    if (!header) {
+      if (f[0] != "time" || f[1] != "spinras" || f[2] != "spindec")
+        return Status::parse_error(where + "expected the header time,spinras,spindec");
+      header = true;
+      continue;
+    }
+    Row r{};
+    if (!parse_time(f[0], &r.time)) return Status::parse_error(where + "time is neither unix seconds nor ISO-8601");
+    if (!parse_number(f[1], &r.ra)) return Status::parse_error(where + "spinras is not a finite number");
+    if (!parse_number(f[2], &r.dec) || r.dec < -90.0 || r.dec > 90.0)
+      return Status::parse_error(where + "spindec is not a declination in [-90, 90] degrees");
+    if (!a.rows_.empty() && !(r.time > a.rows_.back().time))
+      return Status::parse_error(where + "time does not increase");
+    // Unwrapped: the nearest turn to the previous row's right ascension.
+    if (!a.rows_.empty()) r.ra -= 360.0 * std::round((r.ra - a.rows_.back().ra) / 360.0);
+    a.rows_.push_back(r);
+  }
+  if (!header) return Status::parse_error(source + ": empty (expected the header time,spinras,spindec)");
+  if (a.rows_.size() < 2) return Status::parse_error(source + ": at least two rows are needed to interpolate");
+  return a;
+}
+
+Result<Attitude> Attitude::load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::not_found(path + ": cannot open");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Status::io_error(path + ": read failed");
+  return parse(ss.str(), path);
+}
+
+std::array<double, 2> Attitude::at(double t) const {
+  // VALUE_LOCATE (the last row <= t), clamped to a valid pair: extrapolates at both ends.
+  const auto it = std::upper_bound(rows_.begin(), rows_.end(), t, [](double u, const Row& r) { return u < r.time; });
+  ptrdiff_t s = (it - rows_.begin()) - 1;
+  s = std::clamp<ptrdiff_t>(s, 0, static_cast<ptrdiff_t>(rows_.size()) - 2);
+  const Row& a = rows_[static_cast<size_t>(s)];
+  const Row& b = rows_[static_cast<size_t>(s) + 1];
+  const double ra = (t - a.time) * (b.ra - a.ra) / (b.time - a.time) + a.ra;
+  const double dec = (t - a.time) * (b.dec - a.dec) / (b.time - a.time) + a.dec;
+  return {ra, dec};
+}
+
+}  // namespace fgmcal
