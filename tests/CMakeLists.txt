@@ -27,6 +27,14 @@ target_link_libraries(fgmcal_mission_tests PRIVATE fgmcal::mission GTest::gtest_
 target_compile_definitions(fgmcal_mission_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fgmcal_mission_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mission)
 
+add_executable(fgmcal_products_tests
+  products/coordinates_test.cpp
+  products/spin_fit_test.cpp
+  support/alloc_counter.cpp)
+target_link_libraries(fgmcal_products_tests PRIVATE fgmcal::products GTest::gtest_main fgmcal::options)
+target_include_directories(fgmcal_products_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+gtest_discover_tests(fgmcal_products_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS products)
+
 add_executable(fgmcal_io_tests
   io/calibrated_csv_test.cpp
   io/components_toml_test.cpp
@@ -45,6 +53,10 @@ set_tests_properties(tool.fgmcal_cli PROPERTIES LABELS tool TIMEOUT 300)
 add_test(NAME tool.mission_profile COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_mission_profile.py
   $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
 set_tests_properties(tool.mission_profile PROPERTIES LABELS tool TIMEOUT 300)
+# Spin fits and DSL/GSE/GSM against an independent transcription of the mission's algorithms.
+add_test(NAME tool.products COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_products.py
+  $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
+set_tests_properties(tool.products PROPERTIES LABELS tool TIMEOUT 300)
 # Spin-tone removal against an independent transcription of the mission's algorithm.
 add_test(NAME tool.spin_tone COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_spin_tone.py
   $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})

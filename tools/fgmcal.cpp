@@ -140,10 +140,13 @@ fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
 void print_products(const fgmcal::ProductOptions& o, const fgmcal::ProductStats& s) {
   if (!o.any()) return;
   if (s.no_phase)
-    std::fprintf(stderr, "fgmcal apply: %llu rows without a phase reference (sun_pulse_time): no DSL, GSE, GSM or "
-                 "spin fit for them\n", static_cast<unsigned long long>(s.no_phase));
+    std::fprintf(stderr,
+                 "fgmcal apply: %llu rows without a phase reference (sun_pulse_time): no DSL, GSE, GSM or "
+                 "spin fit for them\n",
+                 static_cast<unsigned long long>(s.no_phase));
   if (s.beyond_attitude)
-    std::fprintf(stderr, "fgmcal apply: warning: %llu rows outside the attitude's span: GSE/GSM extrapolated "
+    std::fprintf(stderr,
+                 "fgmcal apply: warning: %llu rows outside the attitude's span: GSE/GSM extrapolated "
                  "linearly from its first or last two rows, as SPEDAS does\n",
                  static_cast<unsigned long long>(s.beyond_attitude));
   for (const std::string& f : s.files) std::fprintf(stderr, "fgmcal apply: spin fits written to %s\n", f.c_str());
@@ -402,14 +405,14 @@ int main(int argc, char** argv) {
                    "reference per row (CSV column sun_pulse_time; recordings carry it), NaN without; GSE and GSM "
                    "need --attitude")
       ->default_str("ssl");
-  apply->add_option("--attitude", a.attitude,
-                    "Spin-axis attitude CSV time,spinras,spindec (unix s or ISO; degrees, GEI of date) for GSE/GSM")
-      ->check(CLI::ExistingFile);
   apply
-      ->add_option("--spin-fits", a.spin_fits,
-                   "Write the spin fits (the mission's ground fit, one row per spin) to this CSV: "
-                   "time,bx,by,bz,a,sigma,npoints (bx,by,bz in DSL), then GSE/GSM columns as --coordinates asks; "
-                   "a further series goes to <name>_<series>.csv");
+      ->add_option("--attitude", a.attitude,
+                   "Spin-axis attitude CSV time,spinras,spindec (unix s or ISO; degrees, GEI of date) for GSE/GSM")
+      ->check(CLI::ExistingFile);
+  apply->add_option("--spin-fits", a.spin_fits,
+                    "Write the spin fits (the mission's ground fit, one row per spin) to this CSV: "
+                    "time,bx,by,bz,a,sigma,npoints (bx,by,bz in DSL), then GSE/GSM columns as --coordinates asks; "
+                    "a further series goes to <name>_<series>.csv");
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));
 

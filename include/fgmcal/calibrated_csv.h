@@ -16,8 +16,8 @@
 namespace fgmcal {
 
 struct CalibratedCsvColumns {
-  bool frame = false;      // probe,sequence (the frame a row came from: recordings, live)
-  bool spin_tone = false;  // spin_tone_x,spin_tone_y (the offsets subtracted, nT)
+  bool frame = false;                          // probe,sequence (the frame a row came from: recordings, live)
+  bool spin_tone = false;                      // spin_tone_x,spin_tone_y (the offsets subtracted, nT)
   bool dsl = false, gse = false, gsm = false;  // the vector in these systems too (coordinates.h)
 };
 
@@ -28,9 +28,9 @@ struct CalibratedRow {
   double t = 0, x = 0, y = 0, z = 0;
   uint32_t flags = 0;
   double cal_time = 0;
-  std::string_view probe;         // with columns.frame
-  uint64_t sequence = 0;          // with columns.frame
-  double tone_x = 0, tone_y = 0;  // with columns.spin_tone
+  std::string_view probe;                                             // with columns.frame
+  uint64_t sequence = 0;                                              // with columns.frame
+  double tone_x = 0, tone_y = 0;                                      // with columns.spin_tone
   double dsl[3] = {0, 0, 0}, gse[3] = {0, 0, 0}, gsm[3] = {0, 0, 0};  // with columns.dsl, .gse, .gsm
 };
 

@@ -71,7 +71,7 @@ class Attitude {
 // The Earth-related geometry of one instant (the sun direction, the GEI ->
 // GSE matrix and the GSE -> GSM rotation), as cotrans_lib computes them.
 struct GeoFrame {
-  std::array<Vec3, 3> gei_to_gse;  // rows: sun (gs), gegs, ecliptic pole (ge)
+  std::array<Vec3, 3> gei_to_gse;       // rows: sun (gs), gegs, ecliptic pole (ge)
   double gsm_cos = 1.0, gsm_sin = 0.0;  // cdze, sdze: the rotation about GSE x into GSM
   double gst_deg = 0.0;                 // Greenwich sidereal time
 };

@@ -28,10 +28,10 @@ struct CsvApplyStats {
   uint64_t samples = 0;
   uint64_t nan_samples = 0;
   uint64_t filter_corrected = 0;
-  uint64_t dac_corrected = 0;   // samples with a non-zero DAC correction on some component
-  uint64_t dac_jumps = 0;       // jumps corrected (correction becoming non-zero), all components
-  uint64_t bz_unavailable = 0;  // probe-E Bz set to NaN (spedas profile)
-  uint64_t time_backwards = 0;  // rows earlier than the previous row of their data type (warned, calibrated)
+  uint64_t dac_corrected = 0;        // samples with a non-zero DAC correction on some component
+  uint64_t dac_jumps = 0;            // jumps corrected (correction becoming non-zero), all components
+  uint64_t bz_unavailable = 0;       // probe-E Bz set to NaN (spedas profile)
+  uint64_t time_backwards = 0;       // rows earlier than the previous row of their data type (warned, calibrated)
   uint64_t spin_tone_corrected = 0;  // rows whose x, y had a spin-tone offset removed
   uint64_t missing_counts = 0;       // rows with an empty or NaN count (output NaN, kFlagMissingCount)
 };

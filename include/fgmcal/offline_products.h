@@ -38,8 +38,8 @@ struct ProductOptions {
 Status parse_coordinates(const std::string& list, ProductOptions* out);
 
 struct ProductStats {
-  uint64_t no_phase = 0;          // rows without a phase reference (NaN coordinates, no spin)
-  uint64_t beyond_attitude = 0;   // rows outside the attitude's span (extrapolated)
+  uint64_t no_phase = 0;           // rows without a phase reference (NaN coordinates, no spin)
+  uint64_t beyond_attitude = 0;    // rows outside the attitude's span (extrapolated)
   uint64_t spins = 0, fitted = 0;  // spins written; of them with a fit (npoints > 5)
   std::vector<std::string> files;  // spin-fit files written
 };

@@ -31,11 +31,11 @@
 namespace fgmcal {
 
 struct SpinFit {
-  double time = 0.0;        // (p_i + p_i+1) / 2
+  double time = 0.0;                    // (p_i + p_i+1) / 2
   double bx = 0.0, by = 0.0, bz = 0.0;  // DSL: B, C of the fit, the mean of SSL z
-  double a = 0.0;           // the offset of SSL x in the spinning frame
-  double sigma = 0.0;       // the standard deviation of the last clipping pass
-  uint32_t npoints = 0;     // samples kept by the clipping
+  double a = 0.0;                       // the offset of SSL x in the spinning frame
+  double sigma = 0.0;                   // the standard deviation of the last clipping pass
+  uint32_t npoints = 0;                 // samples kept by the clipping
   double spin_start = 0.0, spin_period = 0.0;
 };
 

@@ -1,9 +1,9 @@
 #include "fgmcal/frame_calibrator.h"
 
-#include "fgmcal/coordinates.h"
-
 #include <cmath>
 #include <numbers>
+
+#include "fgmcal/coordinates.h"
 
 namespace fgmcal {
 

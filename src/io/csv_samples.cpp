@@ -84,8 +84,9 @@ std::string shown(std::string_view s) {
 }  // namespace
 
 // The columns by name, in CsvColumns::Col order.
-const char* const CsvColumns::kNames[kNumCols] = {"time",  "b1",   "b2",     "b3",          "datatype",   "rate_hz",
-                                                  "range", "mode", "filter", "spin_period", "probe", "sun_pulse_time"};
+const char* const CsvColumns::kNames[kNumCols] = {"time",     "b1",          "b2",    "b3",
+                                                  "datatype", "rate_hz",     "range", "mode",
+                                                  "filter",   "spin_period", "probe", "sun_pulse_time"};
 
 Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string& name) {
   CsvColumns c;
@@ -151,8 +152,7 @@ Status CsvColumns::parse_time(const Row& r, CsvSample* s) const {
   // The phase reference: empty or NaN is "none" (no DSL, GSE, GSM or spin fit for the row).
   const std::string_view sp = r.field(kSun);
   if (!sp.empty() && !is_nan_text(sp)) {
-    if (!to_double(sp, &s->sun_pulse_time) || !std::isfinite(s->sun_pulse_time))
-      return r.bad(kSun, "not a unix time");
+    if (!to_double(sp, &s->sun_pulse_time) || !std::isfinite(s->sun_pulse_time)) return r.bad(kSun, "not a unix time");
     if (s->sun_pulse_time > s->time) return r.bad(kSun, "after the row's time (the last pulse at or before it):");
   }
   return Status::ok();
@@ -201,8 +201,7 @@ Status CsvColumns::parse_state(const Row& r, const CsvDefaults& d, SampleParams*
   if (!small(kMode, 3, &p->mode)) return r.bad(kMode, "not an integer 0..3");
   if (!small(kFilter, 3, &p->filter)) return r.bad(kFilter, "not an integer 0..3");
   if (!r.field(kSpin).empty()) {
-    if (!to_double(r.field(kSpin), &p->spin_period) ||
-        !(p->spin_period == 0.0 || valid_spin_period(p->spin_period))) {
+    if (!to_double(r.field(kSpin), &p->spin_period) || !(p->spin_period == 0.0 || valid_spin_period(p->spin_period))) {
       return r.bad(kSpin, "not a spin period of 0.5..60 s (0 or empty: the cal record's)");
     }
   }

@@ -58,7 +58,6 @@ void fit_chunks_in_parallel(long n, const Fn& fit_range) {
     if (!sh.done) fit_range(sh.c0, sh.c1);
 }
 
-
 // The chunk length of the batch: trunc(2.5 / sp), sp the first step of a
 // batch of more than two samples (else the type's nominal period).
 // Returns 0 when no usable chunk exists.
@@ -96,8 +95,8 @@ Intervals find_intervals(std::span<const double> time) {
 // The kept chunk fits of one interval starting at `first`: their offsets
 // (P4) and mean times, compacted (chunks without a kept fit have time 0 and
 // are dropped).
-void fit_interval(std::span<const double> time, std::span<const double> data, size_t first, long n_potoff,
-                  size_t spp, double sp, std::vector<double>* raw_off, std::vector<double>* raw_time) {
+void fit_interval(std::span<const double> time, std::span<const double> data, size_t first, long n_potoff, size_t spp,
+                  double sp, std::vector<double>* raw_off, std::vector<double>* raw_time) {
   raw_off->assign(static_cast<size_t>(n_potoff), 0.0);
   raw_time->assign(static_cast<size_t>(n_potoff), 0.0);
   const auto fit_range = [&](long c0, long c1) {

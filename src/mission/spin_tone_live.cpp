@@ -160,9 +160,9 @@ void SpinToneLive::end_chunk() {
   chunk_broken_ = false;
 }
 
-size_t SpinToneLive::process(DataType type, double start_time, double rate_hz, double spin_period,
-                             double record_time, double next_change, std::span<double> x, std::span<double> y,
-                             std::span<double> off_x, std::span<double> off_y) {
+size_t SpinToneLive::process(DataType type, double start_time, double rate_hz, double spin_period, double record_time,
+                             double next_change, std::span<double> x, std::span<double> y, std::span<double> off_x,
+                             std::span<double> off_y) {
   const double omega = spin_period > 0 ? 2.0 * std::numbers::pi / (spin_period * rate_hz) : 0.0;
   const auto spp = static_cast<size_t>(std::clamp(kSpinToneChunkSeconds * rate_hz, 0.0, double(kMaxChunk)));
   const size_t n = x.size();
@@ -242,6 +242,5 @@ size_t SpinToneLive::process(DataType type, double start_time, double rate_hz, d
   }
   return corrected;
 }
-
 
 }  // namespace fgmcal

@@ -187,16 +187,27 @@ struct CsvBatch {
   std::vector<uint32_t> flags, dac_flag;
   std::vector<char> text;
   CsvBatch()
-      : b1(kBatch), b2(kBatch), b3(kBatch), t(kBatch), x(kBatch), y(kBatch), z(kBatch), cal_time(kBatch),
-        spin_period(kBatch), stx(kBatch), sty(kBatch), flags(kBatch), dac_flag(kBatch),
+      : b1(kBatch),
+        b2(kBatch),
+        b3(kBatch),
+        t(kBatch),
+        x(kBatch),
+        y(kBatch),
+        z(kBatch),
+        cal_time(kBatch),
+        spin_period(kBatch),
+        stx(kBatch),
+        sty(kBatch),
+        flags(kBatch),
+        dac_flag(kBatch),
         text(kBatch * kMaxCalibratedRowChars) {
     rows.reserve(kBatch);
   }
 };
 
 // Per-type time order is noted, counts are copied out and the DAC plan's corrections added.
-void take_counts(CsvBatch& b, size_t n, DacPlan* dac, std::array<double, 3>& last_time,
-                 std::array<bool, 3>& have_last, CsvApplyStats& st) {
+void take_counts(CsvBatch& b, size_t n, DacPlan* dac, std::array<double, 3>& last_time, std::array<bool, 3>& have_last,
+                 CsvApplyStats& st) {
   for (size_t i = 0; i < n; ++i) {
     const CsvSample& r = b.rows[i];
     const auto series = static_cast<size_t>(r.params.type);
@@ -292,8 +303,8 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
       row.tone_y = b.sty[i];
     }
     if (products) {
-      if (Status st = products->on_row(data_type_name(b.rows[i].params.type), row, b.rows[i].sun_pulse_time,
-                                       b.spin_period[i]);
+      if (Status st =
+              products->on_row(data_type_name(b.rows[i].params.type), row, b.rows[i].sun_pulse_time, b.spin_period[i]);
           !st.is_ok())
         return st;
     }

@@ -16,7 +16,9 @@ void set3(double* d, const Vec3& v) {
   for (int k = 0; k < 3; ++k) d[k] = v[k];
 }
 
-std::string write_failed(const std::string& path) { return path + ": write failed: " + std::strerror(errno); }
+std::string write_failed(const std::string& path) {
+  return path + ": write failed: " + std::strerror(errno);
+}
 
 }  // namespace
 
@@ -96,8 +98,7 @@ Status OfflineProducts::write_fit(Series& s, const SpinFit& f) {
   return Status::ok();
 }
 
-Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, double sun_pulse_time,
-                               double spin_period) {
+Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, double sun_pulse_time, double spin_period) {
   const bool phase = std::isfinite(sun_pulse_time) && std::isfinite(spin_period) && spin_period > 0.0;
   if (!phase) ++st_.no_phase;
   if (o_.dsl || o_.gse || o_.gsm) {

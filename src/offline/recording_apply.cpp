@@ -11,8 +11,8 @@
 
 #include "collected_series.h"
 #include "fgmcal/calibrated_csv.h"
-#include "fgmcal/offline_products.h"
 #include "fgmcal/frame_calibrator.h"
+#include "fgmcal/offline_products.h"
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/sequence_tracker.h"
@@ -195,7 +195,8 @@ Status write_rows(const RowOutput& o, const pb::SslFrame& ssl, const std::vector
     if (!o.csv) continue;  // a recording output: only the products' files
     const char* end = write_calibrated_row(line, row, o.cols);
     const size_t len = static_cast<size_t>(end - line);
-    if (std::fwrite(line, 1, len, o.csv) != len) return Status::io_error(std::string("write failed: ") + std::strerror(errno));
+    if (std::fwrite(line, 1, len, o.csv) != len)
+      return Status::io_error(std::string("write failed: ") + std::strerror(errno));
   }
   return Status::ok();
 }

@@ -16,7 +16,9 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double dot(const Vec3& a, const Vec3& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 // time_struct.pro: the day number, then hour, minute and second by floor,
 // the fraction of the second rounded to 1e-9 s; Gregorian year and day of year.
@@ -92,8 +94,8 @@ GeoFrame geo_frame(double t) {
   const double sind = std::sin(obliq) * std::sin(slp);
   const double cosd = std::sqrt(1.0 - sind * sind);
   const double sdec = std::atan(sind / cosd);
-  const double sra = std::numbers::pi - std::atan2((std::cos(obliq) / std::sin(obliq)) * (sind / cosd),
-                                                   -std::cos(slp) / cosd);
+  const double sra =
+      std::numbers::pi - std::atan2((std::cos(obliq) / std::sin(obliq)) * (sind / cosd), -std::cos(slp) / cosd);
   GeoFrame f;
   const Vec3 gs{std::cos(sra) * std::cos(sdec), std::sin(sra) * std::cos(sdec), std::sin(sdec)};
   const Vec3 ge{0.0, -std::sin(obliq), std::cos(obliq)};

@@ -31,7 +31,9 @@ size_t clip(const double* x, std::vector<size_t>& keep, size_t n, double m, doub
 }
 
 // k_j = alpha + beta j, evaluated in single precision as the mission's float literals are.
-double clip_factor(int j) { return static_cast<double>(kSpinFitAlpha + kSpinFitBeta * static_cast<float>(j)); }
+double clip_factor(int j) {
+  return static_cast<double>(kSpinFitAlpha + kSpinFitBeta * static_cast<float>(j));
+}
 
 // The 3x3 normal equations of x = A + B cos wt + C sin wt, solved by
 // Gaussian elimination with partial pivoting.
