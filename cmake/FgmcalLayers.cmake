@@ -79,8 +79,10 @@ function(fgmcal_check_layers)
   set(stamp ${PROJECT_BINARY_DIR}/fgmcal_layers.ok)
   add_custom_command(OUTPUT ${stamp}
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/cmake/check_layers.py ${spec_file}
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/cmake/check_sizes.py ${PROJECT_SOURCE_DIR}
     COMMAND ${CMAKE_COMMAND} -E touch ${stamp}
-    DEPENDS ${PROJECT_SOURCE_DIR}/cmake/check_layers.py ${spec_file} ${inputs} ${all_headers}
-    COMMENT "Checking the layer rule (CONTRIBUTING.md)" VERBATIM)
+    DEPENDS ${PROJECT_SOURCE_DIR}/cmake/check_layers.py ${PROJECT_SOURCE_DIR}/cmake/check_sizes.py ${spec_file}
+            ${inputs} ${all_headers}
+    COMMENT "Checking the layer and size rules (CONTRIBUTING.md)" VERBATIM)
   add_custom_target(fgmcal_layer_check ALL DEPENDS ${stamp})
 endfunction()

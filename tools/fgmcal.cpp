@@ -16,6 +16,7 @@
 #include "fgmcal/cal_file.h"
 #include "fgmcal/components_toml.h"
 #include "fgmcal/csv_apply.h"
+#include "fgmcal/csv_input.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/iso_time.h"
@@ -94,34 +95,6 @@ fgmcal::CalOptions resolve_options(const ApplyArgs& a) {
   return o;
 }
 
-// Removes a spooled copy of stdin when the run ends.
-struct TempFile {
-  std::string path;
-  ~TempFile() {
-    if (!path.empty()) std::remove(path.c_str());
-  }
-};
-
-// The offline DAC correction reads its input twice (DacPlan); stdin is
-// copied to a temporary file first.
-fgmcal::Status spool_stdin(TempFile* tmp) {
-  const char* dir = std::getenv("TMPDIR");
-  std::string tmpl = std::string(dir && *dir ? dir : "/tmp") + "/fgmcal-stdin-XXXXXX";
-  const int fd = mkstemp(tmpl.data());
-  if (fd < 0) return fgmcal::Status::io_error(tmpl + ": cannot create (" + std::strerror(errno) + ")");
-  tmp->path = tmpl;
-  std::vector<char> buf(1 << 16);
-  while (std::cin.read(buf.data(), static_cast<std::streamsize>(buf.size())) || std::cin.gcount() > 0) {
-    const auto n = static_cast<size_t>(std::cin.gcount());
-    if (write(fd, buf.data(), n) != static_cast<ssize_t>(n)) {
-      close(fd);
-      return fgmcal::Status::io_error(tmpl + ": write failed (" + std::strerror(errno) + ")");
-    }
-  }
-  close(fd);
-  return fgmcal::Status::ok();
-}
-
 // --coordinates, --attitude and --spin-fits (offline_products.h).
 fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
   fgmcal::ProductOptions p;
@@ -177,49 +150,6 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
   return 0;
 }
 #endif
-
-// The CSV input as calibrate_csv reads it: stdin spooled to a file when the
-// DAC correction must read it twice, the DAC plan from the first pass, and
-// (with the exact spin-tone removal) the rows kept from that pass.
-struct CsvInput {
-  TempFile spooled;
-  std::unique_ptr<fgmcal::DacPlan> plan;
-  std::vector<fgmcal::CsvSample> kept;  // the reader may replay these: CsvInput is not moved
-  std::unique_ptr<fgmcal::CsvSampleReader> reader;
-};
-
-fgmcal::Status open_csv_input(const ApplyArgs& a, const fgmcal::CalOptions& opts, const fgmcal::CalFile& cal,
-                              const fgmcal::DacTable& dac_table, CsvInput* in) {
-  std::string in_path = a.in;
-  const bool exact_tone = opts.spin_tone == fgmcal::SpinToneMode::kExact;
-  if (opts.dac_correction && in_path == "-") {
-    if (auto st = spool_stdin(&in->spooled); !st.is_ok()) return st;
-    in_path = in->spooled.path;
-  }
-  const fgmcal::CsvDefaults defaults{a.rate, cal.probe()};
-  if (opts.dac_correction) {
-    if (cal.probe() < 0) {
-      return fgmcal::Status::invalid_argument(
-          a.cal +
-          ": the DAC correction needs the probe (its tables are per probe): name the cal file "
-          "th?_fgmcal.txt, pass --probe, or --dac-correction off");
-    }
-    auto first = fgmcal::CsvSampleReader::open(in_path, defaults);
-    if (!first.is_ok()) return first.status();
-    // With the exact spin-tone removal every row is kept in memory anyway:
-    // the second pass reads them back instead of parsing again.
-    if (exact_tone) first.value()->keep_rows(&in->kept);
-    auto p = fgmcal::DacPlan::build(*first.value(), dac_table, static_cast<size_t>(cal.probe()));
-    if (!p.is_ok()) return fgmcal::Status::invalid_argument(p.status().message() + "; no output written to " + a.out);
-    in->plan = std::make_unique<fgmcal::DacPlan>(std::move(p.value()));
-  }
-  auto reader = in->plan && exact_tone ? fgmcal::Result<std::unique_ptr<fgmcal::CsvSampleReader>>(
-                                             fgmcal::CsvSampleReader::replay(&in->kept, in_path))
-                                       : fgmcal::CsvSampleReader::open(in_path, defaults);
-  if (!reader.is_ok()) return reader.status();
-  in->reader = std::move(reader.value());
-  return fgmcal::Status::ok();
-}
 
 // On a terminal: a progress line at most every 250 ms.
 fgmcal::ProgressFn progress_line() {
@@ -280,8 +210,9 @@ int run_apply(const ApplyArgs& a) {
   if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
   if (!cal.is_ok()) return fail(cal.status().message());
-  CsvInput in;
-  if (auto st = open_csv_input(a, opts, cal.value(), dac_table, &in); !st.is_ok()) return fail(st.message());
+  fgmcal::CsvInput in;
+  if (auto st = fgmcal::open_csv_input({a.in, a.cal, a.out, a.rate}, opts, cal.value(), dac_table, &in); !st.is_ok())
+    return fail(st.message());
 
   // Write to a temporary next to the target and rename on success, so a
   // failed run never leaves a half-written file under the requested name.
