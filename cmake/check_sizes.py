@@ -18,8 +18,6 @@ import sys
 
 MAX_FILE, MAX_FUNCTION = 350, 100
 PENDING = {
-    "src/archive/hapi_server.cpp": "issue 21: routing, parameter parsing and the three formats apart",
-    "src/archive/archive.cpp": "issue 21: the store apart from retention and import",
 }
 SKIP = re.compile(r"^(namespace|struct|class|enum|union|extern|template|#|using|static_assert|\)|\{)")
 

@@ -1,0 +1,77 @@
+// The HAPI server's state and endpoints (HapiServer's Impl), defined in one
+// file per kind of knowledge: hapi_metadata.cpp (about, capabilities,
+// catalog, info, the landing page), hapi_request.cpp (request parameters),
+// hapi_data.cpp (the data stream in CSV, binary and JSON), hapi_server.cpp
+// (routing, start, stop). Private to the archive.
+#pragma once
+
+#include <httplib.h>
+
+#include <initializer_list>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "details/hapi_protocol.h"
+#include "fgmcal/archive.h"
+#include "fgmcal/hapi.h"
+
+namespace fgmcal {
+
+using namespace details;  // NOLINT: the protocol's names are this server's vocabulary
+
+struct HapiServer::Impl {
+  HapiOptions opts;
+  httplib::Server svr;
+  std::thread thread;
+  int port = 0;
+  std::string dygraph_js, dygraph_css;
+  double started = 0;
+
+  // The parameter list of an info response, for the wanted parameters.
+  std::string parameters_json(const DatasetInfo& ds, const bool want[kNumParams]) const;
+
+  // The body of an info response without the braces: usable in info, in a
+  // data header and inside catalog?depth=all.
+  std::string info_fields(const DatasetInfo& ds, const bool want[kNumParams]) const;
+
+  Result<std::vector<DatasetInfo>> datasets() const;
+
+  // Checks that only `allowed` request parameters appear, each at most once
+  // (section 3.1: unknown ones are an error, never ignored).
+  bool only(const httplib::Request& req, std::initializer_list<const char*> allowed, httplib::Response& res);
+
+  std::optional<std::string> param(const httplib::Request& req, const char* a, const char* b = nullptr);
+
+  // Section 3.6.1 "subsetting parameters": Time always; the rest in the
+  // dataset's order, no duplicates; empty means all.
+  bool parse_parameters(const std::optional<std::string>& list, bool want[kNumParams], httplib::Response& res);
+
+  const DatasetInfo* find(const std::vector<DatasetInfo>& all, const std::string& id) const;
+
+  double last_modified(const std::vector<DatasetInfo>& all, double fallback);
+
+  void about(const httplib::Request& req, httplib::Response& res);
+
+  void capabilities(const httplib::Request& req, httplib::Response& res);
+
+  void catalog(const httplib::Request& req, httplib::Response& res);
+
+  void info(const httplib::Request& req, httplib::Response& res);
+
+  void data(const httplib::Request& req, httplib::Response& res);
+
+  // Calls fn(frame, i, time_us) for each sample of the request's range, in
+  // order, until it returns false.
+  template <typename Fn>
+  Status with_samples(const DataRequest& rq, Fn&& fn) const;
+
+  void stream(const DataRequest& rq, bool any, httplib::DataSink& sink) const;
+
+  void route(const httplib::Request& req, httplib::Response& res);
+
+  void landing(httplib::Response& res);
+};
+
+}  // namespace fgmcal

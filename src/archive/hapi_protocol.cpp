@@ -1,0 +1,118 @@
+#include "details/hapi_protocol.h"
+
+#include <charconv>
+#include <cmath>
+#include <ctime>
+#include <map>
+
+namespace fgmcal::details {
+
+std::string status_json(const HapiStatus& s, const std::string& detail) {
+  std::string m = s.message;
+  if (!detail.empty()) m += ": " + detail;
+  return std::string("{\"code\": ") + std::to_string(s.code) + ", \"message\": \"" + m + "\"}";
+}
+
+std::string json_str(std::string_view s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      o += b;
+    } else {
+      o += c;
+    }
+  }
+  return o + "\"";
+}
+
+std::string iso(double unix_s) {
+  char b[HapiTimeFormatter::kLength];
+  HapiTimeFormatter f;
+  f.format(std::llround(unix_s * 1e6), b);
+  return std::string(b, sizeof b);
+}
+
+std::string duration(double s) {
+  char b[64];
+  auto r = std::to_chars(b, b + sizeof b, s);
+  return "PT" + std::string(b, r.ptr) + "S";
+}
+
+std::string http_date(double unix_s) {
+  const std::time_t t = static_cast<std::time_t>(unix_s);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char b[64];
+  std::strftime(b, sizeof b, "%a, %d %b %Y %H:%M:%S GMT", &tm);
+  return b;
+}
+
+const char* probe_title(const std::string& probe) {
+  static const std::map<std::string, const char*> kNames = {{"tha", "THEMIS-A (P5)"},
+                                                            {"thb", "THEMIS-B (P1)"},
+                                                            {"thc", "THEMIS-C (P2)"},
+                                                            {"thd", "THEMIS-D (P3)"},
+                                                            {"the", "THEMIS-E (P4)"}};
+  auto it = kNames.find(probe);
+  return it == kNames.end() ? "THEMIS" : it->second;
+}
+
+std::string upper(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return s;
+}
+
+void cors(httplib::Response& res) {
+  // Section 5.1.
+  res.set_header("Access-Control-Allow-Origin", "*");
+  res.set_header("Access-Control-Allow-Methods", "GET");
+  res.set_header("Access-Control-Allow-Headers", "Content-Type");
+}
+
+void send_status(httplib::Response& res, const HapiStatus& s, const std::string& detail) {
+  // Section 4.2: a JSON header with only the status, even when the request
+  // was for CSV or binary; the HTTP code matches the HAPI code.
+  res.status = s.http;
+  res.set_content(
+      std::string("{\n\"HAPI\": \"") + kHapiVersion + "\",\n\"status\": " + status_json(s, detail) + "\n}\n",
+      "application/json");
+}
+
+void put_json_double(std::string& o, double v) {
+  if (std::isnan(v) || std::isinf(v)) {
+    o += "null";
+    return;
+  }
+  char b[32];
+  auto r = std::to_chars(b, b + sizeof b, v);
+  o.append(b, r.ptr);
+}
+
+void put_csv_double(std::string& o, double v) {
+  if (std::isnan(v)) {
+    o += "NaN";  // section 3.6.9: fill "NaN" appears as NaN in CSV
+    return;
+  }
+  char b[32];
+  auto r = std::to_chars(b, b + sizeof b, v);
+  o.append(b, r.ptr);
+}
+
+void put_int(std::string& o, int64_t v) {
+  char b[24];
+  auto r = std::to_chars(b, b + sizeof b, v);
+  o.append(b, r.ptr);
+}
+
+double load_double(const unsigned char* p, uint32_t i) {
+  double v;
+  std::memcpy(&v, p + size_t{i} * sizeof(double), sizeof v);
+  return v;
+}
+
+}  // namespace fgmcal::details
