@@ -43,7 +43,11 @@ struct DaemonConfig {
   int output_hwm = 1000;
   bool output_nodrop = true;  // slow subscribers back-pressure instead of losing frames
   int output_linger_ms = 5000;
-  bool output_dsl = false;  // output.coordinates contains "dsl": despun frames on "dsl/<probe>"
+  bool output_dsl = false;                      // output.coordinates contains "dsl": despun frames on "dsl/<probe>"
+  bool output_gse = false, output_gsm = false;  // ... "gse", "gsm": frames on "gse/<probe>", "gsm/<probe>"
+  bool output_spin_fits = false;                // output.spin_fits: a SpinFit per spin on "fgs/<probe>"
+  // [attitude]
+  std::string attitude_file;  // attitude.file: time,spinras,spindec (needed by gse/gsm), hot-reloaded
   // [calibration]
   std::string cal_dir = "cal";
   CalOptions cal;         // calibration.profile, then filter_model / kr / dac_correction over it

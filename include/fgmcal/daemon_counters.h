@@ -79,6 +79,14 @@ struct DaemonCounters {
   std::array<C, kNumProbes> dac_corrections{};      // component samples given a non-zero DAC correction
   std::array<C, kNumProbes> bz_unavailable{};       // probe-E samples whose Bz is NaN (sensor unusable)
   std::array<C, kNumProbes> spin_tone_estimated{};  // samples with the live spin-tone estimate subtracted
+  // Products (output.coordinates gse/gsm, output.spin_fits, attitude.file).
+  std::array<C, kNumProbes> gse_frames_out_per_probe{}, gsm_frames_out_per_probe{};
+  std::array<C, kNumProbes> spin_fits_out_per_probe{};
+  C geo_outside_attitude{0};  // frames not wholly inside the attitude's span: no GSE/GSM
+  C geo_no_attitude{0};       // frames with no attitude loaded: no GSE/GSM
+  C spin_fit_overflows{0};    // spins with more samples than a fitter holds (reported with npoints 0)
+  C attitude_reloads_ok{0}, attitude_reloads_failed{0};
+  C attitude_version{0};  // gauge: version of the attitude file in service (0 = none)
 
   void add_reject(Reject r) { rejects[static_cast<size_t>(r)].fetch_add(1, std::memory_order_relaxed); }
   uint64_t rejects_total() const;

@@ -70,10 +70,4 @@ class FrameCalibrator {
   std::string model_, profile_;
 };
 
-// The daemon's optional despin stage: rewrites `ssl` (SSL) as DSL in `dsl`,
-// B_dsl = Rz(phi) B_ssl with phi = 2 pi (t - sun_pulse_time) / spin_period.
-// REQUIRES: spin_period > 0.
-void despin_frame(const themis::fgm::v1::SslFrame& ssl, double sun_pulse_time, double spin_period,
-                  themis::fgm::v1::SslFrame* dsl);
-
 }  // namespace fgmcal

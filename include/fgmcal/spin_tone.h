@@ -25,11 +25,11 @@ namespace fgmcal {
 
 // The per-data-type constants of thm_cal_fgm_spintone_removal.pro.
 struct SpinToneConstants {
-  double sample_period;    // sp, s (replaced by t[1]-t[0] for a batch of more than 2 samples)
-  long chunk;              // spp, samples per fitted chunk (then trunc(2.5 / sp))
-  double block_s;          // mbl: running-median block
-  long min_fits;           // minodets
-  double max_stddev;       // ost, nT
+  double sample_period;  // sp, s (replaced by t[1]-t[0] for a batch of more than 2 samples)
+  long chunk;            // spp, samples per fitted chunk (then trunc(2.5 / sp))
+  double block_s;        // mbl: running-median block
+  long min_fits;         // minodets
+  double max_stddev;     // ost, nT
 };
 SpinToneConstants spin_tone_constants(DataType type);
 

@@ -3,8 +3,6 @@
 #include <cmath>
 #include <numbers>
 
-#include "fgmcal/coordinates.h"
-
 namespace fgmcal {
 
 FrameCalibrator::FrameCalibrator(const CalOptions& opts, const DacTable& dac_table)
@@ -78,45 +76,6 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   out->set_profile(profile_);
   r.apply = rep;
   return r;
-}
-
-void despin_frame(const themis::fgm::v1::SslFrame& ssl, double sun_pulse_time, double spin_period,
-                  themis::fgm::v1::SslFrame* dsl) {
-  const int n = ssl.bx_size();
-  // Copy the metadata fields only (the vectors are rewritten below); CopyFrom
-  // would also copy three arrays only to overwrite them.
-  dsl->set_probe(ssl.probe());
-  dsl->set_datatype(ssl.datatype());
-  dsl->set_sequence(ssl.sequence());
-  dsl->set_start_time(ssl.start_time());
-  dsl->set_sample_rate(ssl.sample_rate());
-  dsl->set_cal_time(ssl.cal_time());
-  dsl->set_cal_version(ssl.cal_version());
-  dsl->set_cal_file(ssl.cal_file());
-  dsl->set_flags(ssl.flags());
-  dsl->set_records_used(ssl.records_used());
-  dsl->set_filter_model(ssl.filter_model());
-  dsl->set_range(ssl.range());
-  dsl->set_mode(ssl.mode());
-  dsl->set_filter(ssl.filter());
-  dsl->set_spin_period(spin_period);
-  dsl->set_coordinates(themis::fgm::v1::DSL);
-  dsl->set_sun_pulse_time(sun_pulse_time);
-  dsl->set_profile(ssl.profile());
-  dsl->mutable_bx()->Resize(n, 0.0);
-  dsl->mutable_by()->Resize(n, 0.0);
-  dsl->mutable_bz()->Resize(n, 0.0);
-  double* x = dsl->mutable_bx()->mutable_data();
-  double* y = dsl->mutable_by()->mutable_data();
-  double* z = dsl->mutable_bz()->mutable_data();
-  for (int i = 0; i < n; ++i) {
-    const double t = ssl.start_time() + static_cast<double>(i) / ssl.sample_rate();
-    // The convention (phi = 0 at the sun pulse) is coordinates.h's, shared with `fgmcal apply`.
-    const Vec3 v = ssl_to_dsl(spin_phase(t, sun_pulse_time, spin_period), ssl.bx(i), ssl.by(i), ssl.bz(i));
-    x[i] = v[0];
-    y[i] = v[1];
-    z[i] = v[2];
-  }
 }
 
 }  // namespace fgmcal

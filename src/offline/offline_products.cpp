@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "fgmcal/cal_file.h"
+#include "fgmcal/spin_fit_csv.h"
 
 namespace fgmcal {
 namespace {
@@ -62,36 +63,22 @@ Result<OfflineProducts::Series*> OfflineProducts::series(const std::string& name
   const std::string tmp = s->path + ".part";
   s->out.reset(std::fopen(tmp.c_str(), "wb"));
   if (!s->out) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
-  std::string h = "time,bx,by,bz,a,sigma,npoints";
-  if (o_.gse) h += ",bx_gse,by_gse,bz_gse";
-  if (o_.gsm) h += ",bx_gsm,by_gsm,bz_gsm";
-  h += "\n";
-  if (std::fputs(h.c_str(), s->out.get()) < 0) return Status::io_error(write_failed(tmp));
+  if (std::fputs(spin_fit_csv_header(o_.gse, o_.gsm).c_str(), s->out.get()) < 0)
+    return Status::io_error(write_failed(tmp));
   series_.push_back(std::move(s));
   return series_.back().get();
 }
 
 Status OfflineProducts::write_fit(Series& s, const SpinFit& f) {
-  char line[16 * kMaxDoubleChars];
-  char* p = line;
-  p = write_double(p, f.time);
-  for (double v : {f.bx, f.by, f.bz, f.a, f.sigma}) {
-    *p++ = ',';
-    p = write_double(p, v);
-  }
-  p += std::snprintf(p, 16, ",%u", f.npoints);
+  char line[kMaxSpinFitRowChars];
+  SpinFitRow r{f.time, f.bx, f.by, f.bz, f.a, f.sigma, f.npoints};
+  GeoVectors g{};
   if (o_.gse || o_.gsm) {
-    const GeoVectors g = dsl_to_geo(*o_.attitude, f.time, Vec3{f.bx, f.by, f.bz});
-    for (const auto& [on, v] : {std::pair{o_.gse, g.gse}, std::pair{o_.gsm, g.gsm}}) {
-      if (!on) continue;
-      for (double c : v) {
-        *p++ = ',';
-        p = write_double(p, c);
-      }
-    }
+    g = dsl_to_geo(*o_.attitude, f.time, Vec3{f.bx, f.by, f.bz});
+    if (o_.gse) r.gse = g.gse.data();
+    if (o_.gsm) r.gsm = g.gsm.data();
   }
-  *p++ = '\n';
-  const size_t len = static_cast<size_t>(p - line);
+  const size_t len = static_cast<size_t>(write_spin_fit_row(line, r) - line);
   ++st_.spins;
   if (f.npoints > kSpinFitMinPoints) ++st_.fitted;
   if (std::fwrite(line, 1, len, s.out.get()) != len) return Status::io_error(write_failed(s.path + ".part"));

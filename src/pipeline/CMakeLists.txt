@@ -1,10 +1,12 @@
 # pipeline: the daemon's threads (receiver, worker), the ring, hot reload, config.
 add_library(fgmcal_pipeline
+  attitude_watcher.cpp
   cal_registry.cpp
   daemon_config.cpp
   pipeline.cpp
   receiver.cpp
-  worker.cpp)
+  worker.cpp
+  worker_products.cpp)
 add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)
 target_include_directories(fgmcal_pipeline PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fgmcal_pipeline

@@ -30,7 +30,12 @@ bind = true                         # false: connect, e.g. to a proxy's XSUB (sc
 hwm = 1000
 nodrop = true                       # a slow subscriber back-pressures instead of losing frames
 linger_ms = 5000                    # time to flush queued frames at shutdown
-coordinates = ["ssl"]               # add "dsl" for despun frames on topic "dsl/<probe>" (needs sun_pulse_time)
+coordinates = ["ssl"]               # add "dsl", "gse", "gsm": frames on "dsl/<probe>", "gse/<probe>", "gsm/<probe>"
+                                    # (need sun_pulse_time; gse and gsm need attitude.file)
+spin_fits = false                   # a SpinFit message per completed spin on "fgs/<probe>" (needs sun_pulse_time)
+
+[attitude]
+file = ""                           # spin-axis attitude CSV time,spinras,spindec (GEI of date, degrees); re-read on change
 
 [calibration]
 cal_dir = "cal"                     # holds tha_fgmcal.txt .. the_fgmcal.txt
@@ -162,22 +167,21 @@ const Key kKeys[] = {
     Key{"output.coordinates",
         [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status {
           const toml::array* a = n.as_array();
-          if (!a) return Status::invalid_argument(w + " must be an array of \"ssl\"/\"dsl\"");
-          c.output_dsl = false;
+          if (!a) return Status::invalid_argument(w + " must be an array of \"ssl\", \"dsl\", \"gse\", \"gsm\"");
+          c.output_dsl = c.output_gse = c.output_gsm = false;
           bool ssl = false;
           for (const auto& e : *a) {
             const std::string v = e.value_or(std::string());
-            if (v == "ssl") {
-              ssl = true;
-            } else if (v == "dsl") {
-              c.output_dsl = true;
-            } else {
-              return Status::invalid_argument(w + ": '" + v + "' is not ssl or dsl");
-            }
+            bool* flag = v == "ssl" ? &ssl : v == "dsl" ? &c.output_dsl : v == "gse" ? &c.output_gse
+                                                      : v == "gsm" ? &c.output_gsm : nullptr;
+            if (!flag) return Status::invalid_argument(w + ": '" + v + "' is not ssl, dsl, gse or gsm");
+            *flag = true;
           }
-          if (!ssl) return Status::invalid_argument(w + " must contain \"ssl\" (DSL is derived from it)");
+          if (!ssl) return Status::invalid_argument(w + " must contain \"ssl\" (the others are derived from it)");
           return Status::ok();
         }},
+    FGMCAL_KEY("output.spin_fits", get(n, w, &c.output_spin_fits)),
+    FGMCAL_KEY("attitude.file", get(n, w, &c.attitude_file)),
     FGMCAL_KEY("calibration.cal_dir", get(n, w, &c.cal_dir)),
     FGMCAL_KEY("calibration.filter_model", get_choice(n, w, kFilterModelNames, &c.cal.filter_model)),
     FGMCAL_KEY("calibration.kr", get_choice(n, w, kKrModeNames, &c.cal.kr_mode)),
@@ -259,6 +263,9 @@ Status validate_daemon_config(const DaemonConfig& c) {
     return Status::invalid_argument("output.endpoint '" + c.output_endpoint + "' is not tcp://, ipc:// or inproc://");
   }
   if (c.cal_dir.empty()) return Status::invalid_argument("calibration.cal_dir is empty");
+  if ((c.output_gse || c.output_gsm) && c.attitude_file.empty()) {
+    return Status::invalid_argument("output.coordinates \"gse\"/\"gsm\" needs attitude.file (time,spinras,spindec)");
+  }
   if (!kLogLevelNames.parse(c.log_level))
     return Status::invalid_argument("log.level '" + c.log_level + "' is not " + kLogLevelNames.choices(", ", " or "));
   if (!(c.stats_interval_s > 0)) return Status::invalid_argument("log.stats_interval_s must be > 0");

@@ -8,6 +8,7 @@
 #include <exception>
 #include <system_error>
 
+#include "attitude_watcher.h"
 #include "cal_registry.h"
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/dac_correction.h"
@@ -23,13 +24,23 @@ struct Pipeline::Impl {
         dac_table(std::move(table)),
         handoff(p.cfg_.ring_slots, p.cfg_.max_samples),
         receiver(p.cfg_, p.counters_, handoff, log),
-        worker(p.cfg_, p.counters_, handoff, registry, dac_table, log),
+        worker(p.cfg_, p.counters_, handoff, registry, attitude, dac_table, log),
         watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, registry, p.counters_, [this](bool err, const std::string& m) {
           if (err)
             log->error("cal: {}", m);
           else
             log->info("cal: {}", m);
-        }) {}
+        }) {
+    if (!p.cfg_.attitude_file.empty()) {
+      att_watcher = std::make_unique<AttitudeWatcher>(p.cfg_.attitude_file, p.cfg_.reload_poll_ms, attitude,
+                                                      p.counters_, [this](bool err, const std::string& m) {
+                                                        if (err)
+                                                          log->error("attitude: {}", m);
+                                                        else
+                                                          log->info("attitude: {}", m);
+                                                      });
+    }
+  }
 
   // A thread body that lets no exception out: it is logged, and the
   // pipeline stops as if asked (the receiver's stop ends the worker too).
@@ -101,11 +112,13 @@ struct Pipeline::Impl {
   std::unique_ptr<ZapHandler> zap;  // declared after ctx: stopped before the context closes
   // Read by the worker, written by the watcher; both outlive neither.
   CalRegistry registry;
+  AttitudeRegistry attitude;
   const DacTable dac_table;  // read-only once the threads start
   details::Handoff handoff;
   details::Receiver receiver;
   details::Worker worker;
   CalWatcher watcher;
+  std::unique_ptr<AttitudeWatcher> att_watcher;  // with attitude.file
   std::thread rx_thread, worker_thread;
 };
 
@@ -190,6 +203,10 @@ Status Pipeline::start() {
   impl_->watcher.set_bz_drift_probe_e_only(cfg_.cal.bz_drift_probe_e_only);
   cal_loaded_ = impl_->watcher.initial_load();
   impl_->watcher.start();
+  if (impl_->att_watcher) {
+    (void)impl_->att_watcher->initial_load();  // a missing or bad file is logged; frames get no GSE/GSM until one loads
+    impl_->att_watcher->start();
+  }
   return impl_->start_threads();
 }
 
@@ -206,6 +223,7 @@ void Pipeline::wait() {
   if (impl_->rx_thread.joinable()) impl_->rx_thread.join();
   if (impl_->worker_thread.joinable()) impl_->worker_thread.join();
   impl_->watcher.stop();
+  if (impl_->att_watcher) impl_->att_watcher->stop();
   impl_->receiver.close();
   impl_->worker.close();  // linger flushes queued frames to subscribers
   if (impl_->zap) impl_->zap->stop();

@@ -10,17 +10,33 @@ namespace fgmcal::details {
 namespace pb = themis::fgm::v1;
 
 Worker::Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, const CalRegistry& registry,
-               const DacTable& dac_table, std::shared_ptr<spdlog::logger> log)
+               const AttitudeRegistry& attitude, const DacTable& dac_table, std::shared_ptr<spdlog::logger> log)
     : cfg_(cfg),
       counters_(counters),
       handoff_(handoff),
       registry_(registry),
+      attitude_reg_(attitude),
       calibrator_(cfg.cal, dac_table),
       limited_(std::move(log)) {
   out_.mutable_bx()->Reserve(static_cast<int>(cfg.max_samples));
   out_.mutable_by()->Reserve(static_cast<int>(cfg.max_samples));
   out_.mutable_bz()->Reserve(static_cast<int>(cfg.max_samples));
-  for (size_t p = 0; p < kNumProbes; ++p) dsl_topics_[p] = std::string("dsl/") + kProbeNames[p];
+  for (size_t p = 0; p < kNumProbes; ++p) {
+    dsl_topics_[p] = std::string("dsl/") + kProbeNames[p];
+    gse_topics_[p] = std::string("gse/") + kProbeNames[p];
+    gsm_topics_[p] = std::string("gsm/") + kProbeNames[p];
+    fgs_topics_[p] = std::string("fgs/") + kProbeNames[p];
+  }
+  // The products' frames take their size once, here: none allocates per frame.
+  for (auto* f : {&dsl_out_, &gse_out_, &gsm_out_}) {
+    f->mutable_bx()->Reserve(static_cast<int>(cfg.max_samples));
+    f->mutable_by()->Reserve(static_cast<int>(cfg.max_samples));
+    f->mutable_bz()->Reserve(static_cast<int>(cfg.max_samples));
+  }
+  fit_out_.mutable_gse()->Reserve(3);
+  fit_out_.mutable_gsm()->Reserve(3);
+  if (cfg.output_spin_fits)
+    for (size_t k = 0; k < kNumProbes * 3; ++k) fitters_.push_back(std::make_unique<SpinFitter>());
 }
 
 void Worker::check_revocation() {
@@ -155,7 +171,7 @@ void Worker::close() {
   pub_.close();
 }
 
-bool Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool count) {
+bool Worker::send(const FrameSlot& s, const char* topic, google::protobuf::MessageLite& out, bool count) {
   // Encoded straight into the message ZeroMQ sends (zmq_msg_init_size: the
   // one allocation libzmq makes per message anyway), so the frame is not
   // copied again on its way out. The bytes are the encoder's, as before.
@@ -202,10 +218,6 @@ bool Worker::send(const FrameSlot& s, const char* topic, pb::SslFrame& out, bool
     counters_.observe_latency(std::chrono::duration<double>(Clock::now() - s.received).count());
     if (s.n > 0 && s.params.rate_hz > 0)
       counters_.note_last_sample_time(s.probe, s.start_time + static_cast<double>(s.n - 1) / s.params.rate_hz);
-  } else {
-    counters_.dsl_frames_out.fetch_add(1, std::memory_order_relaxed);
-    counters_.dsl_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
-    counters_.dsl_samples_out_per_probe[s.probe].fetch_add(s.n, std::memory_order_relaxed);
   }
   return true;
 }
@@ -225,15 +237,8 @@ void Worker::publish(FrameSlot& s, const CalSnapshot& cal) {
   if (rep.apply.bz_unavailable) {
     counters_.bz_unavailable[s.probe].fetch_add(rep.apply.bz_unavailable, std::memory_order_relaxed);
   }
-  if (!send(s, kProbeNames[s.probe], out_, true)) return;  // not sent: no DSL twin either
-  if (cfg_.output_dsl) {
-    if (s.sun_pulse_time == 0.0 || !std::isfinite(s.sun_pulse_time) || !(out_.spin_period() > 0)) {
-      counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
-      return;
-    }
-    despin_frame(out_, s.sun_pulse_time, out_.spin_period(), &dsl_out_);
-    (void)send(s, dsl_topics_[s.probe].c_str(), dsl_out_, false);
-  }
+  if (!send(s, kProbeNames[s.probe], out_, true)) return;  // not sent: no products either
+  publish_products(s);
 }
 
 }  // namespace fgmcal::details

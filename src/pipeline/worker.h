@@ -1,6 +1,7 @@
 // Worker: fgmcald's calibration thread. Ring slot -> (DAC state, cached
 // Mcal/Ocal/Mfilter, SIMD kernel: FrameCalibrator) -> SslFrame -> PUB socket,
-// optionally despun to DSL. Shares with the receiver only the Handoff
+// optionally with its products (worker_products.cpp: DSL, GSE, GSM, spin
+// fits). Shares with the receiver only the Handoff
 // (details/handoff.h); reads cal snapshots from the CalRegistry.
 // Idle, it sleeps on the frame_ready doorbell and wakes once a second to
 // advance its heartbeat, so /healthz and the watchdog tell a wedged worker
@@ -15,6 +16,7 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "attitude_watcher.h"
 #include "cal_registry.h"
 #include "details/handoff.h"
 #include "details/rate_limited_log.h"
@@ -23,13 +25,14 @@
 #include "fgmcal/daemon_config.h"
 #include "fgmcal/daemon_counters.h"
 #include "fgmcal/frame_calibrator.h"
+#include "fgmcal/frame_products.h"
 
 namespace fgmcal::details {
 
 class Worker {
  public:
   Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, const CalRegistry& registry,
-         const DacTable& dac_table, std::shared_ptr<spdlog::logger> log);
+         const AttitudeRegistry& attitude, const DacTable& dac_table, std::shared_ptr<spdlog::logger> log);
 
   // REQUIRES: before run().
   void attach(zmq::socket_t pub, zmq::socket_t monitor = {}) {
@@ -63,10 +66,17 @@ class Worker {
   void pop();
   void publish(FrameSlot& s, const CalSnapshot& cal);
   void publish_null(const FrameSlot& s);
+  // The products of the SSL frame in out_ (worker_products.cpp).
+  void publish_products(const FrameSlot& s);
+  void publish_geo(const FrameSlot& s);
+  void publish_spin_fits(const FrameSlot& s, bool phase);
+  // Publishes a spin-fit message on fgs/<probe>.
+  void send_fit(const FrameSlot& s, themis::fgm::v1::SpinFit& fit);
   // Returns false iff the frame was not sent: an output error, the shutdown
   // deadline, or (drop-oldest) the receiver asking for room while this, the
-  // oldest frame in the ring, waits for a slow subscriber.
-  bool send(const FrameSlot& s, const char* topic, themis::fgm::v1::SslFrame& out, bool count);
+  // oldest frame in the ring, waits for a slow subscriber. `count`: the SSL
+  // frame's counters (a product's are its caller's).
+  bool send(const FrameSlot& s, const char* topic, google::protobuf::MessageLite& out, bool count);
   void check_revocation();
   void drain_monitor();
 
@@ -82,6 +92,7 @@ class Worker {
   DaemonCounters& counters_;
   Handoff& handoff_;
   const CalRegistry& registry_;
+  const AttitudeRegistry& attitude_reg_;
 
   // The worker thread only.
   zmq::socket_t pub_;
@@ -94,8 +105,12 @@ class Worker {
   RateLimitedLog limited_;
   std::array<std::shared_ptr<const CalSnapshot>, kNumProbes> snaps_{};
   uint64_t seen_generation_ = ~uint64_t{0};
-  themis::fgm::v1::SslFrame out_, dsl_out_;
-  std::array<std::string, kNumProbes> dsl_topics_;
+  themis::fgm::v1::SslFrame out_, dsl_out_, gse_out_, gsm_out_;
+  themis::fgm::v1::SpinFit fit_out_;
+  std::array<std::string, kNumProbes> dsl_topics_, gse_topics_, gsm_topics_, fgs_topics_;
+  std::shared_ptr<const Attitude> attitude_;  // refreshed when attitude_reg_'s generation moves
+  uint64_t seen_attitude_generation_ = 0;
+  std::vector<std::unique_ptr<SpinFitter>> fitters_;  // [probe * 3 + type], with output.spin_fits
 };
 
 }  // namespace fgmcal::details

@@ -1,0 +1,77 @@
+// The worker's product stages on the SSL frame just published (README "Spin
+// fits and GSE/GSM"): DSL, GSE, GSM frames and spin fits, each computed by
+// the functions `fgmcal apply` uses, into messages allocated at start-up.
+#include <cmath>
+#include <limits>
+
+#include "worker.h"
+
+namespace fgmcal::details {
+
+namespace pb = themis::fgm::v1;
+
+void Worker::publish_products(const FrameSlot& s) {
+  const bool geo = cfg_.output_gse || cfg_.output_gsm;
+  if (!cfg_.output_dsl && !geo && !cfg_.output_spin_fits) return;
+  // The frame's phase reference, by the rule the daemon has always used for DSL.
+  const bool phase = s.sun_pulse_time != 0.0 && std::isfinite(s.sun_pulse_time) && out_.spin_period() > 0;
+  if (!phase) counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
+  if (phase && (cfg_.output_dsl || geo)) {
+    despin_frame(out_, s.sun_pulse_time, out_.spin_period(), &dsl_out_);
+    if (cfg_.output_dsl && send(s, dsl_topics_[s.probe].c_str(), dsl_out_, false)) {
+      counters_.dsl_frames_out.fetch_add(1, std::memory_order_relaxed);
+      counters_.dsl_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
+      counters_.dsl_samples_out_per_probe[s.probe].fetch_add(s.n, std::memory_order_relaxed);
+    }
+  }
+  // A new attitude is taken between frames, as a new cal file is.
+  const uint64_t gen = attitude_reg_.generation();
+  if (gen != seen_attitude_generation_) {
+    attitude_ = attitude_reg_.get();
+    seen_attitude_generation_ = gen;
+  }
+  if (phase && geo) publish_geo(s);
+  if (cfg_.output_spin_fits) publish_spin_fits(s, phase);
+}
+
+void Worker::publish_geo(const FrameSlot& s) {
+  if (!attitude_) {
+    counters_.geo_no_attitude.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  // Outside the attitude's span the mission extrapolates; live, a frame there gets none (counted).
+  if (!attitude_covers(dsl_out_, *attitude_)) {
+    counters_.geo_outside_attitude.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  geo_frames(dsl_out_, *attitude_, cfg_.output_gse ? &gse_out_ : nullptr, cfg_.output_gsm ? &gsm_out_ : nullptr);
+  if (cfg_.output_gse && send(s, gse_topics_[s.probe].c_str(), gse_out_, false))
+    counters_.gse_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
+  if (cfg_.output_gsm && send(s, gsm_topics_[s.probe].c_str(), gsm_out_, false))
+    counters_.gsm_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
+}
+
+void Worker::publish_spin_fits(const FrameSlot& s, bool phase) {
+  SpinFitter& fitter = *fitters_[s.probe * 3 + static_cast<size_t>(s.params.type)];
+  const uint64_t overflows = fitter.overflows();
+  // As `fgmcal apply --spin-fits` feeds it: sample time start + i / rate, SSL x and z, NaN without a phase.
+  const double sun = phase ? s.sun_pulse_time : std::numeric_limits<double>::quiet_NaN();
+  const double period = out_.spin_period();
+  for (int i = 0; i < out_.bx_size(); ++i) {
+    const double t = out_.start_time() + static_cast<double>(i) / out_.sample_rate();
+    fitter.push(t, out_.bx(i), out_.bz(i), sun, period, [&](const SpinFit& f) {
+      spin_fit_message(f, kProbeNames[s.probe], out_.datatype(), out_.cal_version(), out_.profile(), attitude_.get(),
+                       cfg_.output_gse, cfg_.output_gsm, &fit_out_);
+      send_fit(s, fit_out_);
+    });
+  }
+  if (fitter.overflows() != overflows)
+    counters_.spin_fit_overflows.fetch_add(fitter.overflows() - overflows, std::memory_order_relaxed);
+}
+
+void Worker::send_fit(const FrameSlot& s, pb::SpinFit& fit) {
+  if (send(s, fgs_topics_[s.probe].c_str(), fit, false))
+    counters_.spin_fits_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
+}
+
+}  // namespace fgmcal::details
