@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <thread>
 #include <vector>
 #include <zmq.hpp>
@@ -35,7 +36,10 @@ int main(int argc, char** argv) {
   app.add_option("--frames-per-second", fps, "Total frame rate (latency)");
   app.add_option("--seconds", seconds, "Duration (latency)");
   app.add_option("--probes", probes, "Probes to rotate over (1..5)")->check(CLI::Range(1, 5));
-  bool perigee = false, spinning = false;
+  bool perigee = false, spinning = false, sun_pulse = false;
+  app.add_flag("--sun-pulse", sun_pulse,
+               "Give every frame a phase reference (sun_pulse_time), so the daemon's products (DSL, GSE, GSM, "
+               "spin fits) are made; their messages (topics with a '/') are received and counted apart");
   app.add_flag("--spinning", spinning,
                "A 30 nT field spinning in the spin plane (3 s) with a 2 nT offset on a continuous time axis: "
                "the live spin-tone estimate fits every chunk");
@@ -70,6 +74,7 @@ int main(int argc, char** argv) {
                               : 1.7e9 + static_cast<double>(seq));
     f.set_sample_rate(128.0);
     f.set_spin_period(3.0);
+    if (sun_pulse) f.set_sun_pulse_time(1.7e9 - 0.5);
     for (size_t i = 0; i < samples; ++i) {
       if (spinning) {
         const double t = (static_cast<double>(seq) * static_cast<double>(samples) + static_cast<double>(i)) / 128.0;
@@ -102,7 +107,7 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < std::min<size_t>(total, 64); ++i) payloads.push_back(make(i));
   }
   std::atomic<size_t> received{0};
-  std::atomic<uint64_t> samples_out{0};
+  std::atomic<uint64_t> samples_out{0}, product_messages{0};
   std::thread rx([&] {
     zmq::message_t topic, msg;
     pb::SslFrame out;
@@ -111,6 +116,10 @@ int main(int argc, char** argv) {
       zmq::pollitem_t it{sub.handle(), 0, ZMQ_POLLIN, 0};
       if (zmq::poll(&it, 1, std::chrono::milliseconds(100)) == 0) continue;
       if (!sub.recv(topic) || !sub.recv(msg)) continue;
+      if (std::memchr(topic.data(), '/', topic.size())) {  // a product (dsl/, gse/, gsm/, fgs/): drained, counted
+        product_messages.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
       const auto now = Clock::now();
       if (latency) {
         out.ParseFromArray(msg.data(), static_cast<int>(msg.size()));
@@ -162,9 +171,9 @@ int main(int argc, char** argv) {
     const double secs = got ? std::chrono::duration<double>(recvd[got - 1] - t0).count() : 0.0;
     std::printf(
         "{\"mode\":\"throughput\",\"frames\":%zu,\"received\":%zu,\"samples\":%zu,\"seconds\":%.4f,"
-        "\"samples_per_s\":%.0f,\"frames_per_s\":%.0f}\n",
+        "\"samples_per_s\":%.0f,\"frames_per_s\":%.0f,\"product_messages\":%llu}\n",
         total, got, samples, secs, secs > 0 ? static_cast<double>(samples_out.load()) / secs : 0.0,
-        secs > 0 ? static_cast<double>(got) / secs : 0.0);
+        secs > 0 ? static_cast<double>(got) / secs : 0.0, static_cast<unsigned long long>(product_messages.load()));
   }
   return got == total ? 0 : 1;
 }

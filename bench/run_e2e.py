@@ -12,6 +12,8 @@ Prints a table with the daemon/null ratios. Bounded: a few minutes in total.
 usage: bench/run_e2e.py [BUILD_DIR] [--profiles]   (default build/release)
   --profiles: only the spedas-vs-seed profile comparison (DAC correction cost end to end)
   --spin-tone: only the live spin-tone estimate's cost (spedas with and without it)
+  --products: only the products' cost: SSL only against ssl+dsl+gse+gsm and spin fits (throughput and
+              process CPU per sample, every product message received)
   --bare:     only fgmcald against the bare forwarder (bench/bare_forwarder.cpp): throughput, process
               CPU per sample, latency p50 at 200 frames/s, idle CPU and wake-ups
 """
@@ -182,6 +184,55 @@ def spin_tone(tmp):
               f"{med['on'] / med['off']:.2f}", flush=True)
 
 
+def products(tmp):
+    """fgmcald with every product on (coordinates ssl, dsl, gse, gsm; spin fits;
+    an attitude file) against SSL only, on the same spinning frames with a
+    phase reference: throughput and the daemon's CPU per sample, ipc,
+    interleaved, median of three."""
+    att = f"{tmp}/att.csv"
+    with open(att, "w") as f:
+        f.write("time,spinras,spindec\n")
+        for k in range(0, 200000, 60):
+            f.write(f"{1.7e9 - 60 + k},{40 + k * 1e-5},{63 - k * 1e-6}\n")
+    cfg = f"{tmp}/products.toml"
+    with open(cfg, "w") as f:
+        f.write(f'[output]\ncoordinates = ["ssl", "dsl", "gse", "gsm"]\nspin_fits = true\n[attitude]\nfile = "{att}"\n')
+    print(f"{'products':<11}{'size':>6}  {'ssl only':>30}  {'all products':>30}  throughput  cpu/sample")
+    for n, frames in ((128, 20000), (1024, 4000)):
+        runs = {"ssl": [], "all": []}
+        for _ in range(3):
+            for kind in ("ssl", "all"):
+                runs[kind].append(run_cpu_case(tmp, ["--mode", "throughput", "--samples", str(n), "--frames",
+                                                     str(frames), "--spinning", "--sun-pulse", "--probes", "1"],
+                                               ["--config", cfg] if kind == "all" else [], frames, n))
+        med = {k: sorted(v)[1] for k, v in runs.items()}
+        a, b = med["ssl"], med["all"]
+        print(f"{'throughput':<11}{n:>6}  {a[0] / 1e6:>8.2f} M sa/s {a[1]:>7.1f} ns cpu/sa  "
+              f"{b[0] / 1e6:>8.2f} M sa/s {b[1]:>7.1f} ns cpu/sa  {b[0] / a[0]:>10.2f}  {b[1] / a[1]:>10.2f}",
+              flush=True)
+
+
+def run_cpu_case(tmp, bench_args, daemon_args, frames, n):
+    """(samples/s, daemon CPU ns per sample) of one fgmcald run."""
+    tag = f"cpu_{int(time.time() * 1e6)}"
+    inp, out = endpoints("ipc", tmp, tag)
+    d = subprocess.Popen([f"{BUILD}/daemon/fgmcald", "--input", inp, "--input-bind", "--output", out, "--cal-dir",
+                          f"{tmp}/cal", "--log-level", "warn", "--max-samples", "8192", "--stats-interval", "60",
+                          *daemon_args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(0.4)
+    try:
+        c0, _ = proc_cpu(d.pid)
+        p = subprocess.run([f"{BUILD}/bench/fgm-bench", "--input", inp, "--output", out, *bench_args],
+                           capture_output=True, text=True, timeout=300)
+        c1, _ = proc_cpu(d.pid)
+        res = json.loads(p.stdout.strip().splitlines()[-1])
+        ok = res["received"] == frames
+        return (res["samples_per_s"] if ok else 0.0, (c1 - c0) * 1e9 / (frames * n))
+    finally:
+        d.send_signal(signal.SIGTERM)
+        d.wait(30)
+
+
 def main():
     tmp = tempfile.mkdtemp(prefix="fgmcal-bench-")
     os.makedirs(f"{tmp}/cal")
@@ -193,6 +244,9 @@ def main():
         return
     if "--spin-tone" in sys.argv:
         spin_tone(tmp)
+        return
+    if "--products" in sys.argv:
+        products(tmp)
         return
     if "--bare" in sys.argv:
         bare(tmp)

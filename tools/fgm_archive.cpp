@@ -18,6 +18,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -173,7 +174,7 @@ struct ArchiveArgs {
 };
 
 CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
-  app.add_option("--input", a.input, "fgmcald output endpoint to subscribe to (SSL and DSL topics)");
+  app.add_option("--input", a.input, "fgmcald output endpoint to subscribe to (SSL, DSL, GSE, GSM topics)");
   app.add_option("--db", a.db, "SQLite database (created when missing)");
   app.add_option("--http", a.http, "HAPI server and live page ADDRESS:PORT (loopback by default; 'off' = none)");
   app.add_option("--keep-days", a.keep_days,
@@ -213,6 +214,7 @@ class Feed {
     return !input_done_;
   }
   uint64_t received() const { return received_.load(std::memory_order_relaxed); }
+  uint64_t spin_fits() const { return spin_fits_.load(std::memory_order_relaxed); }
 
  private:
   void run() {
@@ -223,6 +225,11 @@ class Feed {
         const auto st = fgmcal::transport::recv_frame(sock_, topic, payload, &has_topic, 100);
         if (st != fgmcal::transport::RecvStatus::kMessage) continue;
         received_.fetch_add(1, std::memory_order_relaxed);
+        // Spin fits (fgs/<probe>) are not frames; the archive does not store them yet.
+        if (has_topic && topic.size() >= 4 && std::memcmp(topic.data(), "fgs/", 4) == 0) {
+          spin_fits_.fetch_add(1, std::memory_order_relaxed);
+          continue;
+        }
         std::lock_guard lk(mu_);
         pending_.push_back(std::move(payload));
         payload = zmq::message_t();
@@ -238,7 +245,7 @@ class Feed {
   }
 
   zmq::socket_t& sock_;
-  std::atomic<uint64_t> received_{0};
+  std::atomic<uint64_t> received_{0}, spin_fits_{0};
   std::mutex mu_;
   std::condition_variable cv_;
   std::vector<zmq::message_t> pending_;  // guarded by mu_
@@ -338,16 +345,19 @@ int main(int argc, char** argv) {
   log(1, "archiving %s into %s%s", a.input.c_str(), a.db.c_str(),
       a.keep_days > 0 ? (" keeping " + std::to_string(a.keep_days) + " days").c_str() : "");
   Counts c;
-  uint64_t received = 0;
+  uint64_t received = 0, spin_fits = 0;
   int rc = fgmcal::kExitOk;
   {
     Feed feed(sock.value());
     rc = ingest(w.value(), feed, a.keep_days, c);
     feed.join();
     received = feed.received();
+    spin_fits = feed.spin_fits();
   }
   hapi.stop();
-  log(1, "stopped: received %llu, stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned",
-      ull(received), ull(c.stored), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
+  log(1,
+      "stopped: received %llu, stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned, %llu spin "
+      "fits not stored",
+      ull(received), ull(c.stored), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned), ull(spin_fits));
   return rc;
 }

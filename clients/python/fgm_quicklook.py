@@ -3,7 +3,7 @@
 against UT for one probe.
 
 Sources: a live fgmcald stream for a duration, an SSL recording, or a CSV
-(time,bx,by,bz[,...,probe]). SSL or DSL (topic dsl/<probe> live; recordings and
+(time,bx,by,bz[,...,probe]). SSL, DSL, GSE or GSM (topics dsl/<probe>, gse/<probe>, gsm/<probe> live; recordings and
 CSV as recorded). Titled with the probe, every data type and rate present and
 the cal record time. Values are shown as they are (no offset notation: a
 constant 53.62 nT reads 53.62); with more samples than pixels each pixel
@@ -11,7 +11,7 @@ column shows the min..max envelope of its samples, so any length plots in
 bounded time and memory.
 
 usage: fgm_quicklook.py (--input ENDPOINT --duration S | --recording FILE | --csv FILE)
-                        [--probe tha] [--coordinates ssl|dsl] --out PNG [--width 1200 --height 800]
+                        [--probe tha] [--coordinates ssl|dsl|gse|gsm] --out PNG [--width 1200 --height 800]
 """
 import argparse
 import csv
@@ -43,7 +43,7 @@ def main():
     src.add_argument("--csv", help="CSV with time,bx,by,bz")
     ap.add_argument("--duration", type=float, default=10.0, help="seconds to collect live")
     ap.add_argument("--probe", default="tha", choices=["tha", "thb", "thc", "thd", "the"])
-    ap.add_argument("--coordinates", default="ssl", choices=["ssl", "dsl"])
+    ap.add_argument("--coordinates", default="ssl", choices=["ssl", "dsl", "gse", "gsm"])
     ap.add_argument("--out", required=True, help="PNG file")
     ap.add_argument("--width", type=int, default=1200, help="pixels")
     ap.add_argument("--height", type=int, default=800, help="pixels")
@@ -65,7 +65,7 @@ def main():
         if a.recording:
             frames = [f for f in read_recording(a.recording) if f.probe == a.probe and f.coordinates == a.coordinates]
         else:
-            topic = a.probe if a.coordinates == "ssl" else f"dsl/{a.probe}"
+            topic = a.probe if a.coordinates == "ssl" else f"{a.coordinates}/{a.probe}"
             sub = Subscriber(a.input, probes=[topic], duration=a.duration)
             frames = [f for f in sub if f.topic == topic]
             sub.close()

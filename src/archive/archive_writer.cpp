@@ -16,7 +16,7 @@ std::string dataset_name(std::string_view probe, int datatype, int coordinates) 
   n += '_';
   n += kDataTypes[std::clamp(datatype, 0, 2)];
   n += '_';
-  n += kCoordinates[std::clamp(coordinates, 0, 1)];
+  n += kCoordinates[std::clamp(coordinates, 0, 3)];
   return n;
 }
 
@@ -122,7 +122,7 @@ Status ArchiveWriter::insert(const themis::fgm::v1::SslFrame& f, bool* stored) {
                                     ": no samples, unequal vector lengths or no usable time/rate");
   }
   const int dt = static_cast<int>(f.datatype()), co = static_cast<int>(f.coordinates());
-  if (dt < 0 || dt > 2 || co < 0 || co > 1) return Status::invalid_argument("frame of " + f.probe() + ": bad type");
+  if (dt < 0 || dt > 2 || co < 0 || co > 3) return Status::invalid_argument("frame of " + f.probe() + ": bad type");
   const std::string name = dataset_name(f.probe(), dt, co);
   auto id = dataset_id(name, f.probe(), kDataTypes[dt], kCoordinates[co]);
   if (!id.is_ok()) return id.status();

@@ -5,6 +5,16 @@
 #include "quicklook_page.h"
 
 namespace fgmcal {
+namespace {
+
+const char* coordinates_title(const std::string& c) {
+  if (c == "ssl") return " (spinning sun-sensor system)";
+  if (c == "dsl") return " (despun sun-sensor system)";
+  if (c == "gse") return " (geocentric solar ecliptic)";
+  return " (geocentric solar magnetospheric, IGRF dipole)";
+}
+
+}  // namespace
 
 // The parameter list of an info response, for the wanted parameters.
 std::string HapiServer::Impl::parameters_json(const DatasetInfo& ds, const bool want[kNumParams]) const {
@@ -20,8 +30,7 @@ std::string HapiServer::Impl::parameters_json(const DatasetInfo& ds, const bool 
         json_str(upper(ds.coordinates)) +
         ", \"vectorComponents\": [\"x\", \"y\", \"z\"], \"label\": [\"Bx\", \"By\", \"Bz\"], "
         "\"description\": " +
-        json_str("calibrated magnetic field in " + upper(ds.coordinates) +
-                 (ds.coordinates == "ssl" ? " (spinning sun-sensor system)" : " (despun sun-sensor system)") +
+        json_str("calibrated magnetic field in " + upper(ds.coordinates) + coordinates_title(ds.coordinates) +
                  "; NaN where not calibratable (non-standard mode, no cal record)") +
         "}");
   }

@@ -1,15 +1,16 @@
-"""Subscriber: yields fgmcald's SslFrames as numpy Frames."""
+"""Subscriber: yields fgmcald's SslFrames as numpy Frames (and, on fgs/ topics, SpinFits)."""
 import time
 
 import zmq
 
-from .frames import frame_from_ssl
+from .frames import frame_from_ssl, spin_fit_from_payload
 
 
 class Subscriber:
     """Iterates over frames from fgmcald.
 
-    probes: e.g. ["tha"] (SSL) or ["dsl/tha"] (DSL); default: everything.
+    probes: topics, e.g. ["tha"] (SSL), ["dsl/tha"], ["gse/tha"], ["gsm/tha"] (frames) or
+    ["fgs/tha"] (spin fits, yielded as SpinFit); default: every topic.
     timeout: stop iterating after this many seconds without a frame (None = never).
     duration: stop after this many seconds (None = never).
     Sequence gaps per topic are counted in .gaps (PUB/SUB loses silently).
@@ -38,6 +39,10 @@ class Subscriber:
                 continue
             parts = self.sock.recv_multipart()
             topic = parts[0].decode() if len(parts) == 2 else ""
+            if topic.startswith("fgs/"):  # a spin fit, not a frame (no sequence)
+                last = time.time()
+                yield spin_fit_from_payload(parts[-1], topic)
+                continue
             f = frame_from_ssl(parts[-1], topic)
             prev = self._last.get(f.topic)
             if prev is not None and f.sequence > prev + 1:

@@ -13,7 +13,7 @@
 namespace fgmcal::details {
 
 constexpr const char* kDataTypes[] = {"fgl", "fgh", "fge"};
-constexpr const char* kCoordinates[] = {"ssl", "dsl"};
+constexpr const char* kCoordinates[] = {"ssl", "dsl", "gse", "gsm"};  // proto Coordinates order
 
 // The schema. `frames_by_time` is the (probe, data type, coordinates, time)
 // index: the dataset id stands for the first three.
