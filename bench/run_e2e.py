@@ -194,22 +194,35 @@ def products(tmp):
         f.write("time,spinras,spindec\n")
         for k in range(0, 200000, 60):
             f.write(f"{1.7e9 - 60 + k},{40 + k * 1e-5},{63 - k * 1e-6}\n")
-    cfg = f"{tmp}/products.toml"
-    with open(cfg, "w") as f:
-        f.write(f'[output]\ncoordinates = ["ssl", "dsl", "gse", "gsm"]\nspin_fits = true\n[attitude]\nfile = "{att}"\n')
-    print(f"{'products':<11}{'size':>6}  {'ssl only':>30}  {'all products':>30}  throughput  cpu/sample")
+    variants = {
+        "ssl": None,
+        "+dsl": '[output]\ncoordinates = ["ssl", "dsl"]\n',
+        "+gse,gsm": f'[output]\ncoordinates = ["ssl", "gse", "gsm"]\n[attitude]\nfile = "{att}"\n',
+        "+fgs": '[output]\nspin_fits = true\n',
+        "all": f'[output]\ncoordinates = ["ssl", "dsl", "gse", "gsm"]\nspin_fits = true\n[attitude]\nfile = "{att}"\n',
+    }
+    args = {}
+    for name, text in variants.items():
+        args[name] = []
+        if text:
+            path = f"{tmp}/{name.strip('+').replace(',', '_')}.toml"
+            with open(path, "w") as f:
+                f.write(text)
+            args[name] = ["--config", path]
+    print(f"{'products':<10}{'size':>6}" + "".join(f"{k:>26}" for k in variants) + "   (M samples/s, ns CPU/sample; "
+          "ratios to ssl)")
     for n, frames in ((128, 20000), (1024, 4000)):
-        runs = {"ssl": [], "all": []}
-        for _ in range(3):
-            for kind in ("ssl", "all"):
-                runs[kind].append(run_cpu_case(tmp, ["--mode", "throughput", "--samples", str(n), "--frames",
+        runs = {k: [] for k in variants}
+        for _ in range(3):  # interleaved, median of three
+            for name in variants:
+                runs[name].append(run_cpu_case(tmp, ["--mode", "throughput", "--samples", str(n), "--frames",
                                                      str(frames), "--spinning", "--sun-pulse", "--probes", "1"],
-                                               ["--config", cfg] if kind == "all" else [], frames, n))
+                                               args[name], frames, n))
         med = {k: sorted(v)[1] for k, v in runs.items()}
-        a, b = med["ssl"], med["all"]
-        print(f"{'throughput':<11}{n:>6}  {a[0] / 1e6:>8.2f} M sa/s {a[1]:>7.1f} ns cpu/sa  "
-              f"{b[0] / 1e6:>8.2f} M sa/s {b[1]:>7.1f} ns cpu/sa  {b[0] / a[0]:>10.2f}  {b[1] / a[1]:>10.2f}",
-              flush=True)
+        base = med["ssl"]
+        cells = "".join(f"{m[0] / 1e6:>6.2f} {m[1]:>6.1f} ({m[0] / base[0]:.2f} {m[1] / base[1]:.2f})"
+                        for m in med.values())
+        print(f"{'':<10}{n:>6}  {cells}", flush=True)
 
 
 def run_cpu_case(tmp, bench_args, daemon_args, frames, n):

@@ -88,10 +88,43 @@ inline Vec3 gse_to_gsm(const GeoFrame& g, const Vec3& b) {
   return {b[0], g.gsm_cos * b[1] + g.gsm_sin * b[2], -g.gsm_sin * b[1] + g.gsm_cos * b[2]};
 }
 
-// The transform of one instant, from DSL: GSE and GSM of b at t.
+// The DSL -> GSE -> GSM transform of one instant: the DSL axes in GSE and
+// the GSM rotation.
+struct GeoTransform {
+  std::array<Vec3, 3> axes{};  // DSL x, y, z expressed in GSE
+  double gsm_cos = 1.0, gsm_sin = 0.0;
+};
+GeoTransform geo_transform(const Attitude& att, double t);
+
+// The transform at a sample time: evaluated exactly (geo_transform) on a grid
+// of kGeoGridSeconds and interpolated linearly in between. The geometry turns
+// at most with the Earth (7.3e-5 rad/s), so the interpolation departs from
+// the exact value by at most (7.3e-5 * 0.125)^2 / 8 = 1.0e-11 of |B| (2.6e-7
+// nT at 25000 nT), and it spares the ~15 trigonometric evaluations a sample
+// would cost. The grid is fixed in unix time, so every caller (the daemon,
+// `fgmcal apply`) gets the same value bit for bit.
+inline constexpr double kGeoGridSeconds = 0.125;  // a power of two: the grid times are exact
+
 struct GeoVectors {
   Vec3 gse, gsm;
 };
+
+// Memoises the two grid nodes around the last time asked. Thread-safety: one
+// per thread. Allocation: none.
+class GeoInterpolator {
+ public:
+  GeoVectors at(const Attitude& att, double t, const Vec3& b_dsl);
+  // The attitude changed (a reload): the nodes are computed again.
+  void invalidate() { have_ = false; }
+
+ private:
+  const Attitude* att_ = nullptr;
+  double t0_ = 0.0;
+  bool have_ = false;
+  GeoTransform a_, b_;
+};
+
+// GSE and GSM of b_dsl at t (the same values as a GeoInterpolator's).
 GeoVectors dsl_to_geo(const Attitude& att, double t, const Vec3& b_dsl);
 
 }  // namespace fgmcal

@@ -72,7 +72,7 @@ class OfflineProducts {
   ProductOptions o_;
   std::vector<std::unique_ptr<Series>> series_;
   ProductStats st_;
-  Status write_error_ = Status::ok();
+  GeoInterpolator geo_;
 };
 
 }  // namespace fgmcal

@@ -65,8 +65,9 @@ bool attitude_covers(const pb::SslFrame& f, const Attitude& att) {
 void geo_frames(const pb::SslFrame& dsl, const Attitude& att, pb::SslFrame* gse, pb::SslFrame* gsm) {
   if (gse) copy_metadata(dsl, pb::GSE, gse);
   if (gsm) copy_metadata(dsl, pb::GSM, gsm);
+  GeoInterpolator geo;
   for (int i = 0; i < dsl.bx_size(); ++i) {
-    const GeoVectors g = dsl_to_geo(att, sample_time(dsl, i), Vec3{dsl.bx(i), dsl.by(i), dsl.bz(i)});
+    const GeoVectors g = geo.at(att, sample_time(dsl, i), Vec3{dsl.bx(i), dsl.by(i), dsl.bz(i)});
     if (gse) {
       gse->set_bx(i, g.gse[0]);
       gse->set_by(i, g.gse[1]);

@@ -95,7 +95,7 @@ Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, doub
       dsl = ssl_to_dsl(spin_phase(row.t, sun_pulse_time, spin_period), row.x, row.y, row.z);
       if (o_.gse || o_.gsm) {
         if (!o_.attitude->covers(row.t)) ++st_.beyond_attitude;
-        g = dsl_to_geo(*o_.attitude, row.t, dsl);
+        g = geo_.at(*o_.attitude, row.t, dsl);
       }
     }
     set3(row.dsl, dsl);

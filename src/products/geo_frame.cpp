@@ -124,13 +124,47 @@ Vec3 dsl_to_gse(const GeoFrame& g, double ra_deg, double dec_deg, const Vec3& b)
           b[0] * x[2] + b[1] * y[2] + b[2] * z[2]};
 }
 
-GeoVectors dsl_to_geo(const Attitude& att, double t, const Vec3& b_dsl) {
+GeoTransform geo_transform(const Attitude& att, double t) {
   const GeoFrame g = geo_frame(t);
   const auto [ra, dec] = att.at(t);
-  GeoVectors v;
-  v.gse = dsl_to_gse(g, ra, dec, b_dsl);
-  v.gsm = gse_to_gsm(g, v.gse);
-  return v;
+  GeoTransform x;
+  for (size_t k = 0; k < 3; ++k) {
+    Vec3 unit{};
+    unit[k] = 1.0;
+    x.axes[k] = dsl_to_gse(g, ra, dec, unit);
+  }
+  x.gsm_cos = g.gsm_cos;
+  x.gsm_sin = g.gsm_sin;
+  return x;
+}
+
+GeoVectors GeoInterpolator::at(const Attitude& att, double t, const Vec3& b) {
+  // Scaling by the power of two 1 / kGeoGridSeconds is exact: the same as dividing.
+  const double t0 = std::floor(t * (1.0 / kGeoGridSeconds)) * kGeoGridSeconds;
+  if (!have_ || &att != att_ || t0 != t0_) {
+    // The next cell shares a node with this one (the same value: geo_transform is a function of t).
+    a_ = have_ && &att == att_ && t0 == t0_ + kGeoGridSeconds ? b_ : geo_transform(att, t0);
+    b_ = geo_transform(att, t0 + kGeoGridSeconds);
+    att_ = &att;
+    t0_ = t0;
+    have_ = true;
+  }
+  const double w = (t - t0) * (1.0 / kGeoGridSeconds);
+  Vec3 gse{};
+  for (size_t k = 0; k < 3; ++k) {
+    for (size_t r = 0; r < 3; ++r) {
+      const double axis = a_.axes[k][r] + w * (b_.axes[k][r] - a_.axes[k][r]);
+      gse[r] += b[k] * axis;
+    }
+  }
+  const double c = a_.gsm_cos + w * (b_.gsm_cos - a_.gsm_cos);
+  const double s = a_.gsm_sin + w * (b_.gsm_sin - a_.gsm_sin);
+  return {gse, {gse[0], c * gse[1] + s * gse[2], -s * gse[1] + c * gse[2]}};
+}
+
+GeoVectors dsl_to_geo(const Attitude& att, double t, const Vec3& b_dsl) {
+  GeoInterpolator g;
+  return g.at(att, t, b_dsl);
 }
 
 }  // namespace fgmcal

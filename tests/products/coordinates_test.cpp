@@ -102,5 +102,30 @@ TEST(Coordinates, DipoleEpochsInterpolateAndTheYearIsClamped) {
   EXPECT_NE(g1.gsm_cos, g2.gsm_cos);  // gst moves
 }
 
+TEST(Coordinates, TheGridInterpolationIsWithinItsBoundAndTheSameForEveryCaller) {
+  auto a = Attitude::parse("time,spinras,spindec\n1600000000,10,60\n1600000060,10.02,59.99\n", "a.csv");
+  ASSERT_TRUE(a.is_ok());
+  const Vec3 b{20000.0, -15000.0, 5000.0};  // |B| 25500 nT
+  GeoInterpolator geo;
+  double worst = 0.0;
+  for (int i = 0; i < 128 * 20; ++i) {
+    const double t = 1600000003.0 + i / 128.0;
+    const GeoVectors g = geo.at(a.value(), t, b);
+    // The exact transform at t, as the mission evaluates it per sample.
+    const GeoTransform x = geo_transform(a.value(), t);
+    for (int r = 0; r < 3; ++r) {
+      const double exact = b[0] * x.axes[0][r] + b[1] * x.axes[1][r] + b[2] * x.axes[2][r];
+      worst = std::max(worst, std::fabs(g.gse[r] - exact));
+    }
+    const GeoVectors once = dsl_to_geo(a.value(), t, b);
+    for (int r = 0; r < 3; ++r) {
+      EXPECT_EQ(once.gse[r], g.gse[r]);
+      EXPECT_EQ(once.gsm[r], g.gsm[r]);
+    }
+  }
+  EXPECT_LT(worst, 3e-7);  // nT at 25500 nT
+  EXPECT_GT(worst, 0.0);   // it is an interpolation
+}
+
 }  // namespace
 }  // namespace fgmcal
