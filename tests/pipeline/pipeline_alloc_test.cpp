@@ -20,9 +20,11 @@ namespace fs = std::filesystem;
 
 // REQUIRES: counts cross the DAC threshold under the spedas profile, so the
 // DAC state machine, the Bz rule and their counters run on the measured path.
-void expect_no_allocation_per_frame(Profile profile) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("fgmcal_alloc_" + std::to_string(::getpid()) + "_" + profile_name(profile));
+// With `products`, DSL, GSE, GSM and spin fits are on: frames carry a phase
+// reference and follow each other in time, so spins complete and are published.
+void expect_no_allocation_per_frame(Profile profile, bool products = false) {
+  const fs::path dir = fs::temp_directory_path() / ("fgmcal_alloc_" + std::to_string(::getpid()) + "_" +
+                                                    profile_name(profile) + (products ? "_products" : ""));
   fs::create_directories(dir / "cal");
   std::ofstream(dir / "cal" / "tha_fgmcal.txt")
       << "2020-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 "
@@ -35,6 +37,13 @@ void expect_no_allocation_per_frame(Profile profile) {
   cfg.ring_slots = 16;
   cfg.max_samples = 4096;
   cfg.cal = options_for_profile(profile);
+  if (products) {
+    std::ofstream att(dir / "att.csv");
+    att << "time,spinras,spindec\n";
+    for (int k = -2; k < 4000; ++k) att << 1700000000LL + 60LL * k << "," << 40 + k / 100.0 << ",63\n";
+    cfg.output_dsl = cfg.output_gse = cfg.output_gsm = cfg.output_spin_fits = true;
+    cfg.attitude_file = (dir / "att.csv").string();
+  }
   Pipeline p(cfg);
   ASSERT_TRUE(p.start().is_ok());
 
@@ -52,6 +61,7 @@ void expect_no_allocation_per_frame(Profile profile) {
   constexpr int kWarm = 200, kMeasured = 2000;
   std::vector<std::string> payloads;
   themis::fgm::v1::RawFrame f;
+  double next_start[2] = {1.7e9, 1.7e9};  // per series (products: contiguous in time)
   for (int i = 0; i < kWarm + kMeasured; ++i) {
     f.Clear();
     f.set_probe("tha");
@@ -61,6 +71,11 @@ void expect_no_allocation_per_frame(Profile profile) {
     f.set_filter(2);
     f.set_datatype(i % 2 ? themis::fgm::v1::FGL : themis::fgm::v1::FGH);
     const int n = 128 + (i % 7) * 500;  // varying sizes up to 3128
+    if (products) {
+      f.set_start_time(next_start[i % 2]);
+      f.set_sun_pulse_time(1.7e9 - 0.5);
+      next_start[i % 2] += n / f.sample_rate();
+    }
     for (int k = 0; k < n; ++k) {
       // b1 rises through the DAC threshold (132000 counts) and jumps by 1600 above it.
       const int b1 = 131000 + (k % 400) * 10;
@@ -70,6 +85,13 @@ void expect_no_allocation_per_frame(Profile profile) {
     }
     payloads.push_back(f.SerializeAsString());
   }
+  // Counts SSL frames (topics without a '/'); the products' messages are received and not counted.
+  bool topic_is_ssl = true, first_part = true;
+  auto take = [&](zmq::message_t& m) {
+    if (first_part) topic_is_ssl = std::string_view(m.data<char>(), m.size()).find('/') == std::string_view::npos;
+    first_part = !m.more();
+    return !m.more() && topic_is_ssl ? 1 : 0;
+  };
   auto send_recv = [&](int from, int to) {
     zmq::message_t m;
     int got = 0;
@@ -78,12 +100,12 @@ void expect_no_allocation_per_frame(Profile profile) {
         std::this_thread::yield();
       }
       pub.send(zmq::buffer(payloads[static_cast<size_t>(i)]), zmq::send_flags::none);
-      while (sub.recv(m, zmq::recv_flags::dontwait)) got += m.more() ? 0 : 1;
+      while (sub.recv(m, zmq::recv_flags::dontwait)) got += take(m);
     }
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (got < to - from && std::chrono::steady_clock::now() < deadline) {
       if (sub.recv(m, zmq::recv_flags::dontwait))
-        got += m.more() ? 0 : 1;
+        got += take(m);
       else
         std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
@@ -101,6 +123,10 @@ void expect_no_allocation_per_frame(Profile profile) {
   if (profile == Profile::kSpedas) {
     EXPECT_GT(p.counters().dac_jumps[0].load(), 1000u);
   }
+  if (products) {
+    EXPECT_EQ(p.counters().gse_frames_out_per_probe[0].load(), static_cast<uint64_t>(kWarm + kMeasured));
+    EXPECT_GT(p.counters().spin_fits_out_per_probe[0].load(), 1000u);
+  }
   fs::remove_all(dir);
 }
 
@@ -110,6 +136,10 @@ TEST(PipelineAlloc, NoAllocationPerFrameInSteadyState) {
 
 TEST(PipelineAlloc, NoAllocationPerFrameUnderTheSpedasProfile) {
   expect_no_allocation_per_frame(Profile::kSpedas);
+}
+
+TEST(PipelineAlloc, NoAllocationPerFrameWithEveryProduct) {
+  expect_no_allocation_per_frame(Profile::kSpedas, true);
 }
 
 }  // namespace
