@@ -59,7 +59,13 @@ unsigned long long ull(uint64_t v) {
 
 // What the live feed did; logged every 10 s and at exit.
 struct Counts {
-  uint64_t stored = 0, duplicate = 0, bad = 0, gaps = 0, commits = 0, pruned = 0;
+  uint64_t stored = 0, duplicate = 0, bad = 0, gaps = 0, commits = 0, pruned = 0, spin_fits = 0;
+};
+
+// One batch off the input: frames, and spin fits (topics fgs/<probe>).
+struct Batch {
+  std::vector<zmq::message_t> frames, fits;
+  bool empty() const { return frames.empty() && fits.empty(); }
 };
 
 // Per dataset topic: the last sequence seen, for gap detection (one source
@@ -71,10 +77,39 @@ struct SequenceState {
 
 // Stores one batch of payloads in one transaction. Bad payloads are counted
 // and logged (the first of each 10 s), never stop the batch.
-fgmcal::Status store_batch(fgmcal::ArchiveWriter& w, std::vector<zmq::message_t>& batch, themis::fgm::v1::SslFrame& f,
+// A refused message: counted, logged (the first of each 10 s).
+void refused(const fgmcal::Status& st, Counts& c, Clock::time_point* last_bad_log) {
+  ++c.bad;
+  if (Clock::now() - *last_bad_log > std::chrono::seconds(10)) {
+    log(2, "input: frame refused: %s (counted; repeats within 10 s not logged)", st.message().c_str());
+    *last_bad_log = Clock::now();
+  }
+}
+
+// The batch's spin fits, each into its fgs datasets.
+void store_fits(fgmcal::ArchiveWriter& w, std::vector<zmq::message_t>& fits, Counts& c,
+                Clock::time_point* last_bad_log) {
+  themis::fgm::v1::SpinFit fit;
+  for (zmq::message_t& m : fits) {
+    int stored = 0;
+    const fgmcal::Status st = fit.ParseFromArray(m.data(), static_cast<int>(m.size()))
+                                  ? w.insert_spin_fit(fit, &stored)
+                                  : fgmcal::Status::invalid_argument("a message on an fgs/ topic that is not a SpinFit");
+    if (!st.is_ok()) {
+      refused(st, c, last_bad_log);
+      continue;
+    }
+    if (stored) ++c.spin_fits;
+  }
+  fits.clear();
+}
+
+fgmcal::Status store_batch(fgmcal::ArchiveWriter& w, Batch& b, themis::fgm::v1::SslFrame& f,
                            std::map<std::string, SequenceState>& seqs, Counts& c, Clock::time_point* last_bad_log) {
-  if (batch.empty()) return fgmcal::Status::ok();
+  if (b.empty()) return fgmcal::Status::ok();
   if (auto st = w.begin(); !st.is_ok()) return st;
+  store_fits(w, b.fits, c, last_bad_log);
+  std::vector<zmq::message_t>& batch = b.frames;
   for (zmq::message_t& m : batch) {
     bool stored = false;
     fgmcal::Status st = f.ParseFromArray(m.data(), static_cast<int>(m.size()))
@@ -82,11 +117,7 @@ fgmcal::Status store_batch(fgmcal::ArchiveWriter& w, std::vector<zmq::message_t>
                             : fgmcal::Status::invalid_argument("a message that is not an SslFrame (" +
                                                                std::to_string(m.size()) + " bytes)");
     if (!st.is_ok()) {
-      ++c.bad;
-      if (Clock::now() - *last_bad_log > std::chrono::seconds(10)) {
-        log(2, "input: frame refused: %s (counted; repeats within 10 s not logged)", st.message().c_str());
-        *last_bad_log = Clock::now();
-      }
+      refused(st, c, last_bad_log);
       continue;
     }
     stored ? ++c.stored : ++c.duplicate;
@@ -207,14 +238,14 @@ class Feed {
 
   // Waits up to 200 ms for 512 messages or the end of input; moves what came
   // into `batch`. Returns false once the input has ended (the batch holds the rest).
-  bool take(std::vector<zmq::message_t>& batch) {
+  bool take(Batch& batch) {
     std::unique_lock lk(mu_);
     cv_.wait_for(lk, std::chrono::milliseconds(200), [&] { return input_done_ || pending_.size() >= 512; });
-    batch.swap(pending_);
+    batch.frames.swap(pending_);
+    batch.fits.swap(pending_fits_);
     return !input_done_;
   }
   uint64_t received() const { return received_.load(std::memory_order_relaxed); }
-  uint64_t spin_fits() const { return spin_fits_.load(std::memory_order_relaxed); }
 
  private:
   void run() {
@@ -225,13 +256,10 @@ class Feed {
         const auto st = fgmcal::transport::recv_frame(sock_, topic, payload, &has_topic, 100);
         if (st != fgmcal::transport::RecvStatus::kMessage) continue;
         received_.fetch_add(1, std::memory_order_relaxed);
-        // Spin fits (fgs/<probe>) are not frames; the archive does not store them yet.
-        if (has_topic && topic.size() >= 4 && std::memcmp(topic.data(), "fgs/", 4) == 0) {
-          spin_fits_.fetch_add(1, std::memory_order_relaxed);
-          continue;
-        }
+        // Spin fits (fgs/<probe>) are another message than frames.
+        const bool fit = has_topic && topic.size() >= 4 && std::memcmp(topic.data(), "fgs/", 4) == 0;
         std::lock_guard lk(mu_);
-        pending_.push_back(std::move(payload));
+        (fit ? pending_fits_ : pending_).push_back(std::move(payload));
         payload = zmq::message_t();
         if (pending_.size() >= 512) cv_.notify_one();
       }
@@ -245,10 +273,11 @@ class Feed {
   }
 
   zmq::socket_t& sock_;
-  std::atomic<uint64_t> received_{0}, spin_fits_{0};
+  std::atomic<uint64_t> received_{0};
   std::mutex mu_;
   std::condition_variable cv_;
-  std::vector<zmq::message_t> pending_;  // guarded by mu_
+  std::vector<zmq::message_t> pending_;       // guarded by mu_
+  std::vector<zmq::message_t> pending_fits_;  // guarded by mu_
   bool input_done_ = false;              // guarded by mu_
   std::thread thread_;                   // last: started once the members above exist
 };
@@ -269,7 +298,7 @@ void prune_step(fgmcal::ArchiveWriter& w, double keep_days, Counts& c) {
 int ingest(fgmcal::ArchiveWriter& w, Feed& feed, double keep_days, Counts& c) {
   themis::fgm::v1::SslFrame frame;
   std::map<std::string, SequenceState> seqs;
-  std::vector<zmq::message_t> batch;
+  Batch batch;
   auto last_bad_log = Clock::now() - std::chrono::hours(1);
   auto last_prune = Clock::now(), last_report = Clock::now();
   while (true) {
@@ -345,19 +374,18 @@ int main(int argc, char** argv) {
   log(1, "archiving %s into %s%s", a.input.c_str(), a.db.c_str(),
       a.keep_days > 0 ? (" keeping " + std::to_string(a.keep_days) + " days").c_str() : "");
   Counts c;
-  uint64_t received = 0, spin_fits = 0;
+  uint64_t received = 0;
   int rc = fgmcal::kExitOk;
   {
     Feed feed(sock.value());
     rc = ingest(w.value(), feed, a.keep_days, c);
     feed.join();
     received = feed.received();
-    spin_fits = feed.spin_fits();
   }
   hapi.stop();
   log(1,
-      "stopped: received %llu, stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned, %llu spin "
-      "fits not stored",
-      ull(received), ull(c.stored), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned), ull(spin_fits));
+      "stopped: received %llu, stored %llu frames and %llu spin fits, %llu duplicates, %llu refused, %llu gaps, %llu "
+      "pruned",
+      ull(received), ull(c.stored), ull(c.spin_fits), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
   return rc;
 }

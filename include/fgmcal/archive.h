@@ -25,11 +25,13 @@
 
 namespace themis::fgm::v1 {
 class SslFrame;
+class SpinFit;
 }
 
 namespace fgmcal {
 
-// The mission's variable naming: <probe>_<fgl|fgh|fge>_<ssl|dsl>.
+// The mission's variable naming: <probe>_<fgl|fgh|fge>_<ssl|dsl|gse|gsm>; the
+// spin fits are <probe>_fgs_<dsl|gse|gsm>.
 std::string dataset_name(std::string_view probe, int datatype, int coordinates);
 
 struct DatasetInfo {
@@ -71,6 +73,10 @@ class ArchiveWriter {
   // when a frame of the same dataset and first-sample time is already there.
   // REQUIRES: f.bx/by/bz have the same length; inside begin()..commit().
   Status insert(const themis::fgm::v1::SslFrame& f, bool* stored);
+  // Stores a spin fit as one sample (at its time, rate 1 / spin period) of
+  // each dataset <probe>_fgs_dsl, and _gse, _gsm where the fit carries them.
+  // *stored counts the datasets it was new to. REQUIRES: inside begin()..commit().
+  Status insert_spin_fit(const themis::fgm::v1::SpinFit& f, int* stored);
   // Records a sequence gap on the live feed of `dataset_name`'s topic.
   Status add_gap(const std::string& dataset, uint64_t after_sequence, uint64_t next_sequence, double time);
   // Deletes at most `max_frames` frames of each dataset that ended more than
@@ -83,6 +89,8 @@ class ArchiveWriter {
   Result<int64_t> dataset_id(const std::string& name, std::string_view probe, std::string_view datatype,
                              std::string_view coords);
   Status flush_spans();
+  // Stores f in dataset <probe>_<datatype>_<coords>.
+  Status store(const themis::fgm::v1::SslFrame& f, const char* datatype, const char* coords, bool* stored);
 
   sqlite3* db_ = nullptr;
   sqlite3_stmt* insert_ = nullptr;

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "details/archive_sql.h"
+#include <utility>
 #include "fgm.pb.h"
 #include "fgmcal/archive.h"
 
@@ -123,8 +124,43 @@ Status ArchiveWriter::insert(const themis::fgm::v1::SslFrame& f, bool* stored) {
   }
   const int dt = static_cast<int>(f.datatype()), co = static_cast<int>(f.coordinates());
   if (dt < 0 || dt > 2 || co < 0 || co > 3) return Status::invalid_argument("frame of " + f.probe() + ": bad type");
-  const std::string name = dataset_name(f.probe(), dt, co);
-  auto id = dataset_id(name, f.probe(), kDataTypes[dt], kCoordinates[co]);
+  return store(f, kDataTypes[dt], kCoordinates[co], stored);
+}
+
+Status ArchiveWriter::insert_spin_fit(const themis::fgm::v1::SpinFit& fit, int* stored) {
+  *stored = 0;
+  if (!(fit.spin_period() > 0) || !std::isfinite(fit.time()))
+    return Status::invalid_argument("spin fit of " + fit.probe() + ": no usable time or spin period");
+  // One sample at the spin's time, sampled once a spin.
+  themis::fgm::v1::SslFrame f;
+  f.set_probe(fit.probe());
+  f.set_start_time(fit.time());
+  f.set_sample_rate(1.0 / fit.spin_period());
+  f.set_cal_version(fit.cal_version());
+  f.set_profile(fit.profile());
+  f.set_spin_period(fit.spin_period());
+  const double dsl[3] = {fit.bx(), fit.by(), fit.bz()};
+  for (const auto& [coords, v] : {std::pair{"dsl", dsl}, std::pair{"gse", fit.gse_size() == 3 ? fit.gse().data() : nullptr},
+                                  std::pair{"gsm", fit.gsm_size() == 3 ? fit.gsm().data() : nullptr}}) {
+    if (!v) continue;
+    f.clear_bx();
+    f.clear_by();
+    f.clear_bz();
+    f.add_bx(v[0]);
+    f.add_by(v[1]);
+    f.add_bz(v[2]);
+    bool one = false;
+    if (Status st = store(f, "fgs", coords, &one); !st.is_ok()) return st;
+    *stored += one ? 1 : 0;
+  }
+  return Status::ok();
+}
+
+Status ArchiveWriter::store(const themis::fgm::v1::SslFrame& f, const char* datatype, const char* coords,
+                            bool* stored) {
+  const int n = f.bx_size();
+  const std::string name = f.probe() + "_" + datatype + "_" + coords;
+  auto id = dataset_id(name, f.probe(), datatype, coords);
   if (!id.is_ok()) return id.status();
   const double t0 = f.start_time(), t_end = t0 + n / f.sample_rate();
   sqlite3_stmt* s = insert_;

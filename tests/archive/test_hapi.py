@@ -308,7 +308,7 @@ class HapiTest(at.ArchiveTestCase):
         self.wait_stop("tha_fgh_ssl", "2027")
         self.pub.close()
         self.assertEqual(a.stop(), 0)
-        self.assertIn("stopped: received 11, stored 11 frames", a.text())
+        self.assertIn("stopped: received 11, stored 11 frames and 0 spin fits", a.text())
         db = sqlite3.connect(a.db)
         self.assertEqual(db.execute("PRAGMA integrity_check").fetchone()[0], "ok")
         self.assertEqual(db.execute("PRAGMA journal_mode").fetchone()[0], "wal")
