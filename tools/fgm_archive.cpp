@@ -92,9 +92,10 @@ void store_fits(fgmcal::ArchiveWriter& w, std::vector<zmq::message_t>& fits, Cou
   themis::fgm::v1::SpinFit fit;
   for (zmq::message_t& m : fits) {
     int stored = 0;
-    const fgmcal::Status st = fit.ParseFromArray(m.data(), static_cast<int>(m.size()))
-                                  ? w.insert_spin_fit(fit, &stored)
-                                  : fgmcal::Status::invalid_argument("a message on an fgs/ topic that is not a SpinFit");
+    const fgmcal::Status st =
+        fit.ParseFromArray(m.data(), static_cast<int>(m.size()))
+            ? w.insert_spin_fit(fit, &stored)
+            : fgmcal::Status::invalid_argument("a message on an fgs/ topic that is not a SpinFit");
     if (!st.is_ok()) {
       refused(st, c, last_bad_log);
       continue;
@@ -155,6 +156,7 @@ int run_import(const std::string& db, const std::vector<std::string>& files) {
       return fgmcal::kExitRuntime;
     }
     uint64_t frames = 0, stored = 0, bad = 0;
+    themis::fgm::v1::SpinFit fit;
     fgmcal::RecordingFrame rf;
     bool open_tx = false;
     while (r.value().next(&rf)) {
@@ -167,8 +169,16 @@ int run_import(const std::string& db, const std::vector<std::string>& files) {
       }
       ++frames;
       bool s = false;
-      fgmcal::Status st =
-          f.ParseFromString(rf.payload) ? w.value().insert(f, &s) : fgmcal::Status::invalid_argument("not an SslFrame");
+      fgmcal::Status st = fgmcal::Status::ok();
+      if (rf.topic.rfind("fgs/", 0) == 0) {  // a spin fit recorded from fgs/<probe>
+        int n = 0;
+        st = fit.ParseFromString(rf.payload) ? w.value().insert_spin_fit(fit, &n)
+                                             : fgmcal::Status::invalid_argument("not a SpinFit");
+        s = n > 0;
+      } else {
+        st = f.ParseFromString(rf.payload) ? w.value().insert(f, &s)
+                                           : fgmcal::Status::invalid_argument("not an SslFrame");
+      }
       if (!st.is_ok()) {
         if (bad++ == 0) log(2, "%s: record at byte %llu: %s", path.c_str(), ull(rf.offset), st.message().c_str());
         continue;
@@ -278,8 +288,8 @@ class Feed {
   std::condition_variable cv_;
   std::vector<zmq::message_t> pending_;       // guarded by mu_
   std::vector<zmq::message_t> pending_fits_;  // guarded by mu_
-  bool input_done_ = false;              // guarded by mu_
-  std::thread thread_;                   // last: started once the members above exist
+  bool input_done_ = false;                   // guarded by mu_
+  std::thread thread_;                        // last: started once the members above exist
 };
 
 // Retention between batches: small deletes (2000 frames per dataset), so it

@@ -24,6 +24,8 @@ def recording_to_csv(src, dst):
     with open(dst, "w") as out:
         out.write("time,bx,by,bz,flags,cal_time,probe,sequence,topic\n")
         for _, topic, payload in r:
+            if topic.startswith("fgs/"):  # a spin fit, not a frame: not a row of this CSV
+                continue
             f = frame_from_ssl(payload, topic)
             for i in range(len(f.t)):
                 out.write(f"{f.t[i]!r},{f.bx[i]!r},{f.by[i]!r},{f.bz[i]!r},{f.flags},{f.cal_time!r},{f.probe},{f.sequence},{f.topic}\n")

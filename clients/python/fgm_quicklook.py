@@ -11,7 +11,8 @@ column shows the min..max envelope of its samples, so any length plots in
 bounded time and memory.
 
 usage: fgm_quicklook.py (--input ENDPOINT --duration S | --recording FILE | --csv FILE)
-                        [--probe tha] [--coordinates ssl|dsl|gse|gsm] --out PNG [--width 1200 --height 800]
+                        [--probe tha] [--coordinates ssl|dsl|gse|gsm] [--spin-fits] --out PNG
+                        [--width 1200 --height 800]
 """
 import argparse
 import csv
@@ -44,13 +45,31 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="seconds to collect live")
     ap.add_argument("--probe", default="tha", choices=["tha", "thb", "thc", "thd", "the"])
     ap.add_argument("--coordinates", default="ssl", choices=["ssl", "dsl", "gse", "gsm"])
+    ap.add_argument("--spin-fits", action="store_true",
+                    help="live: plot the spin fits (topic fgs/<probe>) in --coordinates dsl, gse or gsm "
+                         "(default with this flag: gsm) instead of the waveform")
     ap.add_argument("--out", required=True, help="PNG file")
     ap.add_argument("--width", type=int, default=1200, help="pixels")
     ap.add_argument("--height", type=int, default=800, help="pixels")
     a = ap.parse_args()
 
     meta = {"kinds": set(), "cal_time": None}
-    if a.csv:
+    if a.spin_fits:
+        if not a.input:
+            sys.exit("fgm-quicklook: --spin-fits is for a live --input")
+        if a.coordinates == "ssl":
+            a.coordinates = "gsm"  # spin fits are despun: what scientists read first
+        sub = Subscriber(a.input, probes=[f"fgs/{a.probe}"], duration=a.duration)
+        fits = [f for f in sub if getattr(f, "b_dsl", None) is not None]
+        sub.close()
+        pick = {"dsl": lambda f: f.b_dsl, "gse": lambda f: f.gse, "gsm": lambda f: f.gsm}[a.coordinates]
+        fits = [f for f in fits if pick(f) is not None]
+        if not fits:
+            sys.exit(f"fgm-quicklook: no {a.coordinates.upper()} spin fits for {a.probe}")
+        t = np.array([f.time for f in fits])
+        b = np.array([pick(f) for f in fits])
+        meta["kinds"] = {("fgs", float(np.round(1.0 / np.median(np.diff(t)), 3)) if len(t) > 1 else 0.0)}
+    elif a.csv:
         with open(a.csv) as f:
             rows = [r for r in csv.DictReader(f) if r.get("probe", a.probe) == a.probe]
         if not rows:

@@ -26,7 +26,7 @@
 namespace themis::fgm::v1 {
 class SslFrame;
 class SpinFit;
-}
+}  // namespace themis::fgm::v1
 
 namespace fgmcal {
 

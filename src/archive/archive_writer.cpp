@@ -2,9 +2,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include "details/archive_sql.h"
-#include <utility>
 #include "fgm.pb.h"
 #include "fgmcal/archive.h"
 
@@ -140,8 +140,9 @@ Status ArchiveWriter::insert_spin_fit(const themis::fgm::v1::SpinFit& fit, int* 
   f.set_profile(fit.profile());
   f.set_spin_period(fit.spin_period());
   const double dsl[3] = {fit.bx(), fit.by(), fit.bz()};
-  for (const auto& [coords, v] : {std::pair{"dsl", dsl}, std::pair{"gse", fit.gse_size() == 3 ? fit.gse().data() : nullptr},
-                                  std::pair{"gsm", fit.gsm_size() == 3 ? fit.gsm().data() : nullptr}}) {
+  for (const auto& [coords, v] :
+       {std::pair{"dsl", dsl}, std::pair{"gse", fit.gse_size() == 3 ? fit.gse().data() : nullptr},
+        std::pair{"gsm", fit.gsm_size() == 3 ? fit.gsm().data() : nullptr}}) {
     if (!v) continue;
     f.clear_bx();
     f.clear_by();

@@ -62,11 +62,12 @@ std::string HapiServer::Impl::info_fields(const DatasetInfo& ds, const bool want
   o += "\"sampleStopDate\": " + json_str(iso(sample_stop)) + ",\n";
   if (ds.rate > 0) o += "\"cadence\": " + json_str(duration(1.0 / ds.rate)) + ",\n";
   o += "\"maxRequestDuration\": " + json_str(duration(opts.max_request_s)) + ",\n";
-  o += "\"description\": " +
-       json_str(std::string(probe_title(ds.probe)) + " FGM " + upper(ds.datatype) +
-                (ds.datatype == "fgs" ? " spin fits (one vector per spin, SPEDAS spinfit) in " : " magnetic field in ") +
-                upper(ds.coordinates) + ", calibrated by fgmcald (THM-SOC-113 chain, cal files th?_fgmcal.txt)") +
-       ",\n";
+  o +=
+      "\"description\": " +
+      json_str(std::string(probe_title(ds.probe)) + " FGM " + upper(ds.datatype) +
+               (ds.datatype == "fgs" ? " spin fits (one vector per spin, SPEDAS spinfit) in " : " magnetic field in ") +
+               upper(ds.coordinates) + ", calibrated by fgmcald (THM-SOC-113 chain, cal files th?_fgmcal.txt)") +
+      ",\n";
   o += "\"x_probe\": " + json_str(ds.probe) + ",\n\"x_datatype\": " + json_str(ds.datatype) + ",\n\"x_sampleRate\": ";
   put_json_double(o, ds.rate);
   o += ",\n\"parameters\": " + parameters_json(ds, want);

@@ -46,7 +46,7 @@ class ClientTest(unittest.TestCase):
             f.write(CAL)
         cfg = os.path.join(cls.tmp, "d.toml")
         with open(cfg, "w") as f:
-            f.write('[output]\ncoordinates = ["ssl", "dsl"]\n')
+            f.write('[output]\ncoordinates = ["ssl", "dsl"]\nspin_fits = true\n')
         cls.sim = f"ipc://{cls.tmp}/sim"
         cls.out = f"ipc://{cls.tmp}/out"
         cls.daemon = subprocess.Popen([ft.binary("fgmcald"), "--config", cfg, "--input", cls.sim, "--output", cls.out,
@@ -56,7 +56,7 @@ class ClientTest(unittest.TestCase):
         recorder = subprocess.Popen([ft.binary("fgm-record"), "--input", cls.out, "--out", cls.rec, "--kind", "ssl"],
                                     stderr=subprocess.DEVNULL)
         cls.frames = []
-        sub = Subscriber(cls.out, probes=["tha", "dsl/tha"], timeout=3.0)
+        sub = Subscriber(cls.out, probes=["tha", "dsl/tha", "fgs/tha"], timeout=3.0)
         th = threading.Thread(target=lambda: cls.frames.extend(sub))
         th.start()
         time.sleep(0.5)
@@ -69,12 +69,24 @@ class ClientTest(unittest.TestCase):
         recorder.send_signal(signal.SIGTERM)
         recorder.wait(10)
         cls.gaps = sub.gaps
+        cls.fits = [f for f in cls.frames if f.topic.startswith("fgs/")]
+        cls.frames = [f for f in cls.frames if not f.topic.startswith("fgs/")]
 
     @classmethod
     def tearDownClass(cls):
         cls.daemon.send_signal(signal.SIGTERM)
         cls.daemon.wait(30)
         cls.tmpdir.cleanup()
+
+    def test_subscriber_yields_spin_fits_of_the_constant_field(self):
+        # 30 frames of 2 s at 16 Hz: a 60 s constant field, spin fits every 3 s (fgm-sim sets the phase).
+        self.assertGreater(len(self.fits), 10)
+        for f in self.fits:
+            self.assertEqual((f.probe, f.datatype), ("tha", "fgl"))
+            self.assertGreater(f.npoints, 5)
+        # A constant field: every fit's |B| is the field's |B| (the rotation into DSL keeps it).
+        for f in self.fits:
+            self.assertAlmostEqual(float(np.linalg.norm(f.b_dsl)), float(np.linalg.norm(B)), delta=0.01)
 
     def test_subscriber_counts_sequence_gaps_per_topic(self):
         got = []

@@ -66,11 +66,12 @@ class RecordingWriter:
 
 
 def read_recording(path):
-    """All SSL frames of a recording as fgmclient.Frame objects."""
+    """All frames (SSL, DSL, GSE, GSM) of a recording as fgmclient.Frame objects;
+    spin fits (topics fgs/<probe>, another message) are left out."""
     from .frames import frame_from_ssl
     r = RecordingReader(path)
     if r.kind != KIND_SSL:
         raise ValueError(f"{path}: a raw recording; calibrate it first (fgmcal apply)")
-    frames = [frame_from_ssl(p, t) for _, t, p in r]
+    frames = [frame_from_ssl(p, t) for _, t, p in r if not t.startswith("fgs/")]
     r.close()
     return frames
