@@ -117,6 +117,8 @@ Result<KeyList> read_key_list(const std::string& path) {
   size_t n = 0;
   while (std::getline(f, line)) {
     ++n;
+    // A UTF-8 byte-order mark, which some editors write at the start of a text file.
+    if (n == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
     while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
     const size_t b = line.find_first_not_of(" \t");
     if (b == std::string::npos || line[b] == '#') continue;

@@ -107,6 +107,43 @@ class Curve(ft.DaemonTestCase):
         self.assertIn("keeping the last list of 1 keys (deleting the file does not revoke)", d.text())
         self.assertEqual(d.stop(), 0)
 
+    def test_allow_lists_saved_on_another_system_are_read_as_written(self):
+        # CRLF line ends, a UTF-8 BOM, trailing blanks and tabs, comments and blank lines, in both lists.
+        pk, sk, other = zmq.curve_keypair(), zmq.curve_keypair(), zmq.curve_keypair()
+
+        def dos_list(name, key):
+            path = os.path.join(self.tmp, name)
+            with open(path, "wb") as f:
+                f.write(b"\xef\xbb\xbf# keys, saved by an editor on another system\r\n\r\n"
+                        + key + b" \t\r\n" + b"   # a comment after blanks\r\n")
+            return path
+
+        pubs, subs = dos_list("publishers.pub", pk[0]), dos_list("subscribers.pub", sk[0])
+        cfg = os.path.join(self.tmp, "dos.toml")
+        with open(cfg, "w") as f:
+            f.write(f'[input]\nbind = true\n[security]\ncurve_input = true\ncurve_output = true\n'
+                    f'key_file = "{self.tmp}/server.key"\nallowed_subscribers = "{subs}"\n'
+                    f'allowed_publishers = "{pubs}"\n')
+        d = self.daemon("--config", cfg)  # starts: both lists read
+        sub = self.curve_sub(d.out, *sk)
+        stranger = self.curve_sub(d.out, *other)
+        right = self.curve_pub(d.inp, pk)
+        time.sleep(0.5)
+        got = False
+        for i in range(50):
+            right.send_multipart([b"tha", ft.raw_frame("tha", i, T0 + i).SerializeToString()])
+            if sub.poll(100):
+                got = True
+                break
+        self.assertTrue(got, "the listed publisher and subscriber keys were not admitted")
+        self.assertFalse(stranger.poll(300), "a key in neither list was served")
+        c = d.counters()
+        self.assertEqual(c["auth_list_errors"], 0, d.text())
+        self.assertGreaterEqual(c["auth_denied"], 1)
+        for s_ in (sub, stranger, right):
+            s_.close()
+        self.assertEqual(d.stop(), 0)
+
     def test_a_subscriber_key_cannot_publish(self):
         pk, sk = zmq.curve_keypair(), zmq.curve_keypair()
         pubs = self.write_list("publishers.pub", [pk[0].decode()])
