@@ -73,6 +73,44 @@ class Compare(unittest.TestCase):
         return worst
 
 
+class DacNearThresholds(Compare):
+    """Counts that hover about each component's DAC threshold with steps of the
+    order of its jump: every start and end condition of the correction, FGL,
+    FGH and FGE, is met at and around its limits (T +- S d), many times, and
+    each row is compared with the independent transcription. A wrong sign or
+    bound in any limit changes some rows by a jump (about 5 nT)."""
+
+    def test_each_data_type_near_the_thresholds_equals_the_mission_algorithm(self):
+        tmp = tempfile.TemporaryDirectory(prefix="fgmcal-dac-")
+        cal = os.path.join(tmp.name, "tha_fgmcal.txt")
+        with open(cal, "w") as f:
+            f.write("2020-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3.0\n")
+        recs = ref.parse_cal(open(cal).read(), 0)
+        rng = random.Random(29)
+        rows = []
+        for dt, rate, n in (("fgl", 16, 3000), ("fgh", 128, 3000), ("fge", 8, 3000)):
+            t0 = 1.6e9 + len(rows)
+            for i in range(n):
+                b = []
+                for c in range(3):
+                    T, J = ref.THRESHOLD[c][0], ref.JUMP[c][0]
+                    # About the threshold, a step of up to 1.5 jumps, now and then a jump's worth up.
+                    b.append(int(T + rng.uniform(-1.5, 1.5) * J + (J if rng.random() < 0.3 else 0)))
+                rows.append(dict(time=t0 + i / rate, type=dt, rate=rate, range=8, mode=0, filter=0, spin=0.0, b=b))
+        raw = os.path.join(tmp.name, "raw.csv")
+        write_rows(raw, rows)
+        out = os.path.join(tmp.name, "out.csv")
+        p = run("apply", "--cal", cal, "--in", raw, "--out", out, "--profile", "spedas")
+        self.assertEqual(p.returncode, 0, p.stderr)
+        want = ref.spedas_apply(recs, rows, 0)
+        self.assert_rows_equal(out, want)
+        corr = ref.dac_rows(rows, 0)
+        for dt in ("fgl", "fgh", "fge"):  # the input exercises the correction in each type
+            on = sum(1 for r, s in zip(rows, corr) if r["type"] == dt and any(s))
+            self.assertGreater(on, 300, dt)
+        tmp.cleanup()
+
+
 class SpedasProfile(Compare):
     @classmethod
     def setUpClass(cls):
