@@ -52,7 +52,10 @@ function(fgmcal_check_layers)
       if(NOT IS_ABSOLUTE ${s})
         set(s ${dir}/${s})
       endif()
-      if(s MATCHES "\\.(cpp|h)$")
+      # Generated sources (protoc's, in the build tree) are not ours to check, and
+      # naming them as inputs would need their generator's rule in this directory,
+      # which only Ninja resolves across directories (Makefiles: "No rule to make target").
+      if(s MATCHES "\\.(cpp|h)$" AND NOT s MATCHES "^${PROJECT_BINARY_DIR}/")
         string(APPEND spec "source ${s}\n")
         list(APPEND inputs ${s})
       endif()

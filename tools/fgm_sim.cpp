@@ -42,10 +42,10 @@ struct SimArgs {
   bool max_speed = false, with_header = false, quiet = false;
 };
 
-void add_flags(CLI::App& app, SimArgs& a, std::vector<std::string>& probe_choices) {
+void add_flags(CLI::App& app, SimArgs& a) {
   app.add_option("--output", a.output, "Endpoint to bind (XPUB)");
   app.add_option("--cal-dir", a.cal_dir, "Directory with th?_fgmcal.txt used for the inverse chain");
-  probe_choices = fgmcal::probe_name_list();
+  std::vector<std::string> probe_choices = fgmcal::probe_name_list();  // IsMember keeps its own copy
   probe_choices.emplace_back("all");
   app.add_option("--probe", a.probe, "tha..the or all")->check(CLI::IsMember(probe_choices));
   app.add_option("--field", a.field, "B in DSL, nT (three values)")->expected(3);
@@ -143,8 +143,7 @@ void fill_frame(pb::RawFrame& f, const SimArgs& a, fgmcal::DataType type, unsign
 int main(int argc, char** argv) {
   CLI::App app{"fgm-sim: publish simulated raw THEMIS FGM frames (RawFrame) for fgmcald"};
   SimArgs a;
-  std::vector<std::string> probe_choices;
-  add_flags(app, a, probe_choices);
+  add_flags(app, a);
   FGMCAL_CLI_PARSE(app, argc, argv);
 
   const auto type = *fgmcal::parse_data_type(a.datatype);

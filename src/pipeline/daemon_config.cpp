@@ -80,6 +80,12 @@ stats_file = ""                     # JSON counters, rewritten every interval an
 
 namespace {
 
+// The daemon cannot wait for the future the exact removal needs: a profile's
+// exact spin-tone removal runs as the live estimate here.
+void live_spin_tone_only(DaemonConfig& c) {
+  if (c.cal.spin_tone == SpinToneMode::kExact) c.cal.spin_tone = SpinToneMode::kLive;
+}
+
 // One row per configuration key: its name and how it is read into the
 // config. The unknown-key check, the reading, daemon_config_keys() (which
 // tests compare with docs/CONFIG.md and the embedded default) all come from
@@ -249,9 +255,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, const std::strin
     if (!n) continue;
     if (Status st = k.read(*n, name + ": " + k.name, c); !st.is_ok()) return st;
   }
-  // The daemon cannot wait for the future the exact removal needs: a
-  // profile's exact spin-tone removal runs as the live estimate here.
-  if (c.cal.spin_tone != SpinToneMode::kOff) c.cal.spin_tone = SpinToneMode::kLive;
+  live_spin_tone_only(c);
   return c;
 }
 
@@ -363,8 +367,7 @@ Status apply_flags(const DaemonFlags& f, DaemonConfig& c) {
     }
     c.metrics_enabled = true;
   }
-  // The daemon cannot wait for the future the exact removal needs.
-  if (c.cal.spin_tone == SpinToneMode::kExact) c.cal.spin_tone = SpinToneMode::kLive;
+  live_spin_tone_only(c);
   return Status::ok();
 }
 

@@ -19,11 +19,13 @@ namespace fgmcal::details {
 using SocketPair = std::pair<zmq::socket_t, zmq::socket_t>;  // the socket, its monitor (PAIR)
 using RemakeSockets = std::function<Result<SocketPair>()>;
 
+// The old socket's queued messages are dropped: its subscribers reconnect to the new one.
+inline constexpr int kNoLinger = 0;
+
 // Closes `sockets` and makes them again with remake(), retrying every 10 ms
 // for up to 1 s (libzmq's I/O thread releases a TCP port shortly after the
 // close) or until *stop. Returns ok, or the last attempt's error (the sockets
 // are then closed: sends fail and are counted; the caller tries again later).
-inline constexpr int kNoLinger = 0;
 
 inline Status remake_sockets(SocketPair& sockets, const RemakeSockets& remake, const std::atomic<bool>* stop) {
   transport::stop_monitor(sockets.first, sockets.second);
