@@ -60,7 +60,7 @@ class SpinFitter {
   explicit SpinFitter(size_t max_samples_per_spin = 16384);
 
   // Feeds one sample. Calls emit(const SpinFit&) for every spin it completes.
-  // sun_pulse_time NaN or spin_period <= 0 (or not finite): no phase reference.
+  // sun_pulse_time NaN, or spin_period outside 0.5..60 s: no phase reference.
   template <typename Emit>
   void push(double t, double x, double z, double sun_pulse_time, double spin_period, Emit&& emit);
 

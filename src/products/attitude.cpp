@@ -64,7 +64,8 @@ Result<Attitude> Attitude::parse(std::string_view text, const std::string& sourc
       continue;
     }
     Row r{};
-    if (!parse_time(f[0], &r.time)) return Status::parse_error(where + "time is neither unix seconds nor ISO-8601");
+    if (!parse_time(f[0], &r.time) || !(std::fabs(r.time) < 1e11))
+      return Status::parse_error(where + "time is neither unix seconds nor ISO-8601");
     if (!parse_number(f[1], &r.ra)) return Status::parse_error(where + "spinras is not a finite number");
     if (!parse_number(f[2], &r.dec) || r.dec < -90.0 || r.dec > 90.0)
       return Status::parse_error(where + "spindec is not a declination in [-90, 90] degrees");

@@ -3,6 +3,7 @@
 // precision, and DSL -> GSE of dsl2gse.pro.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "fgmcal/coordinates.h"
@@ -79,6 +80,15 @@ Vec3 dipole_direction_geo(int year, int doy) {
 }
 
 GeoFrame geo_frame(double t) {
+  // Beyond the year 5000 (and for a non-finite t) there is no calendar to
+  // decompose: NaN, which makes every GSE/GSM value NaN.
+  if (!(std::fabs(t) < 1e11)) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    GeoFrame f;
+    f.gei_to_gse = {Vec3{nan, nan, nan}, Vec3{nan, nan, nan}, Vec3{nan, nan, nan}};
+    f.gsm_cos = f.gsm_sin = f.gst_deg = nan;
+    return f;
+  }
   const UtTime u = decompose(t);
   const double fday = (u.hour * 3600.0 + u.minute * 60.0 + u.second) / 86400.0;
   const double jj = 365.0 * (u.year - 1900) + static_cast<double>((u.year - 1901) / 4) + u.doy;

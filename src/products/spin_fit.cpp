@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "fgmcal/cal_math.h"
+
 namespace fgmcal {
 namespace {
 
@@ -129,7 +131,9 @@ void SpinFitter::reset() {
 }
 
 SpinFitter::Step SpinFitter::classify(double t, double s, double period, double* p) {
-  if (!std::isfinite(s) || !std::isfinite(period) || !(period > 0.0) || !std::isfinite(t)) {
+  // A spin period outside the instrument's (0.5..60 s) is no phase reference:
+  // a tiny one would make every sample a spin, and a gap of them endless.
+  if (!std::isfinite(s) || !valid_spin_period(period) || !std::isfinite(t)) {
     ++no_phase_;
     return Step::kDrop;
   }

@@ -31,6 +31,8 @@ TEST(Attitude, ErrorsNameTheLineAndTheReason) {
   EXPECT_NE(a.status().message().find("a.csv:1: expected the header"), std::string::npos);
   a = Attitude::parse("time,spinras,spindec\n1,2,3\n", "a.csv");
   EXPECT_NE(a.status().message().find("at least two rows"), std::string::npos);
+  a = Attitude::parse("time,spinras,spindec\n1e20,2,3\n2e20,2,3\n", "a.csv");  // no calendar date
+  EXPECT_NE(a.status().message().find("a.csv:2: time"), std::string::npos);
   a = Attitude::parse("time,spinras,spindec\n1,x,3\n2,2,3\n", "a.csv");
   EXPECT_NE(a.status().message().find("a.csv:2: spinras"), std::string::npos);
 }

@@ -110,8 +110,10 @@ TEST(SpinFit, TimeGoingBackAndNoPhaseAreCountedNotFitted) {
   f.push(9.5, 1, 1, 9.0, 3.0, cb);
   f.push(11.0, 1, 1, NAN, 3.0, cb);
   f.push(11.0, 1, 1, 9.0, 0.0, cb);
+  f.push(12.0, 1, 1, 9.0, 1e-300, cb);  // not a spin period: would make every sample a spin
+  f.push(13.0, 1, 1, 9.0, 61.0, cb);
   EXPECT_EQ(f.backwards(), 1u);
-  EXPECT_EQ(f.no_phase(), 2u);
+  EXPECT_EQ(f.no_phase(), 4u);
   EXPECT_EQ(n, 0);
 }
 
