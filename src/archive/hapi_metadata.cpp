@@ -103,8 +103,8 @@ void HapiServer::Impl::about(const httplib::Request& req, httplib::Response& res
   if (all.is_ok() && !all.value().empty()) {
     const DatasetInfo& d = all.value().front();
     o += ",\n\"dataTest\": {\"name\": \"newest ten seconds\", \"query\": {\"dataset\": " + json_str(d.name) +
-         ", \"start\": " + json_str(iso(std::max(d.start, d.stop - 10))) + ", \"stop\": " + json_str(iso(d.stop)) +
-         "}}";
+         ", \"parameters\": \"B\", \"start\": " + json_str(iso(std::max(d.start, d.stop - 10))) +
+         ", \"stop\": " + json_str(iso(d.stop)) + "}}";
   }
   o += "\n}\n";
   res.set_header("Last-Modified", http_date(started));

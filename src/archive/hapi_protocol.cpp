@@ -8,7 +8,8 @@
 namespace fgmcal::details {
 
 std::string status_json(const HapiStatus& s, const std::string& detail) {
-  std::string m = s.message;
+  // Errors lead with "HAPI error <code>", the text clients and the verifier look for (section 4.2).
+  std::string m = s.code >= 1400 ? "HAPI error " + std::to_string(s.code) + ": " + s.message : std::string(s.message);
   if (!detail.empty()) m += ": " + detail;
   return std::string("{\"code\": ") + std::to_string(s.code) + ", \"message\": \"" + m + "\"}";
 }

@@ -153,6 +153,8 @@ class HapiTest(at.ArchiveTestCase):
         about = json.loads(a.get("/hapi/about")[2])
         for k in ["id", "title", "contact"]:
             self.assertTrue(about[k], k)
+        # HAPI 3.3's about schema: a dataTest query names dataset, parameters, start and stop.
+        self.assertEqual(set(about["dataTest"]["query"]), {"dataset", "parameters", "start", "stop"})
         caps = json.loads(a.get("/hapi/capabilities")[2])
         self.assertEqual(caps["outputFormats"], ["csv", "binary", "json"])
         cat = json.loads(a.get("/hapi/catalog")[2])
@@ -232,6 +234,8 @@ class HapiTest(at.ArchiveTestCase):
             self.assertEqual(doc["HAPI"], "3.3", path)
             self.assertEqual(doc["status"]["code"], code, f"{path}: {doc}")
             self.assertNotIn("yesterday", doc["status"]["message"])  # section 5.2: input never echoed
+            # The default text clients (and the HAPI verifier) look for.
+            self.assertTrue(doc["status"]["message"].startswith(f"HAPI error {code}: "), doc["status"])
         # 1408: a span above --max-request-days (here 0.5 s, set below)
         a2 = self.archive(self.pub.endpoint, "--max-request-days", str(0.5 / 86400), db=a.db, name="a2")
         st, _, body = a2.get("/hapi/data?" + ok)
