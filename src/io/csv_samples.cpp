@@ -8,23 +8,14 @@
 #include <iostream>
 
 #include "fgmcal/iso_time.h"
+#include "fgmcal/line_fields.h"
 #include "fgmcal/probe.h"
 
 namespace fgmcal {
 namespace {
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return s;
-}
-
-bool to_double(std::string_view s, double* v) {
-  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-  if (s.empty()) return false;
-  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), *v);
-  return ec == std::errc() && p == s.data() + s.size();
-}
+using details::parse_double;
+using details::trim_blanks;
 
 bool to_int64(std::string_view s, long long* v) {
   if (!s.empty() && s[0] == '+') s.remove_prefix(1);
@@ -49,7 +40,7 @@ bool to_count(std::string_view s, int32_t* out, const char** why) {
   long long v = 0;
   if (!to_int64(s, &v)) {
     double d = 0;
-    if (!to_double(s, &d) || !std::isfinite(d)) {
+    if (!parse_double(s, &d) || !std::isfinite(d)) {
       *why = "not an integer count";
       return false;
     }
@@ -90,13 +81,13 @@ const char* const CsvColumns::kNames[kNumCols] = {"time",     "b1",          "b2
 
 Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string& name) {
   CsvColumns c;
-  header = trim(header);
+  header = trim_blanks(header);
   if (header.size() >= 3 && header.substr(0, 3) == "\xEF\xBB\xBF") header.remove_prefix(3);  // UTF-8 BOM
   size_t col = 0, pos = 0;
   while (true) {
     const size_t comma = header.find(',', pos);
     const std::string_view f =
-        trim(header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
+        trim_blanks(header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
     for (int k = 0; k < kNumCols; ++k) {
       if (iequals(f, kNames[k])) {
         if (c.index_[k] >= 0) return Status::parse_error(name + ":1: column '" + std::string(f) + "' appears twice");
@@ -134,7 +125,7 @@ struct CsvColumns::Row {
 
 Status CsvColumns::parse_time(const Row& r, CsvSample* s) const {
   const std::string_view tf = r.field(kTime);
-  if (!to_double(tf, &s->time)) {
+  if (!parse_double(tf, &s->time)) {
     const auto iso = parse_iso_time(tf);
     if (!iso) return r.bad(kTime, "not a unix time or ISO time");
     s->time = *iso;
@@ -152,7 +143,8 @@ Status CsvColumns::parse_time(const Row& r, CsvSample* s) const {
   // The phase reference: empty or NaN is "none" (no DSL, GSE, GSM or spin fit for the row).
   const std::string_view sp = r.field(kSun);
   if (!sp.empty() && !is_nan_text(sp)) {
-    if (!to_double(sp, &s->sun_pulse_time) || !std::isfinite(s->sun_pulse_time)) return r.bad(kSun, "not a unix time");
+    if (!parse_double(sp, &s->sun_pulse_time) || !std::isfinite(s->sun_pulse_time))
+      return r.bad(kSun, "not a unix time");
     if (s->sun_pulse_time > s->time) return r.bad(kSun, "after the row's time (the last pulse at or before it):");
   }
   return Status::ok();
@@ -201,7 +193,8 @@ Status CsvColumns::parse_state(const Row& r, const CsvDefaults& d, SampleParams*
   if (!small(kMode, 3, &p->mode)) return r.bad(kMode, "not an integer 0..3");
   if (!small(kFilter, 3, &p->filter)) return r.bad(kFilter, "not an integer 0..3");
   if (!r.field(kSpin).empty()) {
-    if (!to_double(r.field(kSpin), &p->spin_period) || !(p->spin_period == 0.0 || valid_spin_period(p->spin_period))) {
+    if (!parse_double(r.field(kSpin), &p->spin_period) ||
+        !(p->spin_period == 0.0 || valid_spin_period(p->spin_period))) {
       return r.bad(kSpin, "not a spin period of 0.5..60 s (0 or empty: the cal record's)");
     }
   }
@@ -211,7 +204,7 @@ Status CsvColumns::parse_state(const Row& r, const CsvDefaults& d, SampleParams*
 Status CsvColumns::parse_rate(const Row& r, const CsvDefaults& d, SampleParams* p) const {
   p->rate_hz = 0.0;
   if (!r.field(kRate).empty()) {
-    if (!to_double(r.field(kRate), &p->rate_hz) || !std::isfinite(p->rate_hz) || !(p->rate_hz > 0.0)) {
+    if (!parse_double(r.field(kRate), &p->rate_hz) || !std::isfinite(p->rate_hz) || !(p->rate_hz > 0.0)) {
       return r.bad(kRate, "not a rate > 0 Hz");
     }
   }
@@ -246,7 +239,7 @@ Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults&
   while (true) {
     const size_t comma = row.find(',', pos);
     if (n < kMaxColumns)
-      r.f[n] = trim(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
+      r.f[n] = trim_blanks(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
     ++n;
     if (comma == std::string_view::npos) break;
     pos = comma + 1;
@@ -282,9 +275,9 @@ Result<std::unique_ptr<CsvSampleReader>> CsvSampleReader::from_stream(std::uniqu
   while (std::getline(*r->in_, r->buf_)) {
     ++r->line_no_;
     r->bytes_ += r->buf_.size() + 1;
-    if (!trim(r->buf_).empty()) break;
+    if (!trim_blanks(r->buf_).empty()) break;
   }
-  if (trim(r->buf_).empty()) return Status::parse_error(r->name_ + ": empty input (no header row)");
+  if (trim_blanks(r->buf_).empty()) return Status::parse_error(r->name_ + ": empty input (no header row)");
   auto cols = CsvColumns::parse(r->buf_, r->name_);
   if (!cols.is_ok()) return cols.status();
   r->cols_ = cols.value();
@@ -317,7 +310,7 @@ Result<size_t> CsvSampleReader::read_text(std::vector<CsvSample>& out, size_t ma
   while (got < max && std::getline(*in_, buf_)) {
     ++line_no_;
     bytes_ += buf_.size() + 1;
-    if (trim(buf_).empty()) continue;
+    if (trim_blanks(buf_).empty()) continue;
     auto s = cols_.parse_row(buf_, defaults_, name_, line_no_);
     if (!s.is_ok()) return s.status();
     out.push_back(s.value());

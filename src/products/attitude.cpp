@@ -7,19 +7,15 @@
 
 #include "fgmcal/coordinates.h"
 #include "fgmcal/iso_time.h"
+#include "fgmcal/line_fields.h"
 
 namespace fgmcal {
 namespace {
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return s;
-}
+using details::trim_blanks;
 
 bool parse_number(std::string_view tok, double* out) {
-  const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), *out);
-  return ec == std::errc() && ptr == tok.data() + tok.size() && std::isfinite(*out);
+  return details::parse_double(tok, out) && std::isfinite(*out);
 }
 
 bool parse_time(std::string_view tok, double* out) {
@@ -35,7 +31,7 @@ bool three_fields(std::string_view line, std::array<std::string_view, 3>* f) {
   for (size_t i = 0; i < 3; ++i) {
     const size_t comma = line.find(',');
     if ((comma == std::string_view::npos) != (i == 2)) return false;
-    (*f)[i] = trim(line.substr(0, comma));
+    (*f)[i] = trim_blanks(line.substr(0, comma));
     if (comma != std::string_view::npos) line.remove_prefix(comma + 1);
   }
   return true;
@@ -50,7 +46,7 @@ Result<Attitude> Attitude::parse(std::string_view text, const std::string& sourc
   if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // a UTF-8 BOM
   while (!text.empty()) {
     const size_t nl = text.find('\n');
-    const std::string_view line = trim(text.substr(0, nl));
+    const std::string_view line = trim_blanks(text.substr(0, nl));
     text = nl == std::string_view::npos ? std::string_view() : text.substr(nl + 1);
     ++line_no;
     if (line.empty() || line.front() == '#') continue;

@@ -25,12 +25,9 @@ class SequenceTest(ft.DaemonTestCase):
 
     def setUp(self):
         super().setUp()
-        with open(os.path.join(self.cal_dir, "thc_fgmcal.txt"), "w") as f:
-            f.write(C_CAL)
-        with open(os.path.join(self.cal_dir, "the_fgmcal.txt"), "w") as f:
-            f.write(E_CAL)
-        with open(os.path.join(self.cal_dir, "tha_fgmcal.txt"), "w") as f:
-            f.write(C_CAL)
+        for probe, text in (("thc", C_CAL), ("the", E_CAL), ("tha", C_CAL)):
+            with open(os.path.join(self.cal_dir, f"{probe}_fgmcal.txt"), "w") as f:
+                f.write(text)
 
     def run_frames(self, frames, *args):
         d = self.daemon(*args)

@@ -84,7 +84,8 @@ def interp_attitude(rows, t):
     return ra[s] + f * (ra[s + 1] - ra[s]), dec[s] + f * (dec[s + 1] - dec[s])
 
 
-def gse_gsm(t, b_dsl, att_rows):
+def dsl_axes(t, att_rows):
+    """(gst deg, gs, ge, the DSL axes x, y, z in GSE) at t (dsl2gse)."""
     gst, sra, sdec, obliq = sun(t)
     gs = np.array([math.cos(sra) * math.cos(sdec), math.sin(sra) * math.cos(sdec), math.sin(sdec)])
     ge = np.array([0.0, -math.sin(obliq), math.cos(obliq)])
@@ -94,7 +95,11 @@ def gse_gsm(t, b_dsl, att_rows):
     z = m @ np.array([math.sin(spla) * math.cos(splo), math.sin(spla) * math.sin(splo), math.cos(spla)])
     y = np.cross(z, [1.0, 0.0, 0.0])
     y = y / np.linalg.norm(y)
-    x = np.cross(y, z)
+    return gst, gs, ge, (np.cross(y, z), y, z)
+
+
+def gse_gsm(t, b_dsl, att_rows):
+    gst, gs, ge, (x, y, z) = dsl_axes(t, att_rows)
     gse = b_dsl[0] * x + b_dsl[1] * y + b_dsl[2] * z
     y_, doy, *_ = ut_parts(t)
     d = dipole(y_, doy)
@@ -109,16 +114,7 @@ def gse_gsm(t, b_dsl, att_rows):
 
 def gse_to_dsl(t, b_gse, att_rows):
     """The inverse (transpose) of DSL -> GSE, to build inputs of known GSE field."""
-    gst, sra, sdec, obliq = sun(t)
-    gs = np.array([math.cos(sra) * math.cos(sdec), math.sin(sra) * math.cos(sdec), math.sin(sdec)])
-    ge = np.array([0.0, -math.sin(obliq), math.cos(obliq)])
-    m = np.array([gs, np.cross(ge, gs), ge])
-    ra, dec = interp_attitude(att_rows, t)
-    spla, splo = math.radians(90 - dec), math.radians(ra)
-    z = m @ np.array([math.sin(spla) * math.cos(splo), math.sin(spla) * math.sin(splo), math.cos(spla)])
-    y = np.cross(z, [1.0, 0.0, 0.0])
-    y = y / np.linalg.norm(y)
-    x = np.cross(y, z)
+    _, _, _, (x, y, z) = dsl_axes(t, att_rows)
     return np.array([x @ b_gse, y @ b_gse, z @ b_gse])
 
 
