@@ -13,6 +13,11 @@ cmake --build --preset release -j "$JOBS"
 stage "release tests"
 ctest --preset release -j "$JOBS"
 
+stage "plain CMake (the default generator, what most people type): the layer check and fgmcal from a clean tree"
+rm -rf build/plain
+cmake -S . -B build/plain -DCMAKE_BUILD_TYPE=Release -DFGMCAL_BUILD_TESTS=OFF -DFGMCAL_BUILD_BENCH=OFF >/dev/null
+cmake --build build/plain -j "$JOBS" --target fgmcal_layer_check fgmcal >/dev/null
+
 stage "package: .deb built, installed, run from its unit's config, removed"
 bash tests/package/test_deb.sh build/release
 
