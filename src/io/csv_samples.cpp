@@ -140,12 +140,12 @@ Status CsvColumns::parse_time(const Row& r, CsvSample* s) const {
     return r.bad(kTime, std::string("is not unix seconds (beyond the year 5000); it looks like ") + unit +
                             ": convert the column to unix seconds UTC");
   }
-  // The phase reference: empty or NaN is "none" (no DSL, GSE, GSM or spin fit for the row).
+  // The phase reference: empty or NaN is "none" (no DSL, GSE, GSM or spin fit for the row). Any
+  // pulse of the same spin sequence serves (the phase is periodic), so one after the row is no error.
   const std::string_view sp = r.field(kSun);
   if (!sp.empty() && !is_nan_text(sp)) {
     if (!parse_double(sp, &s->sun_pulse_time) || !std::isfinite(s->sun_pulse_time))
       return r.bad(kSun, "not a unix time");
-    if (s->sun_pulse_time > s->time) return r.bad(kSun, "after the row's time (the last pulse at or before it):");
   }
   return Status::ok();
 }

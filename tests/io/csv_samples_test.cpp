@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <sstream>
 
 namespace fgmcal {
@@ -99,6 +100,27 @@ TEST(CsvSamples, ErrorsNameTheRowAndColumn) {
   // Finite but absurd (it made the filter factor infinite: found by fuzz_raw_frame's invariants).
   EXPECT_EQ(first_error(h + "1,1,2,3,,4,,,,1e-308\n"),
             "raw.csv:2: column 'spin_period': not a spin period of 0.5..60 s (0 or empty: the cal record's) '1e-308'");
+}
+
+TEST(CsvSamples, TheSunPulseColumnIsThePhaseReferenceOrNone) {
+  auto r = reader("time,b1,b2,b3,sun_pulse_time\n100.5,1,2,3,99.25\n101,1,2,3,\n102,1,2,3,NaN\n103,1,2,3,104\n", 4.0);
+  ASSERT_TRUE(r.is_ok());
+  std::vector<CsvSample> v;
+  ASSERT_TRUE(r.value()->read(v, 10).is_ok());
+  ASSERT_EQ(v.size(), 4u);
+  EXPECT_EQ(v[0].sun_pulse_time, 99.25);
+  EXPECT_TRUE(std::isnan(v[1].sun_pulse_time));  // empty: no phase reference
+  EXPECT_TRUE(std::isnan(v[2].sun_pulse_time));
+  EXPECT_EQ(v[3].sun_pulse_time, 104.0);  // a later pulse of the same sequence serves as well
+  EXPECT_EQ(first_error("time,b1,b2,b3,sun_pulse_time\n1,1,2,3,soon\n", 4.0),
+            "raw.csv:2: column 'sun_pulse_time': not a unix time 'soon'");
+  EXPECT_EQ(first_error("time,b1,b2,b3,sun_pulse_time\n1,1,2,3,inf\n", 4.0),
+            "raw.csv:2: column 'sun_pulse_time': not a unix time 'inf'");
+  // Without the column every row has none.
+  auto plain = reader("time,b1,b2,b3\n1,1,2,3\n", 4.0);
+  std::vector<CsvSample> w;
+  ASSERT_TRUE(plain.value()->read(w, 10).is_ok());
+  EXPECT_TRUE(std::isnan(w[0].sun_pulse_time));
 }
 
 // Regression (found by fuzz_csv): a required column beyond the 64th read past
