@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "fgmcal/apply_report.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/components_toml.h"
 #include "fgmcal/csv_apply.h"
@@ -21,6 +22,7 @@
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/spin_harmonics.h"
 #include "fgmcal/version.h"
 #if FGMCAL_WITH_RECORDINGS
 #include "fgmcal/recording.h"
@@ -79,7 +81,7 @@ int run_build(const BuildArgs& a) {
 
 struct ApplyArgs {
   std::string cal, cal_dir, in, out, profile = "seed", filter_model, kr, dac, dac_table, probe, out_format, spin_tone;
-  std::string coordinates = "ssl", attitude, spin_fits;
+  std::string coordinates = "ssl", attitude, spin_fits, spin_harmonics, shadows;
   double rate = 0.0;
   unsigned averaging_mode = 2;
 };
@@ -95,6 +97,28 @@ fgmcal::CalOptions resolve_options(const ApplyArgs& a) {
   return o;
 }
 
+// --spin-harmonics PATH and --shadows FILE (spin_harmonics.h).
+struct HarmonicsInput {
+  std::unique_ptr<fgmcal::SpinHarmonicSource> source;
+  std::unique_ptr<fgmcal::ShadowIntervals> shadows;
+  fgmcal::SpinHarmonicStep step;
+};
+
+fgmcal::Status open_harmonics(const ApplyArgs& a, const fgmcal::CalFile& cal, HarmonicsInput* h) {
+  if (cal.probe() < 0) {
+    return fgmcal::Status::invalid_argument(
+        a.cal + ": the spin-harmonic tables are per probe: name the cal file th?_fgmcal.txt or pass --probe");
+  }
+  h->source = std::make_unique<fgmcal::SpinHarmonicSource>(a.spin_harmonics);
+  if (!a.shadows.empty()) {
+    auto s = fgmcal::ShadowIntervals::load(a.shadows);
+    if (!s.is_ok()) return s.status();
+    h->shadows = std::make_unique<fgmcal::ShadowIntervals>(std::move(s.value()));
+  }
+  h->step = {h->source.get(), h->shadows.get(), static_cast<size_t>(cal.probe())};
+  return fgmcal::Status::ok();
+}
+
 // --coordinates, --attitude and --spin-fits (offline_products.h).
 fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
   fgmcal::ProductOptions p;
@@ -108,24 +132,6 @@ fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
     p.attitude = std::make_shared<fgmcal::Attitude>(std::move(att.value()));
   }
   return p;
-}
-
-void print_products(const fgmcal::ProductOptions& o, const fgmcal::ProductStats& s) {
-  if (!o.any()) return;
-  if (s.no_phase)
-    std::fprintf(stderr,
-                 "fgmcal apply: %llu rows without a phase reference (sun_pulse_time): no DSL, GSE, GSM or "
-                 "spin fit for them\n",
-                 static_cast<unsigned long long>(s.no_phase));
-  if (s.beyond_attitude)
-    std::fprintf(stderr,
-                 "fgmcal apply: warning: %llu rows outside the attitude's span: GSE/GSM extrapolated "
-                 "linearly from its first or last two rows, as SPEDAS does\n",
-                 static_cast<unsigned long long>(s.beyond_attitude));
-  for (const std::string& f : s.files) std::fprintf(stderr, "fgmcal apply: spin fits written to %s\n", f.c_str());
-  if (!o.spin_fits_path.empty())
-    std::fprintf(stderr, "fgmcal apply: %llu spins, %llu with a fit\n", static_cast<unsigned long long>(s.spins),
-                 static_cast<unsigned long long>(s.fitted));
 }
 
 #if FGMCAL_WITH_RECORDINGS
@@ -146,7 +152,7 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
   fgmcal::ProductStats pstats;
   const fgmcal::Status st = fgmcal::apply_recording(r, &pstats);
   if (!st.is_ok()) return fail(st.message() + "; no output written to " + a.out);
-  print_products(products, pstats);
+  fgmcal::print_products(products, pstats);
   return 0;
 }
 #endif
@@ -165,30 +171,6 @@ fgmcal::ProgressFn progress_line() {
   };
 }
 
-void print_summary(const fgmcal::CalOptions& opts, const fgmcal::CsvApplyStats& stats) {
-  std::fprintf(stderr,
-               "fgmcal apply: profile %s: %llu samples calibrated (%llu NaN for non-standard mode, %llu "
-               "filter-corrected, %llu DAC-corrected in %llu jumps, %llu probe-E Bz unavailable, %llu spin-tone "
-               "corrected (%s))\n",
-               fgmcal::profile_name(opts.profile), static_cast<unsigned long long>(stats.samples),
-               static_cast<unsigned long long>(stats.nan_samples),
-               static_cast<unsigned long long>(stats.filter_corrected),
-               static_cast<unsigned long long>(stats.dac_corrected), static_cast<unsigned long long>(stats.dac_jumps),
-               static_cast<unsigned long long>(stats.bz_unavailable),
-               static_cast<unsigned long long>(stats.spin_tone_corrected), fgmcal::spin_tone_mode_name(opts.spin_tone));
-  if (stats.missing_counts) {
-    std::fprintf(
-        stderr, "fgmcal apply: warning: %llu rows had an empty or NaN count; they are NaN in the output (flag bit 9)\n",
-        static_cast<unsigned long long>(stats.missing_counts));
-  }
-  if (stats.time_backwards) {
-    std::fprintf(stderr,
-                 "fgmcal apply: warning: %llu rows are earlier than the previous row of their data type (time "
-                 "going backwards); they were calibrated with the record in force at their own time\n",
-                 static_cast<unsigned long long>(stats.time_backwards));
-  }
-}
-
 int run_apply(const ApplyArgs& a) {
   if (a.cal.empty() == a.cal_dir.empty()) return usage("apply needs exactly one of --cal FILE or --cal-dir DIR");
   const fgmcal::CalOptions opts = resolve_options(a);
@@ -203,9 +185,12 @@ int run_apply(const ApplyArgs& a) {
   parse_opts.bz_drift_probe_e_only = opts.bz_drift_probe_e_only;
   auto products = product_options(a);
   if (!products.is_ok()) return fail(products.status().message());
+  const bool harmonics = !a.spin_harmonics.empty() && a.spin_harmonics != "off";
 #if FGMCAL_WITH_RECORDINGS
-  if (a.in != "-" && fgmcal::is_recording_file(a.in))
+  if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
+    if (harmonics) return usage("--spin-harmonics is for CSV input in this version (not yet for recordings)");
     return run_apply_recording(a, opts, dac_table, parse_opts.probe, products.value());
+  }
 #endif
   if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
@@ -213,6 +198,10 @@ int run_apply(const ApplyArgs& a) {
   fgmcal::CsvInput in;
   if (auto st = fgmcal::open_csv_input({a.in, a.cal, a.out, a.rate}, opts, cal.value(), dac_table, &in); !st.is_ok())
     return fail(st.message());
+  HarmonicsInput hin;
+  if (harmonics) {
+    if (auto st = open_harmonics(a, cal.value(), &hin); !st.is_ok()) return fail(st.message());
+  }
 
   // Write to a temporary next to the target and rename on success, so a
   // failed run never leaves a half-written file under the requested name.
@@ -229,8 +218,8 @@ int run_apply(const ApplyArgs& a) {
   fgmcal::SpinTonePlan tone;
   fgmcal::OfflineProducts prod(products.value());
   fgmcal::OfflineProducts* pp = products.value().any() ? &prod : nullptr;
-  fgmcal::Status st =
-      fgmcal::calibrate_csv(cal.value(), opts, *in.reader, out, &stats, progress, in.plan.get(), &tone, pp);
+  fgmcal::Status st = fgmcal::calibrate_csv(cal.value(), opts, *in.reader, out, &stats, progress, in.plan.get(), &tone,
+                                            pp, harmonics ? &hin.step : nullptr);
   if (st.is_ok() && opts.spin_tone == fgmcal::SpinToneMode::kExact) {
     tone.solve(cal.value());
     st = tone.write(out, &stats, pp);
@@ -255,8 +244,9 @@ int run_apply(const ApplyArgs& a) {
     return fail(st.message() + "; output on stdout is incomplete (" + std::to_string(stats.samples) +
                 " samples written before the error)");
   }
-  print_summary(opts, stats);
-  print_products(products.value(), prod.stats());
+  fgmcal::print_summary(opts, stats);
+  fgmcal::print_harmonics(a.spin_harmonics, stats);
+  fgmcal::print_products(products.value(), prod.stats());
   return 0;
 }
 
@@ -344,6 +334,15 @@ int main(int argc, char** argv) {
                     "Write the spin fits (the mission's ground fit, one row per spin) to this CSV: "
                     "time,bx,by,bz,a,sigma,npoints (bx,by,bz in DSL), then GSE/GSM columns as --coordinates asks; "
                     "a further series goes to <name>_<series>.csv");
+  apply->add_option("--spin-harmonics", a.spin_harmonics,
+                    "Remove the spin harmonics (the mission's last default step; off without it, in every profile): "
+                    "PATH is one table for every month, or a directory of the mission's monthly files "
+                    "th?_YYYYMM01_YYYYMMDD_avgdist.txt and th?_default_avgdist.txt (the month's, else the default); "
+                    "'off' turns it off. CSV input; rows need a phase reference (sun_pulse_time)");
+  apply
+      ->add_option("--shadows", a.shadows,
+                   "Shadow intervals, CSV start,stop (unix s): spin harmonics not removed there")
+      ->check(CLI::ExistingFile);
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));
 

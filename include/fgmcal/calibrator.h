@@ -33,16 +33,18 @@ struct TimeAxis {
 
 // Bits of ApplyReport::flags (and SslFrame.flags on the wire).
 enum ApplyFlag : uint32_t {
-  kFlagNonStandardMode = 1u << 0,    // mode != 0: samples are NaN
-  kFlagFilterCorrected = 1u << 1,    // Mfilter applied
-  kFlagBeforeFirstRecord = 1u << 2,  // some sample precedes the first record
-  kFlagRecordChange = 1u << 3,       // the batch spans more than one record
-  kFlagBzDrift = 1u << 4,            // a probe-E Bz drift term was applied
-  kFlagDacCorrected = 1u << 5,       // a DAC non-linearity correction was added to the counts
-  kFlagBzUnavailable = 1u << 6,      // probe E from 2024-05-25 (spedas profile): Bz is NaN, sensor unusable
-  kFlagSpinTone = 1u << 7,           // the mission's spin-tone offset was subtracted from x, y (offline, exact)
-  kFlagSpinToneEstimated = 1u << 8,  // a live estimate of the spin-tone offset was subtracted from x, y
-  kFlagMissingCount = 1u << 9,       // CSV input: a count was empty or NaN, the row is NaN
+  kFlagNonStandardMode = 1u << 0,        // mode != 0: samples are NaN
+  kFlagFilterCorrected = 1u << 1,        // Mfilter applied
+  kFlagBeforeFirstRecord = 1u << 2,      // some sample precedes the first record
+  kFlagRecordChange = 1u << 3,           // the batch spans more than one record
+  kFlagBzDrift = 1u << 4,                // a probe-E Bz drift term was applied
+  kFlagDacCorrected = 1u << 5,           // a DAC non-linearity correction was added to the counts
+  kFlagBzUnavailable = 1u << 6,          // probe E from 2024-05-25 (spedas profile): Bz is NaN, sensor unusable
+  kFlagSpinTone = 1u << 7,               // the mission's spin-tone offset was subtracted from x, y (offline, exact)
+  kFlagSpinToneEstimated = 1u << 8,      // a live estimate of the spin-tone offset was subtracted from x, y
+  kFlagMissingCount = 1u << 9,           // CSV input: a count was empty or NaN, the row is NaN
+  kFlagSpinHarmonics = 1u << 10,         // the mission's spin-harmonic offsets were subtracted (spin_harmonics.h)
+  kFlagSpinHarmonicsSkipped = 1u << 11,  // spin harmonics on but not removed: no phase reference
 };
 
 struct ApplyReport {

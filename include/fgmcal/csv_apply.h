@@ -19,6 +19,7 @@
 #include "fgmcal/calibrator.h"
 #include "fgmcal/csv_samples.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/spin_harmonics.h"
 #include "fgmcal/spin_tone.h"
 #include "fgmcal/status.h"
 
@@ -34,6 +35,17 @@ struct CsvApplyStats {
   uint64_t time_backwards = 0;       // rows earlier than the previous row of their data type (warned, calibrated)
   uint64_t spin_tone_corrected = 0;  // rows whose x, y had a spin-tone offset removed
   uint64_t missing_counts = 0;       // rows with an empty or NaN count (output NaN, kFlagMissingCount)
+  uint64_t harmonics_corrected = 0;  // rows whose spin harmonics were removed (kFlagSpinHarmonics)
+  uint64_t harmonics_no_phase = 0;   // rows left uncorrected for want of a phase reference
+  uint64_t harmonics_shadow = 0;     // rows left uncorrected in shadow
+};
+
+// The spin-harmonic step of calibrate_csv (spin_harmonics.h): its tables, the
+// shadows (may be null) and the probe whose tables apply.
+struct SpinHarmonicStep {
+  SpinHarmonicSource* source = nullptr;
+  const ShadowIntervals* shadows = nullptr;
+  size_t probe = 0;
 };
 
 struct CollectedSeries;  // collected_series.h, offline's own
@@ -107,8 +119,11 @@ using ProgressFn = std::function<void(const CsvApplyStats&, uint64_t bytes_read)
 // order and end in spin_tone_x,spin_tone_y (what was subtracted).
 // Output flags per row: the ApplyFlag bits of that sample.
 // `products` (may be null): the coordinate columns and spin fits (offline_products.h).
+// `harmonics` (may be null: off): the spin-harmonic removal, after kr and the
+// DAC correction and before the spin tone; a month without a table is an error.
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
                      CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac = nullptr,
-                     SpinTonePlan* spin = nullptr, OfflineProducts* products = nullptr);
+                     SpinTonePlan* spin = nullptr, OfflineProducts* products = nullptr,
+                     const SpinHarmonicStep* harmonics = nullptr);
 
 }  // namespace fgmcal

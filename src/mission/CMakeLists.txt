@@ -7,7 +7,8 @@ add_library(fgmcal_mission
   dac_correction.cpp
   spin_tone_fit.cpp
   spin_tone_batch.cpp
-  spin_tone_live.cpp)
+  spin_tone_live.cpp
+  spin_harmonics.cpp)
 add_library(fgmcal::mission ALIAS fgmcal_mission)
 target_include_directories(fgmcal_mission
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${CMAKE_CURRENT_SOURCE_DIR})
@@ -18,4 +19,4 @@ file(READ ${FGMCAL_DAC_TABLE_FILE} FGMCAL_DAC_TABLE_TEXT)
 configure_file(dac_table_builtin.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/dac_table_builtin.h @ONLY)
 find_package(Threads REQUIRED)
 target_link_libraries(fgmcal_mission PUBLIC fgmcal::core PRIVATE Threads::Threads fgmcal::options)
-fgmcal_layer(fgmcal_mission HEADERS dac_correction.h spin_tone.h)
+fgmcal_layer(fgmcal_mission HEADERS dac_correction.h spin_harmonics.h spin_tone.h)

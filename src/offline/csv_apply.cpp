@@ -25,158 +25,6 @@ bool same_state(const SampleParams& a, const SampleParams& b) {
 
 }  // namespace
 
-void DacPlan::Track::append(int32_t v) {
-  if (!runs.empty() && runs.back().value == v)
-    ++runs.back().count;
-  else
-    runs.push_back(Run{1, v});
-}
-
-int32_t DacPlan::next(DataType type, size_t c) {
-  Track& t = tracks_[static_cast<size_t>(type)][c];
-  while (t.at < t.runs.size() && t.used >= t.runs[t.at].count) {
-    ++t.at;
-    t.used = 0;
-  }
-  if (t.at >= t.runs.size()) return 0;  // cannot happen: pass 2 reads what pass 1 read
-  ++t.used;
-  return t.runs[t.at].value;
-}
-
-Result<DacPlan> DacPlan::build(CsvSampleReader& in, const DacTable& table, size_t probe) {
-  DacPlan plan;
-  std::array<std::array<DacSeries, 3>, 3> series{};
-  for (size_t t = 0; t < 3; ++t)
-    for (size_t c = 0; c < 3; ++c) series[t][c].configure(static_cast<DataType>(t), table.at(probe, c));
-  std::vector<CsvSample> rows;
-  rows.reserve(kBatch);
-  while (true) {
-    rows.clear();
-    auto got = in.read(rows, kBatch);
-    if (!got.is_ok()) return got.status();
-    if (got.value() == 0) break;
-    for (const CsvSample& r : rows) {
-      if (r.missing) continue;  // not a sample of the series (calibrate_csv skips it too)
-      const size_t t = static_cast<size_t>(r.params.type);
-      for (size_t c = 0; c < 3; ++c) {
-        DacSeries& s = series[t][c];
-        const bool had = s.samples() > 0;
-        const int32_t fin = s.push(r.b[c], r.params.rate_hz);
-        if (had) plan.tracks_[t][c].append(fin);
-      }
-    }
-  }
-  for (size_t t = 0; t < 3; ++t)
-    for (size_t c = 0; c < 3; ++c) {
-      if (series[t][c].samples() > 0) plan.tracks_[t][c].append(0);  // the series' last sample
-      plan.jumps_ += series[t][c].jumps();
-    }
-  return plan;
-}
-
-SpinTonePlan::SpinTonePlan() {
-  for (auto& s : series_) s = std::make_unique<CollectedSeries>();
-}
-SpinTonePlan::~SpinTonePlan() = default;
-SpinTonePlan::SpinTonePlan(SpinTonePlan&&) noexcept = default;
-
-void SpinTonePlan::collect(DataType type, double t, double x, double y, double z, uint32_t flags, double cal_time,
-                           double sun_pulse_time, double spin_period) {
-  CollectedSeries& s = *series_[static_cast<size_t>(type)];
-  s.t.push_back(t);
-  s.x.push_back(x);
-  s.y.push_back(y);
-  s.z.push_back(z);
-  s.flags.push_back(flags);
-  s.cal_time.push_back(cal_time);
-  s.sun_pulse_time.push_back(sun_pulse_time);
-  s.spin_period.push_back(spin_period);
-  order_.push_back(static_cast<uint8_t>(type));
-}
-
-void SpinTonePlan::solve(const CalFile& cal) {
-  for (size_t k = 0; k < series_.size(); ++k) remove_spin_tone(*series_[k], static_cast<DataType>(k), cal);
-  solved_ = true;
-}
-
-Status SpinTonePlan::format_slice(size_t r0, size_t r1, std::array<size_t, 3> pos, CalibratedCsvColumns cols,
-                                  OfflineProducts* products, char* text, size_t* bytes) const {
-  char* p = text;
-  for (size_t r = r0; r < r1; ++r) {
-    const CollectedSeries& s = *series_[order_[r]];
-    const size_t i = pos[order_[r]]++;
-    CalibratedRow row;
-    row.t = s.t[i];
-    row.x = s.x[i];
-    row.y = s.y[i];
-    row.z = s.z[i];
-    row.flags = s.flags[i] | (s.tone_mask[i] ? kFlagSpinTone : 0u);
-    row.cal_time = s.cal_time[i];
-    row.tone_x = s.tone_x[i];
-    row.tone_y = s.tone_y[i];
-    if (products) {
-      const auto type = static_cast<DataType>(order_[r]);
-      if (Status st = products->on_row(data_type_name(type), row, s.sun_pulse_time[i], s.spin_period[i]); !st.is_ok())
-        return st;
-    }
-    p = write_calibrated_row(p, row, cols);
-  }
-  *bytes = static_cast<size_t>(p - text);
-  return Status::ok();
-}
-
-Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts* products) {
-  CalibratedCsvColumns cols{.frame = false, .spin_tone = true};
-  if (products) cols = products->columns(cols);
-  if (std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
-    return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
-  for (const auto& s : series_)
-    for (uint8_t m : s->tone_mask) stats->spin_tone_corrected += m;
-  // Formatting the numbers is most of the cost here: slices of rows are
-  // formatted on the machine's cores (at most 4) into their own buffers and
-  // written in order. The products take rows in order (the spin fits): then one.
-  const size_t workers = products ? 1 : std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
-  constexpr size_t kSlice = 32768;
-  std::vector<std::vector<char>> text(workers, std::vector<char>(kSlice * kMaxCalibratedRowChars));
-  std::vector<size_t> bytes(workers);
-  std::vector<Status> status(workers, Status::ok());
-  std::array<size_t, 3> at{};  // next row of each series
-  for (size_t r0 = 0; r0 < order_.size(); r0 += workers * kSlice) {
-    std::vector<std::thread> pool;
-    std::vector<bool> threaded(workers, false);
-    std::array<size_t, 3> pos = at;
-    std::vector<std::array<size_t, 3>> starts(workers);
-    std::vector<std::pair<size_t, size_t>> range(workers);
-    for (size_t w = 0; w < workers; ++w) {
-      const size_t a0 = std::min(order_.size(), r0 + w * kSlice), a1 = std::min(order_.size(), a0 + kSlice);
-      starts[w] = pos;
-      range[w] = {a0, a1};
-      for (size_t r = a0; r < a1; ++r) ++pos[order_[r]];
-    }
-    at = pos;
-    const auto format = [&](size_t w) {
-      status[w] = format_slice(range[w].first, range[w].second, starts[w], cols, products, text[w].data(), &bytes[w]);
-    };
-    for (size_t w = 1; w < workers; ++w) {
-      try {
-        pool.emplace_back([&, w] { format(w); });
-        threaded[w] = true;
-      } catch (...) {  // no thread: formatted below
-      }
-    }
-    format(0);
-    for (std::thread& t : pool) t.join();
-    for (size_t w = 1; w < workers; ++w)
-      if (!threaded[w]) format(w);
-    for (size_t w = 0; w < workers; ++w) {
-      if (!status[w].is_ok()) return status[w];
-      if (std::fwrite(text[w].data(), 1, bytes[w], out) != bytes[w])
-        return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
-    }
-  }
-  return Status::ok();
-}
-
 namespace {
 
 // One batch of input rows through the steps of calibrate_csv.
@@ -272,6 +120,32 @@ void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n
   }
 }
 
+// The mission's spin-harmonic removal, row by row (after kr, the DAC
+// correction and the cal matrix: its linear form, spin_harmonics.h).
+Status remove_harmonics(const CalFile& cal, const CalOptions& opts, const SpinHarmonicStep& h, CsvBatch& b, size_t n,
+                        CsvApplyStats& st) {
+  for (size_t i = 0; i < n; ++i) {
+    const CsvSample& r = b.rows[i];
+    if (r.missing) continue;
+    if (!std::isfinite(r.sun_pulse_time) || !valid_spin_period(b.spin_period[i])) {
+      b.flags[i] |= kFlagSpinHarmonicsSkipped;
+      ++st.harmonics_no_phase;
+      continue;
+    }
+    if (h.shadows && h.shadows->contains(b.t[i])) {
+      ++st.harmonics_shadow;
+      continue;
+    }
+    auto table = h.source->table_for(h.probe, b.t[i]);
+    if (!table.is_ok()) return table.status();
+    const auto s = table.value()->at(spin_phase_degrees(b.t[i], r.sun_pulse_time, b.spin_period[i]));
+    apply_spin_harmonics(cal[cal.select(b.t[i])], r.params, opts, s, &b.x[i], &b.y[i], &b.z[i]);
+    b.flags[i] |= kFlagSpinHarmonics;
+    ++st.harmonics_corrected;
+  }
+  return Status::ok();
+}
+
 // The daemon's causal spin-tone estimate, row by row per data type.
 void live_spin_tone(const CalFile& cal, std::array<std::unique_ptr<SpinToneLive>, 3>& lives, CsvBatch& b, size_t n,
                     CsvApplyStats& st) {
@@ -320,7 +194,7 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
 
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
                      CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac, SpinTonePlan* spin,
-                     OfflineProducts* products) {
+                     OfflineProducts* products, const SpinHarmonicStep* harmonics) {
   const bool collecting = spin && !spin->solved() && opts.spin_tone == SpinToneMode::kExact;
   const bool live = opts.spin_tone == SpinToneMode::kLive;
   CalibratedCsvColumns cols{.frame = false, .spin_tone = live};
@@ -347,6 +221,12 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
     if (n == 0) break;
     take_counts(b, n, dac, last_time, have_last, st);
     calibrate_runs(cal, calib, b, n, st);
+    if (harmonics) {
+      if (Status h = remove_harmonics(cal, opts, *harmonics, b, n, st); !h.is_ok()) {
+        if (stats) *stats = st;
+        return h;
+      }
+    }
     if (collecting) {
       for (size_t i = 0; i < n; ++i)
         spin->collect(b.rows[i].params.type, b.t[i], b.x[i], b.y[i], b.z[i], b.flags[i], b.cal_time[i],

@@ -1,0 +1,99 @@
+// Spin-harmonic removal: the last step of the mission's default calibration
+// (MISSION_PROCESSING.md section 6; SPEDAS thm_cal_fgm_spin_harmonics.pro
+// called by thm_cal_fgm.pro). Spin-phase-dependent offsets S(phi) read from
+// monthly tables are subtracted from the sensor-axis values kr (raw + dac)
+// before the cal matrix:
+//   B_ssl = Mfilt (Mcal (kr (raw + dac) - S(phi)) - Ocal),
+// which, Mcal and Mfilt being linear, is the kernel's output minus
+// Mfilt Mcal S(phi): the form applied here (apply_spin_harmonics).
+// Thread-safety: a SpinHarmonicTable is immutable; a SpinHarmonicSource is
+// used by one thread (it loads tables lazily).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fgmcal/cal_file.h"
+#include "fgmcal/cal_math.h"
+#include "fgmcal/status.h"
+
+namespace fgmcal {
+
+// One table: rows (DEGREE, XOFFSET, YOFFSET, ZOFFSET) as the mission reads
+// them (read_ascii with spin_harmonic_template.dat): no header; fields
+// separated by runs of blanks or tabs; blank lines skipped; extra tokens
+// ignored; a missing or unreadable field is NaN. DEGREE must increase (the
+// interpolation needs it; the mission's tables do).
+class SpinHarmonicTable {
+ public:
+  struct Row {
+    double degree;
+    std::array<double, 3> offset;  // nT, sensor axes 1..3
+  };
+  static Result<SpinHarmonicTable> parse(std::string_view text, const std::string& source);
+  static Result<SpinHarmonicTable> load(const std::string& path);
+  // S(phi) for phi in degrees: linear in DEGREE (IDL INTERPOL), no
+  // wrap-around at 360: below the first or above the last row it is
+  // extrapolated from the first two or the last two rows.
+  std::array<double, 3> at(double phi_deg) const;
+  size_t size() const { return rows_.size(); }
+  const std::string& source() const { return source_; }
+
+ private:
+  std::vector<Row> rows_;
+  std::string source_;
+};
+
+// The mission's monthly file name: th<p>_<YYYYMM>01_<YYYYMM><last day>_avgdist.txt.
+std::string spin_harmonic_month_file(size_t probe, int year, int month);
+// th<p>_default_avgdist.txt
+std::string spin_harmonic_default_file(size_t probe);
+
+// Where the tables come from: one file for every probe and month, or a
+// directory of the mission's monthly files and default files (in the
+// directory itself or below it in th?/l1/fgm/0000/spin_cal/, the mission's
+// layout). A month's table is its monthly file, else the probe's default.
+class SpinHarmonicSource {
+ public:
+  // REQUIRES: path names an existing file or directory.
+  explicit SpinHarmonicSource(std::string path);
+  // The table of `probe` for the UTC month of t, or an error naming the month
+  // and the files looked for (no monthly file and no default), or the bad
+  // table's file:line. Loads each file once.
+  Result<const SpinHarmonicTable*> table_for(size_t probe, double t);
+  const std::string& path() const { return path_; }
+
+ private:
+  Result<const SpinHarmonicTable*> load_once(const std::string& file);
+  std::string path_;
+  bool is_dir_ = false;
+  std::shared_ptr<const SpinHarmonicTable> single_;
+  std::map<std::string, std::shared_ptr<const SpinHarmonicTable>> files_;  // by path; null: not there
+  std::map<std::pair<size_t, int>, const SpinHarmonicTable*> months_;      // (probe, year*12+month-1)
+};
+
+// Shadow intervals (start <= t < stop, unix s) in which the step is not
+// applied: CSV `start,stop`, a header line allowed, sorted on load.
+class ShadowIntervals {
+ public:
+  static Result<ShadowIntervals> load(const std::string& path);
+  bool contains(double t) const;
+
+ private:
+  std::vector<std::pair<double, double>> spans_;
+};
+
+// The spin phase in degrees, [0, 360): 360 frac((t - sun_pulse_time) / spin_period).
+double spin_phase_degrees(double t, double sun_pulse_time, double spin_period);
+
+// Subtracts Mfilt Mcal S(phi) from b (SSL nT as the kernel gave it).
+// REQUIRES: rec the record used for b; p the sample's acquisition state.
+void apply_spin_harmonics(const CalRecord& rec, const SampleParams& p, const CalOptions& opts,
+                          const std::array<double, 3>& s, double* bx, double* by, double* bz);
+
+}  // namespace fgmcal

@@ -1,0 +1,206 @@
+#include "fgmcal/spin_harmonics.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "fgmcal/iso_time.h"
+#include "fgmcal/line_fields.h"
+#include "fgmcal/probe.h"
+
+namespace fgmcal {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+Result<std::string> slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::not_found(path + ": cannot open");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Status::io_error(path + ": read failed");
+  return ss.str();
+}
+
+bool is_dir(const std::string& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+bool is_file(const std::string& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+int days_in_month(int year, int month) {
+  const int next_y = month == 12 ? year + 1 : year, next_m = month == 12 ? 1 : month + 1;
+  return static_cast<int>(days_from_civil(next_y, static_cast<unsigned>(next_m), 1) -
+                          days_from_civil(year, static_cast<unsigned>(month), 1));
+}
+
+}  // namespace
+
+Result<SpinHarmonicTable> SpinHarmonicTable::parse(std::string_view text, const std::string& source) {
+  SpinHarmonicTable t;
+  t.source_ = source;
+  Status st = details::for_each_line(text, [&](std::string_view line, size_t n) -> Status {
+    double v[4] = {kNaN, kNaN, kNaN, kNaN};
+    size_t k = 0;
+    details::for_each_field(line, [&](std::string_view f) {
+      // read_ascii: an unreadable field is NaN; tokens beyond the template's four are ignored.
+      if (k < 4 && !details::parse_double(f, &v[k])) v[k] = kNaN;
+      ++k;
+    });
+    if (k == 0) return Status::ok();  // a blank line
+    if (!std::isfinite(v[0])) return Status::parse_error(source + ":" + std::to_string(n) + ": DEGREE is not a number");
+    if (!t.rows_.empty() && !(v[0] > t.rows_.back().degree))
+      return Status::parse_error(source + ":" + std::to_string(n) + ": DEGREE does not increase");
+    t.rows_.push_back(Row{v[0], {v[1], v[2], v[3]}});
+    return Status::ok();
+  });
+  if (!st.is_ok()) return st;
+  if (t.rows_.size() < 2) return Status::parse_error(source + ": fewer than two rows (nothing to interpolate)");
+  return t;
+}
+
+Result<SpinHarmonicTable> SpinHarmonicTable::load(const std::string& path) {
+  auto text = slurp(path);
+  if (!text.is_ok()) return text.status();
+  return parse(text.value(), path);
+}
+
+std::array<double, 3> SpinHarmonicTable::at(double phi) const {
+  // VALUE_LOCATE (the last row <= phi), clamped to a valid pair.
+  const auto it =
+      std::upper_bound(rows_.begin(), rows_.end(), phi, [](double u, const Row& r) { return u < r.degree; });
+  ptrdiff_t s = (it - rows_.begin()) - 1;
+  s = std::clamp<ptrdiff_t>(s, 0, static_cast<ptrdiff_t>(rows_.size()) - 2);
+  const Row& a = rows_[static_cast<size_t>(s)];
+  const Row& b = rows_[static_cast<size_t>(s) + 1];
+  std::array<double, 3> v{};
+  for (size_t c = 0; c < 3; ++c)
+    v[c] = (phi - a.degree) * (b.offset[c] - a.offset[c]) / (b.degree - a.degree) + a.offset[c];
+  return v;
+}
+
+std::string spin_harmonic_month_file(size_t probe, int year, int month) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%s_%04d%02d01_%04d%02d%02d_avgdist.txt", kProbeNames[probe], year, month, year, month,
+                days_in_month(year, month));
+  return b;
+}
+
+std::string spin_harmonic_default_file(size_t probe) {
+  return std::string(kProbeNames[probe]) + "_default_avgdist.txt";
+}
+
+SpinHarmonicSource::SpinHarmonicSource(std::string path) : path_(std::move(path)), is_dir_(is_dir(path_)) {}
+
+Result<const SpinHarmonicTable*> SpinHarmonicSource::load_once(const std::string& file) {
+  auto it = files_.find(file);
+  if (it == files_.end()) {
+    std::shared_ptr<const SpinHarmonicTable> t;
+    if (is_file(file)) {
+      auto r = SpinHarmonicTable::load(file);
+      if (!r.is_ok()) return r.status();  // a bad table is an error, not a fallback
+      t = std::make_shared<const SpinHarmonicTable>(std::move(r.value()));
+    }
+    it = files_.emplace(file, std::move(t)).first;
+  }
+  return it->second.get();
+}
+
+Result<const SpinHarmonicTable*> SpinHarmonicSource::table_for(size_t probe, double t) {
+  if (!is_dir_) {
+    if (!single_) {
+      auto r = SpinHarmonicTable::load(path_);
+      if (!r.is_ok()) return r.status();
+      single_ = std::make_shared<const SpinHarmonicTable>(std::move(r.value()));
+    }
+    return single_.get();
+  }
+  // The UTC calendar month of t: first-of-month 00:00 <= t < the next first.
+  const std::time_t secs = static_cast<std::time_t>(std::floor(t));
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  const int year = tm.tm_year + 1900, month = tm.tm_mon + 1;
+  const auto key = std::make_pair(probe, year * 12 + month - 1);
+  if (auto m = months_.find(key); m != months_.end()) return m->second;
+  const std::string deep = path_ + "/" + kProbeNames[probe] + "/l1/fgm/0000/spin_cal/";
+  std::vector<std::string> looked;
+  for (const std::string& name : {spin_harmonic_month_file(probe, year, month), spin_harmonic_default_file(probe)}) {
+    for (const std::string& dir : {path_ + "/", deep}) {
+      looked.push_back(dir + name);
+      auto r = load_once(dir + name);
+      if (!r.is_ok()) return r.status();
+      if (r.value()) {
+        months_[key] = r.value();
+        return r.value();
+      }
+    }
+  }
+  char ym[32];
+  std::snprintf(ym, sizeof ym, "%04d-%02d", year, month);
+  std::string msg = std::string("spin harmonics: no table for ") + kProbeNames[probe] + " in " + ym + " (looked for";
+  for (const std::string& l : looked) msg += " " + l;
+  return Status::not_found(msg + ")");
+}
+
+Result<ShadowIntervals> ShadowIntervals::load(const std::string& path) {
+  auto text = slurp(path);
+  if (!text.is_ok()) return text.status();
+  ShadowIntervals s;
+  Status st = details::for_each_line(text.value(), [&](std::string_view line, size_t n) -> Status {
+    line = details::trim_blanks(line);
+    if (line.empty() || line.front() == '#' || (n == 1 && line.rfind("start", 0) == 0)) return Status::ok();
+    const size_t comma = line.find(',');
+    double a = 0, b = 0;
+    if (comma == std::string_view::npos || !details::parse_double(details::trim_blanks(line.substr(0, comma)), &a) ||
+        !details::parse_double(details::trim_blanks(line.substr(comma + 1)), &b) || !std::isfinite(a) ||
+        !std::isfinite(b) || !(b > a)) {
+      return Status::parse_error(path + ":" + std::to_string(n) + ": expected start,stop (unix s, stop > start)");
+    }
+    s.spans_.emplace_back(a, b);
+    return Status::ok();
+  });
+  if (!st.is_ok()) return st;
+  // Sorted and merged where they overlap: a sample is in shadow iff the last span starting at or before it holds it.
+  std::sort(s.spans_.begin(), s.spans_.end());
+  std::vector<std::pair<double, double>> merged;
+  for (const auto& sp : s.spans_) {
+    if (!merged.empty() && sp.first <= merged.back().second)
+      merged.back().second = std::max(merged.back().second, sp.second);
+    else
+      merged.push_back(sp);
+  }
+  s.spans_ = std::move(merged);
+  return s;
+}
+
+bool ShadowIntervals::contains(double t) const {
+  auto it = std::upper_bound(spans_.begin(), spans_.end(), t, [](double u, const auto& sp) { return u < sp.first; });
+  return it != spans_.begin() && t < std::prev(it)->second;
+}
+
+double spin_phase_degrees(double t, double sun_pulse_time, double spin_period) {
+  const double u = (t - sun_pulse_time) / spin_period;
+  return 360.0 * (u - std::floor(u));
+}
+
+void apply_spin_harmonics(const CalRecord& rec, const SampleParams& p, const CalOptions& opts,
+                          const std::array<double, 3>& s, double* bx, double* by, double* bz) {
+  Eigen::Matrix3d mf = Eigen::Matrix3d::Identity();
+  if (filter_applies(opts, p))
+    mf = filter_matrix(opts.filter_model, p.rate_hz, p.spin_period > 0 ? p.spin_period : rec.spin_period);
+  const Eigen::Vector3d d = mf * rec.matrix * Eigen::Vector3d(s[0], s[1], s[2]);
+  *bx -= d[0];
+  *by -= d[1];
+  *bz -= d[2];
+}
+
+}  // namespace fgmcal
