@@ -137,7 +137,7 @@ fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
 #if FGMCAL_WITH_RECORDINGS
 // Recording input: every frame through the daemon's own functions.
 int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, const fgmcal::DacTable& dac_table,
-                        int probe, const fgmcal::ProductOptions& products) {
+                        int probe, const fgmcal::ProductOptions& products, bool harmonics) {
   fgmcal::RecordingApplyArgs r;
   r.in = a.in;
   r.out = a.out;
@@ -149,6 +149,16 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
   r.dac_table = &dac_table;
   r.probe = probe;
   r.products = products;
+  std::unique_ptr<fgmcal::ShadowIntervals> shadows;
+  if (harmonics) {
+    r.spin_harmonics = a.spin_harmonics;
+    if (!a.shadows.empty()) {
+      auto s = fgmcal::ShadowIntervals::load(a.shadows);
+      if (!s.is_ok()) return fail(s.status().message());
+      shadows = std::make_unique<fgmcal::ShadowIntervals>(std::move(s.value()));
+      r.shadows = shadows.get();
+    }
+  }
   fgmcal::ProductStats pstats;
   const fgmcal::Status st = fgmcal::apply_recording(r, &pstats);
   if (!st.is_ok()) return fail(st.message() + "; no output written to " + a.out);
@@ -187,10 +197,8 @@ int run_apply(const ApplyArgs& a) {
   if (!products.is_ok()) return fail(products.status().message());
   const bool harmonics = !a.spin_harmonics.empty() && a.spin_harmonics != "off";
 #if FGMCAL_WITH_RECORDINGS
-  if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
-    if (harmonics) return usage("--spin-harmonics is for CSV input in this version (not yet for recordings)");
-    return run_apply_recording(a, opts, dac_table, parse_opts.probe, products.value());
-  }
+  if (a.in != "-" && fgmcal::is_recording_file(a.in))
+    return run_apply_recording(a, opts, dac_table, parse_opts.probe, products.value(), harmonics);
 #endif
   if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
@@ -338,7 +346,7 @@ int main(int argc, char** argv) {
                     "Remove the spin harmonics (the mission's last default step; off without it, in every profile): "
                     "PATH is one table for every month, or a directory of the mission's monthly files "
                     "th?_YYYYMM01_YYYYMMDD_avgdist.txt and th?_default_avgdist.txt (the month's, else the default); "
-                    "'off' turns it off. CSV input; rows need a phase reference (sun_pulse_time)");
+                    "'off' turns it off. Rows and frames need a phase reference (sun_pulse_time)");
   apply
       ->add_option("--shadows", a.shadows,
                    "Shadow intervals, CSV start,stop (unix s): spin harmonics not removed there")

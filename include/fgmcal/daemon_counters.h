@@ -87,6 +87,11 @@ struct DaemonCounters {
   C spin_fit_overflows{0};    // spins with more samples than a fitter holds (reported with npoints 0)
   C attitude_reloads_ok{0}, attitude_reloads_failed{0};
   C attitude_version{0};  // gauge: version of the attitude file in service (0 = none)
+  // Spin harmonics (calibration.spin_harmonics).
+  std::array<C, kNumProbes> harmonics_corrected{};                      // samples with the spin harmonics removed
+  C harmonics_no_phase{0}, harmonics_shadow{0}, harmonics_no_table{0};  // samples left uncorrected, by reason
+  C harmonics_reloads_ok{0}, harmonics_reloads_failed{0};
+  C harmonics_version{0};  // gauge: version of the tables in service (0 = none)
 
   void add_reject(Reject r) { rejects[static_cast<size_t>(r)].fetch_add(1, std::memory_order_relaxed); }
   uint64_t rejects_total() const;

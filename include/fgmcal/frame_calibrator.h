@@ -14,6 +14,7 @@
 #include "fgmcal/calibrator.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/daemon_counters.h"
+#include "fgmcal/spin_harmonics.h"
 #include "fgmcal/spin_tone.h"
 
 namespace fgmcal {
@@ -29,7 +30,8 @@ struct FrameInfo {
   uint8_t probe = 0;  // index into kProbeNames
   uint64_t sequence = 0;
   double start_time = 0.0;
-  SampleParams params;  // from check_raw_frame
+  SampleParams params;          // from check_raw_frame
+  double sun_pulse_time = 0.0;  // the phase reference; 0 or not finite: none
 };
 
 // The state one thread carries from frame to frame: the calibrator's cache
@@ -48,7 +50,19 @@ class FrameCalibrator {
     ApplyReport apply;
     DacState::FrameResult dac;
     size_t spin_tone_corrected = 0;  // samples with a live spin-tone estimate subtracted
+    // Spin harmonics (set_spin_harmonics): samples corrected, left for want
+    // of a phase reference, in shadow, and without a table (the first such
+    // table error in `harmonics`; the frame is still calibrated).
+    size_t harmonics_corrected = 0, harmonics_no_phase = 0, harmonics_shadow = 0, harmonics_no_table = 0;
+    Status harmonics = Status::ok();
   };
+  // Turns the spin-harmonic removal on (source non-null) or off; the step
+  // runs after the kernel and before the live spin tone. REQUIRES: source and
+  // shadows outlive their use here (the owner swaps them between frames).
+  void set_spin_harmonics(SpinHarmonicSource* source, const ShadowIntervals* shadows) {
+    harmonics_ = source;
+    shadows_ = shadows;
+  }
   // Corrects the counts in place (DAC, when on), then calibrates them into
   // `out` with every metadata field set.
   // REQUIRES: b1, b2, b3 of equal size > 0; info.probe < kNumProbes.
@@ -68,6 +82,11 @@ class FrameCalibrator {
   std::vector<std::unique_ptr<SpinToneLive>> tone_;  // [probe * 3 + type], kLive only
   std::vector<double> tone_x_, tone_y_;              // the live offsets of a frame (not published)
   std::string model_, profile_;
+  SpinHarmonicSource* harmonics_ = nullptr;
+  const ShadowIntervals* shadows_ = nullptr;
+  // Returns the frame's spin-harmonic flag bits.
+  uint32_t remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, double spin_period, const SslView& ov,
+                            Report* r);
 };
 
 }  // namespace fgmcal

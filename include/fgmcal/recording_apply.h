@@ -9,6 +9,7 @@
 #include "fgmcal/cal_math.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/spin_harmonics.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -22,7 +23,9 @@ struct RecordingApplyArgs {
   const DacTable* dac_table = nullptr;  // nullptr: the built-in table
   int probe = -1;                       // probe of cal_file when its name does not say (-1: from the name)
   size_t max_samples = 1 << 22;
-  ProductOptions products;  // --coordinates, --attitude, --spin-fits (CSV output; spin fits for either)
+  ProductOptions products;     // --coordinates, --attitude, --spin-fits (CSV output; spin fits for either)
+  std::string spin_harmonics;  // --spin-harmonics PATH ("" = off)
+  const ShadowIntervals* shadows = nullptr;  // --shadows
 };
 
 // Writes SSL as CSV or as an SslFrame recording. Frames the daemon would

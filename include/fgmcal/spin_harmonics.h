@@ -66,6 +66,10 @@ class SpinHarmonicSource {
   // and the files looked for (no monthly file and no default), or the bad
   // table's file:line. Loads each file once.
   Result<const SpinHarmonicTable*> table_for(size_t probe, double t);
+  // Loads every table of the path now (each probe's monthly and default
+  // files): table_for does no I/O afterwards (the daemon's worker). Returns
+  // the first bad table's file:line.
+  Status preload();
   const std::string& path() const { return path_; }
 
  private:
@@ -75,6 +79,11 @@ class SpinHarmonicSource {
   std::shared_ptr<const SpinHarmonicTable> single_;
   std::map<std::string, std::shared_ptr<const SpinHarmonicTable>> files_;  // by path; null: not there
   std::map<std::pair<size_t, int>, const SpinHarmonicTable*> months_;      // (probe, year*12+month-1)
+  bool preloaded_ = false;
+  // The month of the last answer: [last_lo_, last_hi_) unix s.
+  size_t last_probe_ = 0;
+  double last_lo_ = 0.0, last_hi_ = 0.0;
+  const SpinHarmonicTable* last_ = nullptr;
 };
 
 // Shadow intervals (start <= t < stop, unix s) in which the step is not

@@ -50,6 +50,8 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   out->set_cal_version(cal.version);
   out->set_cal_file(cal.file_name);
   const double spin_period = info.params.spin_period > 0 ? info.params.spin_period : rec.spin_period;
+  // The spin harmonics come off before the spin tone is estimated, as in the mission's chain.
+  const uint32_t harmonic_flags = harmonics_ ? remove_harmonics(cal, info, spin_period, ov, &r) : 0u;
   uint32_t tone_flag = 0;
   if (!tone_.empty()) {
     // The offsets stay out of the frame: they would add two thirds to its
@@ -65,7 +67,7 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
                                          std::span<double>(tone_x_.data(), n), std::span<double>(tone_y_.data(), n));
     if (r.spin_tone_corrected) tone_flag = kFlagSpinToneEstimated;
   }
-  out->set_flags(rep.flags | (r.dac.corrections ? kFlagDacCorrected : 0u) | tone_flag);
+  out->set_flags(rep.flags | (r.dac.corrections ? kFlagDacCorrected : 0u) | tone_flag | harmonic_flags);
   out->set_records_used(static_cast<uint32_t>(rep.records_used));
   out->set_filter_model(model);
   out->set_range(info.params.range[0]);
@@ -76,6 +78,36 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   out->set_profile(profile_);
   r.apply = rep;
   return r;
+}
+
+uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, double spin_period,
+                                           const SslView& ov, Report* r) {
+  const size_t n = ov.x.size();
+  // The daemon's phase rule (as for DSL), and the instrument's spin periods.
+  if (!(info.sun_pulse_time != 0.0 && std::isfinite(info.sun_pulse_time) && valid_spin_period(spin_period))) {
+    r->harmonics_no_phase = n;
+    return kFlagSpinHarmonicsSkipped;
+  }
+  uint32_t flags = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double t = info.start_time + static_cast<double>(i) / info.params.rate_hz;
+    if (shadows_ && shadows_->contains(t)) {
+      ++r->harmonics_shadow;
+      continue;
+    }
+    auto table = harmonics_->table_for(info.probe, t);
+    if (!table.is_ok()) {
+      if (r->harmonics.is_ok()) r->harmonics = table.status();
+      ++r->harmonics_no_table;
+      flags |= kFlagSpinHarmonicsSkipped;
+      continue;
+    }
+    const auto s = table.value()->at(spin_phase_degrees(t, info.sun_pulse_time, spin_period));
+    apply_spin_harmonics(cal.file[cal.file.select(t)], info.params, opts_, s, &ov.x[i], &ov.y[i], &ov.z[i]);
+    ++r->harmonics_corrected;
+    flags |= kFlagSpinHarmonics;
+  }
+  return flags;
 }
 
 }  // namespace fgmcal

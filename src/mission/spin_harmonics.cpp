@@ -1,5 +1,6 @@
 #include "fgmcal/spin_harmonics.h"
 
+#include <dirent.h>
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -101,8 +102,31 @@ std::string spin_harmonic_default_file(size_t probe) {
 
 SpinHarmonicSource::SpinHarmonicSource(std::string path) : path_(std::move(path)), is_dir_(is_dir(path_)) {}
 
+Status SpinHarmonicSource::preload() {
+  if (!is_dir_) return table_for(0, 0.0).status();
+  for (size_t p = 0; p < kNumProbes; ++p) {
+    for (const std::string& dir : {path_ + "/", path_ + "/" + kProbeNames[p] + "/l1/fgm/0000/spin_cal/"}) {
+      DIR* d = ::opendir(dir.c_str());
+      if (!d) continue;
+      std::vector<std::string> names;
+      while (const dirent* e = ::readdir(d)) {
+        const std::string name = e->d_name;
+        if (name.rfind(kProbeNames[p], 0) == 0 && name.size() > 12 &&
+            name.compare(name.size() - 12, 12, "_avgdist.txt") == 0)
+          names.push_back(name);
+      }
+      ::closedir(d);
+      for (const std::string& name : names)
+        if (auto r = load_once(dir + name); !r.is_ok()) return r.status();
+    }
+  }
+  preloaded_ = true;
+  return Status::ok();
+}
+
 Result<const SpinHarmonicTable*> SpinHarmonicSource::load_once(const std::string& file) {
   auto it = files_.find(file);
+  if (it == files_.end() && preloaded_) return static_cast<const SpinHarmonicTable*>(nullptr);  // no I/O once preloaded
   if (it == files_.end()) {
     std::shared_ptr<const SpinHarmonicTable> t;
     if (is_file(file)) {
@@ -124,13 +148,23 @@ Result<const SpinHarmonicTable*> SpinHarmonicSource::table_for(size_t probe, dou
     }
     return single_.get();
   }
+  // The month of the previous call: most samples ask for it again (a frame, a batch of rows).
+  if (last_ && probe == last_probe_ && t >= last_lo_ && t < last_hi_) return last_;
+  if (!(std::fabs(t) < 1e11)) return Status::invalid_argument("spin harmonics: a time beyond any calendar month");
   // The UTC calendar month of t: first-of-month 00:00 <= t < the next first.
   const std::time_t secs = static_cast<std::time_t>(std::floor(t));
   std::tm tm{};
   gmtime_r(&secs, &tm);
   const int year = tm.tm_year + 1900, month = tm.tm_mon + 1;
   const auto key = std::make_pair(probe, year * 12 + month - 1);
-  if (auto m = months_.find(key); m != months_.end()) return m->second;
+  const auto remember = [&](const SpinHarmonicTable* table) {
+    last_probe_ = probe;
+    last_lo_ = 86400.0 * static_cast<double>(days_from_civil(year, static_cast<unsigned>(month), 1));
+    last_hi_ = last_lo_ + 86400.0 * days_in_month(year, month);
+    last_ = table;
+    return table;
+  };
+  if (auto m = months_.find(key); m != months_.end()) return remember(m->second);
   const std::string deep = path_ + "/" + kProbeNames[probe] + "/l1/fgm/0000/spin_cal/";
   std::vector<std::string> looked;
   for (const std::string& name : {spin_harmonic_month_file(probe, year, month), spin_harmonic_default_file(probe)}) {
@@ -140,7 +174,7 @@ Result<const SpinHarmonicTable*> SpinHarmonicSource::table_for(size_t probe, dou
       if (!r.is_ok()) return r.status();
       if (r.value()) {
         months_[key] = r.value();
-        return r.value();
+        return remember(r.value());
       }
     }
   }

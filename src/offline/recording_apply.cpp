@@ -57,6 +57,7 @@ double sample_time(const pb::SslFrame& ssl, size_t i) {
 struct PassReport {
   std::map<std::string, uint64_t> rejected;  // frames skipped, by reason
   std::string torn;                          // the torn tail's message, if any
+  uint64_t harmonics_corrected = 0, harmonics_no_phase = 0, harmonics_shadow = 0;
 };
 
 // Every accepted frame of the recording, calibrated as the daemon does (the
@@ -70,6 +71,12 @@ Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport*
   for (size_t p = 0; p < kNumProbes; ++p)
     if (cals[p]) with_cal |= 1u << p;
   FrameCalibrator calib(a.opts, a.dac_table ? *a.dac_table : DacTable::builtin());
+  // Each pass has its own source: the tables are read again, as on a fresh run.
+  std::unique_ptr<SpinHarmonicSource> harmonics;
+  if (!a.spin_harmonics.empty()) {
+    harmonics = std::make_unique<SpinHarmonicSource>(a.spin_harmonics);
+    calib.set_spin_harmonics(harmonics.get(), a.shadows);
+  }
   SequenceTracker seq;
   pb::RawFrame raw;
   RawFrameView view;
@@ -77,6 +84,7 @@ Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport*
   pb::SslFrame ssl;
   RecordingFrame f;
   report->rejected.clear();
+  report->harmonics_corrected = report->harmonics_no_phase = report->harmonics_shadow = 0;
   while (rd.value().next(&f)) {
     Acceptance acc = accept_frame(f.payload.data(), f.payload.size(), a.max_samples, with_cal, &raw, &view);
     if (const auto* rej = std::get_if<Rejection>(&acc)) {
@@ -94,9 +102,15 @@ Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport*
       counts[c].resize(n);
       view.copy_counts(c, counts[c].data());
     }
-    calib.calibrate(*cals[probe], FrameInfo{probe, view.sequence, view.start_time, params},
-                    std::span<int32_t>(counts[0].data(), n), std::span<int32_t>(counts[1].data(), n),
-                    std::span<int32_t>(counts[2].data(), n), &ssl);
+    const FrameCalibrator::Report rep =
+        calib.calibrate(*cals[probe], FrameInfo{probe, view.sequence, view.start_time, params, view.sun_pulse_time},
+                        std::span<int32_t>(counts[0].data(), n), std::span<int32_t>(counts[1].data(), n),
+                        std::span<int32_t>(counts[2].data(), n), &ssl);
+    // Offline a month without a table stops the run, naming it (the daemon publishes such frames uncorrected).
+    if (!rep.harmonics.is_ok()) return rep.harmonics;
+    report->harmonics_corrected += rep.harmonics_corrected;
+    report->harmonics_no_phase += rep.harmonics_no_phase;
+    report->harmonics_shadow += rep.harmonics_shadow;
     // The daemon's rule for a phase reference (worker.cpp): a pulse time that is set and finite.
     const double sun_pulse = view.sun_pulse_time != 0.0 && std::isfinite(view.sun_pulse_time)
                                  ? view.sun_pulse_time
@@ -284,6 +298,14 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
                static_cast<unsigned long long>(frames), static_cast<unsigned long long>(samples), a.in.c_str(),
                spin_tone_mode_name(a.opts.spin_tone), static_cast<unsigned long long>(tone_corrected));
   if (!report.torn.empty()) std::fprintf(stderr, "fgmcal apply: %s\n", report.torn.c_str());
+  if (!a.spin_harmonics.empty()) {
+    std::fprintf(stderr,
+                 "fgmcal apply: spin harmonics from %s: %llu samples corrected, %llu without a phase reference, %llu "
+                 "in shadow\n",
+                 a.spin_harmonics.c_str(), static_cast<unsigned long long>(report.harmonics_corrected),
+                 static_cast<unsigned long long>(report.harmonics_no_phase),
+                 static_cast<unsigned long long>(report.harmonics_shadow));
+  }
   for (const auto& [why, n] : report.rejected) {
     std::fprintf(stderr, "fgmcal apply: %llu frames skipped (%s)\n", static_cast<unsigned long long>(n), why.c_str());
   }

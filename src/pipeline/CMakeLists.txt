@@ -1,10 +1,11 @@
 # pipeline: the daemon's threads (receiver, worker), the ring, hot reload, config.
 add_library(fgmcal_pipeline
-  attitude_watcher.cpp
   cal_registry.cpp
   daemon_config.cpp
+  daemon_flags.cpp
   pipeline.cpp
   receiver.cpp
+  reload_watcher.cpp
   worker.cpp
   worker_products.cpp)
 add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)

@@ -8,8 +8,9 @@
 #include <exception>
 #include <system_error>
 
-#include "attitude_watcher.h"
 #include "cal_registry.h"
+#include "details/products_in_service.h"
+#include "details/reload_watcher.h"
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/zmq_transport.h"
@@ -24,22 +25,66 @@ struct Pipeline::Impl {
         dac_table(std::move(table)),
         handoff(p.cfg_.ring_slots, p.cfg_.max_samples),
         receiver(p.cfg_, p.counters_, handoff, log),
-        worker(p.cfg_, p.counters_, handoff, registry, attitude, dac_table, log),
+        worker(p.cfg_, p.counters_, handoff, registry, attitude, harmonics, dac_table, log),
         watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, registry, p.counters_, [this](bool err, const std::string& m) {
           if (err)
             log->error("cal: {}", m);
           else
             log->info("cal: {}", m);
         }) {
-    if (!p.cfg_.attitude_file.empty()) {
-      att_watcher = std::make_unique<AttitudeWatcher>(p.cfg_.attitude_file, p.cfg_.reload_poll_ms, attitude,
-                                                      p.counters_, [this](bool err, const std::string& m) {
-                                                        if (err)
-                                                          log->error("attitude: {}", m);
-                                                        else
-                                                          log->info("attitude: {}", m);
-                                                      });
-    }
+    if (!p.cfg_.attitude_file.empty()) att_watcher = attitude_watcher(p.cfg_, p.counters_);
+    if (!p.cfg_.spin_harmonics.empty()) harm_watcher = harmonics_watcher(p.cfg_, p.counters_);
+  }
+
+  // attitude.file, re-read on change: a bad file keeps the previous one.
+  std::unique_ptr<details::ReloadWatcher> attitude_watcher(const DaemonConfig& cfg, DaemonCounters& counters) {
+    const std::string path = cfg.attitude_file;
+    auto load = [this, path, &counters, version = uint64_t{0}]() mutable -> Result<std::string> {
+      auto a = Attitude::load(path);
+      if (!a.is_ok()) return a.status();
+      const size_t rows = a.value().size();
+      attitude.set(std::make_shared<const Attitude>(std::move(a.value())));
+      counters.attitude_version.store(++version, std::memory_order_relaxed);
+      return path + ": attitude version " + std::to_string(version) + " in service, " + std::to_string(rows) + " rows";
+    };
+    auto report = [this, &counters](bool ok, bool initial, const std::string& m) {
+      if (ok) {
+        if (!initial) counters.attitude_reloads_ok.fetch_add(1, std::memory_order_relaxed);
+        log->info("attitude: {}", m);
+        return;
+      }
+      counters.attitude_reloads_failed.fetch_add(1, std::memory_order_relaxed);
+      log->error("attitude: {}; {}", m, attitude.get() ? "keeping the version in service" : "no attitude in service");
+    };
+    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
+  }
+
+  // calibration.spin_harmonics (and .shadows), every table read at once so the
+  // worker does no I/O; re-read on change: a bad table keeps the previous set.
+  std::unique_ptr<details::ReloadWatcher> harmonics_watcher(const DaemonConfig& cfg, DaemonCounters& counters) {
+    const std::string path = cfg.spin_harmonics, shadows = cfg.shadows;
+    auto load = [this, path, shadows, &counters, version = uint64_t{0}]() mutable -> Result<std::string> {
+      auto h = std::make_shared<details::HarmonicsInService>(path);
+      if (Status st = h->source.preload(); !st.is_ok()) return st;
+      if (!shadows.empty()) {
+        auto sh = ShadowIntervals::load(shadows);
+        if (!sh.is_ok()) return sh.status();
+        h->shadows = std::move(sh.value());
+      }
+      harmonics.set(std::move(h));
+      counters.harmonics_version.store(++version, std::memory_order_relaxed);
+      return path + ": spin-harmonic tables version " + std::to_string(version) + " in service";
+    };
+    auto report = [this, &counters](bool ok, bool initial, const std::string& m) {
+      if (ok) {
+        if (!initial) counters.harmonics_reloads_ok.fetch_add(1, std::memory_order_relaxed);
+        log->info("spin harmonics: {}", m);
+        return;
+      }
+      if (!initial) counters.harmonics_reloads_failed.fetch_add(1, std::memory_order_relaxed);
+      log->error("spin harmonics: {}; keeping the tables in service", m);
+    };
+    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
   }
 
   // A thread body that lets no exception out: it is logged, and the
@@ -112,13 +157,15 @@ struct Pipeline::Impl {
   std::unique_ptr<ZapHandler> zap;  // declared after ctx: stopped before the context closes
   // Read by the worker, written by the watcher; both outlive neither.
   CalRegistry registry;
-  AttitudeRegistry attitude;
+  details::AttitudeRegistry attitude;
+  details::HarmonicsRegistry harmonics;
   const DacTable dac_table;  // read-only once the threads start
   details::Handoff handoff;
   details::Receiver receiver;
   details::Worker worker;
   CalWatcher watcher;
-  std::unique_ptr<AttitudeWatcher> att_watcher;  // with attitude.file
+  std::unique_ptr<details::ReloadWatcher> att_watcher;   // with attitude.file
+  std::unique_ptr<details::ReloadWatcher> harm_watcher;  // with calibration.spin_harmonics
   std::thread rx_thread, worker_thread;
 };
 
@@ -207,6 +254,12 @@ Status Pipeline::start() {
     (void)impl_->att_watcher->initial_load();  // a missing or bad file is logged; frames get no GSE/GSM until one loads
     impl_->att_watcher->start();
   }
+  if (impl_->harm_watcher) {
+    // Unlike the attitude, a table set that cannot be read stops start-up: the output would not be the one asked for.
+    if (!impl_->harm_watcher->initial_load())
+      return Status::invalid_argument("calibration.spin_harmonics: the tables cannot be read (see the log)");
+    impl_->harm_watcher->start();
+  }
   return impl_->start_threads();
 }
 
@@ -224,6 +277,7 @@ void Pipeline::wait() {
   if (impl_->worker_thread.joinable()) impl_->worker_thread.join();
   impl_->watcher.stop();
   if (impl_->att_watcher) impl_->att_watcher->stop();
+  if (impl_->harm_watcher) impl_->harm_watcher->stop();
   impl_->receiver.close();
   impl_->worker.close();  // linger flushes queued frames to subscribers
   if (impl_->zap) impl_->zap->stop();

@@ -16,9 +16,9 @@
 #include <vector>
 #include <zmq.hpp>
 
-#include "attitude_watcher.h"
 #include "cal_registry.h"
 #include "details/handoff.h"
+#include "details/products_in_service.h"
 #include "details/rate_limited_log.h"
 #include "details/revocation.h"
 #include "fgm.pb.h"
@@ -32,7 +32,8 @@ namespace fgmcal::details {
 class Worker {
  public:
   Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, const CalRegistry& registry,
-         const AttitudeRegistry& attitude, const DacTable& dac_table, std::shared_ptr<spdlog::logger> log);
+         const AttitudeRegistry& attitude, const HarmonicsRegistry& harmonics, const DacTable& dac_table,
+         std::shared_ptr<spdlog::logger> log);
 
   // REQUIRES: before run().
   void attach(zmq::socket_t pub, zmq::socket_t monitor = {}) {
@@ -93,6 +94,7 @@ class Worker {
   Handoff& handoff_;
   const CalRegistry& registry_;
   const AttitudeRegistry& attitude_reg_;
+  const HarmonicsRegistry& harmonics_reg_;
 
   // The worker thread only.
   zmq::socket_t pub_;
@@ -110,6 +112,10 @@ class Worker {
   std::array<std::string, kNumProbes> dsl_topics_, gse_topics_, gsm_topics_, fgs_topics_;
   std::shared_ptr<const Attitude> attitude_;  // refreshed when attitude_reg_'s generation moves
   uint64_t seen_attitude_generation_ = 0;
+  std::shared_ptr<HarmonicsInService> harmonics_;  // in calibrator_; refreshed when harmonics_reg_'s moves
+  uint64_t seen_harmonics_generation_ = 0;
+  void refresh_harmonics();
+  void count_harmonics(const FrameSlot& s, const FrameCalibrator::Report& rep);
   std::vector<std::unique_ptr<SpinFitter>> fitters_;  // [probe * 3 + type], with output.spin_fits
 };
 

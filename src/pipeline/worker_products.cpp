@@ -74,4 +74,24 @@ void Worker::send_fit(const FrameSlot& s, pb::SpinFit& fit) {
     counters_.spin_fits_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
 }
 
+void Worker::refresh_harmonics() {
+  // A new table set is taken between frames, as a new cal file is.
+  const uint64_t gen = harmonics_reg_.generation();
+  if (gen == seen_harmonics_generation_) return;
+  seen_harmonics_generation_ = gen;
+  harmonics_ = harmonics_reg_.get();
+  calibrator_.set_spin_harmonics(harmonics_ ? &harmonics_->source : nullptr,
+                                 harmonics_ && harmonics_->shadows ? &*harmonics_->shadows : nullptr);
+}
+
+void Worker::count_harmonics(const FrameSlot& s, const FrameCalibrator::Report& rep) {
+  counters_.harmonics_corrected[s.probe].fetch_add(rep.harmonics_corrected, std::memory_order_relaxed);
+  counters_.harmonics_no_phase.fetch_add(rep.harmonics_no_phase, std::memory_order_relaxed);
+  counters_.harmonics_shadow.fetch_add(rep.harmonics_shadow, std::memory_order_relaxed);
+  if (rep.harmonics_no_table == 0) return;
+  // Published uncorrected (flag bit 11) and counted; the log names the month and the files looked for.
+  counters_.harmonics_no_table.fetch_add(rep.harmonics_no_table, std::memory_order_relaxed);
+  limited_.warn(RateLimitedLog::kKeyHarmonics, rep.harmonics.message() + "; frames published uncorrected");
+}
+
 }  // namespace fgmcal::details

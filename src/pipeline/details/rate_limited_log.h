@@ -32,8 +32,8 @@ class RateLimitedLog {
 
   // Keys: the Reject values (0..10), then these.
   static constexpr size_t kKeyDropNewest = 20, kKeyDropOldest = 21, kKeyPeerDisconnected = 22;  // 23: reconnect
-  static constexpr size_t kKeyRevocation = 24;  // 25: rebind failed
-  static constexpr size_t kKeyHandshake = 26, kKeyReceiveError = 27;
+  static constexpr size_t kKeyRevocation = 24;                                                  // 25: rebind failed
+  static constexpr size_t kKeyHandshake = 26, kKeyReceiveError = 27, kKeyHarmonics = 28;
 
  private:
   struct Entry {

@@ -1,0 +1,24 @@
+// What the worker takes from the reload watchers besides the cal files: the
+// attitude (GSE/GSM) and the spin-harmonic tables with their shadows. Each
+// version is built whole by a watcher and handed over through a Registry; the
+// worker is then its only user (the tables' source keeps a month memo).
+#pragma once
+
+#include <optional>
+
+#include "details/reload_watcher.h"
+#include "fgmcal/coordinates.h"
+#include "fgmcal/spin_harmonics.h"
+
+namespace fgmcal::details {
+
+struct HarmonicsInService {
+  explicit HarmonicsInService(std::string path) : source(std::move(path)) {}
+  SpinHarmonicSource source;
+  std::optional<ShadowIntervals> shadows;
+};
+
+using AttitudeRegistry = Registry<const Attitude>;
+using HarmonicsRegistry = Registry<HarmonicsInService>;
+
+}  // namespace fgmcal::details
