@@ -139,12 +139,14 @@ std::shared_ptr<spdlog::logger> make_logger(const fgmcal::DaemonConfig& c) {
 void log_started(spdlog::logger& log, const fgmcal::DaemonConfig& c, const fgmcal::Pipeline& pipeline) {
   log.info(
       "fgmcald {} started: input {} ({}), output {} ({}), cal dir {} ({} of 5 probes loaded), profile {}, "
-      "filter model {}, kr {}, DAC correction {}, spin tone {}, ring {} slots x {} samples, policy {}",
+      "filter model {}, kr {}, DAC correction {}, spin tone {}, spin harmonics {}, ring {} slots x {} samples, "
+      "policy {}",
       FGMCAL_VERSION, c.input_endpoint, c.input_bind ? "bind" : "connect", c.output_endpoint,
       c.output_bind ? "bind" : "connect", c.cal_dir, pipeline.cal_files_loaded(), fgmcal::profile_name(c.cal.profile),
       fgmcal::filter_model_name(c.cal.filter_model), fgmcal::kKrModeNames.name(c.cal.kr_mode),
-      fgmcal::kSwitchNames.name(c.cal.dac_correction), fgmcal::spin_tone_mode_name(c.cal.spin_tone), c.ring_slots,
-      c.max_samples, fgmcal::overflow_policy_name(c.policy));
+      fgmcal::kSwitchNames.name(c.cal.dac_correction), fgmcal::spin_tone_mode_name(c.cal.spin_tone),
+      c.spin_harmonics.empty() ? std::string("off (no calibration.spin_harmonics)") : "from " + c.spin_harmonics,
+      c.ring_slots, c.max_samples, fgmcal::overflow_policy_name(c.policy));
 }
 
 // Runs until SIGINT or SIGTERM (returned): a counters line and the stats file

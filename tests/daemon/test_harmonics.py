@@ -68,6 +68,7 @@ class HarmonicsDaemonTest(ft.DaemonTestCase):
 
     def test_live_equals_offline_and_a_month_without_a_table_is_flagged_then_reloaded(self):
         d = self.daemon("--config", self.cfg)
+        self.assertIn(f"spin harmonics from {self.tables}", d.text())
         feb = frames(iso_to_unix("2019-02-20T10:00:00Z"), 10)
         mar = frames(iso_to_unix("2019-03-02T10:00:00Z"), 5, seq0=100)
         got = self.send(d, feb + mar)
