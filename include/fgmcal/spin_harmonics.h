@@ -100,9 +100,20 @@ class ShadowIntervals {
 // The spin phase in degrees, [0, 360): 360 frac((t - sun_pulse_time) / spin_period).
 double spin_phase_degrees(double t, double sun_pulse_time, double spin_period);
 
-// Subtracts Mfilt Mcal S(phi) from b (SSL nT as the kernel gave it).
-// REQUIRES: rec the record used for b; p the sample's acquisition state.
-void apply_spin_harmonics(const CalRecord& rec, const SampleParams& p, const CalOptions& opts,
-                          const std::array<double, 3>& s, double* bx, double* by, double* bz);
+// Mfilt Mcal of a record and acquisition state: what S(phi) is multiplied by.
+// One per run of samples that share them (the callers cache it: a sample's
+// cost is then the table lookup and this product).
+struct HarmonicMatrix {
+  double m[9];
+};
+HarmonicMatrix harmonic_matrix(const CalRecord& rec, const SampleParams& p, const CalOptions& opts);
+
+// Subtracts m S from b (SSL nT as the kernel gave it).
+inline void apply_spin_harmonics(const HarmonicMatrix& m, const std::array<double, 3>& s, double* bx, double* by,
+                                 double* bz) {
+  *bx -= m.m[0] * s[0] + m.m[1] * s[1] + m.m[2] * s[2];
+  *by -= m.m[3] * s[0] + m.m[4] * s[1] + m.m[5] * s[2];
+  *bz -= m.m[6] * s[0] + m.m[7] * s[1] + m.m[8] * s[2];
+}
 
 }  // namespace fgmcal

@@ -89,6 +89,8 @@ uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameIn
     return kFlagSpinHarmonicsSkipped;
   }
   uint32_t flags = 0;
+  size_t rec = cal.file.size();  // the record of `m` (none yet)
+  HarmonicMatrix m{};
   for (size_t i = 0; i < n; ++i) {
     const double t = info.start_time + static_cast<double>(i) / info.params.rate_hz;
     if (shadows_ && shadows_->contains(t)) {
@@ -103,7 +105,11 @@ uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameIn
       continue;
     }
     const auto s = table.value()->at(spin_phase_degrees(t, info.sun_pulse_time, spin_period));
-    apply_spin_harmonics(cal.file[cal.file.select(t)], info.params, opts_, s, &ov.x[i], &ov.y[i], &ov.z[i]);
+    if (const size_t r_i = cal.file.select(t); r_i != rec) {  // once per record in the frame
+      rec = r_i;
+      m = harmonic_matrix(cal.file[rec], info.params, opts_);
+    }
+    apply_spin_harmonics(m, s, &ov.x[i], &ov.y[i], &ov.z[i]);
     ++r->harmonics_corrected;
     flags |= kFlagSpinHarmonics;
   }

@@ -226,15 +226,15 @@ double spin_phase_degrees(double t, double sun_pulse_time, double spin_period) {
   return 360.0 * (u - std::floor(u));
 }
 
-void apply_spin_harmonics(const CalRecord& rec, const SampleParams& p, const CalOptions& opts,
-                          const std::array<double, 3>& s, double* bx, double* by, double* bz) {
+HarmonicMatrix harmonic_matrix(const CalRecord& rec, const SampleParams& p, const CalOptions& opts) {
   Eigen::Matrix3d mf = Eigen::Matrix3d::Identity();
   if (filter_applies(opts, p))
     mf = filter_matrix(opts.filter_model, p.rate_hz, p.spin_period > 0 ? p.spin_period : rec.spin_period);
-  const Eigen::Vector3d d = mf * rec.matrix * Eigen::Vector3d(s[0], s[1], s[2]);
-  *bx -= d[0];
-  *by -= d[1];
-  *bz -= d[2];
+  const Eigen::Matrix3d a = mf * rec.matrix;
+  HarmonicMatrix h;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) h.m[3 * r + c] = a(r, c);
+  return h;
 }
 
 }  // namespace fgmcal

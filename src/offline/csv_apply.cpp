@@ -124,6 +124,9 @@ void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n
 // correction and the cal matrix: its linear form, spin_harmonics.h).
 Status remove_harmonics(const CalFile& cal, const CalOptions& opts, const SpinHarmonicStep& h, CsvBatch& b, size_t n,
                         CsvApplyStats& st) {
+  size_t m_rec = cal.size();
+  SampleParams m_params;
+  HarmonicMatrix m{};
   for (size_t i = 0; i < n; ++i) {
     const CsvSample& r = b.rows[i];
     if (r.missing) continue;
@@ -139,7 +142,14 @@ Status remove_harmonics(const CalFile& cal, const CalOptions& opts, const SpinHa
     auto table = h.source->table_for(h.probe, b.t[i]);
     if (!table.is_ok()) return table.status();
     const auto s = table.value()->at(spin_phase_degrees(b.t[i], r.sun_pulse_time, b.spin_period[i]));
-    apply_spin_harmonics(cal[cal.select(b.t[i])], r.params, opts, s, &b.x[i], &b.y[i], &b.z[i]);
+    // Mfilt Mcal once per run of rows with the same record and acquisition state.
+    const size_t rec = cal.select(b.t[i]);
+    if (rec != m_rec || !same_state(r.params, m_params)) {
+      m_rec = rec;
+      m_params = r.params;
+      m = harmonic_matrix(cal[rec], r.params, opts);
+    }
+    apply_spin_harmonics(m, s, &b.x[i], &b.y[i], &b.z[i]);
     b.flags[i] |= kFlagSpinHarmonics;
     ++st.harmonics_corrected;
   }
