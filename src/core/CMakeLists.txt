@@ -17,4 +17,4 @@ target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE fgmcal::options)
 fgmcal_layer(fgmcal_core HEADERS
   cal_builder.h cal_file.h cal_math.h calibrator.h check.h exit_codes.h fgm_header.h line_fields.h
   sample_views.h
-  host_port.h iso_time.h names.h probe.h sim_chain.h status.h version.h)
+  host_port.h interpol.h iso_time.h names.h probe.h sim_chain.h status.h version.h)

@@ -1,7 +1,6 @@
 #include "fgmcal/frame_calibrator.h"
 
 #include <cmath>
-#include <numbers>
 
 namespace fgmcal {
 

@@ -10,6 +10,7 @@
 #include <limits>
 #include <sstream>
 
+#include "fgmcal/interpol.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/line_fields.h"
 #include "fgmcal/probe.h"
@@ -76,16 +77,11 @@ Result<SpinHarmonicTable> SpinHarmonicTable::load(const std::string& path) {
 }
 
 std::array<double, 3> SpinHarmonicTable::at(double phi) const {
-  // VALUE_LOCATE (the last row <= phi), clamped to a valid pair.
-  const auto it =
-      std::upper_bound(rows_.begin(), rows_.end(), phi, [](double u, const Row& r) { return u < r.degree; });
-  ptrdiff_t s = (it - rows_.begin()) - 1;
-  s = std::clamp<ptrdiff_t>(s, 0, static_cast<ptrdiff_t>(rows_.size()) - 2);
-  const Row& a = rows_[static_cast<size_t>(s)];
-  const Row& b = rows_[static_cast<size_t>(s) + 1];
+  const size_t s = interpol_segment(rows_.size(), phi, [&](size_t k) { return rows_[k].degree; });
+  const Row& a = rows_[s];
+  const Row& b = rows_[s + 1];
   std::array<double, 3> v{};
-  for (size_t c = 0; c < 3; ++c)
-    v[c] = (phi - a.degree) * (b.offset[c] - a.offset[c]) / (b.degree - a.degree) + a.offset[c];
+  for (size_t c = 0; c < 3; ++c) v[c] = interpol_linear(phi, a.degree, b.degree, a.offset[c], b.offset[c]);
   return v;
 }
 

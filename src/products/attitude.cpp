@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "fgmcal/coordinates.h"
+#include "fgmcal/interpol.h"
 #include "fgmcal/iso_time.h"
 #include "fgmcal/line_fields.h"
 
@@ -86,15 +87,10 @@ Result<Attitude> Attitude::load(const std::string& path) {
 }
 
 std::array<double, 2> Attitude::at(double t) const {
-  // VALUE_LOCATE (the last row <= t), clamped to a valid pair: extrapolates at both ends.
-  const auto it = std::upper_bound(rows_.begin(), rows_.end(), t, [](double u, const Row& r) { return u < r.time; });
-  ptrdiff_t s = (it - rows_.begin()) - 1;
-  s = std::clamp<ptrdiff_t>(s, 0, static_cast<ptrdiff_t>(rows_.size()) - 2);
-  const Row& a = rows_[static_cast<size_t>(s)];
-  const Row& b = rows_[static_cast<size_t>(s) + 1];
-  const double ra = (t - a.time) * (b.ra - a.ra) / (b.time - a.time) + a.ra;
-  const double dec = (t - a.time) * (b.dec - a.dec) / (b.time - a.time) + a.dec;
-  return {ra, dec};
+  const size_t s = interpol_segment(rows_.size(), t, [&](size_t k) { return rows_[k].time; });
+  const Row& a = rows_[s];
+  const Row& b = rows_[s + 1];
+  return {interpol_linear(t, a.time, b.time, a.ra, b.ra), interpol_linear(t, a.time, b.time, a.dec, b.dec)};
 }
 
 }  // namespace fgmcal

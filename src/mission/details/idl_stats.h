@@ -8,6 +8,8 @@
 #include <cstddef>
 #include <span>
 
+#include "fgmcal/interpol.h"
+
 namespace fgmcal::details {
 
 inline double mean_of(std::span<const double> v) {
@@ -26,12 +28,8 @@ inline double idl_stddev(std::span<const double> v) {
 
 // IDL INTERPOL (linear) at u between knots xs (increasing).
 inline double interpolate(std::span<const double> xs, std::span<const double> vs, double u) {
-  // VALUE_LOCATE: the last knot <= u, clamped to a valid segment.
-  const auto it = std::upper_bound(xs.begin(), xs.end(), u);
-  ptrdiff_t s = (it - xs.begin()) - 1;
-  s = std::clamp<ptrdiff_t>(s, 0, static_cast<ptrdiff_t>(xs.size()) - 2);
-  const auto i = static_cast<size_t>(s);
-  return (u - xs[i]) * (vs[i + 1] - vs[i]) / (xs[i + 1] - xs[i]) + vs[i];
+  const size_t i = interpol_segment(xs.size(), u, [&](size_t k) { return xs[k]; });
+  return interpol_linear(u, xs[i], xs[i + 1], vs[i], vs[i + 1]);
 }
 
 }  // namespace fgmcal::details
