@@ -3,6 +3,7 @@
 # cmake/check_layers.py fails the build when an #include crosses a layer the
 # target does not link.
 add_subdirectory(core)
+add_subdirectory(cdf)
 add_subdirectory(mission)
 add_subdirectory(products)
 add_subdirectory(io)

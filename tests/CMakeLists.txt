@@ -35,6 +35,10 @@ target_link_libraries(fgmcal_products_tests PRIVATE fgmcal::products GTest::gtes
 target_include_directories(fgmcal_products_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 gtest_discover_tests(fgmcal_products_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS products)
 
+add_executable(fgmcal_cdf_tests cdf/cdf_test.cpp)
+target_link_libraries(fgmcal_cdf_tests PRIVATE fgmcal::cdf GTest::gtest_main fgmcal::options)
+gtest_discover_tests(fgmcal_cdf_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cdf)
+
 add_executable(fgmcal_io_tests
   io/calibrated_csv_test.cpp
   io/components_toml_test.cpp

@@ -9,7 +9,8 @@ PKGS=(g++ cmake ninja-build pkg-config git
       clang libclang-rt-14-dev
       python3 python3-numpy python3-zmq python3-protobuf python3-matplotlib python3-yaml
       prometheus
-      libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev libbrotli-dev libjs-dygraphs chromium)
+      libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev libbrotli-dev libjs-dygraphs chromium
+      libjcdf-java default-jre-headless)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
