@@ -65,6 +65,10 @@ set_tests_properties(tool.products PROPERTIES LABELS tool TIMEOUT 300)
 add_test(NAME tool.spin_harmonics COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_spin_harmonics.py
   $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
 set_tests_properties(tool.spin_harmonics PROPERTIES LABELS tool TIMEOUT 300)
+# CDF in (L1) and out (ISTP) against an independent CDF writer/reader, the mission's header rule and JCDF.
+add_test(NAME tool.cdf COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_cdf.py
+  $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
+set_tests_properties(tool.cdf PROPERTIES LABELS tool TIMEOUT 300)
 # Spin-tone removal against an independent transcription of the mission's algorithm.
 add_test(NAME tool.spin_tone COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_spin_tone.py
   $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})

@@ -10,17 +10,23 @@
 #include <cstring>
 #include <iostream>
 #include <memory>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
+#include "fgmcal/apply_output.h"
 #include "fgmcal/apply_report.h"
+#include "fgmcal/apply_run.h"
 #include "fgmcal/cal_file.h"
+#include "fgmcal/cdf.h"
 #include "fgmcal/components_toml.h"
 #include "fgmcal/csv_apply.h"
 #include "fgmcal/csv_input.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/iso_time.h"
+#include "fgmcal/l1_fgm.h"
 #include "fgmcal/offline_products.h"
 #include "fgmcal/spin_harmonics.h"
 #include "fgmcal/version.h"
@@ -81,7 +87,7 @@ int run_build(const BuildArgs& a) {
 
 struct ApplyArgs {
   std::string cal, cal_dir, in, out, profile = "seed", filter_model, kr, dac, dac_table, probe, out_format, spin_tone;
-  std::string coordinates = "ssl", attitude, spin_fits, spin_harmonics, shadows;
+  std::string coordinates = "ssl", attitude, spin_fits, spin_harmonics, shadows, datatype;
   double rate = 0.0;
   unsigned averaging_mode = 2;
 };
@@ -167,6 +173,16 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
 }
 #endif
 
+// Returns true iff `path` starts with a CDF magic number (by content, not name).
+bool is_cdf_file(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  uint8_t head[8] = {};
+  const size_t n = std::fread(head, 1, sizeof head, f);
+  std::fclose(f);
+  return fgmcal::cdf::looks_like_cdf(std::span<const uint8_t>(head, n));
+}
+
 // On a terminal: a progress line at most every 250 ms.
 fgmcal::ProgressFn progress_line() {
   if (isatty(STDERR_FILENO) == 0) return {};
@@ -190,72 +206,52 @@ int run_apply(const ApplyArgs& a) {
     if (!t.is_ok()) return fail(t.status().message());
     dac_table = t.value();
   }
+  const bool l1 = a.in != "-" && is_cdf_file(a.in);
+  // An L1 file's name gives the probe when --probe does not.
+  const std::string probe = !a.probe.empty() ? a.probe : l1 ? fgmcal::probe_from_l1_name(a.in) : std::string();
   fgmcal::CalParseOptions parse_opts;
-  parse_opts.probe = a.probe.empty() ? -1 : fgmcal::probe_index(a.probe);
+  parse_opts.probe = probe.empty() ? -1 : fgmcal::probe_index(probe);
   parse_opts.bz_drift_probe_e_only = opts.bz_drift_probe_e_only;
   auto products = product_options(a);
   if (!products.is_ok()) return fail(products.status().message());
   const bool harmonics = !a.spin_harmonics.empty() && a.spin_harmonics != "off";
 #if FGMCAL_WITH_RECORDINGS
-  if (a.in != "-" && fgmcal::is_recording_file(a.in))
+  if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
+    if (fgmcal::is_cdf_path(a.out)) return usage("CDF output is for CSV and L1 CDF input, not recordings");
     return run_apply_recording(a, opts, dac_table, parse_opts.probe, products.value(), harmonics);
+  }
 #endif
-  if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV input needs --cal FILE");
+  if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV and CDF input need --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
   if (!cal.is_ok()) return fail(cal.status().message());
-  fgmcal::CsvInput in;
-  if (auto st = fgmcal::open_csv_input({a.in, a.cal, a.out, a.rate}, opts, cal.value(), dac_table, &in); !st.is_ok())
-    return fail(st.message());
   HarmonicsInput hin;
   if (harmonics) {
     if (auto st = open_harmonics(a, cal.value(), &hin); !st.is_ok()) return fail(st.message());
   }
-
-  // Write to a temporary next to the target and rename on success, so a
-  // failed run never leaves a half-written file under the requested name.
-  const bool to_stdout = a.out == "-";
-  const std::string tmp = to_stdout ? std::string() : a.out + ".part";
-  std::FILE* out = to_stdout ? stdout : std::fopen(tmp.c_str(), "wb");
-  if (!out) return fail(tmp + ": cannot open for writing: " + std::strerror(errno));
-  std::vector<char> obuf(1 << 20);
-  std::setvbuf(out, obuf.data(), _IOFBF, obuf.size());
-  const fgmcal::ProgressFn progress = progress_line();
-  fgmcal::CsvApplyStats stats;
-  // The exact spin-tone removal needs each series whole: the rows are kept,
-  // the mission's algorithm runs over each series, then they are written.
-  fgmcal::SpinTonePlan tone;
-  fgmcal::OfflineProducts prod(products.value());
-  fgmcal::OfflineProducts* pp = products.value().any() ? &prod : nullptr;
-  fgmcal::Status st = fgmcal::calibrate_csv(cal.value(), opts, *in.reader, out, &stats, progress, in.plan.get(), &tone,
-                                            pp, harmonics ? &hin.step : nullptr);
-  if (st.is_ok() && opts.spin_tone == fgmcal::SpinToneMode::kExact) {
-    tone.solve(cal.value());
-    st = tone.write(out, &stats, pp);
+  const int cal_probe = cal.value().probe();
+  fgmcal::ApplyRun run{opts,
+                       &cal.value(),
+                       products.value(),
+                       harmonics ? &hin.step : nullptr,
+                       a.in,
+                       "fgmcal " FGMCAL_VERSION " apply --profile " + a.profile,
+                       a.spin_harmonics,
+                       progress_line(),
+                       cal_probe >= 0 ? fgmcal::kProbeNames[static_cast<size_t>(cal_probe)] : probe};
+  if (l1) {
+    if (run.probe.empty())
+      return usage(a.in + ": name the probe: an L1 file th?_l1_fgm_*.cdf, a cal file th?_fgmcal.txt or --probe");
+    const auto only = a.datatype.empty() ? std::nullopt : fgmcal::parse_data_type(a.datatype);
+    if (!only && a.out == "-") return usage("stdout takes one data type: pass --datatype fgl|fgh|fge");
+    const fgmcal::Status st = fgmcal::apply_l1(run, dac_table, only, a.out);
+    return st.is_ok() ? 0 : fail(st.message());
   }
-  if (st.is_ok()) st = prod.finish();
-  if (!st.is_ok()) prod.abandon();
-  if (progress) std::fputc('\n', stderr);
-  const bool flushed = std::fflush(out) == 0;
-  if (!to_stdout) {
-    const bool closed = std::fclose(out) == 0;
-    if (st.is_ok() && (!flushed || !closed))
-      st = fgmcal::Status::io_error(tmp + ": write failed: " + std::strerror(errno));
-    if (!st.is_ok()) {
-      std::remove(tmp.c_str());
-      return fail(st.message() + "; no output written to " + a.out);
-    }
-    if (std::rename(tmp.c_str(), a.out.c_str()) != 0) {
-      std::remove(tmp.c_str());
-      return fail(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno));
-    }
-  } else if (!st.is_ok()) {
-    return fail(st.message() + "; output on stdout is incomplete (" + std::to_string(stats.samples) +
-                " samples written before the error)");
-  }
-  fgmcal::print_summary(opts, stats);
-  fgmcal::print_harmonics(a.spin_harmonics, stats);
-  fgmcal::print_products(products.value(), prod.stats());
-  return 0;
+  if (!a.datatype.empty()) return usage("--datatype is for L1 CDF input");
+  fgmcal::CsvInput in;
+  if (auto st = fgmcal::open_csv_input({a.in, a.cal, a.out, a.rate}, opts, cal.value(), dac_table, &in); !st.is_ok())
+    return fail(st.message());
+  const fgmcal::Status st = fgmcal::apply_rows(run, in, a.out);
+  return st.is_ok() ? 0 : fail(st.message());
 }
 
 int run_check(const std::string& path) {
@@ -292,9 +288,15 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   apply
       ->add_option("--in", a.in,
-                   "Raw CSV (time,b1,b2,b3[,datatype,rate_hz,range,mode,filter,spin_period]) or a raw recording")
+                   "Raw CSV (time,b1,b2,b3[,datatype,rate_hz,range,mode,filter,spin_period]), a raw recording, "
+                   "or the mission's L1 FGM CDF th?_l1_fgm_YYYYMMDD_v01.cdf (by content; probe from the name or "
+                   "--probe; each packet's header applied to its samples as thm_cal_fgm does)")
       ->required();
-  apply->add_option("--out", a.out, "SSL CSV ('-' = stdout), or a recording (*.fgmrec) for recording input")
+  apply
+      ->add_option("--out", a.out,
+                   "SSL CSV ('-' = stdout); *.cdf: an ISTP CDF with the mission's L2 names (thP_D_ssl, _dsl, "
+                   "_gse, _gsm, _btotal, _time, _epoch, _flags, _cal_time); a recording (*.fgmrec) for recording "
+                   "input. L1 input without --datatype: one output per data type, <stem>_<type><ext>")
       ->required();
   apply->add_option("--out-format", a.out_format, "For recording input: csv or recording (default: by extension)")
       ->check(CLI::IsMember({"csv", "recording"}));
@@ -326,6 +328,8 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   apply->add_option("--probe", a.probe, "Probe of --cal when its name is not th?_fgmcal.txt")
       ->check(CLI::IsMember(fgmcal::probe_name_list()));
+  apply->add_option("--datatype", a.datatype, "L1 CDF input: calibrate only this data type (output named as --out)")
+      ->check(CLI::IsMember(fgmcal::kDataTypeNames.names()));
   apply->add_option("--rate", a.rate, "Sample rate for fgl rows without rate_hz (Hz)")->check(CLI::PositiveNumber);
   apply
       ->add_option("--coordinates", a.coordinates,

@@ -23,6 +23,8 @@
 
 namespace fgmcal::cdf {
 
+struct Descriptors;  // cdf_descriptors.cpp
+
 class CdfWriter {
  public:
   static constexpr size_t kBlockBytes = 1 << 22;  // 4 MiB of values per VVR
@@ -69,6 +71,12 @@ class CdfWriter {
   Status flush(Var& v);
   Status write_at(uint64_t offset, const std::vector<uint8_t>& bytes);
   Status append_bytes(const std::vector<uint8_t>& bytes, uint64_t* offset);
+  // close()'s steps (cdf_descriptors.cpp).
+  void write_indexes(Descriptors& area, std::vector<int64_t>* cpr_at, std::vector<int64_t>* vxr_at) const;
+  void write_vdrs(Descriptors& area, const std::vector<int64_t>& cpr_at, const std::vector<int64_t>& vxr_at) const;
+  void write_attributes(Descriptors& area) const;
+  Status patch_gdr(uint64_t vdr0, uint64_t adr0);
+  Status finish_file();
 
   std::string path_, part_;
   Options options_;

@@ -42,4 +42,10 @@ struct CsvInputArgs {
 Status open_csv_input(const CsvInputArgs& a, const CalOptions& opts, const CalFile& cal, const DacTable& dac_table,
                       CsvInput* in);
 
+// The same for rows already in memory (an L1 file's series, l1_fgm.h):
+// replay readers over `rows`, and the DAC plan's first pass over them.
+// REQUIRES: rows outlives `in`.
+Status open_rows_input(const std::vector<CsvSample>* rows, const std::string& name, const std::string& out,
+                       const CalOptions& opts, const CalFile& cal, const DacTable& dac_table, CsvInput* in);
+
 }  // namespace fgmcal

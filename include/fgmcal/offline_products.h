@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -59,6 +60,11 @@ class OfflineProducts {
   // Removes the partial spin-fit files of a failed run.
   void abandon();
   const ProductStats& stats() const { return st_; }
+  // Every row, its columns filled, is also given to `sink` in input order
+  // (`fgmcal apply --out X.cdf`: the rows go there instead of to a CSV). An
+  // error it returns ends the run.
+  using RowSink = std::function<Status(const std::string& series, const CalibratedRow& row)>;
+  void set_row_sink(RowSink sink) { sink_ = std::move(sink); }
 
  private:
   struct Series {
@@ -70,6 +76,7 @@ class OfflineProducts {
   Status write_fit(Series& s, const SpinFit& f);
 
   ProductOptions o_;
+  RowSink sink_;
   std::vector<std::unique_ptr<Series>> series_;
   ProductStats st_;
   GeoInterpolator geo_;

@@ -10,6 +10,7 @@
 #include "fgmcal/tt2000.h"
 
 namespace fgmcal::cdf {
+
 namespace {
 
 using details::RecordBuilder;
@@ -18,23 +19,42 @@ constexpr uint64_t kAdrSize = 324, kAedrHead = 56;
 
 }  // namespace
 
+// The descriptor area being built at file offset `base`.
+struct Descriptors {
+  uint64_t base;
+  std::vector<uint8_t> d;
+  uint64_t here() const { return base + d.size(); }
+};
+
 Status CdfWriter::close() {
   for (auto& v : vars_)
     if (Status st = flush(*v); !st.is_ok()) return st;
-  const uint64_t base = end_;
-  std::vector<uint8_t> d;
-  const auto here = [&] { return base + d.size(); };
+  Descriptors area{end_, {}};
   const size_t nv = vars_.size();
   std::vector<int64_t> cpr_at(nv, -1), vxr_at(nv, 0);
-  for (size_t i = 0; i < nv; ++i) {
+  write_indexes(area, &cpr_at, &vxr_at);
+  const uint64_t vdr0 = nv ? area.here() : 0;
+  write_vdrs(area, cpr_at, vxr_at);
+  const uint64_t adr0 = attrs_.empty() ? 0 : area.here();
+  write_attributes(area);
+  uint64_t ignored = 0;
+  if (Status st = append_bytes(area.d, &ignored); !st.is_ok()) return st;
+  if (Status st = patch_gdr(vdr0, adr0); !st.is_ok()) return st;
+  return finish_file();
+}
+
+void CdfWriter::write_indexes(Descriptors& area, std::vector<int64_t>* cpr_at, std::vector<int64_t>* vxr_at) const {
+  std::vector<uint8_t>& d = area.d;
+  const auto here = [&] { return area.here(); };
+  for (size_t i = 0; i < vars_.size(); ++i) {
     const Var& v = *vars_[i];
     if (options_.gzip_level > 0) {
-      cpr_at[i] = static_cast<int64_t>(here());
+      (*cpr_at)[i] = static_cast<int64_t>(here());
       RecordBuilder r(d, 28, 11);
       for (int32_t x : {5, 0, 1, options_.gzip_level}) r.i32(x);  // GZIP, rfuA, one parameter: the level
     }
     if (v.blocks.empty()) continue;
-    vxr_at[i] = static_cast<int64_t>(here());
+    (*vxr_at)[i] = static_cast<int64_t>(here());
     const auto n = static_cast<int32_t>(v.blocks.size());
     RecordBuilder r(d, 28 + 16 * static_cast<uint64_t>(n), 6);
     r.i64(0);
@@ -44,7 +64,13 @@ Status CdfWriter::close() {
     for (const auto& b : v.blocks) r.i32(b.last);
     for (const auto& b : v.blocks) r.i64(static_cast<int64_t>(b.offset));
   }
-  const uint64_t vdr0 = nv ? here() : 0;
+}
+
+void CdfWriter::write_vdrs(Descriptors& area, const std::vector<int64_t>& cpr_at,
+                           const std::vector<int64_t>& vxr_at) const {
+  std::vector<uint8_t>& d = area.d;
+  const auto here = [&] { return area.here(); };
+  const size_t nv = vars_.size();
   for (size_t i = 0; i < nv; ++i) {
     const Var& v = *vars_[i];
     const std::vector<uint8_t> pad = details::pad_value(v.type, v.num_elems);
@@ -68,7 +94,11 @@ Status CdfWriter::close() {
     for (size_t k = 0; k < v.dims.size(); ++k) r.i32(-1);  // every dimension varies
     r.raw(pad.data(), pad.size());
   }
-  const uint64_t adr0 = attrs_.empty() ? 0 : here();
+}
+
+void CdfWriter::write_attributes(Descriptors& area) const {
+  std::vector<uint8_t>& d = area.d;
+  const auto here = [&] { return area.here(); };
   for (size_t k = 0; k < attrs_.size(); ++k) {
     const Attr& a = *attrs_[k];
     std::vector<std::pair<int32_t, const AttrValue*>> es;
@@ -112,8 +142,10 @@ Status CdfWriter::close() {
       x.raw(v.bytes.data(), v.bytes.size());
     }
   }
-  uint64_t ignored = 0;
-  if (Status st = append_bytes(d, &ignored); !st.is_ok()) return st;
+}
+
+Status CdfWriter::patch_gdr(uint64_t vdr0, uint64_t adr0) {
+  const size_t nv = vars_.size();
   std::vector<uint8_t> g;
   RecordBuilder r(g, 84, 2);
   r.i64(0);  // no rVariables
@@ -123,7 +155,10 @@ Status CdfWriter::close() {
   for (int32_t x : {0, static_cast<int32_t>(attrs_.size()), -1, 0, static_cast<int32_t>(nv)}) r.i32(x);
   r.i64(0);  // no UIRs
   for (int32_t x : {0, kLeapSecondsLastUpdated, -1}) r.i32(x);
-  if (Status st = write_at(8 + 312, g); !st.is_ok()) return st;
+  return write_at(8 + 312, g);
+}
+
+Status CdfWriter::finish_file() {
   const bool closed = std::fclose(file_) == 0;
   file_ = nullptr;
   if (!closed) {

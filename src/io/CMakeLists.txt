@@ -1,10 +1,13 @@
-# io: file formats (raw and calibrated CSV, component TOML, recordings).
+# io: file formats (raw and calibrated CSV, component TOML, recordings, the
+# mission's L1 FGM CDF in and the L2-like ISTP CDF out over fgmcal::cdf).
 add_library(fgmcal_io
   calibrated_csv.cpp
   components_toml.cpp
   csv_samples.cpp
   recording.cpp
-  spin_fit_csv.cpp)
+  spin_fit_csv.cpp
+  l1_fgm.cpp
+  l2_cdf.cpp)
 add_library(fgmcal::io ALIAS fgmcal_io)
-target_link_libraries(fgmcal_io PUBLIC fgmcal::core PRIVATE tomlplusplus::tomlplusplus fgmcal::options)
-fgmcal_layer(fgmcal_io HEADERS calibrated_csv.h components_toml.h csv_samples.h recording.h spin_fit_csv.h)
+target_link_libraries(fgmcal_io PUBLIC fgmcal::core fgmcal::cdf PRIVATE tomlplusplus::tomlplusplus fgmcal::options)
+fgmcal_layer(fgmcal_io HEADERS calibrated_csv.h components_toml.h csv_samples.h recording.h spin_fit_csv.h l1_fgm.h l2_cdf.h)

@@ -192,8 +192,9 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
           !st.is_ok())
         return st;
     }
-    p = write_calibrated_row(p, row, cols);
+    if (out) p = write_calibrated_row(p, row, cols);
   }
+  if (!out) return Status::ok();  // the rows went to the products' sink
   const size_t bytes = static_cast<size_t>(p - b.text.data());
   if (std::fwrite(b.text.data(), 1, bytes, out) != bytes)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
@@ -218,7 +219,7 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
   CsvApplyStats st;
   std::array<double, 3> last_time{};
   std::array<bool, 3> have_last{};
-  if (!collecting && std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
+  if (!collecting && out && std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   while (true) {
     b.rows.clear();

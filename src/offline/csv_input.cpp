@@ -70,4 +70,19 @@ Status open_csv_input(const CsvInputArgs& a, const CalOptions& opts, const CalFi
   return Status::ok();
 }
 
+Status open_rows_input(const std::vector<CsvSample>* rows, const std::string& name, const std::string& out,
+                       const CalOptions& opts, const CalFile& cal, const DacTable& dac_table, CsvInput* in) {
+  if (opts.dac_correction) {
+    if (cal.probe() < 0)
+      return Status::invalid_argument(name +
+                                      ": the DAC correction needs the probe: pass --probe or --dac-correction off");
+    auto first = CsvSampleReader::replay(rows, name);
+    auto p = DacPlan::build(*first, dac_table, static_cast<size_t>(cal.probe()));
+    if (!p.is_ok()) return Status::invalid_argument(p.status().message() + "; no output written to " + out);
+    in->plan = std::make_unique<DacPlan>(std::move(p.value()));
+  }
+  in->reader = CsvSampleReader::replay(rows, name);
+  return Status::ok();
+}
+
 }  // namespace fgmcal

@@ -102,6 +102,8 @@ Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, doub
     set3(row.gse, g.gse);
     set3(row.gsm, g.gsm);
   }
+  if (sink_)
+    if (Status st = sink_(name, row); !st.is_ok()) return st;
   if (o_.spin_fits_path.empty()) return Status::ok();
   auto s = series(name);
   if (!s.is_ok()) return s.status();

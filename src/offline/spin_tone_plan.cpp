@@ -58,16 +58,16 @@ Status SpinTonePlan::format_slice(size_t r0, size_t r1, std::array<size_t, 3> po
       if (Status st = products->on_row(data_type_name(type), row, s.sun_pulse_time[i], s.spin_period[i]); !st.is_ok())
         return st;
     }
-    p = write_calibrated_row(p, row, cols);
+    if (text) p = write_calibrated_row(p, row, cols);
   }
-  *bytes = static_cast<size_t>(p - text);
+  *bytes = text ? static_cast<size_t>(p - text) : 0;
   return Status::ok();
 }
 
 Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts* products) {
   CalibratedCsvColumns cols{.frame = false, .spin_tone = true};
   if (products) cols = products->columns(cols);
-  if (std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
+  if (out && std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   for (const auto& s : series_)
     for (uint8_t m : s->tone_mask) stats->spin_tone_corrected += m;
@@ -76,7 +76,7 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts
   // written in order. The products take rows in order (the spin fits): then one.
   const size_t workers = products ? 1 : std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
   constexpr size_t kSlice = 32768;
-  std::vector<std::vector<char>> text(workers, std::vector<char>(kSlice * kMaxCalibratedRowChars));
+  std::vector<std::vector<char>> text(workers, std::vector<char>(out ? kSlice * kMaxCalibratedRowChars : 0));
   std::vector<size_t> bytes(workers);
   std::vector<Status> status(workers, Status::ok());
   std::array<size_t, 3> at{};  // next row of each series
@@ -94,7 +94,8 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts
     }
     at = pos;
     const auto format = [&](size_t w) {
-      status[w] = format_slice(range[w].first, range[w].second, starts[w], cols, products, text[w].data(), &bytes[w]);
+      status[w] = format_slice(range[w].first, range[w].second, starts[w], cols, products,
+                               out ? text[w].data() : nullptr, &bytes[w]);
     };
     for (size_t w = 1; w < workers; ++w) {
       try {
@@ -109,7 +110,7 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts
       if (!threaded[w]) format(w);
     for (size_t w = 0; w < workers; ++w) {
       if (!status[w].is_ok()) return status[w];
-      if (std::fwrite(text[w].data(), 1, bytes[w], out) != bytes[w])
+      if (out && std::fwrite(text[w].data(), 1, bytes[w], out) != bytes[w])
         return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
     }
   }

@@ -158,7 +158,9 @@ TEST(CdfReader, EveryFlippedByteGivesAValueOrAnError) {
     }
     for (const Variable& v : f.value().variables()) {
       auto r = f.value().read(v);
-      if (r.is_ok()) EXPECT_EQ(r.value().bytes.size(), v.record_bytes() * (v.record_varying ? v.records : 1));
+      if (r.is_ok()) {
+        EXPECT_EQ(r.value().bytes.size(), v.record_bytes() * static_cast<uint64_t>(v.record_varying ? v.records : 1));
+      }
     }
   }
   EXPECT_GT(errors, bytes.size() / 10);

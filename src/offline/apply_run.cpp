@@ -1,0 +1,77 @@
+#include "fgmcal/apply_run.h"
+
+#include "fgmcal/apply_output.h"
+#include "fgmcal/apply_report.h"
+#include "fgmcal/cdf.h"
+#include "fgmcal/l1_fgm.h"
+
+namespace fgmcal {
+namespace {
+
+// `<stem>_<suffix><ext>`: out.csv -> out_fgl.csv.
+std::string with_suffix(const std::string& path, const std::string& suffix) {
+  const size_t slash = path.find_last_of('/'), dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return path + "_" + suffix;
+  return path.substr(0, dot) + "_" + suffix + path.substr(dot);
+}
+
+}  // namespace
+
+Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) {
+  OfflineProducts prod(r.products);
+  const bool cdf_out = out_path != "-" && is_cdf_path(out_path);
+  OfflineProducts* pp = r.products.any() || cdf_out ? &prod : nullptr;
+  const ApplyOutputArgs oa{out_path, r.probe,
+                           prod.columns({.frame = false, .spin_tone = r.opts.spin_tone != SpinToneMode::kOff}), r.in,
+                           r.generated_by};
+  auto out = ApplyOutput::open(oa);
+  if (!out.is_ok()) return out.status();
+  out.value()->attach(prod);
+  CsvApplyStats stats;
+  // The exact spin-tone removal needs each series whole: the rows are kept,
+  // the mission's algorithm runs over each series, then they are written.
+  SpinTonePlan tone;
+  std::FILE* csv = out.value()->csv();
+  Status st = calibrate_csv(*r.cal, r.opts, *in.reader, csv, &stats, r.progress, in.plan.get(), &tone, pp, r.harmonics);
+  if (st.is_ok() && r.opts.spin_tone == SpinToneMode::kExact) {
+    tone.solve(*r.cal);
+    st = tone.write(csv, &stats, pp);
+  }
+  if (st.is_ok()) st = prod.finish();
+  if (!st.is_ok()) prod.abandon();
+  if (r.progress) std::fputc('\n', stderr);
+  const bool to_stdout = out.value()->to_stdout();
+  st = out.value()->finish(st);
+  if (!st.is_ok()) {
+    const std::string tail = to_stdout ? "; output on stdout is incomplete (" + std::to_string(stats.samples) +
+                                             " samples written before the error)"
+                                       : "; no output written to " + out_path;
+    return Status(st.code() == Status::Code::kIoError ? Status::io_error(st.message() + tail)
+                                                      : Status::invalid_argument(st.message() + tail));
+  }
+  print_summary(r.opts, stats);
+  print_harmonics(r.spin_harmonics, stats);
+  print_products(r.products, prod.stats());
+  return Status::ok();
+}
+
+Status apply_l1(const ApplyRun& r, const DacTable& dac_table, std::optional<DataType> only, const std::string& out) {
+  auto file = cdf::CdfFile::open(r.in);
+  if (!file.is_ok()) return Status::parse_error(file.status().message() + "; no output written to " + out);
+  auto series = read_l1_fgm(file.value(), r.probe, only);
+  if (!series.is_ok()) return Status::parse_error(series.status().message() + "; no output written to " + out);
+  for (const L1Series& s : series.value()) {
+    const std::string type = data_type_name(s.type);
+    const std::string path = only ? out : with_suffix(out, type);
+    ApplyRun one = r;
+    if (!only && !one.products.spin_fits_path.empty())
+      one.products.spin_fits_path = with_suffix(one.products.spin_fits_path, type);
+    CsvInput in;
+    const std::string name = r.in + ": " + r.probe + "_" + type;
+    if (Status st = open_rows_input(&s.rows, name, path, r.opts, *r.cal, dac_table, &in); !st.is_ok()) return st;
+    if (Status st = apply_rows(one, in, path); !st.is_ok()) return st;
+  }
+  return Status::ok();
+}
+
+}  // namespace fgmcal
