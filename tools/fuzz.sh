@@ -5,11 +5,11 @@
 # regression test when fixing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SECS=${FUZZ_SECONDS:-40}
+SECS=${FUZZ_SECONDS:-32}
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz
 mkdir -p build/fuzz/artifacts
-for t in raw_frame cal_file csv recording; do
+for t in raw_frame cal_file csv recording cdf; do
   work=$(mktemp -d)
   cp -r tests/fuzz/corpus/$t/. "$work/"
   echo "fuzz_$t: ${SECS}s"

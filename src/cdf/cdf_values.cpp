@@ -1,6 +1,7 @@
 // CdfFile::read: a variable's records from its VXR tree (VVRs, CVVRs,
 // nested VXRs), pads and sparse records, in host byte order (CDF.md s.5
 // "Locating values").
+#include <algorithm>
 #include <cstring>
 #include <vector>
 
@@ -202,9 +203,14 @@ Result<Values> CdfFile::read(const Variable& v) const {
   if (!c.ok()) return Status::parse_error(where + ": " + c.why());
   const uint64_t rec_bytes = v.record_bytes();
   const uint64_t nrec = v.record_varying ? static_cast<uint64_t>(v.records) : (v.records > 0 ? 1 : 0);
-  if (rec_bytes == 0 || nrec > kMaxValueBytes / rec_bytes)
+  // What the file can hold: its own bytes when stored plainly and not
+  // sparse, at most the deflate ratio when compressed or padded, and never
+  // more than kMaxValueBytes. Checked before allocating.
+  const uint64_t plain_limit = (flags & 4) || sparse != 0 ? details::max_inflated(bytes_.size()) : bytes_.size();
+  const uint64_t limit = std::min<uint64_t>(kMaxValueBytes, plain_limit);
+  if (rec_bytes == 0 || nrec > limit / rec_bytes)
     return Status::parse_error(where + ": " + std::to_string(nrec) + " records of " + std::to_string(rec_bytes) +
-                               " bytes: beyond the reader's limit");
+                               " bytes: more than the file can hold");
   Values out;
   out.var = &v;
   out.bytes.assign(nrec * rec_bytes, 0);
