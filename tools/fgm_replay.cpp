@@ -1,22 +1,28 @@
-// fgm-replay: publishes a recording with its original pacing, scaled, or as
-// fast as the receiver takes it. At --speed max nothing is lost: it waits for
+// fgm-replay: publishes a recording, or the mission's L1 FGM CDF as RawFrames
+// (l1_frames.h), with its original pacing, scaled, or as fast as the receiver
+// takes it. At --speed max nothing is lost: it waits for
 // subscribers and uses a NODROP publisher, so a slow receiver pushes back.
 #include <signal.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <set>
+#include <span>
 #include <thread>
 #include <tuple>
 #include <zmq.hpp>
 
 #include "fgm.pb.h"
+#include "fgmcal/cdf.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/iso_time.h"
+#include "fgmcal/l1_fgm.h"
+#include "fgmcal/l1_frames.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
 
@@ -42,16 +48,54 @@ bool frame_info(fgmcal::RecordingKind kind, const std::string& payload, std::str
   return true;
 }
 
+// An L1 CDF's frames in memory, read like a recording (every data type, merged in time order).
+class L1Source {
+ public:
+  static fgmcal::Result<L1Source> open(const std::string& path, const std::string& probe, size_t frame_samples) {
+    auto f = fgmcal::cdf::CdfFile::open(path);
+    if (!f.is_ok()) return f.status();
+    auto series = fgmcal::read_l1_fgm(f.value(), probe, std::nullopt);
+    if (!series.is_ok()) return series.status();
+    L1Source s;
+    for (const auto& one : series.value()) {
+      auto frames = fgmcal::l1_to_frames(one, probe, frame_samples);
+      s.frames_.insert(s.frames_.end(), std::make_move_iterator(frames.begin()), std::make_move_iterator(frames.end()));
+    }
+    std::stable_sort(s.frames_.begin(), s.frames_.end(),
+                     [](const auto& a, const auto& b) { return a.recv_time < b.recv_time; });
+    return s;
+  }
+  bool next(fgmcal::RecordingFrame* f) {
+    if (at_ >= frames_.size()) return false;
+    *f = frames_[at_++];
+    return true;
+  }
+  void rewind() { at_ = 0; }
+  fgmcal::RecordingKind kind() const { return fgmcal::RecordingKind::kRaw; }
+  size_t size() const { return frames_.size(); }
+
+ private:
+  std::vector<fgmcal::RecordingFrame> frames_;
+  size_t at_ = 0;
+};
+
 struct ReplayArgs {
   std::string file, output = "tcp://127.0.0.1:7600", speed = "realtime", from, to;
   std::vector<std::string> probes;
   bool loop = false, connect = false;
   double wait_s = 10;
   unsigned subscribers = 1;
+  size_t frame_samples = 4096;
 };
 
 void add_flags(CLI::App& app, ReplayArgs& a) {
-  app.add_option("file", a.file, "Recording")->required()->check(CLI::ExistingFile);
+  app.add_option("file", a.file,
+                 "Recording, or an L1 FGM CDF th?_l1_fgm_*.cdf (by content; probe from the name, else one --probe): "
+                 "its packets as RawFrames with their headers, cut where the header in force changes")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--frame-samples", a.frame_samples, "L1 CDF: at most this many samples a frame")
+      ->check(CLI::Range(1, 1 << 20));
   app.add_option("--output", a.output,
                  "Endpoint (binds; --connect to connect to a bound input such as fgmcald --input-bind)");
   app.add_flag("--connect", a.connect, "Connect instead of bind");
@@ -155,8 +199,9 @@ class Progress {
 };
 
 // One pass over the recording: the selected frames, paced. Returns frames sent.
-uint64_t replay_pass(fgmcal::RecordingReader& reader, const Selection& sel, zmq::socket_t& s, Progress& progress,
-                     uint64_t sent, uint64_t* seen) {
+template <typename Source>
+uint64_t replay_pass(Source& reader, const Selection& sel, zmq::socket_t& s, Progress& progress, uint64_t sent,
+                     uint64_t* seen) {
   reader.rewind();
   bool first = true;
   double rec0 = 0;
@@ -190,6 +235,19 @@ uint64_t replay_pass(fgmcal::RecordingReader& reader, const Selection& sel, zmq:
   return sent;
 }
 
+// Returns true iff `path` starts with a CDF magic number.
+bool is_cdf_file(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  uint8_t head[8] = {};
+  const size_t n = std::fread(head, 1, sizeof head, f);
+  std::fclose(f);
+  return fgmcal::cdf::looks_like_cdf(std::span<const uint8_t>(head, n));
+}
+
+template <typename Source>
+int publish(const ReplayArgs& a, const Selection& sel, Source& reader, uint64_t total);
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -199,6 +257,17 @@ int main(int argc, char** argv) {
   FGMCAL_CLI_PARSE(app, argc, argv);
   Selection sel;
   if (!parse_selection(a, &sel)) return 2;
+  if (is_cdf_file(a.file)) {
+    std::string probe = fgmcal::probe_from_l1_name(a.file);
+    if (probe.empty() && a.probes.size() == 1) probe = a.probes[0];
+    if (probe.empty())
+      return std::fprintf(stderr, "fgm-replay: error: %s: name the probe (th?_l1_fgm_*.cdf or one --probe)\n",
+                          a.file.c_str()),
+             1;
+    auto src = L1Source::open(a.file, probe, a.frame_samples);
+    if (!src.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", src.status().message().c_str()), 1;
+    return publish(a, sel, src.value(), src.value().size());
+  }
   auto reader = fgmcal::RecordingReader::open(a.file);
   if (!reader.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", reader.status().message().c_str()), 1;
   // Count frames up front for the progress display / ETA.
@@ -209,6 +278,13 @@ int main(int argc, char** argv) {
     if (reader.value().torn_tail()) std::fprintf(stderr, "fgm-replay: %s\n", reader.value().tail_message().c_str());
     reader.value().rewind();
   }
+  return publish(a, sel, reader.value(), total);
+}
+
+namespace {
+
+template <typename Source>
+int publish(const ReplayArgs& a, const Selection& sel, Source& reader, uint64_t total) {
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, nullptr);
@@ -219,7 +295,7 @@ int main(int argc, char** argv) {
   Progress progress(total);
   uint64_t sent = 0, seen = 0;
   do {
-    sent = replay_pass(reader.value(), sel, s, progress, sent, &seen);
+    sent = replay_pass(reader, sel, s, progress, sent, &seen);
   } while (a.loop && !g_stop.load());
   // Stopped by a signal the operator wants the tool gone: a shorter linger for
   // what is still unsent (connections made before keep the linger they had).
@@ -232,3 +308,5 @@ int main(int argc, char** argv) {
                a.file.c_str());
   return 0;
 }
+
+}  // namespace

@@ -10,7 +10,8 @@
 // moves back.
 //
 // Each sample becomes a CsvSample with the header's acquisition state (rate,
-// ranges, mode, filter: fgm_header.h), no phase reference and the cal
+// ranges, mode, filter: fgm_header.h; FGE filter 0, as a frame's header
+// gives them to the daemon), no phase reference and the cal
 // record's spin period, so `fgmcal apply` runs the same pipeline as for CSV.
 // Errors read "<file>: <variable>: <what>".
 // Thread-safety: pure functions.

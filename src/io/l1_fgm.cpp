@@ -85,8 +85,10 @@ void apply_headers(L1Series* s) {
     r.params.type = s->type;
     r.params.rate_hz = sample_rate_for(s->type, h.rate_code);
     for (int k = 0; k < 3; ++k) r.params.range[k] = h.range[k];
-    // FGE: filter and mode 0 (thm_cal_fgm.pro L399-410).
-    r.params.mode = s->type == DataType::kFge ? 0 : h.mode;
+    // FGE: filter 0 (thm_cal_fgm.pro L399-407). Its mode bits are kept, as
+    // the daemon keeps a frame header's: the profile decides (spedas
+    // calibrates FGE whatever its mode, L410; seed follows the document).
+    r.params.mode = h.mode;
     r.params.filter = s->type == DataType::kFge ? 0 : h.filter_mode;
     r.params.spin_period = 0.0;  // the cal record's: an L1 file has no spin period
   }

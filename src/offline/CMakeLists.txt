@@ -9,8 +9,8 @@ target_link_libraries(fgmcal_offline PUBLIC fgmcal::io fgmcal::mission fgmcal::p
 set(offline_headers apply_output.h apply_run.h apply_report.h csv_apply.h csv_input.h offline_products.h)
 if(FGMCAL_BUILD_DAEMON)
   # Recordings are calibrated by the daemon's own frame code (frames).
-  target_sources(fgmcal_offline PRIVATE recording_apply.cpp)
+  target_sources(fgmcal_offline PRIVATE recording_apply.cpp l1_frames.cpp)
   target_link_libraries(fgmcal_offline PRIVATE fgmcal::frames)
-  list(APPEND offline_headers recording_apply.h)
+  list(APPEND offline_headers recording_apply.h l1_frames.h)
 endif()
 fgmcal_layer(fgmcal_offline HEADERS ${offline_headers})
