@@ -21,15 +21,20 @@ TYPES = {  # code: (struct char, bytes)
 CDF_UINT1, CDF_INT4, CDF_DOUBLE, CDF_CHAR = 11, 4, 45, 51
 
 
-def _name(s):
+def _name(s, n=256):
     b = s.encode()
-    return b + b"\0" * (256 - len(b))
+    return b + b"\0" * (n - len(b))
 
 
 class Writer:
     """Builds a whole file in memory: write(path)."""
 
-    def __init__(self, big_endian=False, cvvr_level=0, whole_file_gzip=False, block_records=1000):
+    def __init__(self, big_endian=False, cvvr_level=0, whole_file_gzip=False, block_records=1000, version=3):
+        """version 2: a CDF 2.6 file (4-byte offsets and sizes, 64-byte names; CDF.md s.1)."""
+        self.v = version
+        self.O = "q" if version == 3 else "i"  # offset fields
+        self.H = 12 if version == 3 else 8     # record header
+        self.N = 256 if version == 3 else 64   # name length
         self.big = big_endian
         self.level = cvvr_level
         self.whole = whole_file_gzip
@@ -55,14 +60,22 @@ class Writer:
         return struct.pack((">" if self.big else "<") + ch * len(vals), *vals)
 
     def _rec(self, typ, body):
-        return struct.pack(">qi", 12 + len(body), typ) + body
+        return struct.pack(">" + self.O + "i", self.H + len(body), typ) + body
+
+    def _p(self, fmt, *vals):
+        """Big-endian fields; 'O' is an offset (8 bytes in v3, 4 in v2.6)."""
+        return struct.pack(">" + fmt.replace("O", self.O), *vals)
 
     def build(self):
-        out = bytearray(b"\xcd\xf3\x00\x01\x00\x00\xff\xff")
-        cdr = struct.pack(">qiiiiiiiii", 320, 3, 9, 1 if self.big else 6, 3, 0, 0, 0, 2, -1) + _name("test")
+        magic = b"\xcd\xf3\x00\x01" if self.v == 3 else b"\xcd\xf2\x60\x02"
+        out = bytearray(magic + b"\x00\x00\xff\xff")
+        gdr_size = self.H + (4 * 8 + 4 * 5 + 8 + 12 if self.v == 3 else 4 * 4 + 4 * 5 + 4 + 12)
+        cdr_size = self.H + (8 if self.v == 3 else 4) + 36 + 256
+        cdr = self._p("Oiiiiiiiii", 8 + cdr_size, self.v, 9 if self.v == 3 else 6, 1 if self.big else 6, 3, 0, 0,
+                      0, 2, -1) + _name("test")
         out += self._rec(1, cdr)
         gdr_at = len(out)
-        out += b"\0" * 84
+        out += b"\0" * gdr_size
         layout = []  # per variable: (vxr offset, vdr bytes later)
         for v in self.vars:
             entries = []
@@ -73,7 +86,7 @@ class Writer:
                 at = len(out)
                 if self.level:
                     z = gzip.compress(data, self.level)
-                    out += self._rec(13, struct.pack(">iq", 0, len(z)) + z)
+                    out += self._rec(13, self._p("iO", 0, len(z)) + z)
                 else:
                     out += self._rec(7, data)
                 entries.append((first, first + len(chunk) - 1, at))
@@ -83,10 +96,10 @@ class Writer:
             nxt = 0
             for part in reversed([h for h in halves if h]):
                 n = len(part)
-                body = struct.pack(">qii", nxt, n, n)
+                body = self._p("Oii", nxt, n, n)
                 body += b"".join(struct.pack(">i", e[0]) for e in part)
                 body += b"".join(struct.pack(">i", e[1]) for e in part)
-                body += b"".join(struct.pack(">q", e[2]) for e in part)
+                body += b"".join(self._p("O", e[2]) for e in part)
                 nxt = len(out)
                 out += self._rec(6, body)
             vxr_at = nxt
@@ -96,15 +109,16 @@ class Writer:
                 out += self._rec(11, struct.pack(">iiii", 5, 0, 1, self.level))
             layout.append((vxr_at, cpr_at))
         vdr0 = len(out)
-        sizes = [344 + 8 * len(v["dims"]) for v in self.vars]
+        fixed = len(self._p("OiiOOiiiiiiiOi", *([0] * 14))) + self.H + self.N + 4
+        sizes = [fixed + 8 * len(v["dims"]) for v in self.vars]
         for i, v in enumerate(self.vars):
             at = len(out)
             nxt = at + sizes[i] if i + 1 < len(self.vars) else 0
             flags = (1 if v["rv"] else 0) | (4 if self.level else 0)
             nelem = len(v["records"][0][0]) if v["type"] == 51 and v["records"] else 1
-            body = struct.pack(">qiiqqiiiiiiiqi", nxt, v["type"], len(v["records"]) - 1, layout[i][0], layout[i][0],
+            body = self._p("OiiOOiiiiiiiOi", nxt, v["type"], len(v["records"]) - 1, layout[i][0], layout[i][0],
                                flags, 0, 0, -1, -1, nelem, i, layout[i][1], 0)
-            body += _name(v["name"]) + struct.pack(">i", len(v["dims"]))
+            body += _name(v["name"], self.N) + struct.pack(">i", len(v["dims"]))
             body += b"".join(struct.pack(">i", d) for d in v["dims"]) + struct.pack(">i", -1) * len(v["dims"])
             out += self._rec(8, body)
         adr0 = len(out) if (self.gattrs or self.vattrs) else 0
@@ -116,31 +130,35 @@ class Writer:
                 data = val.encode() if typ == CDF_CHAR else self._values(typ, val)
                 ne = len(data) if typ == CDF_CHAR else len(val)
                 blobs.append((num, typ, ne, data))
-            esize = sum(56 + len(b[3]) for b in blobs)
+            ehead = self.H + len(self._p("Oiiiiiiiii", *([0] * 10)))
+            adr_size = self.H + len(self._p("OOiiiiiOiii", *([0] * 11))) + self.N
+            esize = sum(ehead + len(b[3]) for b in blobs)
             at = len(out)
-            nxt = at + 324 + esize if k + 1 < len(attrs) else 0
-            head = at + 324 if blobs else 0
+            nxt = at + adr_size + esize if k + 1 < len(attrs) else 0
+            head = at + adr_size if blobs else 0
             mx = max([b[0] for b in blobs], default=-1)
-            body = struct.pack(">qqiiiiiqiii", nxt, head if glob else 0, 1 if glob else 2, k,
+            body = self._p("OOiiiiiOiii", nxt, head if glob else 0, 1 if glob else 2, k,
                                len(blobs) if glob else 0, mx if glob else -1, 0, 0 if glob else head,
-                               0 if glob else len(blobs), -1 if glob else mx, -1) + _name(name)
+                               0 if glob else len(blobs), -1 if glob else mx, -1) + _name(name, self.N)
             out += self._rec(4, body)
             for j, (num, typ, ne, data) in enumerate(blobs):
                 here = len(out)
-                nxt_e = here + 56 + len(data) if j + 1 < len(blobs) else 0
+                nxt_e = here + ehead + len(data) if j + 1 < len(blobs) else 0
                 out += self._rec(5 if glob else 9,
-                                 struct.pack(">qiiiiiiiii", nxt_e, k, typ, num, ne, 1, 0, 0, -1, -1) + data)
-        gdr = self._rec(2, struct.pack(">qqqqiiiiiqiii", 0, vdr0, adr0, len(out), 0, len(attrs), -1, 0,
-                                       len(self.vars), 0, 0, 20170101, -1))
-        out[gdr_at:gdr_at + 84] = gdr
+                                 self._p("Oiiiiiiiii", nxt_e, k, typ, num, ne, 1, 0, 0, -1, -1) + data)
+        gdr = self._rec(2, self._p("OOOOiiiiiOiii", 0, vdr0, adr0, len(out), 0, len(attrs), -1, 0,
+                                   len(self.vars), 0, 0, 20170101 if self.v == 3 else 0, -1))
+        assert len(gdr) == gdr_size
+        out[gdr_at:gdr_at + gdr_size] = gdr
         if not self.whole:
             return bytes(out)
         z = gzip.compress(bytes(out[8:]), 6)
-        ccr_size = 32 + len(z)
+        ccr = self._p("OOi", 0, len(out) - 8, 0) + z
+        ccr_size = self.H + len(ccr)
         cpr_at = 8 + ccr_size
-        f = bytearray(b"\xcd\xf3\x00\x01\xcc\xcc\x00\x01")
-        f += struct.pack(">qiqqi", ccr_size, 10, cpr_at, len(out) - 8, 0) + z
-        f += struct.pack(">qiiiii", 28, 11, 5, 0, 1, 6)
+        f = bytearray(magic + b"\xcc\xcc\x00\x01")
+        f += self._rec(10, self._p("OOi", cpr_at, len(out) - 8, 0) + z)
+        f += self._rec(11, struct.pack(">iiii", 5, 0, 1, 6))
         return bytes(f)
 
     def write(self, path):

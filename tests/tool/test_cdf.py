@@ -183,14 +183,17 @@ class L1(unittest.TestCase):
     def test_every_encoding_and_compression_gives_the_same_bytes(self):
         outs = []
         for name, opts in (("plain", {}), ("be_cvvr", dict(big_endian=True, cvvr_level=6, block_records=37)),
-                           ("whole", dict(whole_file_gzip=True, block_records=500))):
+                           ("whole", dict(whole_file_gzip=True, block_records=500)),
+                           ("v26", dict(version=2, block_records=300)),
+                           ("v26_be_gzip", dict(version=2, big_endian=True, cvvr_level=3, block_records=64)),
+                           ("v26_whole", dict(version=2, whole_file_gzip=True))):
             path = os.path.join(self.dir, f"tha_l1_fgm_20200101_{name}.cdf")
             make_l1(path, self.data, **opts)
             out = os.path.join(self.dir, f"enc_{name}.csv")
             self.apply("--in", path, "--out", out, "--profile", "spedas")
             outs.append([text(out.replace(".csv", f"_{dt}.csv")) for dt in ("fgl", "fgh", "fge")])
-        self.assertEqual(outs[0], outs[1])
-        self.assertEqual(outs[0], outs[2])
+        for k in range(1, len(outs)):
+            self.assertEqual(outs[0], outs[k], k)
 
     def test_cdf_out_equals_the_csv_bit_for_bit_and_jcdf_reads_it(self):
         csv = os.path.join(self.dir, "o.csv")
@@ -254,6 +257,25 @@ class L1(unittest.TestCase):
                     self.assertLessEqual(abs(x - y), 2 * math.ulp(y), f"record {k}: {a} vs {b}")
         epochs = text.split("tha_fgh_epoch")[1].split("Variable ")[0]
         self.assertIn("2020-01-01T00:10:01.000000000", epochs)
+
+    def test_the_tests_own_writer_is_read_by_jcdf_in_every_variant(self):
+        """cdf_py makes the L1 files: JCDF, an independent reader, must read them as meant."""
+        times = self.data["fgh"][0]
+        for name, opts in (("v3", {}), ("v3_be_cvvr", dict(big_endian=True, cvvr_level=6, block_records=37)),
+                           ("v26_whole", dict(version=2, whole_file_gzip=True))):
+            path = os.path.join(self.dir, f"tha_l1_fgm_jcdf_{name}.cdf")
+            make_l1(path, self.data, **opts)
+            p = subprocess.run(["java", "-cp", JCDF, "uk.ac.bristol.star.cdf.util.CdfList", "-data", path],
+                               capture_output=True, text=True, timeout=120)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            block = p.stdout.split("tha_fgh_time ")[1].split("Variable ")[0]
+            vals = [float(v) for _, v in re.findall(r"^\s*(\d+):\t(.*)$", block, re.M)]
+            self.assertEqual(len(vals), len(times), name)
+            for a, b in zip(vals, times):
+                self.assertLessEqual(abs(a - b), 2 * math.ulp(b), name)
+            counts = p.stdout.split("tha_fgh ")[1].split("Variable ")[0]
+            first = re.findall(r"^\s*0:\t(.*)$", counts, re.M)[0]
+            self.assertEqual([int(x) for x in first.split(", ")], self.data["fgh"][1][0], name)
 
     def test_without_datatype_each_type_goes_to_its_own_file(self):
         out = os.path.join(self.dir, "each.cdf")
