@@ -130,6 +130,9 @@ fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
   fgmcal::ProductOptions p;
   if (fgmcal::Status st = fgmcal::parse_coordinates(a.coordinates, &p); !st.is_ok()) return st;
   p.spin_fits_path = a.spin_fits;
+  p.probe = a.probe;
+  p.source = a.in;
+  p.generated_by = "fgmcal " FGMCAL_VERSION " apply --profile " + a.profile;
   if ((p.gse || p.gsm) && a.attitude.empty())
     return fgmcal::Status::invalid_argument("--coordinates gse or gsm needs --attitude FILE (time,spinras,spindec)");
   if (!a.attitude.empty()) {
@@ -238,6 +241,7 @@ int run_apply(const ApplyArgs& a) {
                        a.spin_harmonics,
                        progress_line(),
                        cal_probe >= 0 ? fgmcal::kProbeNames[static_cast<size_t>(cal_probe)] : probe};
+  run.products.probe = run.probe;
   if (l1) {
     if (run.probe.empty())
       return usage(a.in + ": name the probe: an L1 file th?_l1_fgm_*.cdf, a cal file th?_fgmcal.txt or --probe");
@@ -345,7 +349,8 @@ int main(int argc, char** argv) {
   apply->add_option("--spin-fits", a.spin_fits,
                     "Write the spin fits (the mission's ground fit, one row per spin) to this CSV: "
                     "time,bx,by,bz,a,sigma,npoints (bx,by,bz in DSL), then GSE/GSM columns as --coordinates asks; "
-                    "a further series goes to <name>_<series>.csv");
+                    "*.cdf: an ISTP CDF (thP_fgs_dsl, _gse, _gsm, _btotal, _time, _epoch, _a, _sigma, _npoints); "
+                    "a further series goes to <name>_<series>.csv (.cdf)");
   apply->add_option("--spin-harmonics", a.spin_harmonics,
                     "Remove the spin harmonics (the mission's last default step; off without it, in every profile): "
                     "PATH is one table for every month, or a directory of the mission's monthly files "

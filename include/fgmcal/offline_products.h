@@ -8,9 +8,10 @@
 // extrapolated linearly, as SPEDAS does, and counted.
 //
 // Spin-fit files: header `time,bx,by,bz,a,sigma,npoints` (bx, by, bz in DSL),
-// then bx_gse,... and bx_gsm,... where --coordinates asks for them. The first
-// series met (data type, or probe and data type for recordings) is written to
-// the given path, any other to `<path without .csv>_<series>.csv`.
+// then bx_gse,... and bx_gsm,... where --coordinates asks for them; or, for a
+// path ending in .cdf, an ISTP CDF (spin_fit_cdf.h). The first series met
+// (data type, or probe and data type for recordings) is written to the given
+// path, any other to `<path without .csv/.cdf>_<series>.csv/.cdf`.
 // Thread-safety: one OfflineProducts per thread.
 #pragma once
 
@@ -24,6 +25,7 @@
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/coordinates.h"
 #include "fgmcal/spin_fit.h"
+#include "fgmcal/spin_fit_cdf.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -31,7 +33,9 @@ namespace fgmcal {
 struct ProductOptions {
   bool dsl = false, gse = false, gsm = false;
   std::shared_ptr<const Attitude> attitude;  // REQUIRES: set when gse or gsm
-  std::string spin_fits_path;                // empty: no spin fits
+  std::string spin_fits_path;                // empty: no spin fits; *.cdf: an ISTP CDF (spin_fit_cdf.h)
+  std::string probe;                         // a CDF's names (a series "thX_..." names its own)
+  std::string source, generated_by;          // a CDF's TEXT and Generated_by
   bool any() const { return dsl || gse || gsm || !spin_fits_path.empty(); }
 };
 
@@ -71,6 +75,7 @@ class OfflineProducts {
     std::string name, path;
     SpinFitter fitter;
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> out{nullptr, std::fclose};
+    std::unique_ptr<SpinFitCdfWriter> cdf;  // instead of `out` for a *.cdf path
   };
   Result<Series*> series(const std::string& name);
   Status write_fit(Series& s, const SpinFit& f);

@@ -5,11 +5,11 @@
 // DISPLAY_TYPE and COORDINATE_SYSTEM.
 #include "fgmcal/l2_cdf.h"
 
-#include <cctype>
 #include <cmath>
-#include <ctime>
+#include <tuple>
 #include <vector>
 
+#include "details/istp_attributes.h"
 #include "fgmcal/tt2000.h"
 
 namespace fgmcal {
@@ -20,46 +20,6 @@ using cdf::Type;
 namespace {
 
 constexpr size_t kChunk = 8192;  // rows per append
-
-std::string upper(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return s;
-}
-
-std::string stem(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  std::string leaf = slash == std::string::npos ? path : path.substr(slash + 1);
-  if (leaf.size() > 4 && leaf.substr(leaf.size() - 4) == ".cdf") leaf.resize(leaf.size() - 4);
-  return leaf;
-}
-
-void global_attributes(CdfWriter& w, const L2CdfOptions& o, const std::string& path) {
-  const std::string p = upper(o.probe);
-  char date[16];
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  std::strftime(date, sizeof date, "%Y%m%d", &tm);
-  const auto t = [](const std::string& s) { return std::vector<cdf::AttrValue>{CdfWriter::text(s)}; };
-  w.global_attribute("Project", t("ISTP>International Solar-Terrestrial Physics"));
-  w.global_attribute("Source_name", t(p + ">Themis Probe " + std::string(1, p[2])));
-  w.global_attribute("Discipline", t("Space Physics>Magnetospheric Science"));
-  w.global_attribute("Data_type", t("L2>Level 2"));
-  w.global_attribute("Descriptor", t("FGM>Fluxgate Magnetometer"));
-  w.global_attribute("Data_version", t("1"));
-  w.global_attribute("Logical_file_id", t(stem(path)));
-  w.global_attribute("Logical_source", t(o.probe + "_l2_fgm"));
-  w.global_attribute("Logical_source_description", t("THEMIS FGM magnetic field, calibrated by fgmcal"));
-  w.global_attribute("PI_name", t("U. Auster, K.H. Glassmeier"));
-  w.global_attribute("PI_affiliation", t("TUBS"));
-  w.global_attribute("Mission_group", t("THEMIS"));
-  w.global_attribute("Instrument_type", t("Magnetic Fields (space)"));
-  w.global_attribute("TEXT", t("Calibrated from " + o.source +
-                               " by fgmcal (THM-SOC-113 and the mission's default processing). NaN where not "
-                               "calibrated; FILLVAL declared, never written."));
-  w.global_attribute("Generated_by", t(o.generated_by));
-  w.global_attribute("Generation_date", t(date));
-}
 
 }  // namespace
 
@@ -77,7 +37,7 @@ Result<std::unique_ptr<L2CdfWriter>> L2CdfWriter::create(const std::string& path
   std::unique_ptr<L2CdfWriter> l(new L2CdfWriter());
   l->w_ = std::move(w.value());
   l->o_ = std::move(options);
-  global_attributes(*l->w_, l->o_, path);
+  details::global_attributes(*l->w_, l->o_.probe, l->o_.source, l->o_.generated_by, path);
   return l;
 }
 
@@ -86,7 +46,7 @@ L2CdfWriter::~L2CdfWriter() = default;
 Status L2CdfWriter::declare(DataType type) {
   auto s = std::make_unique<Series>();
   const std::string b = o_.probe + "_" + data_type_name(type);
-  const std::string dt = upper(data_type_name(type));
+  const std::string dt = details::upper(data_type_name(type));
   s->base = b;
   CdfWriter& w = *w_;
   const auto common = [&](int v, const std::string& var_type, const std::string& catdesc, const std::string& field) {
@@ -101,31 +61,12 @@ Status L2CdfWriter::declare(DataType type) {
       w.variable_attribute("DEPEND_TIME", v, CdfWriter::text(b + "_time"));
     }
   };
-  const int labl = w.add_variable(b + "_labl", Type::kChar, {3}, false, 2);
-  common(labl, "metadata", "Component labels of the " + dt + " vectors", b + "_labl");
-  if (Status st = w.append(labl, "bxbybz", 1); !st.is_ok()) return st;
-  s->time = w.add_variable(b + "_time", Type::kDouble, {});
-  common(s->time, "support_data", dt + " sample time, unix seconds UTC (the input's, bit for bit)", "Time");
-  w.variable_attribute("UNITS", s->time, CdfWriter::text("sec"));
-  w.variable_attribute("FILLVAL", s->time, CdfWriter::doubles({-1.0e31}));
-  w.variable_attribute("FORMAT", s->time, CdfWriter::text("F18.6"));
-  s->epoch = w.add_variable(b + "_epoch", Type::kTimeTt2000, {});
-  common(s->epoch, "support_data", dt + " sample time, TT2000 (leap seconds to 2017-01-01)", "Epoch");
-  w.variable_attribute("UNITS", s->epoch, CdfWriter::text("ns"));
-  w.variable_attribute("FILLVAL", s->epoch, CdfWriter::tt2000(cdf::kTt2000Fill));
-  w.variable_attribute("VALIDMIN", s->epoch, CdfWriter::tt2000(cdf::tt2000_from_unix(1104537600.0)));  // 2005
-  w.variable_attribute("VALIDMAX", s->epoch, CdfWriter::tt2000(cdf::tt2000_from_unix(4102444800.0)));  // 2100
+  Status st = Status::ok();
+  std::tie(s->time, s->epoch) = details::time_variables(w, b, dt + " sample", &st);
+  if (!st.is_ok()) return st;
   const auto vector = [&](const std::string& sys) {
     const int v = w.add_variable(b + "_" + sys, Type::kDouble, {3});
-    common(v, "data", dt + " magnetic field B in " + upper(sys) + " coordinates", "B " + upper(sys));
-    time_series(v, true);
-    w.variable_attribute("LABL_PTR_1", v, CdfWriter::text(b + "_labl"));
-    w.variable_attribute("UNITS", v, CdfWriter::text("nT"));
-    w.variable_attribute("FILLVAL", v, CdfWriter::doubles({-1.0e31}));
-    w.variable_attribute("VALIDMIN", v, CdfWriter::doubles({-1.0e5, -1.0e5, -1.0e5}));
-    w.variable_attribute("VALIDMAX", v, CdfWriter::doubles({1.0e5, 1.0e5, 1.0e5}));
-    w.variable_attribute("FORMAT", v, CdfWriter::text("E13.6"));
-    w.variable_attribute("COORDINATE_SYSTEM", v, CdfWriter::text(upper(sys)));
+    details::vector_attributes(w, v, b, dt + " magnetic field B", sys);
     return v;
   };
   s->ssl = vector("ssl");

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "fgmcal/cal_file.h"
+#include "fgmcal/probe.h"
 #include "fgmcal/spin_fit_csv.h"
 
 namespace fgmcal {
@@ -53,12 +54,27 @@ Result<OfflineProducts::Series*> OfflineProducts::series(const std::string& name
     if (s->name == name) return s.get();
   auto s = std::make_unique<Series>();
   s->name = name;
+  const std::string& fits = o_.spin_fits_path;
+  const bool cdf = fits.size() > 4 && (fits.compare(fits.size() - 4, 4, ".cdf") == 0 ||
+                                       fits.compare(fits.size() - 4, 4, ".CDF") == 0);
   if (series_.empty()) {
     s->path = o_.spin_fits_path;
   } else {
     const std::string& p = o_.spin_fits_path;
-    const std::string stem = p.size() > 4 && p.compare(p.size() - 4, 4, ".csv") == 0 ? p.substr(0, p.size() - 4) : p;
-    s->path = stem + "_" + name + ".csv";
+    const std::string ext = cdf ? ".cdf" : ".csv";
+    const std::string stem = p.size() > 4 && p.compare(p.size() - 4, 4, ext) == 0 ? p.substr(0, p.size() - 4) : p;
+    s->path = stem + "_" + name + ext;
+  }
+  if (cdf) {
+    // A recording's series is "thX_fgh": its own probe.
+    const std::string probe = probe_index(name.substr(0, 3)) >= 0 ? name.substr(0, 3) : o_.probe;
+    if (probe_index(probe) < 0)
+      return Status::invalid_argument(s->path + ": a CDF needs the probe for its names (--probe)");
+    auto w = SpinFitCdfWriter::create(s->path, probe, o_.gse, o_.gsm, o_.source, o_.generated_by);
+    if (!w.is_ok()) return w.status();
+    s->cdf = std::move(w.value());
+    series_.push_back(std::move(s));
+    return series_.back().get();
   }
   const std::string tmp = s->path + ".part";
   s->out.reset(std::fopen(tmp.c_str(), "wb"));
@@ -78,9 +94,10 @@ Status OfflineProducts::write_fit(Series& s, const SpinFit& f) {
     if (o_.gse) r.gse = g.gse.data();
     if (o_.gsm) r.gsm = g.gsm.data();
   }
-  const size_t len = static_cast<size_t>(write_spin_fit_row(line, r) - line);
   ++st_.spins;
   if (f.npoints > kSpinFitMinPoints) ++st_.fitted;
+  if (s.cdf) return s.cdf->row(r);
+  const size_t len = static_cast<size_t>(write_spin_fit_row(line, r) - line);
   if (std::fwrite(line, 1, len, s.out.get()) != len) return Status::io_error(write_failed(s.path + ".part"));
   return Status::ok();
 }
@@ -117,6 +134,11 @@ Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, doub
 
 Status OfflineProducts::finish() {
   for (auto& s : series_) {
+    if (s->cdf) {
+      if (Status st = s->cdf->close(); !st.is_ok()) return st;
+      st_.files.push_back(s->path);
+      continue;
+    }
     const std::string tmp = s->path + ".part";
     if (std::fflush(s->out.get()) != 0 || std::ferror(s->out.get()) || std::fclose(s->out.release()) != 0)
       return Status::io_error(write_failed(tmp));
@@ -131,6 +153,10 @@ Status OfflineProducts::finish() {
 void OfflineProducts::abandon() {
   for (auto& s : series_) {
     s->out.reset();
+    if (s->cdf) {
+      s->cdf.reset();  // removes its partial file
+      continue;
+    }
     std::remove((s->path + ".part").c_str());
   }
   series_.clear();

@@ -286,6 +286,53 @@ class L1(unittest.TestCase):
         self.assertFalse(os.path.exists(out))
 
 
+class SpinFitsCdf(unittest.TestCase):
+    def test_spin_fits_and_dsl_as_cdf_equal_the_csv_bit_for_bit(self):
+        tmp = tempfile.TemporaryDirectory(prefix="fgmcal-fgscdf-")
+        cal = os.path.join(tmp.name, "thb_fgmcal.txt")
+        with open(cal, "w") as f:
+            f.write(CAL)
+        raw = os.path.join(tmp.name, "raw.csv")
+        rng = random.Random(5)
+        with open(raw, "w") as f:
+            f.write("time,b1,b2,b3,datatype,rate_hz,range,mode,filter,spin_period,sun_pulse_time\n")
+            for i in range(16 * 60):
+                t = T0 + i / 16.0
+                sun = T0 + 3.0 * math.floor(i / 48.0)
+                ph = 2 * math.pi * (t - sun) / 3.0
+                b = [int(8000 * math.cos(ph) + rng.randint(-3, 3)), int(-8000 * math.sin(ph)), 1200 + rng.randint(-3, 3)]
+                f.write(f"{t!r},{b[0]},{b[1]},{b[2]},fgl,16,8,0,2,3.0,{sun!r}\n")
+        outs = {}
+        for ext in ("csv", "cdf"):
+            o, fits = os.path.join(tmp.name, f"o.{ext}"), os.path.join(tmp.name, f"fits.{ext}")
+            p = run("apply", "--cal", cal, "--in", raw, "--out", o, "--coordinates", "dsl", "--spin-fits", fits)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            outs[ext] = (o, fits)
+        _, rows = read_out(outs["csv"][0])
+        r = cdf_py.Reader(outs["cdf"][0])
+        dsl = r.values("thb_fgl_dsl")
+        self.assertEqual(len(dsl), 3 * len(rows))
+        for k, row in enumerate(rows):
+            for c in range(3):
+                a, b = float(row[6 + c]), dsl[3 * k + c]
+                self.assertTrue(a == b or (math.isnan(a) and math.isnan(b)), f"row {k}: {a} vs {b}")
+        self.assertEqual(r.vattrs["COORDINATE_SYSTEM"][r.vars["thb_fgl_dsl"]["num"]], "DSL")
+        header, fits = read_out(outs["csv"][1])
+        self.assertEqual(header, ["time", "bx", "by", "bz", "a", "sigma", "npoints"])
+        self.assertGreater(len(fits), 15)
+        f = cdf_py.Reader(outs["cdf"][1])
+        self.assertEqual(f.values("thb_fgs_time"), [float(x[0]) for x in fits])
+        got = f.values("thb_fgs_dsl")
+        for k, row in enumerate(fits):
+            for c in range(3):
+                a, b = float(row[1 + c]), got[3 * k + c]
+                self.assertTrue(a == b or (math.isnan(a) and math.isnan(b)), f"fit {k}: {a} vs {b}")
+        self.assertEqual(f.values("thb_fgs_a"), [float(x[4]) for x in fits])
+        self.assertEqual(f.values("thb_fgs_npoints"), [int(x[6]) for x in fits])
+        self.assertEqual(f.vattrs["DEPEND_TIME"][f.vars["thb_fgs_dsl"]["num"]], "thb_fgs_time")
+        tmp.cleanup()
+
+
 class BadFiles(unittest.TestCase):
     """Each bad file: exit non-zero, one message naming the file, the variable and the problem, no output."""
 
