@@ -18,6 +18,7 @@
 #include "fgmcal/apply_output.h"
 #include "fgmcal/apply_report.h"
 #include "fgmcal/apply_run.h"
+#include "fgmcal/attitude_file.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/cdf.h"
 #include "fgmcal/components_toml.h"
@@ -136,7 +137,7 @@ fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
   if ((p.gse || p.gsm) && a.attitude.empty())
     return fgmcal::Status::invalid_argument("--coordinates gse or gsm needs --attitude FILE (time,spinras,spindec)");
   if (!a.attitude.empty()) {
-    auto att = fgmcal::Attitude::load(a.attitude);
+    auto att = fgmcal::load_attitude_file(a.attitude);
     if (!att.is_ok()) return att.status();
     p.attitude = std::make_shared<fgmcal::Attitude>(std::move(att.value()));
   }

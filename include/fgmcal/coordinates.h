@@ -53,6 +53,10 @@ class Attitude {
   // or ISO-8601 UTC). Errors name `source:line` and the reason.
   static Result<Attitude> parse(std::string_view text, const std::string& source);
   static Result<Attitude> load(const std::string& path);
+  // The same checks over rows from elsewhere (a state CDF, attitude_file.h):
+  // times increasing, declinations in [-90, 90], right ascensions unwrapped,
+  // at least two rows. Errors name `source` and the row (0-based).
+  static Result<Attitude> from_rows(std::vector<Row> rows, const std::string& source);
 
   // The attitude at t (IDL INTERPOL: linear within a row pair, extrapolated
   // linearly from the first two or last two rows outside the span).

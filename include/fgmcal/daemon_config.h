@@ -50,8 +50,8 @@ struct DaemonConfig {
   std::string attitude_file;  // attitude.file: time,spinras,spindec (needed by gse/gsm), hot-reloaded
   // [calibration]
   std::string cal_dir = "cal";
-  CalOptions cal;         // calibration.profile, then filter_model / kr / dac_correction over it
-  std::string dac_table;  // calibration.dac_table; empty = the built-in deploy/dac table
+  CalOptions cal;              // calibration.profile, then filter_model / kr / dac_correction over it
+  std::string dac_table;       // calibration.dac_table; empty = the built-in deploy/dac table
   std::string spin_harmonics;  // calibration.spin_harmonics: tables (file or directory); empty = off
   std::string shadows;         // calibration.shadows: start,stop intervals without the spin-harmonic removal
   int reload_poll_ms = 100;

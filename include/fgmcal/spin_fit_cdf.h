@@ -23,8 +23,8 @@ namespace fgmcal {
 class SpinFitCdfWriter {
  public:
   // `probe` "tha".."the"; gse, gsm: whether rows carry them.
-  static Result<std::unique_ptr<SpinFitCdfWriter>> create(const std::string& path, const std::string& probe,
-                                                          bool gse, bool gsm, const std::string& source,
+  static Result<std::unique_ptr<SpinFitCdfWriter>> create(const std::string& path, const std::string& probe, bool gse,
+                                                          bool gsm, const std::string& source,
                                                           const std::string& generated_by);
   Status row(const SpinFitRow& r);
   Status close();

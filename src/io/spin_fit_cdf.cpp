@@ -47,8 +47,8 @@ Result<std::unique_ptr<SpinFitCdfWriter>> SpinFitCdfWriter::create(const std::st
     c.variable_attribute("DEPEND_0", v, CdfWriter::text(b + "_epoch"));
     c.variable_attribute("DEPEND_TIME", v, CdfWriter::text(b + "_time"));
     if (units) c.variable_attribute("UNITS", v, CdfWriter::text(units));
-    c.variable_attribute("FILLVAL", v, type == Type::kInt4 ? CdfWriter::int32s({-2147483647 - 1})
-                                                           : CdfWriter::doubles({-1.0e31}));
+    c.variable_attribute("FILLVAL", v,
+                         type == Type::kInt4 ? CdfWriter::int32s({-2147483647 - 1}) : CdfWriter::doubles({-1.0e31}));
     return v;
   };
   s->btotal_ = scalar("btotal", Type::kDouble, "data", "Spin-fit magnetic field magnitude |B| (DSL)", "nT");
@@ -76,9 +76,9 @@ Status SpinFitCdfWriter::flush() {
   const size_t n = t_.size();
   if (n == 0) return Status::ok();
   const std::pair<int, const void*> parts[] = {
-      {time_, t_.data()},         {epoch_, v_epoch_.data()}, {dsl_, v_dsl_.data()},   {gse_, v_gse_.data()},
-      {gsm_, v_gsm_.data()},      {btotal_, v_btotal_.data()}, {a_, v_a_.data()}, {sigma_, v_sigma_.data()},
-      {npoints_, v_npoints_.data()}};
+      {time_, t_.data()},    {epoch_, v_epoch_.data()}, {dsl_, v_dsl_.data()},
+      {gse_, v_gse_.data()}, {gsm_, v_gsm_.data()},     {btotal_, v_btotal_.data()},
+      {a_, v_a_.data()},     {sigma_, v_sigma_.data()}, {npoints_, v_npoints_.data()}};
   for (const auto& [var, data] : parts)
     if (var >= 0)
       if (Status st = w_->append(var, data, n); !st.is_ok()) return st;

@@ -55,8 +55,8 @@ Result<OfflineProducts::Series*> OfflineProducts::series(const std::string& name
   auto s = std::make_unique<Series>();
   s->name = name;
   const std::string& fits = o_.spin_fits_path;
-  const bool cdf = fits.size() > 4 && (fits.compare(fits.size() - 4, 4, ".cdf") == 0 ||
-                                       fits.compare(fits.size() - 4, 4, ".CDF") == 0);
+  const bool cdf = fits.size() > 4 &&
+                   (fits.compare(fits.size() - 4, 4, ".cdf") == 0 || fits.compare(fits.size() - 4, 4, ".CDF") == 0);
   if (series_.empty()) {
     s->path = o_.spin_fits_path;
   } else {

@@ -12,5 +12,5 @@ add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)
 target_include_directories(fgmcal_pipeline PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fgmcal_pipeline
   PUBLIC fgmcal::core fgmcal::transport fgmcal::proto fgmcal::frames
-  PRIVATE tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
+  PRIVATE fgmcal::io tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt fgmcal::options)
 fgmcal_layer(fgmcal_pipeline HEADERS pipeline.h daemon_config.h)

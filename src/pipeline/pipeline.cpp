@@ -11,6 +11,7 @@
 #include "cal_registry.h"
 #include "details/products_in_service.h"
 #include "details/reload_watcher.h"
+#include "fgmcal/attitude_file.h"
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/zmq_transport.h"
@@ -40,7 +41,7 @@ struct Pipeline::Impl {
   std::unique_ptr<details::ReloadWatcher> attitude_watcher(const DaemonConfig& cfg, DaemonCounters& counters) {
     const std::string path = cfg.attitude_file;
     auto load = [this, path, &counters, version = uint64_t{0}]() mutable -> Result<std::string> {
-      auto a = Attitude::load(path);
+      auto a = load_attitude_file(path);
       if (!a.is_ok()) return a.status();
       const size_t rows = a.value().size();
       attitude.set(std::make_shared<const Attitude>(std::move(a.value())));

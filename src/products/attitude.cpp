@@ -77,6 +77,23 @@ Result<Attitude> Attitude::parse(std::string_view text, const std::string& sourc
   return a;
 }
 
+Result<Attitude> Attitude::from_rows(std::vector<Row> rows, const std::string& source) {
+  Attitude a;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    Row r = rows[i];
+    const std::string where = source + ": row " + std::to_string(i) + ": ";
+    if (!std::isfinite(r.time) || !std::isfinite(r.ra) || !std::isfinite(r.dec))
+      return Status::parse_error(where + "not finite");
+    if (r.dec < -90.0 || r.dec > 90.0) return Status::parse_error(where + "spindec is not in [-90, 90] degrees");
+    if (!a.rows_.empty() && !(r.time > a.rows_.back().time))
+      return Status::parse_error(where + "time does not increase");
+    if (!a.rows_.empty()) r.ra -= 360.0 * std::round((r.ra - a.rows_.back().ra) / 360.0);
+    a.rows_.push_back(r);
+  }
+  if (a.rows_.size() < 2) return Status::parse_error(source + ": at least two rows are needed to interpolate");
+  return a;
+}
+
 Result<Attitude> Attitude::load(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::not_found(path + ": cannot open");

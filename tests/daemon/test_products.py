@@ -20,6 +20,7 @@ import zmq
 
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "support"))
+import cdf_py  # noqa: E402
 import fgmtest as ft  # noqa: E402
 import products_ref as ref  # noqa: E402
 from test_mission import write_recording  # noqa: E402
@@ -47,6 +48,17 @@ def write_attitude(path, rows, bad_line=None):
         if bad_line:
             f.write(bad_line)
     os.replace(tmp, path)
+
+
+def write_state_cdf(path, rows):
+    """The mission's L1 state CDF layout for the attitude: tha_spinras, tha_spindec and their DEPEND_TIME."""
+    w = cdf_py.Writer(big_endian=True)
+    w.var("tha_state_time", cdf_py.CDF_DOUBLE, [], [[t] for t, _, _ in rows])
+    ras = w.var("tha_spinras", 44, [], [[ra] for _, ra, _ in rows])
+    dec = w.var("tha_spindec", 44, [], [[d] for _, _, d in rows])
+    for v in (ras, dec):
+        w.vattr("DEPEND_TIME", v, cdf_py.CDF_CHAR, "tha_state_time")
+    w.write(path)
 
 
 def frames(att_rows, t0=T0, seconds=SECONDS, seq0=0, phase=True):
@@ -235,6 +247,31 @@ class ProductsDaemonTest(ft.DaemonTestCase):
         # The frames were built for the old attitude: under the new one GSE is no longer B_GSE.
         self.assertGreater(abs(f.bx[0] - B_GSE[0]) + abs(f.by[0] - B_GSE[1]) + abs(f.bz[0] - B_GSE[2]), 1.0)
         self.assertEqual(d.counters()["attitude_version"], 2)
+        pub.close()
+        sub.close()
+        self.assertEqual(d.stop(), 0)
+
+
+    def test_a_state_cdf_attitude_gives_the_known_field(self):
+        """attitude.file may be the mission's state CDF (float spinras/spindec, as the state files hold them)."""
+        rows = [(t, float(np.float32(ra)), float(np.float32(dec))) for t, ra, dec in self.att_rows]
+        state = os.path.join(self.tmp, "tha_l1_state_20190320_v01.cdf")
+        write_state_cdf(state, rows)
+        with open(self.config, "w") as f:
+            f.write('[output]\ncoordinates = ["ssl", "gse"]\n'
+                    f'[attitude]\nfile = "{state}"\n[calibration]\nkr = "fixed"\nfilter_model = "none"\n')
+        d, sub, pub = self.start()
+        fr = frames(rows, seconds=6)
+        for topic, f in fr:
+            pub.send(f, topic)
+        gse = [p for t, p in collect(sub) if t == "gse/tha"]
+        self.assertEqual(len(gse), len(fr))
+        vals = []
+        for payload in gse:
+            f = ft.fgm_pb2.SslFrame.FromString(payload)
+            vals += list(zip(f.bx, f.by, f.bz))
+        self.assertLess(np.max(np.abs(np.array(vals) - B_GSE)), 2.6e-3)
+        self.assertIn("attitude version 1 in service, 4 rows", d.text())
         pub.close()
         sub.close()
         self.assertEqual(d.stop(), 0)

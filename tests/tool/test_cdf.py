@@ -333,6 +333,50 @@ class SpinFitsCdf(unittest.TestCase):
         tmp.cleanup()
 
 
+class StateAttitude(unittest.TestCase):
+    def test_a_state_cdf_and_the_same_attitude_as_csv_give_the_same_bytes(self):
+        tmp = tempfile.TemporaryDirectory(prefix="fgmcal-state-")
+        cal = os.path.join(tmp.name, "tha_fgmcal.txt")
+        with open(cal, "w") as f:
+            f.write(CAL)
+        att = [(T0 - 120 + 60 * k, 40.0 + 0.05 * k + (360.0 if k == 3 else 0.0), 63.0 - 0.02 * k) for k in range(8)]
+        csv_att = os.path.join(tmp.name, "att.csv")
+        with open(csv_att, "w") as f:
+            f.write("time,spinras,spindec\n" + "".join(f"{t!r},{ra!r},{d!r}\n" for t, ra, d in att))
+        state = os.path.join(tmp.name, "tha_l1_state_20200101_v01.cdf")
+        w = cdf_py.Writer(cvvr_level=4, block_records=3)
+        w.var("tha_state_time", cdf_py.CDF_DOUBLE, [], [[t] for t, _, _ in att])
+        for name, col in (("tha_spinras", 1), ("tha_spindec", 2)):
+            v = w.var(name, cdf_py.CDF_DOUBLE, [], [[r[col]] for r in att])
+            w.vattr("DEPEND_TIME", v, cdf_py.CDF_CHAR, "tha_state_time")
+        w.write(state)
+        raw = os.path.join(tmp.name, "raw.csv")
+        with open(raw, "w") as f:
+            f.write("time,b1,b2,b3,datatype,rate_hz,sun_pulse_time\n")
+            for i in range(400):
+                t = T0 + i / 4.0
+                f.write(f"{t!r},{1000 + i},{-2000 + 3 * i},{500 - i},fgl,4,{T0 + 3.0 * math.floor(i / 12.0)!r}\n")
+        outs = []
+        for a in (csv_att, state):
+            o = os.path.join(tmp.name, f"o{len(outs)}.csv")
+            p = run("apply", "--cal", cal, "--in", raw, "--out", o, "--coordinates", "dsl,gse,gsm", "--attitude", a)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            outs.append(text(o))
+        self.assertEqual(outs[0], outs[1])
+        self.assertNotIn(",nan,nan,nan\n", outs[0].splitlines()[5] + "\n")
+        # A state file without the declination: the file and the variable named.
+        w = cdf_py.Writer()
+        w.var("tha_state_time", cdf_py.CDF_DOUBLE, [], [[t] for t, _, _ in att])
+        w.var("tha_spinras", cdf_py.CDF_DOUBLE, [], [[r[1]] for r in att])
+        bad = os.path.join(tmp.name, "tha_l1_state_bad.cdf")
+        w.write(bad)
+        p = run("apply", "--cal", cal, "--in", raw, "--out", os.path.join(tmp.name, "x.csv"), "--coordinates", "gse",
+                "--attitude", bad)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn(bad + ": th?_spindec: missing", p.stderr)
+        tmp.cleanup()
+
+
 class BadFiles(unittest.TestCase):
     """Each bad file: exit non-zero, one message naming the file, the variable and the problem, no output."""
 

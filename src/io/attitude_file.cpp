@@ -1,0 +1,79 @@
+#include "fgmcal/attitude_file.h"
+
+#include <cstdio>
+#include <span>
+#include <vector>
+
+#include "fgmcal/cdf.h"
+
+namespace fgmcal {
+namespace {
+
+bool is_cdf(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  uint8_t head[8] = {};
+  const size_t n = std::fread(head, 1, sizeof head, f);
+  std::fclose(f);
+  return cdf::looks_like_cdf(std::span<const uint8_t>(head, n));
+}
+
+// The one variable whose name ends in `suffix` (th?_spinras, ...).
+Result<const cdf::Variable*> find_suffix(const cdf::CdfFile& f, const std::string& suffix) {
+  const cdf::Variable* found = nullptr;
+  for (const cdf::Variable& v : f.variables()) {
+    if (v.name.size() == 3 + suffix.size() && v.name.compare(3, suffix.size(), suffix) == 0) {
+      if (found) return Status::parse_error(f.name() + ": both " + found->name + " and " + v.name);
+      found = &v;
+    }
+  }
+  if (!found)
+    return Status::not_found(f.name() + ": th?" + suffix + ": missing (a state CDF holds th?_spinras, th?_spindec)");
+  return found;
+}
+
+Result<std::vector<double>> doubles(const cdf::CdfFile& f, const cdf::Variable& v) {
+  if (v.values_per_record() != 1) return Status::parse_error(f.name() + ": " + v.name + ": not a scalar per record");
+  if (v.type == 51 || v.type == 52 || v.type == 32)
+    return Status::parse_error(f.name() + ": " + v.name + ": " + cdf::type_name(v.type) + " is not a number");
+  auto vals = f.read(v);
+  if (!vals.is_ok()) return vals.status();
+  std::vector<double> out(vals.value().elements());
+  for (size_t i = 0; i < out.size(); ++i) out[i] = vals.value().as_double(i);
+  return out;
+}
+
+Result<Attitude> from_state_cdf(const std::string& path) {
+  auto f = cdf::CdfFile::open(path);
+  if (!f.is_ok()) return f.status();
+  const cdf::CdfFile& file = f.value();
+  auto ras = find_suffix(file, "_spinras");
+  if (!ras.is_ok()) return ras.status();
+  auto dec = find_suffix(file, "_spindec");
+  if (!dec.is_ok()) return dec.status();
+  std::string time_name = ras.value()->name.substr(0, 3) + "_state_time";
+  if (auto dt = file.var_attr(*ras.value(), "DEPEND_TIME"); dt && dt->text()) time_name = *dt->text();
+  const cdf::Variable* tv = file.find(time_name);
+  if (!tv) return Status::not_found(path + ": " + time_name + ": missing (the times of " + ras.value()->name + ")");
+  auto t = doubles(file, *tv);
+  if (!t.is_ok()) return t.status();
+  auto r = doubles(file, *ras.value());
+  if (!r.is_ok()) return r.status();
+  auto d = doubles(file, *dec.value());
+  if (!d.is_ok()) return d.status();
+  if (r.value().size() != t.value().size() || d.value().size() != t.value().size())
+    return Status::parse_error(path + ": " + ras.value()->name + " (" + std::to_string(r.value().size()) + "), " +
+                               dec.value()->name + " (" + std::to_string(d.value().size()) + ") and " + time_name +
+                               " (" + std::to_string(t.value().size()) + ") disagree in records");
+  std::vector<Attitude::Row> rows(t.value().size());
+  for (size_t i = 0; i < rows.size(); ++i) rows[i] = {t.value()[i], r.value()[i], d.value()[i]};
+  return Attitude::from_rows(std::move(rows), path + ": " + ras.value()->name);
+}
+
+}  // namespace
+
+Result<Attitude> load_attitude_file(const std::string& path) {
+  return is_cdf(path) ? from_state_cdf(path) : Attitude::load(path);
+}
+
+}  // namespace fgmcal
