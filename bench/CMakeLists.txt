@@ -2,6 +2,8 @@ find_package(benchmark REQUIRED)
 add_executable(fgmcal_kernel_bench kernel_bench.cpp)
 target_link_libraries(fgmcal_kernel_bench PRIVATE fgmcal::mission benchmark::benchmark fgmcal::options)
 target_include_directories(fgmcal_kernel_bench PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # the core-private kernel.h
+add_executable(fgmcal_cdf_bench cdf_bench.cpp)
+target_link_libraries(fgmcal_cdf_bench PRIVATE fgmcal::cdf benchmark::benchmark fgmcal::options)
 if(FGMCAL_BUILD_DAEMON)
   add_executable(fgm-bench fgm_bench.cpp)
   target_link_libraries(fgm-bench PRIVATE fgmcal::core fgmcal::proto cppzmq CLI11::CLI11 fgmcal::options)

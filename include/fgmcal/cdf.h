@@ -20,10 +20,13 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <new>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "fgmcal/status.h"
@@ -95,11 +98,41 @@ struct Attribute {
   std::vector<std::optional<AttrValue>> z_entries;  // zVariable entries
 };
 
+// Memory for values: large blocks 2 MiB-aligned and marked for transparent
+// huge pages, since first touching a fresh 100 MB buffer page by page is
+// most of a read's cost in a VM (docs/PERFORMANCE.md "CDF").
+void* allocate_values(size_t bytes);
+void free_values(void* p) noexcept;
+
+// An allocator that leaves new elements uninitialised: a variable's values
+// are written once by the reader, and zeroing 100 MB first costs a pass.
+template <typename T>
+struct UninitAllocator : std::allocator<T> {
+  using value_type = T;
+  template <typename U>
+  struct rebind {
+    using other = UninitAllocator<U>;
+  };
+  UninitAllocator() = default;
+  template <typename U>
+  UninitAllocator(const UninitAllocator<U>&) noexcept {}  // NOLINT: allocator conversion
+  T* allocate(size_t n) { return static_cast<T*>(allocate_values(n * sizeof(T))); }
+  void deallocate(T* p, size_t) noexcept { free_values(p); }
+  template <typename U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+
 // The values of one variable: records x values_per_record elements of its
 // type, host byte order, row-major.
 struct Values {
   const Variable* var = nullptr;
-  std::vector<uint8_t> bytes;
+  std::vector<uint8_t, UninitAllocator<uint8_t>> bytes;
   // Element k as double / int64 (REQUIRES: numeric type; k < element count).
   double as_double(size_t k) const;
   int64_t as_int64(size_t k) const;
@@ -133,8 +166,9 @@ class CdfFile {
  private:
   struct Layout;
   Status decode();
+  static Result<CdfFile> parse_owned(std::vector<uint8_t, UninitAllocator<uint8_t>> bytes, std::string name);
   std::string name_;
-  std::vector<uint8_t> bytes_;
+  std::vector<uint8_t, UninitAllocator<uint8_t>> bytes_;
   int version_ = 3;
   bool big_endian_ = false, row_major_ = true, compressed_file_ = false;
   std::vector<Variable> vars_;

@@ -1,5 +1,6 @@
 // CdfFile's structure: the magic, the CDR, the GDR, the variable and
 // attribute chains (CDF.md s.5). The values are read in cdf_values.cpp.
+#include <sys/stat.h>
 #include <zlib.h>
 
 #include <cerrno>
@@ -50,17 +51,26 @@ bool looks_like_cdf(std::span<const uint8_t> h) {
 Result<CdfFile> CdfFile::open(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return Status::io_error(path + ": cannot open: " + std::strerror(errno));
-  std::vector<uint8_t> bytes;
+  struct stat st {};
+  // One read into a buffer of the file's size (a daily FGH file is ~100 MB).
+  std::vector<uint8_t, UninitAllocator<uint8_t>> bytes;
+  if (fstat(fileno(f), &st) == 0 && st.st_size > 0) bytes.resize(static_cast<size_t>(st.st_size));
+  size_t got = bytes.empty() ? 0 : std::fread(bytes.data(), 1, bytes.size(), f);
+  bytes.resize(got);
   uint8_t buf[1 << 16];
   size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) bytes.insert(bytes.end(), buf, buf + n);
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) bytes.insert(bytes.end(), buf, buf + n);  // grew meanwhile
   const bool bad = std::ferror(f) != 0;
   std::fclose(f);
-  if (bad) return Status::io_error(path + ": read failed");
-  return parse(std::move(bytes), path);
+  if (bad) return Status::io_error(path + ": read failed: " + std::strerror(errno));
+  return parse_owned(std::move(bytes), path);
 }
 
 Result<CdfFile> CdfFile::parse(std::vector<uint8_t> bytes, std::string name) {
+  return parse_owned({bytes.begin(), bytes.end()}, std::move(name));
+}
+
+Result<CdfFile> CdfFile::parse_owned(std::vector<uint8_t, UninitAllocator<uint8_t>> bytes, std::string name) {
   CdfFile f;
   f.name_ = std::move(name);
   f.bytes_ = std::move(bytes);
@@ -91,7 +101,7 @@ struct CdfFile::Layout {
     if (!ccr.ok()) return error("compressed file: " + ccr.why());
     if (usize > details::max_inflated(csize) || usize > kMaxValueBytes * 4)
       return error("compressed file claims " + std::to_string(usize) + " bytes from " + std::to_string(csize));
-    std::vector<uint8_t> plain(8 + usize);
+    std::vector<uint8_t, UninitAllocator<uint8_t>> plain(8 + usize);
     std::memcpy(plain.data(), f.bytes_.data(), 4);
     const uint8_t plain_marker[4] = {0, 0, 0xFF, 0xFF};
     std::memcpy(plain.data() + 4, plain_marker, 4);

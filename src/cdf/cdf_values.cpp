@@ -1,8 +1,12 @@
 // CdfFile::read: a variable's records from its VXR tree (VVRs, CVVRs,
 // nested VXRs), pads and sparse records, in host byte order (CDF.md s.5
 // "Locating values").
+#include <sys/mman.h>
+
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
+#include <new>
 #include <vector>
 
 #include "details/cdf_bytes.h"
@@ -24,7 +28,7 @@ struct ValueReader {
   const std::string& where;  // "<file>: <variable>"
   uint64_t rec_bytes;
   uint64_t nrec;
-  std::vector<uint8_t>& out;
+  std::vector<uint8_t, UninitAllocator<uint8_t>>& out;
   std::vector<uint8_t>& have;  // 1 per record given by the file
   size_t links = 0;
   bool compressed_ok = true;  // the variable's CPR says GZIP (or there is none)
@@ -110,6 +114,23 @@ struct ValueReader {
 };
 
 }  // namespace
+
+void* allocate_values(size_t bytes) {
+  constexpr size_t kHuge = size_t{2} << 20;
+  void* p = nullptr;
+  if (bytes >= 2 * kHuge) {
+    if (posix_memalign(&p, kHuge, bytes) != 0) throw std::bad_alloc();
+    madvise(p, bytes, MADV_HUGEPAGE);  // advice only: an error leaves normal pages
+    return p;
+  }
+  p = std::malloc(bytes ? bytes : 1);
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+
+void free_values(void* p) noexcept {
+  std::free(p);
+}
 
 size_t Values::elements() const {
   const size_t w = var ? type_size(var->type) : 0;
@@ -213,12 +234,16 @@ Result<Values> CdfFile::read(const Variable& v) const {
                                " bytes: more than the file can hold");
   Values out;
   out.var = &v;
-  out.bytes.assign(nrec * rec_bytes, 0);
-  if (flags & 2) {  // a pad value, in the file's encoding, one value
+  // Uninitialised: every record is then copied from the file or filled
+  // below (pad, previous), or the read fails (SRecords 0 with a gap).
+  out.bytes.resize(nrec * rec_bytes);
+  // One record of the pad value (the file's encoding), zeros without one.
+  std::vector<uint8_t> pad_record(rec_bytes, 0);
+  if (flags & 2) {
     const uint64_t pad_bytes = type_size(v.type) * static_cast<uint64_t>(v.num_elems);
     if (const uint8_t* pad = c.bytes(pad_bytes); pad && pad_bytes)
-      for (uint64_t r = 0; r < nrec * rec_bytes; r += pad_bytes)
-        std::memcpy(out.bytes.data() + r, pad, std::min(pad_bytes, nrec * rec_bytes - r));
+      for (uint64_t r = 0; r + pad_bytes <= rec_bytes; r += pad_bytes)
+        std::memcpy(pad_record.data() + r, pad, pad_bytes);
   }
   std::vector<uint8_t> have(nrec, 0);
   ValueReader rd{bytes_, v3, v, where, rec_bytes, nrec, out.bytes, have};
@@ -236,8 +261,9 @@ Result<Values> CdfFile::read(const Variable& v) const {
     if (sparse == 0)
       return Status::parse_error(where + ": record " + std::to_string(r) + " of " + std::to_string(nrec) +
                                  " is missing from the file");
-    if (sparse == 2 && r > 0)  // "previous": the record before (pad if none)
-      std::memcpy(out.bytes.data() + r * rec_bytes, out.bytes.data() + (r - 1) * rec_bytes, rec_bytes);
+    // "previous" (2): the record before, the pad if none; "pad" (1): the pad.
+    const uint8_t* from = sparse == 2 && r > 0 ? out.bytes.data() + (r - 1) * rec_bytes : pad_record.data();
+    std::memcpy(out.bytes.data() + r * rec_bytes, from, rec_bytes);
   }
   if (big_endian_) details::swap_elements(out.bytes.data(), out.bytes.size(), v.type == 32 ? 8 : type_size(v.type));
   return out;
@@ -256,7 +282,7 @@ std::optional<double> AttrValue::number(size_t i) const {
   shape.type = type;
   Values v;
   v.var = &shape;
-  v.bytes = bytes;
+  v.bytes.assign(bytes.begin(), bytes.end());
   if (i >= v.elements()) return std::nullopt;
   return v.as_double(i);
 }
