@@ -27,6 +27,8 @@
 
 #include "fgm.pb.h"
 #include "fgmcal/archive.h"
+#include "fgmcal/curve_client.h"
+#include "fgmcal/message_feed.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/hapi.h"
 #include "fgmcal/host_port.h"
@@ -63,10 +65,8 @@ struct Counts {
 };
 
 // One batch off the input: frames, and spin fits (topics fgs/<probe>).
-struct Batch {
-  std::vector<zmq::message_t> frames, fits;
-  bool empty() const { return frames.empty() && fits.empty(); }
-};
+// Frames in `main`, spin fits ("fgs/<probe>") in `side`.
+using Batch = fgmcal::transport::MessageBatch;
 
 // Per dataset topic: the last sequence seen, for gap detection (one source
 // per topic, as fgmcald publishes).
@@ -109,8 +109,8 @@ fgmcal::Status store_batch(fgmcal::ArchiveWriter& w, Batch& b, themis::fgm::v1::
                            std::map<std::string, SequenceState>& seqs, Counts& c, Clock::time_point* last_bad_log) {
   if (b.empty()) return fgmcal::Status::ok();
   if (auto st = w.begin(); !st.is_ok()) return st;
-  store_fits(w, b.fits, c, last_bad_log);
-  std::vector<zmq::message_t>& batch = b.frames;
+  store_fits(w, b.side, c, last_bad_log);
+  std::vector<zmq::message_t>& batch = b.main;
   for (zmq::message_t& m : batch) {
     bool stored = false;
     fgmcal::Status st = f.ParseFromArray(m.data(), static_cast<int>(m.size()))
@@ -212,6 +212,7 @@ struct ArchiveArgs {
   int http_threads = 32;
   std::vector<std::string> files;  // import
   std::string import_db;
+  std::string server_key, client_key;  // CURVE (curve_client.h)
 };
 
 CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
@@ -226,6 +227,11 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
   app.add_option("--http-threads", a.http_threads, "HTTP request threads (each streaming response holds one)")
       ->check(CLI::Range(4, 512));
   app.add_option("--contact", a.contact, "Contact shown by /hapi/about");
+  app.add_option("--server-key", a.server_key, "CURVE: the daemon's public key file (PREFIX.pub); with --client-key")
+      ->check(CLI::ExistingFile);
+  app.add_option("--client-key", a.client_key,
+                 "CURVE: this client's key pair (PREFIX.key, mode 0600); a refused handshake is logged and retried")
+      ->check(CLI::ExistingFile);
   app.add_option("--dygraphs-dir", a.dygraphs, "Directory of dygraph.min.js (Debian libjs-dygraphs)");
   app.add_option("--log-level", a.level, fgmcal::kLogLevelNames.choices())
       ->check(CLI::IsMember(fgmcal::kLogLevelNames.names()));
@@ -235,62 +241,6 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
   return imp;
 }
 
-// The input thread: receives SslFrame payloads into `pending`, handed to the
-// storing thread in batches (take), so a slow commit never stalls the socket.
-class Feed {
- public:
-  explicit Feed(zmq::socket_t& sock) : sock_(sock), thread_([this] { run(); }) {}
-  ~Feed() { join(); }
-  // After the input ended (or g_stop): the thread is done, received() final.
-  void join() {
-    if (thread_.joinable()) thread_.join();
-  }
-
-  // Waits up to 200 ms for 512 messages or the end of input; moves what came
-  // into `batch`. Returns false once the input has ended (the batch holds the rest).
-  bool take(Batch& batch) {
-    std::unique_lock lk(mu_);
-    cv_.wait_for(lk, std::chrono::milliseconds(200), [&] { return input_done_ || pending_.size() >= 512; });
-    batch.frames.swap(pending_);
-    batch.fits.swap(pending_fits_);
-    return !input_done_;
-  }
-  uint64_t received() const { return received_.load(std::memory_order_relaxed); }
-
- private:
-  void run() {
-    try {
-      zmq::message_t topic, payload;
-      bool has_topic = false;
-      while (!g_stop.load()) {
-        const auto st = fgmcal::transport::recv_frame(sock_, topic, payload, &has_topic, 100);
-        if (st != fgmcal::transport::RecvStatus::kMessage) continue;
-        received_.fetch_add(1, std::memory_order_relaxed);
-        // Spin fits (fgs/<probe>) are another message than frames.
-        const bool fit = has_topic && topic.size() >= 4 && std::memcmp(topic.data(), "fgs/", 4) == 0;
-        std::lock_guard lk(mu_);
-        (fit ? pending_fits_ : pending_).push_back(std::move(payload));
-        payload = zmq::message_t();
-        if (pending_.size() >= 512) cv_.notify_one();
-      }
-    } catch (const std::exception& e) {  // bad_alloc: stop as if asked, what came is stored
-      log(3, "input: %s; stopping", e.what());
-      g_stop.store(true);
-    }
-    std::lock_guard lk(mu_);
-    input_done_ = true;
-    cv_.notify_one();
-  }
-
-  zmq::socket_t& sock_;
-  std::atomic<uint64_t> received_{0};
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::vector<zmq::message_t> pending_;       // guarded by mu_
-  std::vector<zmq::message_t> pending_fits_;  // guarded by mu_
-  bool input_done_ = false;                   // guarded by mu_
-  std::thread thread_;                        // last: started once the members above exist
-};
 
 // Retention between batches: small deletes (2000 frames per dataset), so it
 // never holds ingest up for long. A failure is logged and retried next time.
@@ -305,7 +255,7 @@ void prune_step(fgmcal::ArchiveWriter& w, double keep_days, Counts& c) {
 }
 
 // Stores batches until the input ends or a store fails; returns the exit code.
-int ingest(fgmcal::ArchiveWriter& w, Feed& feed, double keep_days, Counts& c) {
+int ingest(fgmcal::ArchiveWriter& w, fgmcal::transport::MessageFeed& feed, double keep_days, Counts& c) {
   themis::fgm::v1::SslFrame frame;
   std::map<std::string, SequenceState> seqs;
   Batch batch;
@@ -361,7 +311,12 @@ int main(int argc, char** argv) {
   zmq::context_t ctx(1);
   fgmcal::transport::SocketOptions so;
   so.hwm = 100000;
-  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, a.input, so);
+  if (auto st = fgmcal::transport::load_client_keys(a.server_key, a.client_key, &so); !st.is_ok()) {
+    log(3, "%s", st.message().c_str());
+    return fgmcal::kExitUsage;
+  }
+  auto sock = fgmcal::transport::ReconnectingSubscriber::open(ctx, a.input, so,
+                                                              [](const std::string& m) { log(2, "input: %s", m.c_str()); });
   if (!sock.is_ok()) {
     log(3, "%s", sock.status().message().c_str());
     return fgmcal::kExitRuntime;
@@ -387,7 +342,8 @@ int main(int argc, char** argv) {
   uint64_t received = 0;
   int rc = fgmcal::kExitOk;
   {
-    Feed feed(sock.value());
+    fgmcal::transport::MessageFeed feed(*sock.value(), g_stop, "fgs/",
+                                        [](const std::string& m) { log(3, "input: %s", m.c_str()); });
     rc = ingest(w.value(), feed, a.keep_days, c);
     feed.join();
     received = feed.received();
@@ -395,7 +351,8 @@ int main(int argc, char** argv) {
   hapi.stop();
   log(1,
       "stopped: received %llu, stored %llu frames and %llu spin fits, %llu duplicates, %llu refused, %llu gaps, %llu "
-      "pruned",
-      ull(received), ull(c.stored), ull(c.spin_fits), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
+      "pruned, %llu CURVE handshakes refused",
+      ull(received), ull(c.stored), ull(c.spin_fits), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned),
+      ull(sock.value()->handshake_failures()));
   return rc;
 }

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <zmq.hpp>
 
+#include "fgmcal/curve_client.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
@@ -23,7 +24,7 @@ void on_signal(int) {
 
 int main(int argc, char** argv) {
   CLI::App app{"fgm-record: record a RawFrame or SslFrame stream to a file"};
-  std::string input, out, kind = "raw";
+  std::string input, out, kind = "raw", server_key, client_key;
   std::vector<std::string> probes;
   bool bind = false, append = false;
   size_t count = 0;
@@ -36,6 +37,11 @@ int main(int argc, char** argv) {
   app.add_flag("--append", append, "Append to an existing recording of the same kind");
   app.add_option("--count", count, "Stop after this many frames");
   app.add_option("--duration", duration, "Stop after this many seconds");
+  app.add_option("--server-key", server_key, "CURVE: the daemon's public key file (PREFIX.pub); with --client-key")
+      ->check(CLI::ExistingFile);
+  app.add_option("--client-key", client_key,
+                 "CURVE: this client's key pair (PREFIX.key, mode 0600); a refused handshake is logged and retried")
+      ->check(CLI::ExistingFile);
   FGMCAL_CLI_PARSE(app, argc, argv);
 
   struct sigaction sa {};
@@ -54,7 +60,12 @@ int main(int argc, char** argv) {
   so.bind = bind;
   so.hwm = 100000;
   if (!probes.empty()) so.subscribe = probes;
-  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, input, so);
+  if (auto st = fgmcal::transport::load_client_keys(server_key, client_key, &so); !st.is_ok()) {
+    std::fprintf(stderr, "fgm-record: error: %s\n", st.message().c_str());
+    return 1;
+  }
+  auto sock = fgmcal::transport::ReconnectingSubscriber::open(
+      ctx, input, so, [](const std::string& m) { std::fprintf(stderr, "fgm-record: warning: %s\n", m.c_str()); });
   if (!sock.is_ok()) {
     std::fprintf(stderr, "fgm-record: error: %s\n", sock.status().message().c_str());
     return 1;
@@ -70,7 +81,7 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   while (!g_stop.load() && room()) {
     if (duration > 0 && std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(duration)) break;
-    if (fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100) !=
+    if (sock.value()->recv(topic, payload, &has_topic, 100) !=
         fgmcal::transport::RecvStatus::kMessage) {
       continue;
     }
@@ -80,7 +91,7 @@ int main(int argc, char** argv) {
     }
   }
   // Drain what is already queued, then make it durable.
-  while (room() && fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 0) ==
+  while (room() && sock.value()->recv(topic, payload, &has_topic, 0) ==
                        fgmcal::transport::RecvStatus::kMessage) {
     if (!record().is_ok()) break;
   }

@@ -14,6 +14,7 @@
 
 #include "fgm.pb.h"
 #include "fgmcal/calibrated_csv.h"
+#include "fgmcal/curve_client.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/spin_fit_csv.h"
 #include "fgmcal/zmq_transport.h"
@@ -23,7 +24,7 @@ namespace pb = themis::fgm::v1;
 namespace {
 
 struct Args {
-  std::string input = "tcp://127.0.0.1:7601", csv, probe, topic;
+  std::string input = "tcp://127.0.0.1:7601", csv, probe, topic, server_key, client_key;
   size_t count = 0;
   double duration = 0, idle_exit = 0;
   bool quiet = false;
@@ -98,6 +99,13 @@ int main(int argc, char** argv) {
   app.add_option("--duration", a.duration, "Exit after this many seconds");
   app.add_option("--idle-exit", a.idle_exit, "Exit after this many seconds without a message (once one arrived)");
   app.add_flag("--quiet", a.quiet, "No per-message lines");
+  app.add_option("--server-key", a.server_key,
+                 "CURVE: the daemon's public key file (PREFIX.pub from `fgmcald keygen`); with --client-key")
+      ->check(CLI::ExistingFile);
+  app.add_option("--client-key", a.client_key,
+                 "CURVE: this client's key pair (PREFIX.key from `fgmcald keygen`, mode 0600; its public key in the "
+                 "daemon's allowed_subscribers). A refused handshake is logged and retried (1 s .. 30 s)")
+      ->check(CLI::ExistingFile);
   FGMCAL_CLI_PARSE(app, argc, argv);
 
   const bool fits = a.topic.rfind("fgs/", 0) == 0;
@@ -105,7 +113,12 @@ int main(int argc, char** argv) {
   fgmcal::transport::SocketOptions so;
   so.subscribe = {a.topic.empty() ? a.probe : a.topic};
   so.hwm = 100000;
-  auto sock = fgmcal::transport::make_socket(ctx, zmq::socket_type::sub, a.input, so);
+  if (auto st = fgmcal::transport::load_client_keys(a.server_key, a.client_key, &so); !st.is_ok()) {
+    std::fprintf(stderr, "fgm-sub: error: %s\n", st.message().c_str());
+    return 1;
+  }
+  auto sock = fgmcal::transport::ReconnectingSubscriber::open(
+      ctx, a.input, so, [](const std::string& m) { std::fprintf(stderr, "fgm-sub: warning: %s\n", m.c_str()); });
   if (!sock.is_ok()) {
     std::fprintf(stderr, "fgm-sub: error: %s\n", sock.status().message().c_str());
     return 1;
@@ -131,7 +144,7 @@ int main(int argc, char** argv) {
     const auto now = std::chrono::steady_clock::now();
     if (a.duration > 0 && now - t_start > std::chrono::duration<double>(a.duration)) break;
     if (a.idle_exit > 0 && got > 0 && now - last > std::chrono::duration<double>(a.idle_exit)) break;
-    const auto st = fgmcal::transport::recv_frame(sock.value(), topic, payload, &has_topic, 100);
+    const auto st = sock.value()->recv(topic, payload, &has_topic, 100);
     if (st != fgmcal::transport::RecvStatus::kMessage) continue;
     const bool ok = fits ? fit.ParseFromArray(payload.data(), static_cast<int>(payload.size()))
                          : f.ParseFromArray(payload.data(), static_cast<int>(payload.size()));
@@ -148,6 +161,11 @@ int main(int argc, char** argv) {
       on_frame(f, out, print);
   }
   if (out && out != stdout) std::fclose(out);
-  std::fprintf(stderr, "fgm-sub: received %zu %s\n", got, fits ? "spin fits" : "frames");
+  std::fprintf(stderr, "fgm-sub: received %zu %s", got, fits ? "spin fits" : "frames");
+  if (sock.value()->handshake_failures())
+    std::fprintf(stderr, "; %llu CURVE handshakes refused, %llu reconnects",
+                 static_cast<unsigned long long>(sock.value()->handshake_failures()),
+                 static_cast<unsigned long long>(sock.value()->reconnects()));
+  std::fputc('\n', stderr);
   return 0;
 }

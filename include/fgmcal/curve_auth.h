@@ -7,15 +7,22 @@
 // (one Z85 key a line, '#' comments), so a key allowed to subscribe cannot
 // publish. A client whose key is in its socket's list is accepted, any other
 // refused and counted. Without a handler libzmq would accept every CURVE client.
-// Lists are re-read when they change (mtime, size or inode): a malformed line
-// is skipped, logged with file:line and counted, the rest takes effect at
-// once, so a revocation written together with a typo still revokes; a list
+// Lists are re-read when they change (mtime, size or inode). A list replaced
+// by a rename (a new inode) takes effect at once; one written in place takes
+// effect once it has stayed the same for kListSettle (200 ms), so the empty
+// file that `echo KEY > list` or an editor leaves for a moment cuts nobody;
+// until then handshakes are judged by the list in force. A malformed line
+// is skipped, logged with file:line and counted, the rest takes effect, so
+// a revocation written together with a typo still revokes; a list
 // that disappears or cannot be read keeps the last one (logged and counted
 // once per state: deleting the file does not revoke).
 // Thread-safety: one ZapHandler thread; start/stop from the owner.
 #pragma once
 
+#include <sys/types.h>
+
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <set>
@@ -31,6 +38,8 @@ namespace fgmcal {
 // The ZAP domains of fgmcald's two CURVE server sockets.
 inline constexpr const char* kZapDomainInput = "fgmcald-input";
 inline constexpr const char* kZapDomainOutput = "fgmcald-output";
+// How long a list written in place must stay unchanged before it is applied.
+inline constexpr std::chrono::milliseconds kListSettle{200};
 
 struct CurveKeyPair {
   std::string public_key;  // Z85, 40 characters
@@ -87,6 +96,9 @@ class ZapHandler {
     std::string domain, file;
     std::set<std::string> allowed;
     std::string stamp;  // mtime, size, inode of the version in force
+    ino_t inode = 0;     // of the version in force
+    std::string pending;  // stamp of an in-place change settling ("" = none)
+    std::chrono::steady_clock::time_point pending_since;
     std::string state;  // the last problem logged ("" = none)
     std::shared_ptr<std::atomic<uint64_t>> revoked = std::make_shared<std::atomic<uint64_t>>(0);
   };

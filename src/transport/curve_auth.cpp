@@ -167,7 +167,10 @@ ZapHandler::~ZapHandler() {
 Status ZapHandler::start() {
   for (List& l : lists_) {
     struct stat st {};
-    if (::stat(l.file.c_str(), &st) == 0) l.stamp = file_stamp(st);
+    if (::stat(l.file.c_str(), &st) == 0) {
+      l.stamp = file_stamp(st);
+      l.inode = st.st_ino;
+    }
     auto keys = load_allowed_keys(l.file);
     if (!keys.is_ok()) return keys.status();
     l.allowed = std::move(keys.value());
@@ -217,7 +220,23 @@ void ZapHandler::refresh(List& l) {
     return;
   }
   const std::string stamp = file_stamp(st);
-  if (stamp == l.stamp) return;
+  if (stamp == l.stamp) {
+    l.pending.clear();  // written back as it was: nothing to apply
+    return;
+  }
+  // Written in place (the same inode: `echo KEY > list` truncates first, an
+  // editor may too): applied once it has stayed the same for kListSettle,
+  // so a passing state (empty, half written) cuts nobody. Replaced by a
+  // rename (a new inode: complete by construction): applied at once.
+  if (st.st_ino == l.inode) {
+    const auto now = std::chrono::steady_clock::now();
+    if (stamp != l.pending) {
+      l.pending = stamp;
+      l.pending_since = now;
+      return;
+    }
+    if (now - l.pending_since < kListSettle) return;
+  }
   auto list = read_key_list(l.file);
   if (!list.is_ok()) {  // retried at the next handshake
     note(l, "unreadable " + stamp,
@@ -228,6 +247,8 @@ void ZapHandler::refresh(List& l) {
   for (const std::string& k : l.allowed) removed += list.value().keys.count(k) == 0;
   l.allowed = std::move(list.value().keys);
   l.stamp = stamp;
+  l.inode = st.st_ino;
+  l.pending.clear();
   if (removed) {
     // Release: the socket's owner reads the new generation and cuts its connections.
     l.revoked->fetch_add(1, std::memory_order_release);
@@ -250,8 +271,13 @@ void ZapHandler::run() {
   while (!stop_.load()) {
     // Revocations are noticed without waiting for a handshake.
     if (std::chrono::steady_clock::now() >= next_refresh) {
-      for (List& l : lists_) refresh(l);
-      next_refresh = std::chrono::steady_clock::now() + std::chrono::milliseconds(250);
+      bool settling = false;
+      for (List& l : lists_) {
+        refresh(l);
+        settling = settling || !l.pending.empty();
+      }
+      // A change settling is looked at again soon, to apply it on time.
+      next_refresh = std::chrono::steady_clock::now() + std::chrono::milliseconds(settling ? 50 : 250);
     }
     zmq::pollitem_t it{sock_.handle(), 0, ZMQ_POLLIN, 0};
     if (zmq::poll(&it, 1, std::chrono::milliseconds(100)) == 0) continue;
