@@ -28,10 +28,10 @@
 #include "fgm.pb.h"
 #include "fgmcal/archive.h"
 #include "fgmcal/curve_client.h"
-#include "fgmcal/message_feed.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/hapi.h"
 #include "fgmcal/host_port.h"
+#include "fgmcal/message_feed.h"
 #include "fgmcal/names.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/zmq_transport.h"
@@ -241,7 +241,6 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
   return imp;
 }
 
-
 // Retention between batches: small deletes (2000 frames per dataset), so it
 // never holds ingest up for long. A failure is logged and retried next time.
 void prune_step(fgmcal::ArchiveWriter& w, double keep_days, Counts& c) {
@@ -315,8 +314,8 @@ int main(int argc, char** argv) {
     log(3, "%s", st.message().c_str());
     return fgmcal::kExitUsage;
   }
-  auto sock = fgmcal::transport::ReconnectingSubscriber::open(ctx, a.input, so,
-                                                              [](const std::string& m) { log(2, "input: %s", m.c_str()); });
+  auto sock = fgmcal::transport::ReconnectingSubscriber::open(
+      ctx, a.input, so, [](const std::string& m) { log(2, "input: %s", m.c_str()); });
   if (!sock.is_ok()) {
     log(3, "%s", sock.status().message().c_str());
     return fgmcal::kExitRuntime;

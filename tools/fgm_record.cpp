@@ -81,8 +81,7 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   while (!g_stop.load() && room()) {
     if (duration > 0 && std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(duration)) break;
-    if (sock.value()->recv(topic, payload, &has_topic, 100) !=
-        fgmcal::transport::RecvStatus::kMessage) {
+    if (sock.value()->recv(topic, payload, &has_topic, 100) != fgmcal::transport::RecvStatus::kMessage) {
       continue;
     }
     if (const fgmcal::Status s = record(); !s.is_ok()) {
@@ -91,8 +90,7 @@ int main(int argc, char** argv) {
     }
   }
   // Drain what is already queued, then make it durable.
-  while (room() && sock.value()->recv(topic, payload, &has_topic, 0) ==
-                       fgmcal::transport::RecvStatus::kMessage) {
+  while (room() && sock.value()->recv(topic, payload, &has_topic, 0) == fgmcal::transport::RecvStatus::kMessage) {
     if (!record().is_ok()) break;
   }
   (void)w.value().sync();

@@ -48,10 +48,15 @@ def main():
     ap.add_argument("--spin-fits", action="store_true",
                     help="live: plot the spin fits (topic fgs/<probe>) in --coordinates dsl, gse or gsm "
                          "(default with this flag: gsm) instead of the waveform")
+    ap.add_argument("--server-key", help="CURVE: the daemon's PREFIX.pub (with --client-key)")
+    ap.add_argument("--client-key", help="CURVE: this client's PREFIX.key from `fgmcald keygen` (mode 0600)")
     ap.add_argument("--out", required=True, help="PNG file")
     ap.add_argument("--width", type=int, default=1200, help="pixels")
     ap.add_argument("--height", type=int, default=800, help="pixels")
     a = ap.parse_args()
+    if (a.server_key is None) != (a.client_key is None):
+        sys.exit("fgm-quicklook: --server-key and --client-key go together")
+    keys = dict(server_key=a.server_key, client_key=a.client_key)
 
     meta = {"kinds": set(), "cal_time": None}
     if a.spin_fits:
@@ -59,7 +64,7 @@ def main():
             sys.exit("fgm-quicklook: --spin-fits is for a live --input")
         if a.coordinates == "ssl":
             a.coordinates = "gsm"  # spin fits are despun: what scientists read first
-        sub = Subscriber(a.input, probes=[f"fgs/{a.probe}"], duration=a.duration)
+        sub = Subscriber(a.input, probes=[f"fgs/{a.probe}"], duration=a.duration, **keys)
         fits = [f for f in sub if getattr(f, "b_dsl", None) is not None]
         sub.close()
         pick = {"dsl": lambda f: f.b_dsl, "gse": lambda f: f.gse, "gsm": lambda f: f.gsm}[a.coordinates]
@@ -85,7 +90,7 @@ def main():
             frames = [f for f in read_recording(a.recording) if f.probe == a.probe and f.coordinates == a.coordinates]
         else:
             topic = a.probe if a.coordinates == "ssl" else f"{a.coordinates}/{a.probe}"
-            sub = Subscriber(a.input, probes=[topic], duration=a.duration)
+            sub = Subscriber(a.input, probes=[topic], duration=a.duration, **keys)
             frames = [f for f in sub if f.topic == topic]
             sub.close()
         if not frames:

@@ -8,10 +8,11 @@
 // publish. A client whose key is in its socket's list is accepted, any other
 // refused and counted. Without a handler libzmq would accept every CURVE client.
 // Lists are re-read when they change (mtime, size or inode). A list replaced
-// by a rename (a new inode) takes effect at once; one written in place takes
-// effect once it has stayed the same for kListSettle (200 ms), so the empty
-// file that `echo KEY > list` or an editor leaves for a moment cuts nobody;
-// until then handshakes are judged by the list in force. A malformed line
+// by a rename (a new inode) or that only adds keys takes effect at once; one
+// written in place that loses keys takes effect once it has stayed the same
+// for kListSettle (200 ms), so the empty file that `echo KEY > list` or an
+// editor leaves for a moment cuts nobody; until then handshakes are judged
+// by the list in force. A malformed line
 // is skipped, logged with file:line and counted, the rest takes effect, so
 // a revocation written together with a typo still revokes; a list
 // that disappears or cannot be read keeps the last one (logged and counted
@@ -95,8 +96,8 @@ class ZapHandler {
   struct List {
     std::string domain, file;
     std::set<std::string> allowed;
-    std::string stamp;  // mtime, size, inode of the version in force
-    ino_t inode = 0;     // of the version in force
+    std::string stamp;    // mtime, size, inode of the version in force
+    ino_t inode = 0;      // of the version in force
     std::string pending;  // stamp of an in-place change settling ("" = none)
     std::chrono::steady_clock::time_point pending_since;
     std::string state;  // the last problem logged ("" = none)

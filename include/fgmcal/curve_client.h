@@ -34,8 +34,7 @@ namespace fgmcal::transport {
 // Reads the server's public key and the client's key pair (see above) into
 // `opts` (curve_server_key, curve_public, curve_secret). Both or neither:
 // one without the other is an error naming the missing flag.
-Status load_client_keys(const std::string& server_key_file, const std::string& client_key_file,
-                        SocketOptions* opts);
+Status load_client_keys(const std::string& server_key_file, const std::string& client_key_file, SocketOptions* opts);
 
 class ReconnectingSubscriber {
  public:

@@ -224,19 +224,6 @@ void ZapHandler::refresh(List& l) {
     l.pending.clear();  // written back as it was: nothing to apply
     return;
   }
-  // Written in place (the same inode: `echo KEY > list` truncates first, an
-  // editor may too): applied once it has stayed the same for kListSettle,
-  // so a passing state (empty, half written) cuts nobody. Replaced by a
-  // rename (a new inode: complete by construction): applied at once.
-  if (st.st_ino == l.inode) {
-    const auto now = std::chrono::steady_clock::now();
-    if (stamp != l.pending) {
-      l.pending = stamp;
-      l.pending_since = now;
-      return;
-    }
-    if (now - l.pending_since < kListSettle) return;
-  }
   auto list = read_key_list(l.file);
   if (!list.is_ok()) {  // retried at the next handshake
     note(l, "unreadable " + stamp,
@@ -245,6 +232,21 @@ void ZapHandler::refresh(List& l) {
   }
   size_t removed = 0;
   for (const std::string& k : l.allowed) removed += list.value().keys.count(k) == 0;
+  // A list written in place (the same inode: `echo KEY > list` truncates
+  // first, an editor may too) that loses keys is applied once it has stayed
+  // the same for kListSettle, so a passing state (empty, half written) cuts
+  // nobody; until then handshakes are judged by the list in force. One that
+  // only adds keys, or one replaced by a rename (a new inode: complete by
+  // construction), is applied at once.
+  if (removed && st.st_ino == l.inode) {
+    const auto now = std::chrono::steady_clock::now();
+    if (stamp != l.pending) {
+      l.pending = stamp;
+      l.pending_since = now;
+      return;
+    }
+    if (now - l.pending_since < kListSettle) return;
+  }
   l.allowed = std::move(list.value().keys);
   l.stamp = stamp;
   l.inode = st.st_ino;

@@ -37,8 +37,7 @@ Result<std::string> load_public_key(const std::string& path) {
 
 }  // namespace
 
-Status load_client_keys(const std::string& server_key_file, const std::string& client_key_file,
-                        SocketOptions* opts) {
+Status load_client_keys(const std::string& server_key_file, const std::string& client_key_file, SocketOptions* opts) {
   if (server_key_file.empty() && client_key_file.empty()) return Status::ok();
   if (server_key_file.empty())
     return Status::invalid_argument("--client-key needs --server-key (the daemon's PREFIX.pub)");
