@@ -27,6 +27,7 @@
 
 #include "fgm.pb.h"
 #include "fgmcal/archive.h"
+#include "fgmcal/archive_ingest.h"
 #include "fgmcal/curve_client.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/hapi.h"
@@ -57,83 +58,6 @@ constexpr fgmcal::LogLevel kLevels[] = {fgmcal::LogLevel::kDebug, fgmcal::LogLev
   } while (0)
 unsigned long long ull(uint64_t v) {
   return v;
-}
-
-// What the live feed did; logged every 10 s and at exit.
-struct Counts {
-  uint64_t stored = 0, duplicate = 0, bad = 0, gaps = 0, commits = 0, pruned = 0, spin_fits = 0;
-};
-
-// One batch off the input: frames, and spin fits (topics fgs/<probe>).
-// Frames in `main`, spin fits ("fgs/<probe>") in `side`.
-using Batch = fgmcal::transport::MessageBatch;
-
-// Per dataset topic: the last sequence seen, for gap detection (one source
-// per topic, as fgmcald publishes).
-struct SequenceState {
-  uint64_t last = 0;
-  bool seen = false;
-};
-
-// Stores one batch of payloads in one transaction. Bad payloads are counted
-// and logged (the first of each 10 s), never stop the batch.
-// A refused message: counted, logged (the first of each 10 s).
-void refused(const fgmcal::Status& st, Counts& c, Clock::time_point* last_bad_log) {
-  ++c.bad;
-  if (Clock::now() - *last_bad_log > std::chrono::seconds(10)) {
-    log(2, "input: frame refused: %s (counted; repeats within 10 s not logged)", st.message().c_str());
-    *last_bad_log = Clock::now();
-  }
-}
-
-// The batch's spin fits, each into its fgs datasets.
-void store_fits(fgmcal::ArchiveWriter& w, std::vector<zmq::message_t>& fits, Counts& c,
-                Clock::time_point* last_bad_log) {
-  themis::fgm::v1::SpinFit fit;
-  for (zmq::message_t& m : fits) {
-    int stored = 0;
-    const fgmcal::Status st =
-        fit.ParseFromArray(m.data(), static_cast<int>(m.size()))
-            ? w.insert_spin_fit(fit, &stored)
-            : fgmcal::Status::invalid_argument("a message on an fgs/ topic that is not a SpinFit");
-    if (!st.is_ok()) {
-      refused(st, c, last_bad_log);
-      continue;
-    }
-    if (stored) ++c.spin_fits;
-  }
-  fits.clear();
-}
-
-fgmcal::Status store_batch(fgmcal::ArchiveWriter& w, Batch& b, themis::fgm::v1::SslFrame& f,
-                           std::map<std::string, SequenceState>& seqs, Counts& c, Clock::time_point* last_bad_log) {
-  if (b.empty()) return fgmcal::Status::ok();
-  if (auto st = w.begin(); !st.is_ok()) return st;
-  store_fits(w, b.side, c, last_bad_log);
-  std::vector<zmq::message_t>& batch = b.main;
-  for (zmq::message_t& m : batch) {
-    bool stored = false;
-    fgmcal::Status st = f.ParseFromArray(m.data(), static_cast<int>(m.size()))
-                            ? w.insert(f, &stored)
-                            : fgmcal::Status::invalid_argument("a message that is not an SslFrame (" +
-                                                               std::to_string(m.size()) + " bytes)");
-    if (!st.is_ok()) {
-      refused(st, c, last_bad_log);
-      continue;
-    }
-    stored ? ++c.stored : ++c.duplicate;
-    const std::string ds = fgmcal::dataset_name(f.probe(), f.datatype(), f.coordinates());
-    SequenceState& s = seqs[ds];
-    if (s.seen && f.sequence() != s.last + 1 && f.sequence() > s.last) {
-      ++c.gaps;
-      if (auto g = w.add_gap(ds, s.last, f.sequence(), f.start_time()); !g.is_ok()) return g;
-    }
-    s.last = f.sequence();
-    s.seen = true;
-  }
-  batch.clear();
-  ++c.commits;
-  return w.commit();
 }
 
 int run_import(const std::string& db, const std::vector<std::string>& files) {
@@ -241,45 +165,6 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
   return imp;
 }
 
-// Retention between batches: small deletes (2000 frames per dataset), so it
-// never holds ingest up for long. A failure is logged and retried next time.
-void prune_step(fgmcal::ArchiveWriter& w, double keep_days, Counts& c) {
-  if (auto st = w.begin(); !st.is_ok()) {
-    log(2, "retention: %s", st.message().c_str());
-    return;
-  }
-  auto gone = w.prune(keep_days * 86400.0, 2000);
-  if (gone.is_ok()) c.pruned += gone.value();
-  if (auto st = gone.is_ok() ? w.commit() : gone.status(); !st.is_ok()) log(2, "retention: %s", st.message().c_str());
-}
-
-// Stores batches until the input ends or a store fails; returns the exit code.
-int ingest(fgmcal::ArchiveWriter& w, fgmcal::transport::MessageFeed& feed, double keep_days, Counts& c) {
-  themis::fgm::v1::SslFrame frame;
-  std::map<std::string, SequenceState> seqs;
-  Batch batch;
-  auto last_bad_log = Clock::now() - std::chrono::hours(1);
-  auto last_prune = Clock::now(), last_report = Clock::now();
-  while (true) {
-    const bool more = feed.take(batch);
-    if (auto st = store_batch(w, batch, frame, seqs, c, &last_bad_log); !st.is_ok()) {
-      log(3, "%s", st.message().c_str());
-      g_stop.store(true);
-      return fgmcal::kExitRuntime;
-    }
-    if (keep_days > 0 && Clock::now() - last_prune > std::chrono::seconds(1)) {
-      last_prune = Clock::now();
-      prune_step(w, keep_days, c);
-    }
-    if (Clock::now() - last_report > std::chrono::seconds(10)) {
-      last_report = Clock::now();
-      log(1, "stored %llu frames, %llu duplicates, %llu refused, %llu gaps, %llu pruned", ull(c.stored),
-          ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned));
-    }
-    if (!more) return fgmcal::kExitOk;
-  }
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -337,21 +222,28 @@ int main(int argc, char** argv) {
   }
   log(1, "archiving %s into %s%s", a.input.c_str(), a.db.c_str(),
       a.keep_days > 0 ? (" keeping " + std::to_string(a.keep_days) + " days").c_str() : "");
-  Counts c;
+  fgmcal::IngestCounts c;
   uint64_t received = 0;
   int rc = fgmcal::kExitOk;
   {
     fgmcal::transport::MessageFeed feed(*sock.value(), g_stop, "fgs/",
                                         [](const std::string& m) { log(3, "input: %s", m.c_str()); });
-    rc = ingest(w.value(), feed, a.keep_days, c);
+    fgmcal::ingest(w.value(), a.db, feed, a.keep_days, c, [](int level, const std::string& m) {
+      if (level == 1)
+        log(1, "%s", m.c_str());
+      else if (level == 2)
+        log(2, "%s", m.c_str());
+      else
+        log(3, "%s", m.c_str());
+    });
     feed.join();
     received = feed.received();
   }
   hapi.stop();
   log(1,
       "stopped: received %llu, stored %llu frames and %llu spin fits, %llu duplicates, %llu refused, %llu gaps, %llu "
-      "pruned, %llu CURVE handshakes refused",
+      "pruned, %llu not stored (%llu refused batches), %llu CURVE handshakes refused",
       ull(received), ull(c.stored), ull(c.spin_fits), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned),
-      ull(sock.value()->handshake_failures()));
+      ull(c.unstored), ull(c.store_failures), ull(sock.value()->handshake_failures()));
   return rc;
 }

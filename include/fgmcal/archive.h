@@ -84,6 +84,15 @@ class ArchiveWriter {
   // Small batches keep each call short, so ingest is never held up for long.
   Result<uint64_t> prune(double keep_s, int max_frames);
 
+  // After a failed begin/insert/commit (a full disk, a read-only file
+  // system, an I/O error): rolls the open transaction back and re-reads the
+  // datasets, so the writer is as it was after the last commit and the next
+  // begin() may be tried again.
+  void abandon();
+  // Returns true iff the file at the writer's path is no longer the one it
+  // has open (removed or replaced under it: what it writes would be lost).
+  bool file_replaced() const;
+
  private:
   ArchiveWriter() = default;
   Result<int64_t> dataset_id(const std::string& name, std::string_view probe, std::string_view datatype,
@@ -95,6 +104,9 @@ class ArchiveWriter {
   sqlite3* db_ = nullptr;
   sqlite3_stmt* insert_ = nullptr;
   std::string path_;
+  uint64_t inode_ = 0, device_ = 0;  // of the file opened
+  bool spans_loaded_ = false;
+  Status load_spans();
   struct Span {
     int64_t id;
     double start, stop, max_span, rate;

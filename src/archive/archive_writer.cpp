@@ -1,4 +1,7 @@
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -48,17 +51,43 @@ Result<ArchiveWriter> ArchiveWriter::open(const std::string& path) {
   if (sqlite3_prepare_v2(w.db_, ins, -1, &w.insert_, nullptr) != SQLITE_OK) {
     return sql_error(w.db_, path, "cannot prepare the frame insert");
   }
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0) {
+    w.inode_ = st.st_ino;
+    w.device_ = st.st_dev;
+  }
+  if (Status st2 = w.load_spans(); !st2.is_ok()) return st2;
+  return w;
+}
+
+Status ArchiveWriter::load_spans() {
+  spans_.clear();
+  spans_loaded_ = false;
   Stmt q;
-  if (sqlite3_prepare_v2(w.db_, "SELECT id,name,start,stop,max_span,rate FROM datasets", -1, &q.s, nullptr) !=
+  if (sqlite3_prepare_v2(db_, "SELECT id,name,start,stop,max_span,rate FROM datasets", -1, &q.s, nullptr) !=
       SQLITE_OK) {
-    return sql_error(w.db_, path, "cannot read the datasets");
+    return sql_error(db_, path_, "cannot read the datasets");
   }
   while (sqlite3_step(q.s) == SQLITE_ROW) {
-    w.spans_.push_back({reinterpret_cast<const char*>(sqlite3_column_text(q.s, 1)),
-                        Span{sqlite3_column_int64(q.s, 0), sqlite3_column_double(q.s, 2), sqlite3_column_double(q.s, 3),
-                             sqlite3_column_double(q.s, 4), sqlite3_column_double(q.s, 5), false}});
+    spans_.push_back({reinterpret_cast<const char*>(sqlite3_column_text(q.s, 1)),
+                      Span{sqlite3_column_int64(q.s, 0), sqlite3_column_double(q.s, 2), sqlite3_column_double(q.s, 3),
+                           sqlite3_column_double(q.s, 4), sqlite3_column_double(q.s, 5), false}});
   }
-  return w;
+  spans_loaded_ = true;
+  return Status::ok();
+}
+
+void ArchiveWriter::abandon() {
+  if (!sqlite3_get_autocommit(db_)) (void)exec(db_, path_, "ROLLBACK");
+  // The cache may hold datasets the rolled-back transaction created: read
+  // it again (a failure leaves it empty, and the next try reads it anew).
+  (void)load_spans();
+}
+
+bool ArchiveWriter::file_replaced() const {
+  struct stat st {};
+  if (::stat(path_.c_str(), &st) != 0) return errno == ENOENT;
+  return st.st_ino != inode_ || st.st_dev != device_;
 }
 
 ArchiveWriter::ArchiveWriter(ArchiveWriter&& o) noexcept {
@@ -71,6 +100,9 @@ ArchiveWriter& ArchiveWriter::operator=(ArchiveWriter&& o) noexcept {
     std::swap(insert_, o.insert_);
     std::swap(path_, o.path_);
     std::swap(spans_, o.spans_);
+    std::swap(inode_, o.inode_);
+    std::swap(spans_loaded_, o.spans_loaded_);
+    std::swap(device_, o.device_);
   }
   return *this;
 }
@@ -94,6 +126,8 @@ Status ArchiveWriter::commit() {
 
 Result<int64_t> ArchiveWriter::dataset_id(const std::string& name, std::string_view probe, std::string_view datatype,
                                           std::string_view coords) {
+  if (!spans_loaded_)
+    if (Status st = load_spans(); !st.is_ok()) return st;
   for (auto& [n, s] : spans_)
     if (n == name) return s.id;
   Stmt q;
