@@ -133,7 +133,7 @@ struct ArchiveArgs {
   std::string input = "tcp://127.0.0.1:7601", db = "fgm-archive.db", http = "127.0.0.1:7602", level = "info";
   std::string contact = "the operator of this fgm-archive (set --contact)", dygraphs = "/usr/share/javascript/dygraphs";
   double keep_days = 0, max_request_days = 31;
-  int http_threads = 32;
+  int http_threads = 32, max_connections = 1024, max_per_peer = 256, header_timeout = 10, idle_timeout = 5;
   std::vector<std::string> files;  // import
   std::string import_db;
   std::string server_key, client_key;  // CURVE (curve_client.h)
@@ -148,8 +148,20 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--max-request-days", a.max_request_days, "Longest time span of one HAPI data request (longer: 1408)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--http-threads", a.http_threads, "HTTP request threads (each streaming response holds one)")
-      ->check(CLI::Range(4, 512));
+  app.add_option("--http-threads", a.http_threads,
+                 "HAPI data threads (each streaming response holds one while it writes; metadata has 4 of its own)")
+      ->check(CLI::Range(1, 512));
+  app.add_option("--http-max-connections", a.max_connections,
+                 "Open HTTP connections in all; beyond: 503 with Retry-After (an idle or slow connection costs no "
+                 "thread until its whole request has arrived)")
+      ->check(CLI::Range(1, 65536));
+  app.add_option("--http-max-per-peer", a.max_per_peer, "Open HTTP connections from one address; beyond: 503")
+      ->check(CLI::Range(1, 65536));
+  app.add_option("--http-header-timeout", a.header_timeout,
+                 "Seconds for a whole request header from its first byte (else closed); headers over 16 KiB: 431")
+      ->check(CLI::Range(1, 3600));
+  app.add_option("--http-idle-timeout", a.idle_timeout, "Seconds an idle keep-alive connection is kept")
+      ->check(CLI::Range(1, 3600));
   app.add_option("--contact", a.contact, "Contact shown by /hapi/about");
   app.add_option("--server-key", a.server_key, "CURVE: the daemon's public key file (PREFIX.pub); with --client-key")
       ->check(CLI::ExistingFile);
@@ -211,6 +223,11 @@ int main(int argc, char** argv) {
   ho.max_request_s = a.max_request_days * 86400.0;
   ho.dygraphs_dir = a.dygraphs;
   ho.threads = a.http_threads;
+  ho.max_connections = a.max_connections;
+  ho.max_per_peer = a.max_per_peer;
+  ho.header_timeout_s = a.header_timeout;
+  ho.idle_timeout_s = a.idle_timeout;
+  ho.log = [](const std::string& m) { log(2, "%s", m.c_str()); };
   fgmcal::HapiServer hapi(ho);
   if (serve) {
     if (auto st = hapi.start(host, port); !st.is_ok()) {

@@ -10,10 +10,12 @@
 // rounded time, so the output times of one response used as the start and
 // stop of the next select exactly the same samples.
 // Thread-safety: the parse/format functions are pure; a HapiServer is
-// started and stopped from one thread, its requests run on its own pool.
+// started and stopped from one thread; its connections are read by one I/O
+// thread and answered on two pools (metadata, data) of its own.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -52,7 +54,15 @@ struct HapiOptions {
   std::string contact = "the operator of this fgm-archive (set --contact)";
   double max_request_s = 31 * 86400.0;                          // longer requests answer 1408
   std::string dygraphs_dir = "/usr/share/javascript/dygraphs";  // Debian's libjs-dygraphs
-  int threads = 32;  // request threads (cpp-httplib pool); each streaming response holds one
+  int threads = 32;  // data request threads; each streaming response holds one while it writes
+  // The HTTP front end's limits (details/http_server.h): a connection costs
+  // no thread until its whole request has arrived.
+  int max_connections = 1024;   // open connections in all; beyond: 503 + Retry-After
+  int max_per_peer = 256;       // open connections from one address; beyond: 503
+  int header_timeout_s = 10;    // for a whole request header, from its first byte
+  int idle_timeout_s = 5;       // an idle keep-alive connection is closed after this
+  // Refusals (431, 503, timeouts) are logged here, at most once per 10 s.
+  std::function<void(const std::string&)> log;
 };
 
 class HapiServer {

@@ -69,6 +69,8 @@ void HapiServer::Impl::data(const httplib::Request& req, httplib::Response& res)
     return send_status(res, kInternal);
   }
   res.status = 200;
+  // Section 3.7.6.3 / 4.2: no data says so in the HTTP status message as well.
+  if (!any) res.reason = std::string("OK - HAPI ") + std::to_string(kNoData.code) + " " + kNoData.message;
   if (req.method == "HEAD") {
     res.set_header("Content-Type", mime);
     return;

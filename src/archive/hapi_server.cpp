@@ -62,59 +62,39 @@ Status HapiServer::start(const std::string& address, int port) {
   // are often offline); read once, so no request ever names a file.
   m.dygraph_js = slurp(m.opts.dygraphs_dir + "/dygraph.min.js");
   m.dygraph_css = slurp(m.opts.dygraphs_dir + "/dygraph.min.css");
-  const int threads = std::max(4, m.opts.threads);
-  m.svr.new_task_queue = [threads] { return new NicedPool(static_cast<size_t>(threads)); };
-  // An idle keep-alive connection holds a pool thread: keep that short.
-  m.svr.set_keep_alive_timeout(2);
-  m.svr.set_read_timeout(5);
-  m.svr.set_write_timeout(30);
-  m.svr.set_payload_max_length(64 * 1024);
   auto handler = [&m](const httplib::Request& req, httplib::Response& res) {
     try {
-      m.route(req, res);
+      if (req.method == "GET" || req.method == "HEAD") return m.route(req, res);
+      cors(res);
+      if (req.method == "OPTIONS") {
+        res.status = 204;
+        return;
+      }
+      // Section 3.1: only GET and HEAD.
+      res.status = 405;
+      res.set_header("Allow", "GET, HEAD");
+      res.set_content("only GET and HEAD\n", "text/plain");
     } catch (...) {  // bad_alloc and the like: this request fails, the server does not
       send_status(res, kInternal);
     }
   };
-  m.svr.Get(".*", handler);
-  // Section 3.1: only GET and HEAD (cpp-httplib answers HEAD with the GET handler).
-  auto refuse = [](const httplib::Request&, httplib::Response& res) {
-    cors(res);
-    res.status = 405;
-    res.set_header("Allow", "GET, HEAD");
-    res.set_content("only GET and HEAD\n", "text/plain");
-  };
-  m.svr.Post(".*", refuse);
-  m.svr.Put(".*", refuse);
-  m.svr.Patch(".*", refuse);
-  m.svr.Delete(".*", refuse);
-  m.svr.Options(".*", [](const httplib::Request&, httplib::Response& res) {
-    cors(res);
-    res.status = 204;
-  });
-  if (port == 0) {
-    m.port = m.svr.bind_to_any_port(address);
-    if (m.port <= 0) return Status::unavailable("hapi: cannot bind " + address + ":0");
-  } else {
-    if (!m.svr.bind_to_port(address, port)) {
-      return Status::unavailable("hapi: cannot bind " + address + ":" + std::to_string(port) + ": " +
-                                 std::strerror(errno));
-    }
-    m.port = port;
-  }
-  m.thread = std::thread([&m] {
-    try {
-      m.svr.listen_after_bind();
-    } catch (...) {
-    }
-  });
+  HttpLimits limits;
+  limits.data_threads = static_cast<size_t>(std::max(1, m.opts.threads));
+  limits.max_connections = static_cast<size_t>(std::max(1, m.opts.max_connections));
+  limits.max_per_peer = static_cast<size_t>(std::max(1, m.opts.max_per_peer));
+  limits.header_timeout_ms = 1000 * std::max(1, m.opts.header_timeout_s);
+  limits.idle_timeout_ms = 1000 * std::max(1, m.opts.idle_timeout_s);
+  limits.log = m.opts.log;
+  // Data streams go to their own pool: metadata is never queued behind them.
+  m.http = std::make_unique<HttpServer>(limits, handler,
+                                        [](const httplib::Request& r) { return r.path == "/hapi/data"; });
+  if (Status st = m.http->start(address, port); !st.is_ok()) return st;
+  m.port = m.http->port();
   return Status::ok();
 }
 
 void HapiServer::stop() {
-  if (!impl_) return;
-  impl_->svr.stop();
-  if (impl_->thread.joinable()) impl_->thread.join();
+  if (impl_ && impl_->http) impl_->http->stop();
 }
 
 }  // namespace fgmcal

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "details/hapi_protocol.h"
+#include "details/http_server.h"
 #include "fgmcal/archive.h"
 #include "fgmcal/hapi.h"
 
@@ -23,8 +24,7 @@ using namespace details;  // NOLINT: the protocol's names are this server's voca
 
 struct HapiServer::Impl {
   HapiOptions opts;
-  httplib::Server svr;
-  std::thread thread;
+  std::unique_ptr<HttpServer> http;
   int port = 0;
   std::string dygraph_js, dygraph_css;
   double started = 0;

@@ -88,26 +88,5 @@ struct DataRequest {
   bool header = false;
 };
 
-// The request threads run at a lower priority (nice +10) than ingest: on a
-// small machine twenty clients streaming CSV would otherwise take the CPU
-// the writer needs to commit within its 0.5 s.
-class NicedPool : public httplib::TaskQueue {
- public:
-  explicit NicedPool(size_t n) : pool_(n) {}
-  void enqueue(std::function<void()> fn) override {
-    pool_.enqueue([f = std::move(fn)] {
-      thread_local const bool niced = [] {
-        (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10);
-        return true;
-      }();
-      (void)niced;
-      f();
-    });
-  }
-  void shutdown() override { pool_.shutdown(); }
-
- private:
-  httplib::ThreadPool pool_;
-};
 
 }  // namespace fgmcal::details

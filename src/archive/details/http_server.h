@@ -1,0 +1,71 @@
+// HttpServer: the HAPI server's HTTP/1.1 front end (issue 28), in place of
+// cpp-httplib's thread-per-connection server, where an idle keep-alive or a
+// slow client held a request thread and a few of them starved everyone.
+//
+// One I/O thread owns every connection while it has no whole request: it
+// reads with poll(), with a deadline for the header (header_timeout_ms from
+// the connection's first byte, or idle_timeout_ms for an idle keep-alive
+// connection), a limit on the header's size (431) and on connections, total
+// and per peer address (503 with Retry-After). A connection costs a thread
+// only once its whole request has arrived: it then goes to one of two pools,
+// metadata (everything but /hapi/data: never queued behind data streams) or
+// data (its threads at nice +10, under ingest), which answers through the
+// handler (cpp-httplib's Request/Response types, so the endpoints are
+// unchanged) and writes the response itself: the status line carries the
+// Response's reason when set (HAPI's "HAPI 1201 ..."), which cpp-httplib's
+// own server drops. Keep-alive connections go back to the I/O thread.
+// Each refusal is counted; the owner logs them (rate-limited).
+// Thread-safety: start/stop from one owner thread; counters from any thread.
+#pragma once
+
+#include <httplib.h>
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "fgmcal/status.h"
+
+namespace fgmcal::details {
+
+struct HttpLimits {
+  size_t max_header_bytes = 16384;
+  int header_timeout_ms = 10000;
+  int idle_timeout_ms = 5000;
+  size_t max_connections = 1024;
+  size_t max_per_peer = 256;
+  int write_timeout_s = 30;
+  int retry_after_s = 2;
+  size_t data_threads = 32;
+  size_t metadata_threads = 4;
+  std::function<void(const std::string&)> log;  // refusals, at most once per 10 s
+};
+
+struct HttpCounters {
+  std::atomic<uint64_t> requests{0}, refused_capacity{0}, header_too_large{0}, header_timeouts{0}, idle_closed{0},
+      bad_requests{0};
+};
+
+class HttpServer {
+ public:
+  using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
+  // `heavy(req)`: the request goes to the data pool.
+  HttpServer(HttpLimits limits, Handler handler, std::function<bool(const httplib::Request&)> heavy);
+  ~HttpServer();
+  // Binds (port 0: any free port) and starts the threads.
+  Status start(const std::string& address, int port);
+  void stop();
+  int port() const { return port_; }
+  const HttpCounters& counters() const { return counters_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  HttpCounters counters_;
+  int port_ = 0;
+};
+
+}  // namespace fgmcal::details
