@@ -57,10 +57,10 @@ struct HapiOptions {
   int threads = 32;  // data request threads; each streaming response holds one while it writes
   // The HTTP front end's limits (details/http_server.h): a connection costs
   // no thread until its whole request has arrived.
-  int max_connections = 1024;   // open connections in all; beyond: 503 + Retry-After
-  int max_per_peer = 256;       // open connections from one address; beyond: 503
-  int header_timeout_s = 10;    // for a whole request header, from its first byte
-  int idle_timeout_s = 5;       // an idle keep-alive connection is closed after this
+  int max_connections = 1024;  // open connections in all; beyond: 503 + Retry-After
+  int max_per_peer = 256;      // open connections from one address; beyond: 503
+  int header_timeout_s = 10;   // for a whole request header, from its first byte
+  int idle_timeout_s = 5;      // an idle keep-alive connection is closed after this
   // Refusals (431, 503, timeouts) are logged here, at most once per 10 s.
   std::function<void(const std::string&)> log;
 };

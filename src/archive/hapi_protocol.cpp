@@ -81,8 +81,10 @@ void send_status(httplib::Response& res, const HapiStatus& s, const std::string&
   res.status = s.http;
   // Section 4.2: the HAPI code and message in the HTTP status message too
   // (constants only: a detail could carry anything into the status line).
-  res.reason = std::string(s.http == 200 ? "OK" : s.http == 404 ? "Not Found" : s.http == 500 ? "Internal Server Error"
-                                                                                              : "Bad Request") +
+  res.reason = std::string(s.http == 200   ? "OK"
+                           : s.http == 404 ? "Not Found"
+                           : s.http == 500 ? "Internal Server Error"
+                                           : "Bad Request") +
                " - HAPI " + std::to_string(s.code) + " " + s.message;
   res.set_content(
       std::string("{\n\"HAPI\": \"") + kHapiVersion + "\",\n\"status\": " + status_json(s, detail) + "\n}\n",

@@ -86,8 +86,8 @@ Status HapiServer::start(const std::string& address, int port) {
   limits.idle_timeout_ms = 1000 * std::max(1, m.opts.idle_timeout_s);
   limits.log = m.opts.log;
   // Data streams go to their own pool: metadata is never queued behind them.
-  m.http = std::make_unique<HttpServer>(limits, handler,
-                                        [](const httplib::Request& r) { return r.path == "/hapi/data"; });
+  m.http =
+      std::make_unique<HttpServer>(limits, handler, [](const httplib::Request& r) { return r.path == "/hapi/data"; });
   if (Status st = m.http->start(address, port); !st.is_ok()) return st;
   m.port = m.http->port();
   return Status::ok();

@@ -3,7 +3,6 @@
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
-
 #include <zlib.h>
 
 #include <cerrno>
@@ -31,21 +30,36 @@ bool send_all(int fd, const char* p, size_t n) {
 // RFC 9110 section 15's reason phrases for the statuses this server sends.
 const char* reason_for(int status) {
   switch (status) {
-    case 200: return "OK";
-    case 204: return "No Content";
-    case 206: return "Partial Content";
-    case 301: return "Moved Permanently";
-    case 302: return "Found";
-    case 304: return "Not Modified";
-    case 400: return "Bad Request";
-    case 404: return "Not Found";
-    case 405: return "Method Not Allowed";
-    case 413: return "Content Too Large";
-    case 416: return "Range Not Satisfiable";
-    case 431: return "Request Header Fields Too Large";
-    case 500: return "Internal Server Error";
-    case 503: return "Service Unavailable";
-    default: return "Status";
+    case 200:
+      return "OK";
+    case 204:
+      return "No Content";
+    case 206:
+      return "Partial Content";
+    case 301:
+      return "Moved Permanently";
+    case 302:
+      return "Found";
+    case 304:
+      return "Not Modified";
+    case 400:
+      return "Bad Request";
+    case 404:
+      return "Not Found";
+    case 405:
+      return "Method Not Allowed";
+    case 413:
+      return "Content Too Large";
+    case 416:
+      return "Range Not Satisfiable";
+    case 431:
+      return "Request Header Fields Too Large";
+    case 500:
+      return "Internal Server Error";
+    case 503:
+      return "Service Unavailable";
+    default:
+      return "Status";
   }
 }
 
@@ -83,7 +97,8 @@ bool wants_gzip(const httplib::Request& req, const httplib::Response& res) {
   const std::string ae = req.get_header_value("Accept-Encoding");
   if (ae.find("gzip") == std::string::npos) return false;
   const std::string ct = res.get_header_value("Content-Type");
-  return ct.rfind("text/", 0) == 0 || ct.rfind("application/json", 0) == 0 || ct.rfind("application/javascript", 0) == 0;
+  return ct.rfind("text/", 0) == 0 || ct.rfind("application/json", 0) == 0 ||
+         ct.rfind("application/javascript", 0) == 0;
 }
 
 std::string lower(std::string s) {
@@ -144,9 +159,10 @@ int parse_request(const std::string& in, HttpHead* head) {
 
 void send_canned(int fd, int status, const char* reason, const std::string& extra_headers) {
   const std::string body = std::to_string(status) + " " + reason + "\n";
-  const std::string out = "HTTP/1.1 " + std::to_string(status) + " " + reason +
-                          "\r\nContent-Type: text/plain\r\nConnection: close\r\nContent-Length: " +
-                          std::to_string(body.size()) + "\r\n" + extra_headers + "\r\n" + body;
+  const std::string out =
+      "HTTP/1.1 " + std::to_string(status) + " " + reason +
+      "\r\nContent-Type: text/plain\r\nConnection: close\r\nContent-Length: " + std::to_string(body.size()) + "\r\n" +
+      extra_headers + "\r\n" + body;
   (void)::send(fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
 }
 

@@ -4,8 +4,8 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
-#include <netinet/in.h>
 #include <netdb.h>
+#include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -55,7 +55,8 @@ struct HttpServer::Impl {
     }
     if (!keep) return close_conn(std::move(c));
     c->idle = c->in.empty();
-    c->deadline = HttpClock::now() + std::chrono::milliseconds(c->idle ? limits.idle_timeout_ms : limits.header_timeout_ms);
+    c->deadline =
+        HttpClock::now() + std::chrono::milliseconds(c->idle ? limits.idle_timeout_ms : limits.header_timeout_ms);
     {
       std::lock_guard lk(mu);
       returned.push_back(std::move(c));
@@ -119,8 +120,7 @@ struct HttpServer::Impl {
       }
       if (full) {
         counters->refused_capacity.fetch_add(1, std::memory_order_relaxed);
-        send_canned(fd, 503, "Service Unavailable",
-                    "Retry-After: " + std::to_string(limits.retry_after_s) + "\r\n");
+        send_canned(fd, 503, "Service Unavailable", "Retry-After: " + std::to_string(limits.retry_after_s) + "\r\n");
         ::close(fd);
         continue;
       }
@@ -283,8 +283,8 @@ Status HttpServer::start(const std::string& address, int port) {
   m.listen_fd = ::socket(res->ai_family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   const int one = 1;
   (void)::setsockopt(m.listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  const bool bound = m.listen_fd >= 0 && ::bind(m.listen_fd, res->ai_addr, res->ai_addrlen) == 0 &&
-                     ::listen(m.listen_fd, 1024) == 0;
+  const bool bound =
+      m.listen_fd >= 0 && ::bind(m.listen_fd, res->ai_addr, res->ai_addrlen) == 0 && ::listen(m.listen_fd, 1024) == 0;
   ::freeaddrinfo(res);
   if (!bound) {
     const std::string why = std::strerror(errno);

@@ -88,5 +88,4 @@ struct DataRequest {
   bool header = false;
 };
 
-
 }  // namespace fgmcal::details

@@ -22,7 +22,7 @@ struct HttpConn {
   int fd = -1;
   std::string peer;  // address, for the per-peer limit
   int peer_port = 0;
-  std::string in;    // bytes received and not yet consumed
+  std::string in;  // bytes received and not yet consumed
   HttpClock::time_point deadline;
   bool idle = true;  // nothing of a request yet (keep-alive wait)
   // Refused (431, 400, 413): the answer is sent and our side shut; what the
