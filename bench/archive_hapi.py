@@ -118,6 +118,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("build", nargs="?", default="build/release")
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--compare", help="another build dir: its fgm-archive serves the same day too (HAPI A/B, "
+                                      "interleaved, same run)")
     a = ap.parse_args()
     BUILD = a.build
     tmp = tempfile.mkdtemp(prefix="fgm-archive-bench-")
@@ -152,6 +154,28 @@ def main():
                 assert n == samples * rec_bytes, (n, samples * rec_bytes)
             best = dt if best is None or dt < best else best
         rows.append((fmt, n, best))
+    ab = []
+    if a.compare:
+        q_log = open(os.path.join(tmp, "compare.log"), "w")
+        other = subprocess.Popen([exe(a.compare, "fgm-archive"), "--input", f"ipc://{tmp}/none", "--db", db,
+                                  "--http", "127.0.0.1:0"], stderr=q_log)
+        port2 = None
+        for _ in range(100):
+            m = re.search(r"http://127\.0\.0\.1:(\d+)/hapi", open(q_log.name).read())
+            if m:
+                port2 = int(m.group(1))
+                break
+            time.sleep(0.05)
+        for fmt in ("binary", "csv"):
+            best = {port: None, port2: None}
+            for _ in range(3):
+                for pt in (port, port2):
+                    st, n, dt = fetch(pt, q + f"&format={fmt}")
+                    assert st == 200, st
+                    best[pt] = dt if best[pt] is None or dt < best[pt] else best[pt]
+            ab.append((fmt, best[port], best[port2]))
+        other.terminate()
+        other.wait(30)
     p.terminate()
     p.wait(30)
     br, ba = min(rec_t), min(arc_t)
@@ -165,6 +189,12 @@ def main():
     print("|---|---:|---:|---:|")
     for fmt, n, dt in rows:
         print(f"| {fmt} | {n / 1e6:.0f} | {dt:.2f} | **{samples / dt / 1e6:.2f} M** |")
+    if ab:
+        print()
+        print(f"| HAPI A/B on the same day, best of 3 interleaved | {a.build} s | {a.compare} s | A / B speed |")
+        print("|---|---:|---:|---:|")
+        for fmt, ta, tb in ab:
+            print(f"| {fmt} | {ta:.2f} | {tb:.2f} | **{tb / ta:.2f}** |")
 
 
 if __name__ == "__main__":
