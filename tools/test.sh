@@ -29,7 +29,7 @@ ctest --preset asan -j "$JOBS" -LE soak
 
 stage "tsan build"
 cmake --preset tsan -DFGMCAL_WERROR=ON >/dev/null
-cmake --build --preset tsan -j "$JOBS" --target fgmcal_pipeline_tests fgmcald fgmcal fgm-sim fgm-sub fgm-record fgm-replay fgm-proxy fgmcal_proto_py
+cmake --build --preset tsan -j "$JOBS" --target fgmcal_pipeline_tests fgmcald fgmcal fgm-sim fgm-sub fgm-record fgm-replay fgm-proxy fgm-archive fgmcal_proto_py
 stage "tsan tests: ring buffer, pipeline, daemon end-to-end"
 ctest --preset tsan -j "$JOBS" -R "SpscRing|CalWatcher|DaemonConfig|daemon\\."
 
