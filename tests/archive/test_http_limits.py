@@ -65,8 +65,29 @@ class HttpLimits(at.ArchiveTestCase):
             self.assertEqual(st, 200, path)
             self.assertLess(took, 1.0, f"{path} took {took:.2f} s")
 
-    def test_idle_and_slow_connections_do_not_starve_a_fresh_client(self):
-        a = self.start()
+    def streams(self, a, info, n, stop):
+        """n clients streaming the whole dataset with a small receive window, reading slowly."""
+        big = f"/hapi/data?id=tha_fgh_ssl&time.min={info['startDate']}&time.max={info['stopDate']}"
+
+        def stream():
+            while not stop.is_set():
+                s = socket.socket()
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+                s.connect(("127.0.0.1", a.port))
+                s.sendall(f"GET {big} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+                while not stop.is_set():
+                    if not s.recv(4096):
+                        break
+                    time.sleep(0.01)
+                s.close()
+        threads = [threading.Thread(target=stream) for _ in range(n)]
+        for t in threads:
+            t.start()
+        return threads
+
+    def test_idle_slow_and_streaming_connections_do_not_starve_a_fresh_client(self):
+        """Issue 28's "done when": 200 idle, 20 slow and 20 streaming connections open."""
+        a = self.start(frames=1500)
         info = json.loads(a.get("/hapi/info?id=tha_fgh_ssl")[2])
         idle = [socket.create_connection(("127.0.0.1", a.port)) for _ in range(200)]
         stop = threading.Event()
@@ -85,6 +106,7 @@ class HttpLimits(at.ArchiveTestCase):
         slows = [threading.Thread(target=slow) for _ in range(20)]
         for t in slows:
             t.start()
+        slows += self.streams(a, info, 20, stop)
         try:
             time.sleep(1.5)
             for _ in range(4):  # every round, not one in three
@@ -100,31 +122,11 @@ class HttpLimits(at.ArchiveTestCase):
     def test_metadata_is_answered_while_20_clients_stream(self):
         # 20 streams as many as the data threads: each holds its worker (a small
         # receive window and a slow reader keep the kernel's buffers from taking
-        # the whole response).
+        # the whole response), so only a pool of its own serves metadata.
         a = self.start("--http-threads", "20", frames=1500)
         info = json.loads(a.get("/hapi/info?id=tha_fgh_ssl")[2])
-        big = f"/hapi/data?id=tha_fgh_ssl&time.min={info['startDate']}&time.max={info['stopDate']}"
         stop = threading.Event()
-        streamed = []
-
-        def stream():
-            while not stop.is_set():
-                s = socket.socket()
-                s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-                s.connect(("127.0.0.1", a.port))
-                s.sendall(f"GET {big} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
-                got = 0
-                while not stop.is_set():  # a slow reader: the response's worker waits on it
-                    d = s.recv(4096)
-                    if not d:
-                        break
-                    got += len(d)
-                    time.sleep(0.01)
-                streamed.append(got)
-                s.close()
-        threads = [threading.Thread(target=stream) for _ in range(20)]
-        for t in threads:
-            t.start()
+        threads = self.streams(a, info, 20, stop)
         try:
             time.sleep(1.0)
             for _ in range(3):

@@ -7,13 +7,16 @@ by itself; a rewrite within the settle time cuts nobody.
 
 usage: FGMCAL_BUILD=build/release test_curve_clients.py [TestClass.test_name]
 """
+import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import threading
 import time
 import unittest
+import urllib.request
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -110,8 +113,11 @@ class CurveClients(ft.DaemonTestCase):
         recorder = self.track(subprocess.Popen([ft.binary("fgm-record"), "--input", self.d.out, "--out", rec, "--kind",
                                                 "ssl", *self.keys], stderr=subprocess.DEVNULL))
         db = os.path.join(self.tmp, "a.db")
+        archive_log = os.path.join(self.tmp, "archive.log")
+        alog = open(archive_log, "w")
+        self.files.append(alog)
         archive = self.track(subprocess.Popen([ft.binary("fgm-archive"), "--input", self.d.out, "--db", db, "--http",
-                                               "off", *self.keys], stderr=subprocess.PIPE, text=True))
+                                               "127.0.0.1:0", *self.keys], stderr=alog))
         py = Subscriber(self.d.out, probes=["tha"], duration=8, server_key=f"{self.tmp}/server.pub",
                         client_key=f"{self.tmp}/known.key")
         got = []
@@ -133,9 +139,19 @@ class CurveClients(ft.DaemonTestCase):
         self.assertIn("failed: the server refused our key (ZAP status 400); connecting again in", text)
         self.assertRegex(text, r"received 0 frames; \d+ CURVE handshakes refused")
         self.assertGreater(os.path.getsize(rec), 32, "fgm-record stored nothing")
+        # fgm-archive over CURVE stores and serves: its HAPI catalog lists the dataset.
+        with open(archive_log) as f:
+            port = int(re.search(r"http://127\.0\.0\.1:(\d+)/hapi", f.read()).group(1))
+        deadline, listed = time.time() + 10, False
+        while time.time() < deadline and not listed:
+            body = urllib.request.urlopen(f"http://127.0.0.1:{port}/hapi/catalog", timeout=5).read()
+            listed = "tha_fgl_ssl" in [d["id"] for d in json.loads(body)["catalog"]]
+            time.sleep(0.2)
+        self.assertTrue(listed, "fgm-archive over CURVE serves nothing")
         archive.send_signal(signal.SIGTERM)
-        _, err = archive.communicate(timeout=30)
-        self.assertEqual(archive.returncode, 0, err)
+        self.assertEqual(archive.wait(30), 0)
+        with open(archive_log) as f:
+            err = f.read()
         self.assertRegex(err, r"stored [1-9]\d* frames")
         self.assertGreaterEqual(self.d.counters()["auth_denied"], 1)
 
