@@ -12,6 +12,18 @@ Status error(const cdf::CdfFile& f, const std::string& var, const std::string& w
   return Status::parse_error(f.name() + ": " + var + ": " + what);
 }
 
+// A sample or header time: unix seconds, as the CSV reader requires them
+// (finite, and below 1e11 s, the year 5138: anything beyond is another unit
+// or garbage, which would send the time-driven steps far off).
+Status check_time(const cdf::CdfFile& f, const std::string& var, size_t record, double t) {
+  if (!std::isfinite(t)) return error(f, var, "record " + std::to_string(record) + " is not finite");
+  if (std::fabs(t) >= 1e11)
+    return error(
+        f, var,
+        "record " + std::to_string(record) + " is " + std::to_string(t) + ", not unix seconds (beyond the year 5000)");
+  return Status::ok();
+}
+
 bool integer_type(int32_t t) {
   return t == 1 || t == 2 || t == 4 || t == 8 || t == 11 || t == 12 || t == 14 || t == 41;
 }
@@ -68,6 +80,7 @@ Status take_headers(const cdf::CdfFile& f, const std::string& name, const cdf::V
   for (size_t i = 0; i < n; ++i) {
     std::memcpy(s->headers[i].data(), h.bytes.data() + 16 * i, 16);
     s->header_times[i] = ht.as_double(i);
+    if (Status st = check_time(f, name + "_time", i, s->header_times[i]); !st.is_ok()) return st;
   }
   return Status::ok();
 }
@@ -114,7 +127,7 @@ Result<L1Series> read_type(const cdf::CdfFile& f, const std::string& probe, Data
   s.rows.resize(n);
   for (size_t j = 0; j < n; ++j) {
     const double t = times.value().as_double(j);
-    if (!std::isfinite(t)) return error(f, base + "_time", "record " + std::to_string(j) + " is not finite");
+    if (Status st = check_time(f, base + "_time", j, t); !st.is_ok()) return st;
     s.rows[j].time = t;
   }
   if (Status st = take_counts(f, base, counts.value(), &s); !st.is_ok()) return st;

@@ -193,7 +193,11 @@ class L1(unittest.TestCase):
             self.apply("--in", path, "--out", out, "--profile", "spedas")
             outs.append([text(out.replace(".csv", f"_{dt}.csv")) for dt in ("fgl", "fgh", "fge")])
         for k in range(1, len(outs)):
-            self.assertEqual(outs[0], outs[k], k)
+            for dt, x, y in zip(("fgl", "fgh", "fge"), outs[0], outs[k]):
+                if x != y:  # (assertEqual's diff of two large texts takes minutes)
+                    bad = next(i for i, (p, q) in enumerate(zip(x.splitlines(), y.splitlines())) if p != q)
+                    self.fail(f"variant {k}, {dt}: line {bad} differs: {x.splitlines()[bad]!r} vs "
+                              f"{y.splitlines()[bad]!r}")
 
     def test_cdf_out_equals_the_csv_bit_for_bit_and_jcdf_reads_it(self):
         csv = os.path.join(self.dir, "o.csv")
