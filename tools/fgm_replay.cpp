@@ -235,16 +235,6 @@ uint64_t replay_pass(Source& reader, const Selection& sel, zmq::socket_t& s, Pro
   return sent;
 }
 
-// Returns true iff `path` starts with a CDF magic number.
-bool is_cdf_file(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return false;
-  uint8_t head[8] = {};
-  const size_t n = std::fread(head, 1, sizeof head, f);
-  std::fclose(f);
-  return fgmcal::cdf::looks_like_cdf(std::span<const uint8_t>(head, n));
-}
-
 template <typename Source>
 int publish(const ReplayArgs& a, const Selection& sel, Source& reader, uint64_t total);
 
@@ -257,7 +247,7 @@ int main(int argc, char** argv) {
   FGMCAL_CLI_PARSE(app, argc, argv);
   Selection sel;
   if (!parse_selection(a, &sel)) return 2;
-  if (is_cdf_file(a.file)) {
+  if (fgmcal::cdf::file_looks_like_cdf(a.file)) {
     std::string probe = fgmcal::probe_from_l1_name(a.file);
     if (probe.empty() && a.probes.size() == 1) probe = a.probes[0];
     if (probe.empty())

@@ -177,16 +177,6 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
 }
 #endif
 
-// Returns true iff `path` starts with a CDF magic number (by content, not name).
-bool is_cdf_file(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return false;
-  uint8_t head[8] = {};
-  const size_t n = std::fread(head, 1, sizeof head, f);
-  std::fclose(f);
-  return fgmcal::cdf::looks_like_cdf(std::span<const uint8_t>(head, n));
-}
-
 // On a terminal: a progress line at most every 250 ms.
 fgmcal::ProgressFn progress_line() {
   if (isatty(STDERR_FILENO) == 0) return {};
@@ -210,7 +200,7 @@ int run_apply(const ApplyArgs& a) {
     if (!t.is_ok()) return fail(t.status().message());
     dac_table = t.value();
   }
-  const bool l1 = a.in != "-" && is_cdf_file(a.in);
+  const bool l1 = a.in != "-" && fgmcal::cdf::file_looks_like_cdf(a.in);
   // An L1 file's name gives the probe when --probe does not.
   const std::string probe = !a.probe.empty() ? a.probe : l1 ? fgmcal::probe_from_l1_name(a.in) : std::string();
   fgmcal::CalParseOptions parse_opts;

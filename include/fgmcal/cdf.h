@@ -178,5 +178,7 @@ class CdfFile {
 
 // Returns true iff `head` (the first 8 bytes or more) starts like a CDF file.
 bool looks_like_cdf(std::span<const uint8_t> head);
+// Returns true iff the file at `path` starts like a CDF file (false if unreadable).
+bool file_looks_like_cdf(const std::string& path);
 
 }  // namespace fgmcal::cdf

@@ -48,6 +48,15 @@ bool looks_like_cdf(std::span<const uint8_t> h) {
   return m == 0xCDF30001u || m == 0xCDF26002u || m == 0x0000FFFFu;
 }
 
+bool file_looks_like_cdf(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  uint8_t head[8] = {};
+  const size_t n = std::fread(head, 1, sizeof head, f);
+  std::fclose(f);
+  return looks_like_cdf(std::span<const uint8_t>(head, n));
+}
+
 Result<CdfFile> CdfFile::open(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return Status::io_error(path + ": cannot open: " + std::strerror(errno));

@@ -9,15 +9,6 @@
 namespace fgmcal {
 namespace {
 
-bool is_cdf(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return false;
-  uint8_t head[8] = {};
-  const size_t n = std::fread(head, 1, sizeof head, f);
-  std::fclose(f);
-  return cdf::looks_like_cdf(std::span<const uint8_t>(head, n));
-}
-
 // The one variable whose name ends in `suffix` (th?_spinras, ...).
 Result<const cdf::Variable*> find_suffix(const cdf::CdfFile& f, const std::string& suffix) {
   const cdf::Variable* found = nullptr;
@@ -73,7 +64,7 @@ Result<Attitude> from_state_cdf(const std::string& path) {
 }  // namespace
 
 Result<Attitude> load_attitude_file(const std::string& path) {
-  return is_cdf(path) ? from_state_cdf(path) : Attitude::load(path);
+  return cdf::file_looks_like_cdf(path) ? from_state_cdf(path) : Attitude::load(path);
 }
 
 }  // namespace fgmcal
