@@ -5,6 +5,7 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <limits>
@@ -97,9 +98,11 @@ Result<std::unique_ptr<CdfWriter>> CdfWriter::create(const std::string& path, Op
   cdr.i64(static_cast<int64_t>(kGdrAt));
   for (int32_t v : {3, 9, 6, 3, 0, 0, 0, 2, -1}) cdr.i32(v);  // version, release, encoding IBMPC, flags, ...
   cdr.name("\nCommon Data Format (CDF)\nwritten by fgmcal\n");
-  std::vector<uint8_t> head = {0xCD, 0xF3, 0x00, 0x01, 0x00, 0x00, 0xFF, 0xFF};
-  head.insert(head.end(), cdr_bytes.begin(), cdr_bytes.end());
-  head.resize(kGdrAt + kGdrSize, 0);
+  // Sized once and copied into (GCC 12 at -O2 under TSan warns, wrongly, on an insert here).
+  static constexpr uint8_t kMagic[8] = {0xCD, 0xF3, 0x00, 0x01, 0x00, 0x00, 0xFF, 0xFF};
+  std::vector<uint8_t> head(kGdrAt + kGdrSize, 0);
+  std::memcpy(head.data(), kMagic, sizeof kMagic);
+  std::memcpy(head.data() + sizeof kMagic, cdr_bytes.data(), std::min<size_t>(cdr_bytes.size(), kCdrSize));
   uint64_t at = 0;
   if (Status st = w->append_bytes(head, &at); !st.is_ok()) return st;
   return w;
