@@ -90,6 +90,10 @@ struct ValueReader {
       if (n < 0 || used < 0 || used > n) return error("index record at " + std::to_string(at) + ": bad entry counts");
       const uint64_t fields = c.position();
       const uint64_t off_w = v3 ? 8 : 4;
+      // The entries must fit in the record before anything is sized by them.
+      if (static_cast<uint64_t>(n) * (8 + off_w) > c.remaining())
+        return error("index record at " + std::to_string(at) + " claims " + std::to_string(n) +
+                     " entries, more than it holds");
       std::vector<int32_t> first(static_cast<size_t>(used)), last(static_cast<size_t>(used));
       std::vector<uint64_t> where_at(static_cast<size_t>(used));
       for (int32_t i = 0; i < used; ++i) {
