@@ -11,3 +11,7 @@ if(FGMCAL_BUILD_DAEMON)
   add_executable(bare-forwarder bare_forwarder.cpp)
   target_link_libraries(bare-forwarder PRIVATE fgmcal::core fgmcal::proto cppzmq CLI11::CLI11 fgmcal::options)
 endif()
+# The I/O floor of fgmcal apply CSV -> CSV (issue 26): parse and format only.
+find_package(Threads REQUIRED)
+add_executable(csv_floor csv_floor.cpp)
+target_link_libraries(csv_floor PRIVATE Threads::Threads fgmcal::options)

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <functional>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "fgmcal/cal_file.h"
@@ -78,33 +79,49 @@ class SpinTonePlan {
 };
 
 // The offline DAC correction, exactly as the mission runs it over a whole
-// series: pass 1 (build) runs the algorithm over each data type's series of
-// the input in order and keeps the corrections run-length encoded (memory
-// grows with the number of jumps, not of samples); pass 2 (calibrate_csv)
-// takes them back in the same order. The last sample of each series gets 0,
-// as in the mission's loop.
-class DacPlan {
+// series, in one pass over the input. DacSeries gives a sample's final
+// correction when the next sample of its series arrives (the mission's last
+// sample of a series gets 0), so the rows read wait in the caller's buffer
+// until their series has moved on: feed() returns how many leading rows are
+// final. Rows of one type interleaved with another wait for the other's next
+// sample (a few rows); where a series pauses for long (a burst of FGH ends
+// while FGL goes on), the caller calls settle() once it holds more than it
+// wants, which reads ahead in the input for that series' next sample instead
+// of holding every row until then. The step costs a DacSeries push per row
+// (its steady path far from the thresholds) and nothing else.
+struct DacCorrection {
+  int32_t s[3] = {0, 0, 0};
+  int32_t& operator[](size_t c) { return s[c]; }
+  int32_t operator[](size_t c) const { return s[c]; }
+};
+
+class DacStream {
  public:
-  // Reads `in` to its end. Returns the first input error, as calibrate_csv would.
   // REQUIRES: probe < kNumProbes.
-  static Result<DacPlan> build(CsvSampleReader& in, const DacTable& table, size_t probe);
-  // The correction of the next sample of `type` (in input order), component c.
-  int32_t next(DataType type, size_t c);
-  uint64_t jumps() const { return jumps_; }
+  DacStream(const DacTable& table, size_t probe);
+  // Takes rows[from..] (the rows read since the last call, after the ones
+  // held) into the series and sets their corrections in `corr` (same
+  // indices) as they become final. Returns the number of leading rows of
+  // `rows` whose corrections are all final.
+  // REQUIRES: corr.size() >= rows.size(); rows[0, from) are the rows fed
+  // before and not dropped, unchanged.
+  size_t feed(std::span<const CsvSample> rows, size_t from, std::span<DacCorrection> corr);
+  // Decides the earliest undecided row by reading ahead in `in` (not
+  // consuming) for its series' next sample. Returns the reader's error.
+  Status settle(std::span<const CsvSample> rows, std::span<DacCorrection> corr, CsvSampleReader& in);
+  // End of input: every row still undecided is the last of its series (0).
+  void finish();
+  // The caller removed its first k rows (all final).
+  void drop(size_t k);
+  // Leading rows final among `held` rows.
+  size_t ready(size_t held) const;
+  uint64_t jumps() const;
+  uint64_t settled() const { return settled_; }
 
  private:
-  struct Run {
-    uint64_t count;
-    int32_t value;
-  };
-  struct Track {
-    std::vector<Run> runs;
-    size_t at = 0;
-    uint64_t used = 0;
-    void append(int32_t v);
-  };
-  std::array<std::array<Track, 3>, 3> tracks_{};  // [data type][component]
-  uint64_t jumps_ = 0;
+  std::array<std::array<DacSeries, 3>, 3> series_{};  // [data type][component]
+  std::array<size_t, 3> pending_{};  // per data type: the row whose correction waits for the next sample
+  uint64_t settled_ = 0;
 };
 
 // Called after every batch with the running stats (for a progress display).
@@ -112,7 +129,7 @@ using ProgressFn = std::function<void(const CsvApplyStats&, uint64_t bytes_read)
 
 // Returns the first input error (naming file and line) or an I/O error; the
 // caller decides what happens to the partial output.
-// `dac`: the corrections of pass 1 when opts.dac_correction (else nullptr).
+// `dac`: the DAC correction when opts.dac_correction (else nullptr).
 // `spin`: when opts.spin_tone == kExact, an unsolved plan: the rows are
 // kept in it and nothing is written (`out` may be null; SpinTonePlan::write
 // prints them). With kLive each data type's rows go through a SpinToneLive in
@@ -122,7 +139,7 @@ using ProgressFn = std::function<void(const CsvApplyStats&, uint64_t bytes_read)
 // `harmonics` (may be null: off): the spin-harmonic removal, after kr and the
 // DAC correction and before the spin tone; a month without a table is an error.
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
-                     CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac = nullptr,
+                     CsvApplyStats* stats, const ProgressFn& progress, DacStream* dac = nullptr,
                      SpinTonePlan* spin = nullptr, OfflineProducts* products = nullptr,
                      const SpinHarmonicStep* harmonics = nullptr);
 

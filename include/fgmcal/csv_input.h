@@ -1,7 +1,6 @@
-// The CSV input of `fgmcal apply` as calibrate_csv reads it: stdin spooled
-// to a file when the DAC correction must read it twice, the DAC plan from
-// the first pass, and (with the exact spin-tone removal) the rows kept from
-// that pass so the second reads them back instead of parsing again.
+// The CSV input of `fgmcal apply` as calibrate_csv reads it: the reader, the
+// DAC correction's state when it is on, and stdin spooled to a file then (the
+// correction may read ahead: DacStream::settle).
 // Thread-safety: one CsvInput per thread.
 #pragma once
 
@@ -25,8 +24,7 @@ struct TempFile {
 
 struct CsvInput {
   TempFile spooled;
-  std::unique_ptr<DacPlan> plan;
-  std::vector<CsvSample> kept;  // the reader may replay these: CsvInput is not moved
+  std::unique_ptr<DacStream> dac;  // with the DAC correction
   std::unique_ptr<CsvSampleReader> reader;
 };
 
@@ -37,15 +35,15 @@ struct CsvInputArgs {
   double rate = 0.0;  // --rate
 };
 
-// Opens `a.in` and, when opts.dac_correction, runs the DAC plan's first pass.
-// Returns the first input error.
+// Opens `a.in` (its header read) and, when opts.dac_correction, the DAC
+// correction's state. Returns an error for a missing probe or an unreadable
+// input; row errors come from calibrate_csv.
 Status open_csv_input(const CsvInputArgs& a, const CalOptions& opts, const CalFile& cal, const DacTable& dac_table,
                       CsvInput* in);
 
-// The same for rows already in memory (an L1 file's series, l1_fgm.h):
-// replay readers over `rows`, and the DAC plan's first pass over them.
-// REQUIRES: rows outlives `in`.
-Status open_rows_input(const std::vector<CsvSample>* rows, const std::string& name, const std::string& out,
-                       const CalOptions& opts, const CalFile& cal, const DacTable& dac_table, CsvInput* in);
+// The same for rows already in memory (an L1 file's series, l1_fgm.h): a
+// replay reader over `rows`. REQUIRES: rows outlives `in`.
+Status open_rows_input(const std::vector<CsvSample>* rows, const std::string& name, const CalOptions& opts,
+                       const CalFile& cal, const DacTable& dac_table, CsvInput* in);
 
 }  // namespace fgmcal

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "fgmcal/cal_math.h"
+#include "fgmcal/helper_thread.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -77,32 +78,55 @@ class CsvSampleReader {
   static Result<std::unique_ptr<CsvSampleReader>> from_stream(std::unique_ptr<std::istream> in, std::string name,
                                                               CsvDefaults d);
 
-  // A reader that gives `rows` back (kept by keep_rows); `rows` must outlive it.
+  // A reader that gives `rows` back (an L1 file's series); `rows` must outlive it.
   static std::unique_ptr<CsvSampleReader> replay(const std::vector<CsvSample>* rows, std::string name);
 
   // Appends up to `max` samples to `out`. Returns the number appended (0 at
-  // end of input) or the first row error.
+  // end of input; fewer than `max` is not the end) or the first row error
+  // (then nothing is appended). Large reads are parsed in two halves on two
+  // threads (HelperThread).
   Result<size_t> read(std::vector<CsvSample>& out, size_t max);
-  // Every row read from here on is also appended to `sink` (a second pass
-  // without parsing again). REQUIRES: sink outlives the reads.
-  void keep_rows(std::vector<CsvSample>* sink) { keep_ = sink; }
+
+  // The next sample of `type` with all its counts (not missing) after the
+  // rows read so far, read from a second reader without consuming anything
+  // (false: none before the end). For the offline DAC correction's rare look
+  // ahead (DacStream::settle). Works on files opened by path and on replay
+  // readers; a stream gives an error.
+  Result<bool> find_ahead(DataType type, CsvSample* next) const;
 
   size_t line() const { return line_no_; }
   uint64_t bytes_read() const { return bytes_; }
 
  private:
   CsvSampleReader() = default;
+  // The input is read in blocks; lines are views into the block.
+  static constexpr size_t kBlockBytes = size_t{4} << 20;
+  static constexpr size_t kMaxLineBytes = size_t{64} << 20;
+  // From this many rows a read is parsed in two halves.
+  static constexpr size_t kSplitRows = 2048;
+  struct Line {
+    std::string_view text;
+    size_t line_no;
+  };
   Result<size_t> read_text(std::vector<CsvSample>& out, size_t max);
+  // Up to `max` non-blank lines of the block into lines_ (fewer where the block ends).
+  Status next_lines(size_t max);
+  Status refill();
   std::unique_ptr<std::istream> in_;
   const std::vector<CsvSample>* replay_ = nullptr;
   size_t replay_at_ = 0;
-  std::vector<CsvSample>* keep_ = nullptr;
   std::string name_;
+  std::string path_;  // opened by path: find_ahead can reopen it
   CsvDefaults defaults_;
   CsvColumns cols_;
   size_t line_no_ = 0;
   uint64_t bytes_ = 0;
-  std::string buf_;
+  std::string buf_;  // the header line
+  std::vector<char> block_;
+  size_t block_at_ = 0, block_end_ = 0;  // the bytes of block_ not yet taken as lines
+  bool eof_ = false;
+  std::vector<Line> lines_;
+  std::unique_ptr<HelperThread> helper_;  // made at the first read large enough to split
 };
 
 }  // namespace fgmcal

@@ -4,6 +4,7 @@ add_library(fgmcal_io
   calibrated_csv.cpp
   components_toml.cpp
   csv_samples.cpp
+  csv_sample_reader.cpp
   recording.cpp
   spin_fit_csv.cpp
   l1_fgm.cpp

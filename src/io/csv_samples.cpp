@@ -1,11 +1,8 @@
 #include "fgmcal/csv_samples.h"
 
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <iostream>
 
 #include "fgmcal/iso_time.h"
 #include "fgmcal/line_fields.h"
@@ -115,11 +112,14 @@ Result<CsvColumns> CsvColumns::parse(std::string_view header, const std::string&
 // the counts, the acquisition state), all reporting through Row::bad.
 struct CsvColumns::Row {
   const CsvColumns& cols;
-  std::string where;
+  const std::string& name;
+  size_t line_no;
   std::string_view f[kMaxColumns];
+  // "<name>:<line>: ", built only for an error (a row parsed costs no allocation).
+  std::string where() const { return name + ":" + std::to_string(line_no) + ": "; }
   std::string_view field(int k) const { return cols.index_[k] >= 0 ? f[cols.index_[k]] : std::string_view(); }
   Status bad(int k, const std::string& what) const {
-    return Status::parse_error(where + "column '" + kNames[k] + "': " + what + " " + shown(field(k)));
+    return Status::parse_error(where() + "column '" + kNames[k] + "': " + what + " " + shown(field(k)));
   }
 };
 
@@ -211,7 +211,7 @@ Status CsvColumns::parse_rate(const Row& r, const CsvDefaults& d, SampleParams* 
   if (p->rate_hz == 0.0) {
     if (p->type == DataType::kFgl) {
       if (!(d.rate_hz > 0.0)) {
-        return Status::parse_error(r.where + "no sample rate for fgl data (give a rate_hz column value or --rate)");
+        return Status::parse_error(r.where() + "no sample rate for fgl data (give a rate_hz column value or --rate)");
       }
       p->rate_hz = d.rate_hz;
     } else {
@@ -232,7 +232,7 @@ Status CsvColumns::parse_rate(const Row& r, const CsvDefaults& d, SampleParams* 
 
 Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
                                         size_t line_no) const {
-  Row r{*this, name + ":" + std::to_string(line_no) + ": ", {}};
+  Row r{*this, name, line_no, {}};
   // Fields beyond the header's count are only counted (the row is then
   // rejected), so kMaxColumns bounds every index used below.
   size_t n = 0, pos = 0;
@@ -245,79 +245,13 @@ Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults&
     pos = comma + 1;
   }
   if (n != ncols_) {
-    return Status::parse_error(r.where + "expected " + std::to_string(ncols_) + " fields, found " + std::to_string(n));
+    return Status::parse_error(r.where() + "expected " + std::to_string(ncols_) + " fields, found " + std::to_string(n));
   }
   CsvSample s;
   if (Status st = parse_time(r, &s); !st.is_ok()) return st;
   if (Status st = parse_counts(r, &s); !st.is_ok()) return st;
   if (Status st = parse_state(r, d, &s.params); !st.is_ok()) return st;
   return s;
-}
-
-Result<std::unique_ptr<CsvSampleReader>> CsvSampleReader::open(const std::string& path, CsvDefaults d) {
-  if (path == "-") {
-    struct StdinView : std::istream {
-      StdinView() : std::istream(std::cin.rdbuf()) {}
-    };
-    return from_stream(std::make_unique<StdinView>(), "<stdin>", d);
-  }
-  auto f = std::make_unique<std::ifstream>(path, std::ios::binary);
-  if (!*f) return Status::io_error(path + ": cannot open input: " + std::strerror(errno));
-  return from_stream(std::move(f), path, d);
-}
-
-Result<std::unique_ptr<CsvSampleReader>> CsvSampleReader::from_stream(std::unique_ptr<std::istream> in,
-                                                                      std::string name, CsvDefaults d) {
-  std::unique_ptr<CsvSampleReader> r(new CsvSampleReader());
-  r->in_ = std::move(in);
-  r->name_ = std::move(name);
-  r->defaults_ = d;
-  while (std::getline(*r->in_, r->buf_)) {
-    ++r->line_no_;
-    r->bytes_ += r->buf_.size() + 1;
-    if (!trim_blanks(r->buf_).empty()) break;
-  }
-  if (trim_blanks(r->buf_).empty()) return Status::parse_error(r->name_ + ": empty input (no header row)");
-  auto cols = CsvColumns::parse(r->buf_, r->name_);
-  if (!cols.is_ok()) return cols.status();
-  r->cols_ = cols.value();
-  return r;
-}
-
-std::unique_ptr<CsvSampleReader> CsvSampleReader::replay(const std::vector<CsvSample>* rows, std::string name) {
-  std::unique_ptr<CsvSampleReader> r(new CsvSampleReader());
-  r->replay_ = rows;
-  r->name_ = std::move(name);
-  return r;
-}
-
-Result<size_t> CsvSampleReader::read(std::vector<CsvSample>& out, size_t max) {
-  if (replay_) {
-    const size_t n = std::min(max, replay_->size() - replay_at_);
-    out.insert(out.end(), replay_->begin() + static_cast<ptrdiff_t>(replay_at_),
-               replay_->begin() + static_cast<ptrdiff_t>(replay_at_ + n));
-    replay_at_ += n;
-    return n;
-  }
-  const size_t before = out.size();
-  auto got = read_text(out, max);
-  if (keep_ && got.is_ok()) keep_->insert(keep_->end(), out.begin() + static_cast<ptrdiff_t>(before), out.end());
-  return got;
-}
-
-Result<size_t> CsvSampleReader::read_text(std::vector<CsvSample>& out, size_t max) {
-  size_t got = 0;
-  while (got < max && std::getline(*in_, buf_)) {
-    ++line_no_;
-    bytes_ += buf_.size() + 1;
-    if (trim_blanks(buf_).empty()) continue;
-    auto s = cols_.parse_row(buf_, defaults_, name_, line_no_);
-    if (!s.is_ok()) return s.status();
-    out.push_back(s.value());
-    ++got;
-  }
-  if (in_->bad()) return Status::io_error(name_ + ": read error after line " + std::to_string(line_no_));
-  return got;
 }
 
 }  // namespace fgmcal

@@ -32,7 +32,7 @@ Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) 
   // the mission's algorithm runs over each series, then they are written.
   SpinTonePlan tone;
   std::FILE* csv = out.value()->csv();
-  Status st = calibrate_csv(*r.cal, r.opts, *in.reader, csv, &stats, r.progress, in.plan.get(), &tone, pp, r.harmonics);
+  Status st = calibrate_csv(*r.cal, r.opts, *in.reader, csv, &stats, r.progress, in.dac.get(), &tone, pp, r.harmonics);
   if (st.is_ok() && r.opts.spin_tone == SpinToneMode::kExact) {
     tone.solve(*r.cal);
     st = tone.write(csv, &stats, pp);
@@ -68,7 +68,7 @@ Status apply_l1(const ApplyRun& r, const DacTable& dac_table, std::optional<Data
       one.products.spin_fits_path = with_suffix(one.products.spin_fits_path, type);
     CsvInput in;
     const std::string name = r.in + ": " + r.probe + "_" + type;
-    if (Status st = open_rows_input(&s.rows, name, path, r.opts, *r.cal, dac_table, &in); !st.is_ok()) return st;
+    if (Status st = open_rows_input(&s.rows, name, r.opts, *r.cal, dac_table, &in); !st.is_ok()) return st;
     if (Status st = apply_rows(one, in, path); !st.is_ok()) return st;
   }
   return Status::ok();

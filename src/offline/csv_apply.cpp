@@ -11,12 +11,15 @@
 
 #include "collected_series.h"
 #include "fgmcal/calibrated_csv.h"
+#include "fgmcal/helper_thread.h"
 #include "fgmcal/offline_products.h"
 
 namespace fgmcal {
 namespace {
 
-constexpr size_t kBatch = 4096;
+// Rows per batch: large enough that the two threads' halves take
+// milliseconds (a cross-core wake-up is ~20 us), small enough for the cache.
+constexpr size_t kBatch = 16384;
 
 bool same_state(const SampleParams& a, const SampleParams& b) {
   return a.type == b.type && a.rate_hz == b.rate_hz && a.range[0] == b.range[0] && a.range[1] == b.range[1] &&
@@ -29,11 +32,13 @@ namespace {
 
 // One batch of input rows through the steps of calibrate_csv.
 struct CsvBatch {
-  std::vector<CsvSample> rows;
+  std::span<const CsvSample> rows;
+  const DacCorrection* dac = nullptr;  // rows' DAC corrections (null: off)
   std::vector<int32_t> b1, b2, b3;
   std::vector<double> t, x, y, z, cal_time, spin_period, stx, sty;
   std::vector<uint32_t> flags, dac_flag;
   std::vector<char> text;
+  std::vector<CalibratedRow> out_rows;  // with products: the rows as they saw them
   CsvBatch()
       : b1(kBatch),
         b2(kBatch),
@@ -48,13 +53,12 @@ struct CsvBatch {
         sty(kBatch),
         flags(kBatch),
         dac_flag(kBatch),
-        text(kBatch * kMaxCalibratedRowChars) {
-    rows.reserve(kBatch);
-  }
+        text(kBatch * kMaxCalibratedRowChars),
+        out_rows(kBatch) {}
 };
 
 // Per-type time order is noted, counts are copied out and the DAC plan's corrections added.
-void take_counts(CsvBatch& b, size_t n, DacPlan* dac, std::array<double, 3>& last_time, std::array<bool, 3>& have_last,
+void take_counts(CsvBatch& b, size_t n, std::array<double, 3>& last_time, std::array<bool, 3>& have_last,
                  CsvApplyStats& st) {
   for (size_t i = 0; i < n; ++i) {
     const CsvSample& r = b.rows[i];
@@ -67,9 +71,8 @@ void take_counts(CsvBatch& b, size_t n, DacPlan* dac, std::array<double, 3>& las
     b.b3[i] = r.b[2];
     b.t[i] = r.time;
     b.dac_flag[i] = 0;
-    if (dac && !r.missing) {
-      const DataType type = r.params.type;
-      const int32_t s1 = dac->next(type, 0), s2 = dac->next(type, 1), s3 = dac->next(type, 2);
+    if (b.dac && !r.missing) {
+      const int32_t s1 = b.dac[i][0], s2 = b.dac[i][1], s3 = b.dac[i][2];
       if (s1 | s2 | s3) {
         b.b1[i] = add_correction(b.b1[i], s1);
         b.b2[i] = add_correction(b.b2[i], s2);
@@ -172,86 +175,163 @@ void live_spin_tone(const CalFile& cal, std::array<std::unique_ptr<SpinToneLive>
   }
 }
 
-Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProducts* products, std::FILE* out) {
-  char* p = b.text.data();
-  for (size_t i = 0; i < n; ++i) {
-    CalibratedRow row;
-    row.t = b.t[i];
-    row.x = b.x[i];
-    row.y = b.y[i];
-    row.z = b.z[i];
-    row.flags = b.flags[i];
-    row.cal_time = b.cal_time[i];
-    if (cols.spin_tone) {
-      row.tone_x = b.stx[i];
-      row.tone_y = b.sty[i];
-    }
-    if (products) {
-      if (Status st =
-              products->on_row(data_type_name(b.rows[i].params.type), row, b.rows[i].sun_pulse_time, b.spin_period[i]);
+CalibratedRow row_of(const CsvBatch& b, size_t i, CalibratedCsvColumns cols) {
+  CalibratedRow row;
+  row.t = b.t[i];
+  row.x = b.x[i];
+  row.y = b.y[i];
+  row.z = b.z[i];
+  row.flags = b.flags[i];
+  row.cal_time = b.cal_time[i];
+  if (cols.spin_tone) {
+    row.tone_x = b.stx[i];
+    row.tone_y = b.sty[i];
+  }
+  return row;
+}
+
+// The products see every row in order (spin fits carry state from row to
+// row); the text of the rows is independent, so it is formatted in two halves
+// on two threads, each into its own part of the batch's text buffer.
+Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProducts* products, std::FILE* out,
+                   HelperThread& helper) {
+  if (products) {
+    for (size_t i = 0; i < n; ++i) {
+      b.out_rows[i] = row_of(b, i, cols);
+      if (Status st = products->on_row(data_type_name(b.rows[i].params.type), b.out_rows[i], b.rows[i].sun_pulse_time,
+                                       b.spin_period[i]);
           !st.is_ok())
         return st;
     }
-    if (out) p = write_calibrated_row(p, row, cols);
   }
   if (!out) return Status::ok();  // the rows went to the products' sink
-  const size_t bytes = static_cast<size_t>(p - b.text.data());
-  if (std::fwrite(b.text.data(), 1, bytes, out) != bytes)
+  auto format = [&](size_t from, size_t to) {
+    char* p = b.text.data() + from * kMaxCalibratedRowChars;
+    for (size_t i = from; i < to; ++i) p = write_calibrated_row(p, products ? b.out_rows[i] : row_of(b, i, cols), cols);
+    return static_cast<size_t>(p - (b.text.data() + from * kMaxCalibratedRowChars));
+  };
+  const size_t mid = n / 2;
+  size_t first = 0, second = 0;
+  helper.run([&] { first = format(0, mid); }, [&] { second = format(mid, n); });
+  const char* second_at = b.text.data() + mid * kMaxCalibratedRowChars;
+  if (std::fwrite(b.text.data(), 1, first, out) != first || std::fwrite(second_at, 1, second, out) != second)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
   return Status::ok();
 }
 
 }  // namespace
 
-Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
-                     CsvApplyStats* stats, const ProgressFn& progress, DacPlan* dac, SpinTonePlan* spin,
-                     OfflineProducts* products, const SpinHarmonicStep* harmonics) {
-  const bool collecting = spin && !spin->solved() && opts.spin_tone == SpinToneMode::kExact;
-  const bool live = opts.spin_tone == SpinToneMode::kLive;
-  CalibratedCsvColumns cols{.frame = false, .spin_tone = live};
-  if (products) cols = products->columns(cols);
+namespace {
+
+// Rows held for the DAC correction beyond which DacStream::settle reads ahead
+// (~20 MB of rows; reached only where one series pauses while another goes on).
+constexpr size_t kMaxHeld = size_t{1} << 18;
+
+// One call of calibrate_csv: its steps' state, and the batch they work on.
+struct CsvRun {
+  CsvRun(const CalFile& c, const CalOptions& o, std::FILE* f, DacStream* d, SpinTonePlan* s, OfflineProducts* p,
+         const SpinHarmonicStep* h)
+      : cal(c), opts(o), out(f), dac(d), spin(s), products(p), harmonics(h), calib(o) {}
+  const CalFile& cal;
+  const CalOptions& opts;
+  std::FILE* out;
+  DacStream* dac;
+  SpinTonePlan* spin;
+  OfflineProducts* products;
+  const SpinHarmonicStep* harmonics;
+  bool collecting = false;
+  CalibratedCsvColumns cols;
   std::array<std::unique_ptr<SpinToneLive>, 3> lives;
-  if (live)
-    for (auto& l : lives) l = std::make_unique<SpinToneLive>();
-  Calibrator calib(opts);
-  auto batch = std::make_unique<CsvBatch>();
-  CsvBatch& b = *batch;
+  Calibrator calib;
+  HelperThread helper;
+  std::unique_ptr<CsvBatch> batch = std::make_unique<CsvBatch>();
   CsvApplyStats st;
   std::array<double, 3> last_time{};
   std::array<bool, 3> have_last{};
-  if (!collecting && out && std::fputs(calibrated_csv_header(cols).c_str(), out) < 0)
-    return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
-  while (true) {
-    b.rows.clear();
-    auto got = in.read(b.rows, kBatch);
-    if (!got.is_ok()) {
-      if (stats) *stats = st;
-      return got.status();
-    }
-    const size_t n = got.value();
-    if (n == 0) break;
-    take_counts(b, n, dac, last_time, have_last, st);
+  std::vector<CsvSample> held;       // rows read and not yet calibrated
+  std::vector<DacCorrection> corr;   // with dac: held's corrections
+
+  // The steps over held[from, from + n).
+  Status process(size_t from, size_t n) {
+    CsvBatch& b = *batch;
+    b.rows = std::span<const CsvSample>(held).subspan(from, n);
+    b.dac = dac ? corr.data() + from : nullptr;
+    take_counts(b, n, last_time, have_last, st);
     calibrate_runs(cal, calib, b, n, st);
-    if (harmonics) {
-      if (Status h = remove_harmonics(cal, opts, *harmonics, b, n, st); !h.is_ok()) {
-        if (stats) *stats = st;
-        return h;
-      }
-    }
+    if (harmonics)
+      if (Status h = remove_harmonics(cal, opts, *harmonics, b, n, st); !h.is_ok()) return h;
     if (collecting) {
       for (size_t i = 0; i < n; ++i)
         spin->collect(b.rows[i].params.type, b.t[i], b.x[i], b.y[i], b.z[i], b.flags[i], b.cal_time[i],
                       b.rows[i].sun_pulse_time, b.spin_period[i]);
     } else {
-      if (live) live_spin_tone(cal, lives, b, n, st);
-      if (Status w = write_batch(b, n, cols, products, out); !w.is_ok()) return w;
+      if (opts.spin_tone == SpinToneMode::kLive) live_spin_tone(cal, lives, b, n, st);
+      if (Status w = write_batch(b, n, cols, products, out, helper); !w.is_ok()) return w;
     }
     st.samples += n;
-    if (progress) progress(st, in.bytes_read());
+    return Status::ok();
   }
-  if (dac) st.dac_jumps = dac->jumps();
-  if (stats) *stats = st;
-  return Status::ok();
+
+  // Reads the next rows; returns how many leading rows of `held` are final
+  // (all of them without the DAC correction, or at the end).
+  Result<size_t> read_more(CsvSampleReader& in, bool* eof) {
+    const size_t before = held.size();
+    auto got = in.read(held, kBatch);
+    if (!got.is_ok()) return got.status();
+    *eof = got.value() == 0;
+    if (!dac) return held.size();
+    corr.resize(held.size());
+    size_t ready = dac->feed(held, before, corr);
+    if (*eof) {
+      dac->finish();
+      return held.size();
+    }
+    while (held.size() - ready > kMaxHeld) {
+      if (Status s = dac->settle(held, corr, in); !s.is_ok()) return s;
+      ready = dac->ready(held.size());
+    }
+    return ready;
+  }
+
+  // Forgets the first k rows of `held` (calibrated).
+  void drop(size_t k) {
+    held.erase(held.begin(), held.begin() + static_cast<ptrdiff_t>(k));
+    if (!dac) return;
+    corr.erase(corr.begin(), corr.begin() + static_cast<ptrdiff_t>(k));
+    dac->drop(k);
+  }
+};
+
+}  // namespace
+
+Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
+                     CsvApplyStats* stats, const ProgressFn& progress, DacStream* dac, SpinTonePlan* spin,
+                     OfflineProducts* products, const SpinHarmonicStep* harmonics) {
+  CsvRun run(cal, opts, out, dac, spin, products, harmonics);
+  run.collecting = spin && !spin->solved() && opts.spin_tone == SpinToneMode::kExact;
+  run.cols = CalibratedCsvColumns{.frame = false, .spin_tone = opts.spin_tone == SpinToneMode::kLive};
+  if (products) run.cols = products->columns(run.cols);
+  if (opts.spin_tone == SpinToneMode::kLive)
+    for (auto& l : run.lives) l = std::make_unique<SpinToneLive>();
+  run.held.reserve(2 * kBatch);
+  if (!run.collecting && out && std::fputs(calibrated_csv_header(run.cols).c_str(), out) < 0)
+    return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
+  Status result = Status::ok();
+  for (bool eof = false; !eof && result.is_ok();) {
+    auto ready = run.read_more(in, &eof);
+    if (!ready.is_ok()) {
+      result = ready.status();
+      break;
+    }
+    for (size_t done = 0; done < ready.value() && result.is_ok(); done += kBatch) {
+      result = run.process(done, std::min(kBatch, ready.value() - done));
+      if (progress) progress(run.st, in.bytes_read());
+    }
+    run.drop(ready.value());
+  }
+  if (dac) run.st.dac_jumps = dac->jumps();
+  if (stats) *stats = run.st;
+  return result;
 }
 
 }  // namespace fgmcal

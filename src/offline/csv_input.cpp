@@ -11,8 +11,8 @@
 namespace fgmcal {
 namespace {
 
-// The offline DAC correction reads its input twice (DacPlan); stdin is
-// copied to a temporary file first.
+// The offline DAC correction may read ahead in its input (DacStream::settle);
+// stdin is copied to a temporary file first.
 Status spool_stdin(TempFile* tmp) {
   const char* dir = std::getenv("TMPDIR");
   std::string tmpl = std::string(dir && *dir ? dir : "/tmp") + "/fgmcal-stdin-XXXXXX";
@@ -40,12 +40,6 @@ TempFile::~TempFile() {
 Status open_csv_input(const CsvInputArgs& a, const CalOptions& opts, const CalFile& cal, const DacTable& dac_table,
                       CsvInput* in) {
   std::string in_path = a.in;
-  const bool exact_tone = opts.spin_tone == SpinToneMode::kExact;
-  if (opts.dac_correction && in_path == "-") {
-    if (auto st = spool_stdin(&in->spooled); !st.is_ok()) return st;
-    in_path = in->spooled.path;
-  }
-  const CsvDefaults defaults{a.rate, cal.probe()};
   if (opts.dac_correction) {
     if (cal.probe() < 0) {
       return Status::invalid_argument(
@@ -53,33 +47,25 @@ Status open_csv_input(const CsvInputArgs& a, const CalOptions& opts, const CalFi
           ": the DAC correction needs the probe (its tables are per probe): name the cal file "
           "th?_fgmcal.txt, pass --probe, or --dac-correction off");
     }
-    auto first = CsvSampleReader::open(in_path, defaults);
-    if (!first.is_ok()) return first.status();
-    // With the exact spin-tone removal every row is kept in memory anyway:
-    // the second pass reads them back instead of parsing again.
-    if (exact_tone) first.value()->keep_rows(&in->kept);
-    auto p = DacPlan::build(*first.value(), dac_table, static_cast<size_t>(cal.probe()));
-    if (!p.is_ok()) return Status::invalid_argument(p.status().message() + "; no output written to " + a.out);
-    in->plan = std::make_unique<DacPlan>(std::move(p.value()));
+    if (in_path == "-") {
+      if (auto st = spool_stdin(&in->spooled); !st.is_ok()) return st;
+      in_path = in->spooled.path;
+    }
+    in->dac = std::make_unique<DacStream>(dac_table, static_cast<size_t>(cal.probe()));
   }
-  auto reader = in->plan && exact_tone
-                    ? Result<std::unique_ptr<CsvSampleReader>>(CsvSampleReader::replay(&in->kept, in_path))
-                    : CsvSampleReader::open(in_path, defaults);
+  auto reader = CsvSampleReader::open(in_path, CsvDefaults{a.rate, cal.probe()});
   if (!reader.is_ok()) return reader.status();
   in->reader = std::move(reader.value());
   return Status::ok();
 }
 
-Status open_rows_input(const std::vector<CsvSample>* rows, const std::string& name, const std::string& out,
-                       const CalOptions& opts, const CalFile& cal, const DacTable& dac_table, CsvInput* in) {
+Status open_rows_input(const std::vector<CsvSample>* rows, const std::string& name, const CalOptions& opts,
+                       const CalFile& cal, const DacTable& dac_table, CsvInput* in) {
   if (opts.dac_correction) {
     if (cal.probe() < 0)
       return Status::invalid_argument(name +
                                       ": the DAC correction needs the probe: pass --probe or --dac-correction off");
-    auto first = CsvSampleReader::replay(rows, name);
-    auto p = DacPlan::build(*first, dac_table, static_cast<size_t>(cal.probe()));
-    if (!p.is_ok()) return Status::invalid_argument(p.status().message() + "; no output written to " + out);
-    in->plan = std::make_unique<DacPlan>(std::move(p.value()));
+    in->dac = std::make_unique<DacStream>(dac_table, static_cast<size_t>(cal.probe()));
   }
   in->reader = CsvSampleReader::replay(rows, name);
   return Status::ok();

@@ -184,5 +184,95 @@ TEST(CsvSamples, AProbeColumnMustMatchTheCalFile) {
   EXPECT_EQ(first_error(h + "1.7e9,1,2,3,thz\n", 4.0, 0), "raw.csv:2: column 'probe': not tha..the 'thz'");
 }
 
+// Rows numbered so that every row says where it belongs: its time is its
+// index, b1 the index modulo 100000, b2 a function of it.
+std::string numbered_rows(size_t n) {
+  std::string text = "time,b1,b2,b3,datatype\n";
+  for (size_t i = 0; i < n; ++i)
+    text += std::to_string(i) + ".5," + std::to_string(i % 100000) + "," + std::to_string(-static_cast<long>(i % 777)) +
+            ",7," + (i % 1000 == 999 ? "fgh" : "fgl") + "\n";
+  return text;
+}
+
+TEST(CsvSamples, LargeInputsComeBackInOrderAcrossBlocksAndHalves) {
+  // ~10 MB: more than two 4 MiB blocks, so lines straddle block ends, and
+  // reads of 16384 rows are parsed in two halves.
+  const size_t n = 400000;
+  auto r = reader(numbered_rows(n), 4.0);
+  ASSERT_TRUE(r.is_ok());
+  std::vector<CsvSample> v;
+  v.reserve(n);
+  size_t reads = 0;
+  while (true) {
+    auto got = r.value()->read(v, 16384);
+    ASSERT_TRUE(got.is_ok()) << got.status().message();
+    if (got.value() == 0) break;
+    ++reads;
+  }
+  ASSERT_EQ(v.size(), n);
+  EXPECT_GT(reads, n / 16384);
+  for (size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(v[i].time, static_cast<double>(i) + 0.5) << i;
+    ASSERT_EQ(v[i].b[0], static_cast<int32_t>(i % 100000)) << i;
+    ASSERT_EQ(v[i].b[1], -static_cast<int32_t>(i % 777)) << i;
+    ASSERT_EQ(v[i].params.type, i % 1000 == 999 ? DataType::kFgh : DataType::kFgl) << i;
+  }
+  EXPECT_EQ(r.value()->line(), n + 1);
+}
+
+TEST(CsvSamples, AnErrorInTheSecondHalfOfARead) {
+  // 5000 rows read at once; row 4000 (line 4002) is bad, and a later one too: the first is reported.
+  std::string text = numbered_rows(5000);
+  const size_t at = text.find("\n3999.5,") + 1, later = text.find("\n4500.5,") + 1;
+  text.replace(later, 6, "x500.5");
+  text.replace(at, 6, "3999.y");
+  auto r = reader(text, 4.0);
+  ASSERT_TRUE(r.is_ok());
+  std::vector<CsvSample> v;
+  auto got = r.value()->read(v, 5000);
+  ASSERT_FALSE(got.is_ok());
+  EXPECT_EQ(got.status().message().rfind("raw.csv:4001: column 'time'", 0), 0u) << got.status().message();
+  EXPECT_TRUE(v.empty());  // nothing appended from a read that failed
+}
+
+TEST(CsvSamples, LastLineWithoutLineEndAndBlankLinesAreCounted) {
+  auto r = reader("time,b1,b2,b3\n\n1,1,2,3\n   \n2,4,5,6", 4.0);
+  ASSERT_TRUE(r.is_ok());
+  std::vector<CsvSample> v;
+  auto got = r.value()->read(v, 10);
+  ASSERT_TRUE(got.is_ok());
+  ASSERT_EQ(got.value(), 2u);
+  EXPECT_EQ(v[1].b[2], 6);
+  EXPECT_EQ(r.value()->line(), 5u);
+  EXPECT_EQ(r.value()->read(v, 10).value(), 0u);
+}
+
+TEST(CsvSamples, FindAheadSeesTheNextSampleOfATypeWithoutConsumingIt) {
+  const std::string path = ::testing::TempDir() + "/find_ahead.csv";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("time,b1,b2,b3,datatype\n1,1,1,1,fgl\n2,2,2,2,fgl\n3,,3,3,fgh\n4,4,4,4,fgl\n5,5,5,5,fgh\n", f);
+    std::fclose(f);
+  }
+  auto r = CsvSampleReader::open(path, CsvDefaults{4.0, -1});
+  ASSERT_TRUE(r.is_ok());
+  std::vector<CsvSample> v;
+  ASSERT_EQ(r.value()->read(v, 2).value(), 2u);
+  CsvSample next;
+  auto found = r.value()->find_ahead(DataType::kFgh, &next);
+  ASSERT_TRUE(found.is_ok()) << found.status().message();
+  EXPECT_TRUE(found.value());
+  EXPECT_EQ(next.time, 5.0);  // the FGH row at 3 misses a count: not a sample of the series
+  EXPECT_FALSE(r.value()->find_ahead(DataType::kFge, &next).value());
+  ASSERT_EQ(r.value()->read(v, 10).value(), 3u);  // nothing was consumed
+  EXPECT_EQ(v[2].time, 3.0);
+  EXPECT_EQ(v[4].time, 5.0);
+  // A stream cannot be reopened: an error, not a guess.
+  auto s = reader("time,b1,b2,b3\n1,1,2,3\n", 4.0);
+  EXPECT_FALSE(s.value()->find_ahead(DataType::kFgh, &next).is_ok());
+  std::remove(path.c_str());
+}
+
 }  // namespace
 }  // namespace fgmcal

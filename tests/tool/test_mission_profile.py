@@ -111,6 +111,77 @@ class DacNearThresholds(Compare):
         tmp.cleanup()
 
 
+class DacHeldRows(unittest.TestCase):
+    """The DAC correction is one pass (DacStream): a row waits for its series'
+    next sample, and where a series pauses while another goes on (an FGH burst
+    ending in the corrected state, then FGL for longer than the rows it holds,
+    2^18), it reads ahead for that next sample. The mixed input must give each
+    row exactly what the type's rows alone give (no waiting there), and the
+    burst's last row its correction when FGH resumes, 0 when it does not (the
+    mission's last sample of a series)."""
+
+    HELD = 1 << 18
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="fgmcal-dac-held-")
+        self.d = self.tmp.name
+        self.cal = os.path.join(self.d, "tha_fgmcal.txt")
+        with open(self.cal, "w") as f:
+            f.write("2020-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3.0\n")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def burst(self, t0, n=600):
+        # b1 ramps through the threshold; the DAC adds its jump above it, so the
+        # correction starts at the crossing and still holds at the burst's end.
+        T, J = ref.THRESHOLD[0][0], ref.JUMP[0][0]
+        rows = []
+        for i in range(n):
+            true = T - 3000 + 10 * i
+            rows.append(dict(time=t0 + i / 128.0, type="fgh", rate=128, range=8, mode=0, filter=0, spin=0.0,
+                             b=[true + (J if true >= T else 0), 5000, -7000]))
+        return rows
+
+    def fgl(self, t0, n):
+        return [dict(time=t0 + i / 4.0, type="fgl", rate=4, range=8, mode=0, filter=0, spin=0.0,
+                     b=[1000 + i % 50, -2000, 300]) for i in range(n)]
+
+    def apply(self, name, rows):
+        raw, out = os.path.join(self.d, name + ".csv"), os.path.join(self.d, name + "_out.csv")
+        write_rows(raw, rows)
+        p = run("apply", "--cal", self.cal, "--in", raw, "--out", out, "--profile", "spedas", "--spin-tone", "off")
+        self.assertEqual(p.returncode, 0, p.stderr)
+        return read_out(out)[1]
+
+    def check(self, resume):
+        t0 = 1.6e9
+        first = self.burst(t0)
+        fgl = self.fgl(t0 + 10, self.HELD + 50000)  # beyond the held rows by more than a read
+        rows = first + fgl + (self.burst(t0 + 10 + len(fgl) / 4.0) if resume else [])
+        mixed = self.apply("mixed", rows)
+        fgh_rows = [r for r in rows if r["type"] == "fgh"]
+        alone = {"fgh": self.apply("fgh", fgh_rows), "fgl": self.apply("fgl", fgl)}
+        self.assertEqual(len(mixed), len(rows))
+        at = {"fgh": 0, "fgl": 0}
+        for k, r in enumerate(rows):
+            want = alone[r["type"]][at[r["type"]]]
+            at[r["type"]] += 1
+            self.assertEqual(mixed[k], want, f"row {k} ({r['type']})")
+        # The FGH rows alone against the mission's algorithm: the burst's last row.
+        corr = ref.dac_rows(fgh_rows, 0)
+        last = len(first) - 1
+        self.assertEqual(corr[last][0] != 0, resume)
+        self.assertEqual(bool(int(mixed[last][4]) & ref.FLAG_DAC), resume)
+        self.assertGreater(sum(1 for c in corr if c[0] != 0), 200)
+
+    def test_a_paused_series_resuming_later_gives_its_last_row_the_correction(self):
+        self.check(resume=True)
+
+    def test_a_series_that_never_resumes_gives_its_last_row_zero(self):
+        self.check(resume=False)
+
+
 class SpedasProfile(Compare):
     @classmethod
     def setUpClass(cls):
