@@ -14,4 +14,4 @@ endif()
 # The I/O floor of fgmcal apply CSV -> CSV (issue 26): parse and format only.
 find_package(Threads REQUIRED)
 add_executable(csv_floor csv_floor.cpp)
-target_link_libraries(csv_floor PRIVATE Threads::Threads fgmcal::options)
+target_link_libraries(csv_floor PRIVATE fgmcal::core Threads::Threads fgmcal::options)

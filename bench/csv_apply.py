@@ -14,6 +14,7 @@ import argparse
 import filecmp
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -32,9 +33,13 @@ def make_csv(path, n):
 
 
 def timed(cmd):
+    """(wall seconds, CPU seconds user + system) of one run."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def main():
@@ -67,15 +72,19 @@ def main():
             cases.append(("base seed", apply(a.base, "seed", os.path.join(d, "base_seed.csv"))))
             cases.append(("base spedas", apply(a.base, "spedas", os.path.join(d, "base_spedas.csv"))))
         best = {name: math.inf for name, _ in cases}
+        cpu = {name: math.inf for name, _ in cases}
         for _ in range(a.reps):
             for name, cmd in cases:
-                best[name] = min(best[name], timed(cmd))
+                w, c = timed(cmd)
+                best[name] = min(best[name], w)
+                cpu[name] = min(cpu[name], c)
         ref = best["floor, 2 threads"]
-        print(f"{a.rows} FGH rows, {os.path.getsize(raw) / 1e6:.1f} MB in; best of {a.reps}")
-        print(f"| case | seconds | M rows/s | / floor (2 threads) |")
-        print(f"|---|---:|---:|---:|")
+        print(f"{a.rows} FGH rows, {os.path.getsize(raw) / 1e6:.1f} MB in; best of {a.reps} (wall and CPU apart)")
+        print("| case | seconds | M rows/s | / floor (2 threads) | CPU s | CPU / floor (2 threads) |")
+        print("|---|---:|---:|---:|---:|---:|")
         for name, _ in cases:
-            print(f"| {name} | {best[name]:.3f} | {a.rows / best[name] / 1e6:.2f} | {best[name] / ref:.2f}x |")
+            print(f"| {name} | {best[name]:.3f} | {a.rows / best[name] / 1e6:.2f} | {best[name] / ref:.2f}x "
+                  f"| {cpu[name]:.3f} | {cpu[name] / cpu['floor, 2 threads']:.2f}x |")
         if a.base:
             for p in ("seed", "spedas"):
                 same = filecmp.cmp(os.path.join(d, f"{p}.csv"), os.path.join(d, f"base_{p}.csv"), shallow=False)

@@ -1,10 +1,13 @@
 // The I/O floor of `fgmcal apply` CSV -> CSV (issue 26 item 1): reads a raw
 // CSV (time,b1,b2,b3,... as fgmcal reads it) and writes the calibrated CSV's
 // columns time,bx,by,bz,flags,cal_time with the fastest exactly
-// round-tripping conversions the toolchain has (std::from_chars and
-// std::to_chars, shortest form), but calibrates nothing: bx..bz are the
+// round-tripping conversions at hand (std::from_chars, libstdc++ 12's
+// fast_float one; std::to_chars, its Ryu one, through fgmcal::write_double;
+// fmt 9's Dragonbox digits measured only 7% faster per number here), but
+// calibrates nothing: bx..bz are the
 // counts times one scale factor (so they have a calibrated value's digits),
-// flags 0, cal_time a constant. Blocks of 4 MiB; with --threads 2 each block's
+// flags 0, cal_time a constant; every other field parsed (a number
+// converted, a word compared). Blocks of 4 MiB; with --threads 2 each block's
 // lines are parsed and formatted in two halves on two threads, written in order.
 //
 // usage: csv_floor IN OUT [--threads N]
@@ -17,13 +20,19 @@
 #include <thread>
 #include <vector>
 
+#include "fgmcal/shortest_double.h"
+
 namespace {
 
 constexpr size_t kBlock = size_t{4} << 20;
 constexpr double kScale = 25000.0 / 8388608.0;  // the mission's fixed kr: a calibrated value's digits
 constexpr double kCalTime = 1577836800.0;
 
-// Parses the time and the three counts of each line and writes one output row per line.
+// What the fields beyond the counts parsed to (kept so the parsing is not optimised away).
+thread_local double sink = 0;
+thread_local long words = 0;
+
+// Parses every field of each line and writes one output row per line.
 // Returns false at a malformed line.
 bool convert(std::string_view text, std::string* out) {
   out->clear();
@@ -47,19 +56,39 @@ bool convert(std::string_view text, std::string* out) {
       if (q.ec != std::errc()) return false;
       s = q.ptr + (q.ptr < e ? 1 : 0);
     }
+    // The other fields are read as fgmcal reads them: a number converted
+    // (an integer, else a double), a word compared.
+    while (s < e) {
+      const char* f = s;
+      while (s < e && *s != ',') ++s;
+      if (f < s && ((*f >= '0' && *f <= '9') || *f == '-')) {
+        long long iv = 0;
+        auto q = std::from_chars(f, s, iv);
+        if (q.ptr != s) {
+          double dv;
+          if (std::from_chars(f, s, dv).ptr != s) return false;
+          sink += dv;
+        } else {
+          sink += static_cast<double>(iv);
+        }
+      } else {
+        words += (s - f == 3 && std::memcmp(f, "fgh", 3) == 0);
+      }
+      if (s < e) ++s;
+    }
     if (static_cast<size_t>(p - out->data()) + 256 > out->size()) {
       const size_t used = static_cast<size_t>(p - out->data());
       out->resize(out->size() * 2);
       p = out->data() + used;
     }
-    p = std::to_chars(p, p + 32, t).ptr;
+    p = fgmcal::write_double(p, t);
     for (int k = 0; k < 3; ++k) {
       *p++ = ',';
-      p = std::to_chars(p, p + 32, b[k] * kScale).ptr;
+      p = fgmcal::write_double(p, b[k] * kScale);
     }
     std::memcpy(p, ",0,", 3);
     p += 3;
-    p = std::to_chars(p, p + 32, kCalTime).ptr;
+    p = fgmcal::write_double(p, kCalTime);
     *p++ = '\n';
   }
   out->resize(static_cast<size_t>(p - out->data()));

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "fgmcal/probe.h"
+#include "fgmcal/shortest_double.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -92,11 +93,5 @@ class CalFile {
 // Formats one record as a cal-file line (no line end).
 std::string format_cal_record(const CalRecord& r);
 
-// Shortest decimal that parses back to exactly `v` ("nan", "inf", "-inf").
-std::string format_double(double v);
-// The same text written at `p` without allocating; returns the end.
-// REQUIRES: at least kMaxDoubleChars bytes at p.
-inline constexpr size_t kMaxDoubleChars = 32;
-char* write_double(char* p, double v);
 
 }  // namespace fgmcal

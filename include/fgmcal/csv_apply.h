@@ -87,8 +87,9 @@ class SpinTonePlan {
 // sample (a few rows); where a series pauses for long (a burst of FGH ends
 // while FGL goes on), the caller calls settle() once it holds more than it
 // wants, which reads ahead in the input for that series' next sample instead
-// of holding every row until then. The step costs a DacSeries push per row
-// (its steady path far from the thresholds) and nothing else.
+// of holding every row until then. The step costs DacSeries::run
+// over each run of rows of one type (its vectorised steady path far from
+// the thresholds) and nothing else.
 struct DacCorrection {
   int32_t s[3] = {0, 0, 0};
   int32_t& operator[](size_t c) { return s[c]; }
@@ -119,9 +120,13 @@ class DacStream {
   uint64_t settled() const { return settled_; }
 
  private:
+  // rows[begin, end): one data type, none missing.
+  void take_run(std::span<const CsvSample> rows, size_t begin, size_t end, std::span<DacCorrection> corr);
+
   std::array<std::array<DacSeries, 3>, 3> series_{};  // [data type][component]
   std::array<size_t, 3> pending_{};  // per data type: the row whose correction waits for the next sample
   uint64_t settled_ = 0;
+  std::vector<int32_t> work_;  // a run's counts of one component
 };
 
 // Called after every batch with the running stats (for a progress display).

@@ -54,9 +54,9 @@ class CsvColumns {
   static constexpr size_t kMaxColumns = 256;
   // Parses the header row; error iff a required column is missing or a name repeats.
   static Result<CsvColumns> parse(std::string_view header, const std::string& name);
-  // Parses one data row (no line end). `line_no` is used in messages.
-  Result<CsvSample> parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
-                              size_t line_no) const;
+  // Parses one data row (no line end) into *out. `line_no` is used in messages.
+  Status parse_row(std::string_view row, const CsvDefaults& d, const std::string& name, size_t line_no,
+                   CsvSample* out) const;
   size_t count() const { return ncols_; }
 
  private:

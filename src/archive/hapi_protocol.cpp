@@ -5,6 +5,8 @@
 #include <ctime>
 #include <map>
 
+#include "fgmcal/shortest_double.h"
+
 namespace fgmcal::details {
 
 std::string status_json(const HapiStatus& s, const std::string& detail) {
@@ -96,9 +98,8 @@ void put_json_double(std::string& o, double v) {
     o += "null";
     return;
   }
-  char b[32];
-  auto r = std::to_chars(b, b + sizeof b, v);
-  o.append(b, r.ptr);
+  char b[kMaxDoubleChars];
+  o.append(b, write_double(b, v));
 }
 
 void put_csv_double(std::string& o, double v) {
@@ -106,9 +107,8 @@ void put_csv_double(std::string& o, double v) {
     o += "NaN";  // section 3.6.9: fill "NaN" appears as NaN in CSV
     return;
   }
-  char b[32];
-  auto r = std::to_chars(b, b + sizeof b, v);
-  o.append(b, r.ptr);
+  char b[kMaxDoubleChars];
+  o.append(b, write_double(b, v));  // std::to_chars' text ("inf", "-inf" included), faster
 }
 
 void put_int(std::string& o, int64_t v) {

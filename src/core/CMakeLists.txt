@@ -6,6 +6,7 @@
 add_library(fgmcal_core
   cal_builder.cpp
   cal_file.cpp
+  shortest_double.cpp
   helper_thread.cpp
   cal_math.cpp
   calibrator.cpp
@@ -19,5 +20,6 @@ find_package(Threads REQUIRED)
 target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE fgmcal::options)
 fgmcal_layer(fgmcal_core HEADERS
   cal_builder.h cal_file.h cal_math.h calibrator.h check.h exit_codes.h fgm_header.h helper_thread.h line_fields.h
+  shortest_double.h
   sample_views.h
   host_port.h interpol.h iso_time.h names.h probe.h sim_chain.h status.h version.h)

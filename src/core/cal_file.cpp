@@ -49,19 +49,6 @@ std::string quote(std::string_view tok) {
 
 }  // namespace
 
-char* write_double(char* p, double v) {
-  if (std::isnan(v)) {  // one spelling: to_chars would also write "-nan"
-    p[0] = 'n', p[1] = 'a', p[2] = 'n';
-    return p + 3;
-  }
-  return std::to_chars(p, p + kMaxDoubleChars, v).ptr;  // "inf"/"-inf" included
-}
-
-std::string format_double(double v) {
-  char buf[kMaxDoubleChars];
-  return std::string(buf, write_double(buf, v));
-}
-
 Result<CalFile> CalFile::parse(std::string_view text, std::string name, CalParseOptions opts) {
   const int probe = opts.probe >= 0 ? opts.probe : probe_from_cal_file_name(name);
   static const char* const kNames[] = {"time", "Ox",  "Oy",  "Oz",  "m00", "m01",         "m02",          "m10",

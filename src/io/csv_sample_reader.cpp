@@ -155,12 +155,11 @@ Result<size_t> CsvSampleReader::read_text(std::vector<CsvSample>& out, size_t ma
   // Each half stops at its first bad row; the earlier half's error is the first in the file.
   auto parse = [&](size_t from, size_t to, Status* err) {
     for (size_t i = from; i < to; ++i) {
-      auto s = cols_.parse_row(lines_[i].text, defaults_, name_, lines_[i].line_no);
-      if (!s.is_ok()) {
-        *err = s.status();
+      if (Status st = cols_.parse_row(lines_[i].text, defaults_, name_, lines_[i].line_no, &out[before + i]);
+          !st.is_ok()) {
+        *err = st;
         return;
       }
-      out[before + i] = s.value();
     }
   };
   Status first, second;

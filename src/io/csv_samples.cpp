@@ -230,28 +230,30 @@ Status CsvColumns::parse_rate(const Row& r, const CsvDefaults& d, SampleParams* 
   return Status::ok();
 }
 
-Result<CsvSample> CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name,
-                                        size_t line_no) const {
+Status CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name, size_t line_no,
+                             CsvSample* out) const {
   Row r{*this, name, line_no, {}};
   // Fields beyond the header's count are only counted (the row is then
-  // rejected), so kMaxColumns bounds every index used below.
-  size_t n = 0, pos = 0;
-  while (true) {
-    const size_t comma = row.find(',', pos);
-    if (n < kMaxColumns)
-      r.f[n] = trim_blanks(row.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
-    ++n;
-    if (comma == std::string_view::npos) break;
-    pos = comma + 1;
+  // rejected), so kMaxColumns bounds every index used below. One pass over
+  // the characters: a search call per field cost more than the fields.
+  size_t n = 0;
+  const char* f = row.data();
+  const char* const e = row.data() + row.size();
+  for (const char* c = f;; ++c) {
+    if (c == e || *c == ',') {
+      if (n < kMaxColumns) r.f[n] = trim_blanks(std::string_view(f, static_cast<size_t>(c - f)));
+      ++n;
+      if (c == e) break;
+      f = c + 1;
+    }
   }
   if (n != ncols_) {
     return Status::parse_error(r.where() + "expected " + std::to_string(ncols_) + " fields, found " + std::to_string(n));
   }
-  CsvSample s;
-  if (Status st = parse_time(r, &s); !st.is_ok()) return st;
-  if (Status st = parse_counts(r, &s); !st.is_ok()) return st;
-  if (Status st = parse_state(r, d, &s.params); !st.is_ok()) return st;
-  return s;
+  *out = CsvSample{};
+  if (Status st = parse_time(r, out); !st.is_ok()) return st;
+  if (Status st = parse_counts(r, out); !st.is_ok()) return st;
+  return parse_state(r, d, &out->params);
 }
 
 }  // namespace fgmcal
