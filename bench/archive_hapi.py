@@ -113,6 +113,46 @@ def fetch(port, path):
     return r.status, n, dt
 
 
+RAW_SERVER = r"""
+import socket, sys
+data = open(sys.argv[1], "rb").read()
+s = socket.socket()
+s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+s.bind(("127.0.0.1", 0))
+s.listen(4)
+print(s.getsockname()[1], flush=True)
+head = b"HTTP/1.1 200 OK\r\nContent-Type: application/octet-stream\r\nContent-Length: %d\r\n\r\n" % len(data)
+while True:
+    c, _ = s.accept()
+    req = b""
+    while b"\r\n\r\n" not in req:
+        req += c.recv(65536)
+    c.sendall(head)
+    c.sendall(data)
+    c.close()
+"""
+
+
+def raw_socket_copy(tmp, port, q):
+    """The floor of a binary response (issue 26 item 5): the same bytes,
+    fetched once from fgm-archive, sent from memory by a bare socket server in
+    another process, read by the same client. Best of 3 seconds."""
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=600)
+    c.request("GET", q)
+    body = c.getresponse().read()
+    c.close()
+    path = os.path.join(tmp, "raw.bin")
+    with open(path, "wb") as f:
+        f.write(body)
+    del body
+    srv = subprocess.Popen(["/usr/bin/python3", "-c", RAW_SERVER, path], stdout=subprocess.PIPE, text=True)
+    raw_port = int(srv.stdout.readline())
+    best = min(fetch(raw_port, "/")[2] for _ in range(3))
+    srv.terminate()
+    srv.wait(30)
+    return best
+
+
 def main():
     global BUILD
     ap = argparse.ArgumentParser()
@@ -154,6 +194,7 @@ def main():
                 assert n == samples * rec_bytes, (n, samples * rec_bytes)
             best = dt if best is None or dt < best else best
         rows.append((fmt, n, best))
+    raw_t = raw_socket_copy(tmp, port, q + "&format=binary")
     ab = []
     if a.compare:
         q_log = open(os.path.join(tmp, "compare.log"), "w")
@@ -189,6 +230,9 @@ def main():
     print("|---|---:|---:|---:|")
     for fmt, n, dt in rows:
         print(f"| {fmt} | {n / 1e6:.0f} | {dt:.2f} | **{samples / dt / 1e6:.2f} M** |")
+    print(f"| raw socket copy of the binary bytes (a bare server) | {rows[0][1] / 1e6:.0f} | {raw_t:.2f} "
+          f"| {samples / raw_t / 1e6:.2f} M |")
+    print(f"| binary / raw socket copy, time | | **{rows[0][2] / raw_t:.2f}x** | |")
     if ab:
         print()
         print(f"| HAPI A/B on the same day, best of 3 interleaved | {a.build} s | {a.compare} s | A / B speed |")

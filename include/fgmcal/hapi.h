@@ -33,16 +33,19 @@ namespace fgmcal {
 std::optional<int64_t> parse_hapi_time(std::string_view text);
 
 // Writes `us` as yyyy-mm-ddThh:mm:ss.ssssssZ into out[0..26] (no NUL).
-// Caches the date of the last call, so a stream of times within a day
-// formats without division by days; one formatter per thread.
+// Caches the text of the last call's second and day, so a stream of times
+// writes six new digits a sample; one formatter per thread.
 class HapiTimeFormatter {
  public:
   static constexpr size_t kLength = 27;
   void format(int64_t us, char* out);
 
  private:
+  void format_second(int64_t sec);
   int64_t day_ = INT64_MIN;
   char date_[11] = {};
+  int64_t sec_ = INT64_MIN;
+  char second_[20] = {};  // yyyy-mm-ddThh:mm:ss. of sec_
 };
 
 // Microseconds of sample i of a frame: start_time + i / sample_rate (the wire

@@ -1,7 +1,10 @@
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstring>
 
 #include "details/hapi_impl.h"
+#include "fgmcal/shortest_double.h"
 
 namespace fgmcal {
 
@@ -104,6 +107,55 @@ Status HapiServer::Impl::with_samples(const DataRequest& rq, Fn&& fn) const {
   });
 }
 
+namespace {
+
+constexpr size_t kMaxRowBytes = HapiTimeFormatter::kLength + 3 * (kMaxDoubleChars + 1) + 2 * 24;
+
+// A sample's CSV row (time, then the parameters asked for) at p; returns its end.
+char* csv_row(char* p, const char* time, const double* b, const StoredFrame& f, const DataRequest& rq) {
+  std::memcpy(p, time, HapiTimeFormatter::kLength);
+  p += HapiTimeFormatter::kLength;
+  if (rq.want[kB]) {
+    for (int k = 0; k < 3; ++k) {
+      *p++ = ',';
+      p = put_csv_double(p, b[k]);
+    }
+  }
+  if (rq.want[kFlags]) {
+    *p++ = ',';
+    p = std::to_chars(p, p + 24, f.flags).ptr;
+  }
+  if (rq.want[kCalVersion]) {
+    *p++ = ',';
+    p = std::to_chars(p, p + 24, static_cast<int64_t>(f.cal_version)).ptr;
+  }
+  *p++ = '\n';
+  return p;
+}
+
+// The same in binary (section 3.7.4): the time's characters, then doubles and int32s.
+char* binary_row(char* p, const char* time, const double* b, const StoredFrame& f, const DataRequest& rq) {
+  std::memcpy(p, time, HapiTimeFormatter::kLength);
+  p += HapiTimeFormatter::kLength;
+  if (rq.want[kB]) {
+    std::memcpy(p, b, 3 * sizeof(double));  // x86-64: little-endian IEEE 754
+    p += 3 * sizeof(double);
+  }
+  if (rq.want[kFlags]) {
+    const auto v = static_cast<int32_t>(f.flags);
+    std::memcpy(p, &v, sizeof v);
+    p += sizeof v;
+  }
+  if (rq.want[kCalVersion]) {
+    const auto v = static_cast<int32_t>(f.cal_version);
+    std::memcpy(p, &v, sizeof v);
+    p += sizeof v;
+  }
+  return p;
+}
+
+}  // namespace
+
 void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink& sink) const {
   std::string buf;
   buf.reserve(1 << 17);
@@ -148,31 +200,16 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
   const Status s = with_samples(rq, [&](const StoredFrame& f, uint32_t i, int64_t us) {
     tf.format(us, tbuf);
     const double b[3] = {load_double(f.bx, i), load_double(f.by, i), load_double(f.bz, i)};
+    // CSV and binary rows are made in `row` and appended once (an append per
+    // field was a tenth of a binary response's time).
+    char row[kMaxRowBytes];
     switch (rq.format) {
       case Format::kCsv:
-        buf.append(tbuf, sizeof tbuf);
-        if (rq.want[kB]) {
-          for (double v : b) {
-            buf += ',';
-            put_csv_double(buf, v);
-          }
-        }
-        put_text_ints(f);
-        buf += '\n';
+        buf.append(row, csv_row(row, tbuf, b, f, rq));
         break;
-      case Format::kBinary: {
-        buf.append(tbuf, sizeof tbuf);
-        if (rq.want[kB]) buf.append(reinterpret_cast<const char*>(b), sizeof b);  // x86-64: little-endian IEEE 754
-        if (rq.want[kFlags]) {
-          const int32_t v = static_cast<int32_t>(f.flags);
-          buf.append(reinterpret_cast<const char*>(&v), sizeof v);
-        }
-        if (rq.want[kCalVersion]) {
-          const int32_t v = static_cast<int32_t>(f.cal_version);
-          buf.append(reinterpret_cast<const char*>(&v), sizeof v);
-        }
+      case Format::kBinary:
+        buf.append(row, binary_row(row, tbuf, b, f, rq));
         break;
-      }
       case Format::kJson:
         if (!first) buf += ",\n";
         buf += "[\"";

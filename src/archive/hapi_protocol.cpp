@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <map>
 
@@ -102,13 +103,12 @@ void put_json_double(std::string& o, double v) {
   o.append(b, write_double(b, v));
 }
 
-void put_csv_double(std::string& o, double v) {
+char* put_csv_double(char* p, double v) {
   if (std::isnan(v)) {
-    o += "NaN";  // section 3.6.9: fill "NaN" appears as NaN in CSV
-    return;
+    std::memcpy(p, "NaN", 3);  // section 3.6.9: fill "NaN" appears as NaN in CSV
+    return p + 3;
   }
-  char b[kMaxDoubleChars];
-  o.append(b, write_double(b, v));  // std::to_chars' text ("inf", "-inf" included), faster
+  return write_double(p, v);  // std::to_chars' text ("inf", "-inf" included)
 }
 
 void put_int(std::string& o, int64_t v) {

@@ -7,7 +7,7 @@
 namespace fgmcal {
 namespace {
 
-constexpr int64_t kUsPerDay = 86'400'000'000LL;
+constexpr int64_t kUsPerDay = 86'400'000'000LL;  // parse_hapi_time's
 
 bool leap(long long y) {
   return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
@@ -133,9 +133,26 @@ std::optional<int64_t> parse_hapi_time(std::string_view s) {
 }
 
 void HapiTimeFormatter::format(int64_t us, char* out) {
-  int64_t day = us / kUsPerDay, rem = us % kUsPerDay;
+  int64_t sec = us / 1'000'000, micro = us % 1'000'000;
+  if (micro < 0) {
+    micro += 1'000'000;
+    --sec;
+  }
+  // A stream's samples mostly share their second with the one before: then
+  // only the six microsecond digits are new (the date and clock are copied).
+  if (sec != sec_) format_second(sec);
+  std::memcpy(out, second_, 20);
+  const auto m = static_cast<unsigned>(micro);
+  put2(out + 20, m / 10000);
+  put2(out + 22, m / 100 % 100);
+  put2(out + 24, m % 100);
+  out[26] = 'Z';
+}
+
+void HapiTimeFormatter::format_second(int64_t sec) {
+  int64_t day = sec / 86400, rem = sec % 86400;
   if (rem < 0) {
-    rem += kUsPerDay;
+    rem += 86400;
     --day;
   }
   if (day != day_) {
@@ -151,19 +168,16 @@ void HapiTimeFormatter::format(int64_t us, char* out) {
     put2(date_ + 8, d);
     day_ = day;
   }
-  std::memcpy(out, date_, 10);
-  out[10] = 'T';
-  const unsigned secs = static_cast<unsigned>(rem / 1'000'000), micro = static_cast<unsigned>(rem % 1'000'000);
-  put2(out + 11, secs / 3600);
-  out[13] = ':';
-  put2(out + 14, secs / 60 % 60);
-  out[16] = ':';
-  put2(out + 17, secs % 60);
-  out[19] = '.';
-  put2(out + 20, micro / 10000);
-  put2(out + 22, micro / 100 % 100);
-  put2(out + 24, micro % 100);
-  out[26] = 'Z';
+  std::memcpy(second_, date_, 10);
+  second_[10] = 'T';
+  const auto secs = static_cast<unsigned>(rem);
+  put2(second_ + 11, secs / 3600);
+  second_[13] = ':';
+  put2(second_ + 14, secs / 60 % 60);
+  second_[16] = ':';
+  put2(second_ + 17, secs % 60);
+  second_[19] = '.';
+  sec_ = sec;
 }
 
 int64_t sample_time_us(double start_time, double sample_rate, uint32_t i) {

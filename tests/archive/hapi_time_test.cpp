@@ -60,6 +60,22 @@ TEST(HapiTime, FormatsOneLengthEverywhere) {
   }
 }
 
+TEST(HapiTime, TheCachedSecondTurnsOverAndBack) {
+  HapiTimeFormatter f;
+  char b[HapiTimeFormatter::kLength];
+  auto s = [&](int64_t us) {
+    f.format(us, b);
+    return std::string(b, sizeof b);
+  };
+  EXPECT_EQ(s(k20270115T080001 + 999999), "2027-01-15T08:00:01.999999Z");
+  EXPECT_EQ(s(k20270115T080001 + 1000000), "2027-01-15T08:00:02.000000Z");  // the next second
+  EXPECT_EQ(s(k20270115T080001 + 5), "2027-01-15T08:00:01.000005Z");        // and back
+  EXPECT_EQ(s(k20270115T080001 + 5 + 86400000000), "2027-01-16T08:00:01.000005Z");  // same clock, next day
+  EXPECT_EQ(s(-999999), "1969-12-31T23:59:59.000001Z");
+  EXPECT_EQ(s(-1000000), "1969-12-31T23:59:59.000000Z");
+  EXPECT_EQ(s(-1000001), "1969-12-31T23:59:58.999999Z");
+}
+
 TEST(HapiTime, SampleTimeIsStartPlusIOverRateRounded) {
   EXPECT_EQ(sample_time_us(1800000001.0, 128.0, 1), k20270115T080001 + 7813);  // 7812.5 rounds up
   EXPECT_EQ(sample_time_us(1800000001.0, 128.0, 128), k20270115T080001 + 1000000);

@@ -72,7 +72,8 @@ void send_status(httplib::Response& res, const HapiStatus& s, const std::string&
 // JSON has no NaN and a browser's JSON.parse would refuse the literal.
 void put_json_double(std::string& o, double v);
 
-void put_csv_double(std::string& o, double v);
+// REQUIRES: kMaxDoubleChars bytes at p. Returns the end.
+char* put_csv_double(char* p, double v);
 
 void put_int(std::string& o, int64_t v);
 
