@@ -109,6 +109,9 @@ Status HapiServer::Impl::with_samples(const DataRequest& rq, Fn&& fn) const {
 
 namespace {
 
+// A chunk of the response: 256 KiB (64 KiB chunks cost four times the
+// calls and wake-ups for the same bytes).
+constexpr size_t kFlushBytes = size_t{1} << 18;
 constexpr size_t kMaxRowBytes = HapiTimeFormatter::kLength + 3 * (kMaxDoubleChars + 1) + 2 * 24;
 
 // A sample's CSV row (time, then the parameters asked for) at p; returns its end.
@@ -154,81 +157,91 @@ char* binary_row(char* p, const char* time, const double* b, const StoredFrame& 
   return p;
 }
 
+// The same as a JSON array element (section 3.7.3), into `row` (replaced).
+void json_row(std::string& row, const char* time, const double* b, const StoredFrame& f, const DataRequest& rq,
+              bool first) {
+  row.clear();
+  if (!first) row += ",\n";
+  row += "[\"";
+  row.append(time, HapiTimeFormatter::kLength);
+  row += '"';
+  if (rq.want[kB]) {
+    row += ",[";
+    for (int k = 0; k < 3; ++k) {
+      if (k) row += ',';
+      put_json_double(row, b[k]);
+    }
+    row += ']';
+  }
+  if (rq.want[kFlags]) {
+    row += ',';
+    put_int(row, f.flags);
+  }
+  if (rq.want[kCalVersion]) {
+    row += ',';
+    put_int(row, static_cast<int64_t>(f.cal_version));
+  }
+  row += ']';
+}
+
 }  // namespace
 
 void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink& sink) const {
-  std::string buf;
-  buf.reserve(1 << 17);
+  // The response's next chunk: rows are written into it in place (an append
+  // of a row made elsewhere was a libc call a sample).
+  std::vector<char> out(kFlushBytes + kMaxRowBytes);
+  size_t used = 0;
+  const auto append = [&](const std::string& t) {
+    if (used + t.size() > out.size()) out.resize(used + t.size());
+    std::memcpy(out.data() + used, t.data(), t.size());
+    used += t.size();
+  };
   bool alive = true;
   auto flush = [&] {
-    if (!buf.empty() && alive) alive = sink.write(buf.data(), buf.size());
-    buf.clear();
+    if (used > 0 && alive) alive = sink.write(out.data(), used);
+    used = 0;
   };
   const char* fmt = rq.format == Format::kCsv ? "csv" : rq.format == Format::kBinary ? "binary" : "json";
   const HapiStatus& st = any ? kOk : kNoData;
+  std::string text;  // the header, and each JSON row
   if (rq.header || rq.format == Format::kJson) {
     std::string h = std::string("{\n\"HAPI\": \"") + kHapiVersion + "\",\n\"status\": " + status_json(st) +
                     ",\n\"format\": \"" + fmt + "\",\n" + info_fields(rq.ds, rq.want);
     if (rq.format == Format::kJson) {
-      buf = h + ",\n\"data\": [\n";
+      text = h + ",\n\"data\": [\n";
     } else {
       // Section 3.7.2: every header line begins with '#', and it ends with a newline.
       h += "\n}\n";
       size_t pos = 0;
       while (pos < h.size()) {
         const size_t nl = h.find('\n', pos);
-        buf += '#';
-        buf.append(h, pos, nl - pos + 1);
+        text += '#';
+        text.append(h, pos, nl - pos + 1);
         pos = nl + 1;
       }
     }
+    append(text);
   }
   HapiTimeFormatter tf;
   char tbuf[HapiTimeFormatter::kLength];
-  // flags and cal_version as CSV and JSON write them: ",<flags>,<cal_version>" as requested.
-  const auto put_text_ints = [&](const StoredFrame& f) {
-    if (rq.want[kFlags]) {
-      buf += ',';
-      put_int(buf, f.flags);
-    }
-    if (rq.want[kCalVersion]) {
-      buf += ',';
-      put_int(buf, static_cast<int64_t>(f.cal_version));
-    }
-  };
   bool first = true;
   const Status s = with_samples(rq, [&](const StoredFrame& f, uint32_t i, int64_t us) {
     tf.format(us, tbuf);
     const double b[3] = {load_double(f.bx, i), load_double(f.by, i), load_double(f.bz, i)};
-    // CSV and binary rows are made in `row` and appended once (an append per
-    // field was a tenth of a binary response's time).
-    char row[kMaxRowBytes];
     switch (rq.format) {
       case Format::kCsv:
-        buf.append(row, csv_row(row, tbuf, b, f, rq));
+        used = static_cast<size_t>(csv_row(out.data() + used, tbuf, b, f, rq) - out.data());
         break;
       case Format::kBinary:
-        buf.append(row, binary_row(row, tbuf, b, f, rq));
+        used = static_cast<size_t>(binary_row(out.data() + used, tbuf, b, f, rq) - out.data());
         break;
       case Format::kJson:
-        if (!first) buf += ",\n";
-        buf += "[\"";
-        buf.append(tbuf, sizeof tbuf);
-        buf += '"';
-        if (rq.want[kB]) {
-          buf += ",[";
-          for (int k = 0; k < 3; ++k) {
-            if (k) buf += ',';
-            put_json_double(buf, b[k]);
-          }
-          buf += ']';
-        }
-        put_text_ints(f);
-        buf += ']';
+        json_row(text, tbuf, b, f, rq, first);
+        append(text);
         break;
     }
     first = false;
-    if (buf.size() >= (1 << 16)) flush();
+    if (used >= kFlushBytes) flush();
     return alive;
   });
   if (!s.is_ok()) {
@@ -237,7 +250,7 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
     flush();
     return;
   }
-  if (rq.format == Format::kJson) buf += "\n]\n}\n";
+  if (rq.format == Format::kJson) append("\n]\n}\n");
   flush();
   if (alive) sink.done();
 }

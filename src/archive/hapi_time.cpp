@@ -57,6 +57,12 @@ void put2(char* p, unsigned v) {
   p[1] = static_cast<char>('0' + v % 10);
 }
 
+// "00".."99": two digits a copy, for the six written every sample.
+constexpr char kPairs[] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
 }  // namespace
 
 std::optional<int64_t> parse_hapi_time(std::string_view s) {
@@ -143,9 +149,9 @@ void HapiTimeFormatter::format(int64_t us, char* out) {
   if (sec != sec_) format_second(sec);
   std::memcpy(out, second_, 20);
   const auto m = static_cast<unsigned>(micro);
-  put2(out + 20, m / 10000);
-  put2(out + 22, m / 100 % 100);
-  put2(out + 24, m % 100);
+  std::memcpy(out + 20, kPairs + 2 * (m / 10000), 2);
+  std::memcpy(out + 22, kPairs + 2 * (m / 100 % 100), 2);
+  std::memcpy(out + 24, kPairs + 2 * (m % 100), 2);
   out[26] = 'Z';
 }
 

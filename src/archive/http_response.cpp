@@ -2,6 +2,7 @@
 // written by hand (status line with the handler's reason), and the pools.
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -23,6 +24,32 @@ bool send_all(int fd, const char* p, size_t n) {
     }
     p += w;
     n -= static_cast<size_t>(w);
+  }
+  return true;
+}
+
+// Writes the pieces in order with as few calls as the kernel allows (one
+// for a chunk's size line, data and CRLF: three sends were three wake-ups
+// of the reader); false on an error or the write timeout.
+bool send_pieces(int fd, iovec* v, int n) {
+  while (n > 0) {
+    msghdr m{};
+    m.msg_iov = v;
+    m.msg_iovlen = static_cast<size_t>(n);
+    ssize_t w = ::sendmsg(fd, &m, MSG_NOSIGNAL);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    while (n > 0 && static_cast<size_t>(w) >= v->iov_len) {
+      w -= static_cast<ssize_t>(v->iov_len);
+      ++v;
+      --n;
+    }
+    if (n > 0) {
+      v->iov_base = static_cast<char*>(v->iov_base) + w;
+      v->iov_len -= static_cast<size_t>(w);
+    }
   }
   return true;
 }
@@ -199,7 +226,9 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
     if (!ok || n == 0) return ok;
     char size_line[32];
     const int len = std::snprintf(size_line, sizeof size_line, "%zx\r\n", n);
-    ok = send_all(c.fd, size_line, static_cast<size_t>(len)) && send_all(c.fd, d, n) && send_all(c.fd, "\r\n", 2);
+    char crlf[2] = {'\r', '\n'};
+    iovec v[3] = {{size_line, static_cast<size_t>(len)}, {const_cast<char*>(d), n}, {crlf, 2}};
+    ok = send_pieces(c.fd, v, 3);
     return ok;
   };
   GzipOut zip(chunk);
