@@ -1,9 +1,13 @@
 #include <algorithm>
+#include <array>
+#include <memory>
+#include <vector>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 
 #include "details/hapi_impl.h"
+#include "fgmcal/helper_thread.h"
 #include "fgmcal/shortest_double.h"
 
 namespace fgmcal {
@@ -115,7 +119,8 @@ constexpr size_t kFlushBytes = size_t{1} << 18;
 constexpr size_t kMaxRowBytes = HapiTimeFormatter::kLength + 3 * (kMaxDoubleChars + 1) + 2 * 24;
 
 // A sample's CSV row (time, then the parameters asked for) at p; returns its end.
-char* csv_row(char* p, const char* time, const double* b, const StoredFrame& f, const DataRequest& rq) {
+char* csv_row(char* p, const char* time, const double* b, uint32_t flags, uint64_t cal_version,
+              const DataRequest& rq) {
   std::memcpy(p, time, HapiTimeFormatter::kLength);
   p += HapiTimeFormatter::kLength;
   if (rq.want[kB]) {
@@ -126,15 +131,65 @@ char* csv_row(char* p, const char* time, const double* b, const StoredFrame& f, 
   }
   if (rq.want[kFlags]) {
     *p++ = ',';
-    p = std::to_chars(p, p + 24, f.flags).ptr;
+    p = std::to_chars(p, p + 24, flags).ptr;
   }
   if (rq.want[kCalVersion]) {
     *p++ = ',';
-    p = std::to_chars(p, p + 24, static_cast<int64_t>(f.cal_version)).ptr;
+    p = std::to_chars(p, p + 24, static_cast<int64_t>(cal_version)).ptr;
   }
   *p++ = '\n';
   return p;
 }
+
+// CSV rows in blocks formatted in two halves on two threads: the shortest
+// round-trip doubles are most of a CSV response's cost. The samples' values
+// are copied out of the frames (whose blobs live only while SQLite is on the
+// row), each half is formatted into its own buffer, and both are written in order.
+class CsvBlocks {
+ public:
+  explicit CsvBlocks(const DataRequest& rq) : rq_(rq) {
+    samples_.reserve(kBlock);
+    for (auto& t : text_) t.resize((kBlock / 2 + 1) * kMaxRowBytes);
+  }
+  // Returns false once the sink refused.
+  bool add(int64_t us, const double* b, const StoredFrame& f, httplib::DataSink& sink) {
+    samples_.push_back({us, {b[0], b[1], b[2]}, f.flags, f.cal_version});
+    return samples_.size() < kBlock || write(sink);
+  }
+  bool write(httplib::DataSink& sink) {
+    const size_t n = samples_.size(), mid = n / 2;
+    size_t len[2] = {0, 0};
+    helper_.run([&] { len[0] = format(0, mid, text_[0]); }, [&] { len[1] = format(mid, n, text_[1]); });
+    samples_.clear();
+    for (int k = 0; k < 2; ++k)
+      if (len[k] > 0 && !sink.write(text_[k].data(), len[k])) return false;
+    return true;
+  }
+
+ private:
+  static constexpr size_t kBlock = 8192;
+  struct Sample {
+    int64_t us;
+    double b[3];
+    uint32_t flags;
+    uint64_t cal_version;
+  };
+  size_t format(size_t from, size_t to, std::vector<char>& text) const {
+    HapiTimeFormatter tf;  // one per thread
+    char tbuf[HapiTimeFormatter::kLength];
+    char* p = text.data();
+    for (size_t i = from; i < to; ++i) {
+      const Sample& s = samples_[i];
+      tf.format(s.us, tbuf);
+      p = csv_row(p, tbuf, s.b, s.flags, s.cal_version, rq_);
+    }
+    return static_cast<size_t>(p - text.data());
+  }
+  const DataRequest& rq_;
+  std::vector<Sample> samples_;
+  std::array<std::vector<char>, 2> text_;
+  HelperThread helper_;
+};
 
 // The same in binary (section 3.7.4): the time's characters, then doubles and int32s.
 char* binary_row(char* p, const char* time, const double* b, const StoredFrame& f, const DataRequest& rq) {
@@ -225,12 +280,18 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
   HapiTimeFormatter tf;
   char tbuf[HapiTimeFormatter::kLength];
   bool first = true;
+  std::unique_ptr<CsvBlocks> csv;
+  if (rq.format == Format::kCsv) csv = std::make_unique<CsvBlocks>(rq);
   const Status s = with_samples(rq, [&](const StoredFrame& f, uint32_t i, int64_t us) {
-    tf.format(us, tbuf);
     const double b[3] = {load_double(f.bx, i), load_double(f.by, i), load_double(f.bz, i)};
+    if (rq.format == Format::kCsv) {  // formatted by the block (its own time formatters)
+      if (used > 0) flush();          // the header first
+      alive = alive && csv->add(us, b, f, sink);
+      return alive;
+    }
+    tf.format(us, tbuf);
     switch (rq.format) {
       case Format::kCsv:
-        used = static_cast<size_t>(csv_row(out.data() + used, tbuf, b, f, rq) - out.data());
         break;
       case Format::kBinary:
         used = static_cast<size_t>(binary_row(out.data() + used, tbuf, b, f, rq) - out.data());
@@ -244,6 +305,10 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
     if (used >= kFlushBytes) flush();
     return alive;
   });
+  if (csv && alive) {
+    flush();
+    alive = csv->write(sink);
+  }
   if (!s.is_ok()) {
     // Section 3.7.5: an error after the stream began ends it abnormally
     // (no final chunk), which the client must treat as a server error.

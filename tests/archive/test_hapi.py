@@ -138,6 +138,26 @@ class HapiTest(at.ArchiveTestCase):
         self.assertEqual([float(x) for x in rows_csv(body)[0][1:4]],
                          [self.sent[-1].bx[0], self.sent[-1].by[0], self.sent[-1].bz[0]])
 
+    def test_csv_of_many_blocks_comes_in_order(self):
+        # CSV is formatted in blocks of 8192 samples, each in two halves on two
+        # threads: 20 frames of 1024 (2.5 blocks) must come back as published.
+        frames = [at.ssl_frame(seq=k, t0=T0 + 8 * k, n=1024) for k in range(20)]
+        a = self.start(frames=frames)
+        last = frames[-1]
+        stop_us = at.sample_us(last.start_time, last.sample_rate, 1023) + 1
+        self.wait_stop("tha_fgh_ssl", at.iso_us(stop_us - 1))
+        start_us = at.sample_us(T0, 128.0, 0)
+        want = self.expect_rows(frames, start_us, stop_us)
+        self.assertEqual(len(want), 20 * 1024)
+        st, _, body = a.get(f"/hapi/data?dataset=tha_fgh_ssl&start={at.iso_us(start_us)}&stop={at.iso_us(stop_us)}"
+                            "&format=csv")
+        self.assertEqual(st, 200)
+        rows = rows_csv(body)
+        self.assertEqual(len(rows), len(want))
+        for k, (r, w) in enumerate(zip(rows, want)):
+            self.assertEqual(r[0], at.iso_us(w[0]), f"row {k}")
+            self.assertEqual([float(x).hex() for x in r[1:4]], [v.hex() for v in w[1:4]], f"row {k}")
+
     def test_metadata_endpoints_field_by_field(self):
         a = self.start(frames=self.standard_frames())
         self.wait_stop("tha_fgh_ssl", "2027")
