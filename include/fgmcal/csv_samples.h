@@ -54,9 +54,18 @@ class CsvColumns {
   static constexpr size_t kMaxColumns = 256;
   // Parses the header row; error iff a required column is missing or a name repeats.
   static Result<CsvColumns> parse(std::string_view header, const std::string& name);
+  // The acquisition state of the last row parsed with it: a row whose state
+  // fields read the same text takes that state without parsing it again
+  // (rows of one acquisition repeat it). The views point into the rows, so a
+  // cache lives no longer than the text they were parsed from.
+  struct StateCache {
+    bool valid = false;
+    std::string_view text[7];
+    SampleParams params;
+  };
   // Parses one data row (no line end) into *out. `line_no` is used in messages.
   Status parse_row(std::string_view row, const CsvDefaults& d, const std::string& name, size_t line_no,
-                   CsvSample* out) const;
+                   CsvSample* out, StateCache* cache = nullptr) const;
   size_t count() const { return ncols_; }
 
  private:

@@ -154,8 +154,9 @@ Result<size_t> CsvSampleReader::read_text(std::vector<CsvSample>& out, size_t ma
   out.resize(before + n);
   // Each half stops at its first bad row; the earlier half's error is the first in the file.
   auto parse = [&](size_t from, size_t to, Status* err) {
+    CsvColumns::StateCache cache;  // per half: its views are into this read's block
     for (size_t i = from; i < to; ++i) {
-      if (Status st = cols_.parse_row(lines_[i].text, defaults_, name_, lines_[i].line_no, &out[before + i]);
+      if (Status st = cols_.parse_row(lines_[i].text, defaults_, name_, lines_[i].line_no, &out[before + i], &cache);
           !st.is_ok()) {
         *err = st;
         return;

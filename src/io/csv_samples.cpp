@@ -231,7 +231,7 @@ Status CsvColumns::parse_rate(const Row& r, const CsvDefaults& d, SampleParams* 
 }
 
 Status CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const std::string& name, size_t line_no,
-                             CsvSample* out) const {
+                             CsvSample* out, StateCache* cache) const {
   Row r{*this, name, line_no, {}};
   // Fields beyond the header's count are only counted (the row is then
   // rejected), so kMaxColumns bounds every index used below. One pass over
@@ -253,7 +253,22 @@ Status CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const s
   *out = CsvSample{};
   if (Status st = parse_time(r, out); !st.is_ok()) return st;
   if (Status st = parse_counts(r, out); !st.is_ok()) return st;
-  return parse_state(r, d, &out->params);
+  static constexpr Col kState[7] = {kProbe, kType, kRate, kRange, kMode, kFilter, kSpin};
+  if (cache && cache->valid) {
+    bool same = true;
+    for (int k = 0; k < 7 && same; ++k) same = r.field(kState[k]) == cache->text[k];
+    if (same) {
+      out->params = cache->params;
+      return Status::ok();
+    }
+  }
+  if (Status st = parse_state(r, d, &out->params); !st.is_ok()) return st;
+  if (cache) {
+    for (int k = 0; k < 7; ++k) cache->text[k] = r.field(kState[k]);
+    cache->params = out->params;
+    cache->valid = true;
+  }
+  return Status::ok();
 }
 
 }  // namespace fgmcal

@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "async_writer.h"
 #include "collected_series.h"
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/helper_thread.h"
@@ -37,7 +38,8 @@ struct CsvBatch {
   std::vector<int32_t> b1, b2, b3;
   std::vector<double> t, x, y, z, cal_time, spin_period, stx, sty;
   std::vector<uint32_t> flags, dac_flag;
-  std::vector<char> text;
+  std::vector<char> text[2];  // alternate batches: one is written while the next is formatted
+  int current = 0;
   std::vector<CalibratedRow> out_rows;  // with products: the rows as they saw them
   CsvBatch()
       : b1(kBatch),
@@ -53,7 +55,7 @@ struct CsvBatch {
         sty(kBatch),
         flags(kBatch),
         dac_flag(kBatch),
-        text(kBatch * kMaxCalibratedRowChars),
+        text{std::vector<char>(kBatch * kMaxCalibratedRowChars), std::vector<char>(kBatch * kMaxCalibratedRowChars)},
         out_rows(kBatch) {}
 };
 
@@ -193,7 +195,7 @@ CalibratedRow row_of(const CsvBatch& b, size_t i, CalibratedCsvColumns cols) {
 // The products see every row in order (spin fits carry state from row to
 // row); the text of the rows is independent, so it is formatted in two halves
 // on two threads, each into its own part of the batch's text buffer.
-Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProducts* products, std::FILE* out,
+Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProducts* products, AsyncWriter* writer,
                    HelperThread& helper) {
   if (products) {
     for (size_t i = 0; i < n; ++i) {
@@ -204,19 +206,18 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
         return st;
     }
   }
-  if (!out) return Status::ok();  // the rows went to the products' sink
+  if (!writer) return Status::ok();  // the rows went to the products' sink
+  std::vector<char>& text = b.text[b.current];
+  b.current ^= 1;  // the other buffer is the one the writer may still hold
   auto format = [&](size_t from, size_t to) {
-    char* p = b.text.data() + from * kMaxCalibratedRowChars;
+    char* p = text.data() + from * kMaxCalibratedRowChars;
     for (size_t i = from; i < to; ++i) p = write_calibrated_row(p, products ? b.out_rows[i] : row_of(b, i, cols), cols);
-    return static_cast<size_t>(p - (b.text.data() + from * kMaxCalibratedRowChars));
+    return static_cast<size_t>(p - (text.data() + from * kMaxCalibratedRowChars));
   };
   const size_t mid = n / 2;
   size_t first = 0, second = 0;
   helper.run([&] { first = format(0, mid); }, [&] { second = format(mid, n); });
-  const char* second_at = b.text.data() + mid * kMaxCalibratedRowChars;
-  if (std::fwrite(b.text.data(), 1, first, out) != first || std::fwrite(second_at, 1, second, out) != second)
-    return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
-  return Status::ok();
+  return writer->write(text.data(), first, text.data() + mid * kMaxCalibratedRowChars, second);
 }
 
 }  // namespace
@@ -244,6 +245,7 @@ struct CsvRun {
   std::array<std::unique_ptr<SpinToneLive>, 3> lives;
   Calibrator calib;
   HelperThread helper;
+  std::unique_ptr<AsyncWriter> writer;  // with an output, when the rows are written as they come
   std::unique_ptr<CsvBatch> batch = std::make_unique<CsvBatch>();
   CsvApplyStats st;
   std::array<double, 3> last_time{};
@@ -266,7 +268,7 @@ struct CsvRun {
                       b.rows[i].sun_pulse_time, b.spin_period[i]);
     } else {
       if (opts.spin_tone == SpinToneMode::kLive) live_spin_tone(cal, lives, b, n, st);
-      if (Status w = write_batch(b, n, cols, products, out, helper); !w.is_ok()) return w;
+      if (Status w = write_batch(b, n, cols, products, writer.get(), helper); !w.is_ok()) return w;
     }
     st.samples += n;
     return Status::ok();
@@ -316,6 +318,7 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
   run.held.reserve(2 * kBatch);
   if (!run.collecting && out && std::fputs(calibrated_csv_header(run.cols).c_str(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
+  if (!run.collecting && out) run.writer = std::make_unique<AsyncWriter>(out);
   Status result = Status::ok();
   for (bool eof = false; !eof && result.is_ok();) {
     auto ready = run.read_more(in, &eof);
@@ -328,6 +331,10 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
       if (progress) progress(run.st, in.bytes_read());
     }
     run.drop(ready.value());
+  }
+  if (run.writer) {
+    const Status w = run.writer->finish();  // the output complete before the caller closes it
+    if (result.is_ok()) result = w;
   }
   if (dac) run.st.dac_jumps = dac->jumps();
   if (stats) *stats = run.st;

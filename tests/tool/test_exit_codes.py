@@ -73,6 +73,25 @@ class ExitCodes(unittest.TestCase):
             p = run("fgmcal", "apply", "--cal", cal, "--in", os.path.join(d, "none.csv"), "--out", "-")
             self.assertIn("none.csv: cannot open input: No such file or directory", p.stderr)
 
+    def test_a_full_output_is_an_error_naming_the_reason(self):
+        # The rows are written by their own thread (AsyncWriter): its failure still ends the run with 1.
+        with tempfile.TemporaryDirectory() as d:
+            cal = os.path.join(d, "tha_fgmcal.txt")
+            with open(cal, "w") as f:
+                f.write("2020-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3.0\n")
+            raw = os.path.join(d, "raw.csv")
+            with open(raw, "w") as f:
+                f.write("time,b1,b2,b3,datatype\n")
+                f.writelines(f"{1.6e9 + i / 128.0!r},{i},{-i},7,fgh\n" for i in range(50000))
+            for profile in ("seed", "spedas"):
+                with open("/dev/full", "w") as full:
+                    p = subprocess.run([os.path.join(BUILD, "src", "fgmcal"), "apply", "--cal", cal, "--in", raw,
+                                        "--out", "-", "--profile", profile], stdout=full, stderr=subprocess.PIPE,
+                                       text=True, timeout=60)
+                self.assertEqual(p.returncode, 1, p.stderr)
+                self.assertIn("write failed: No space left on device", p.stderr)
+                self.assertIn("output on stdout is incomplete", p.stderr)
+
     def test_fgm_archive_usage_and_runtime_failures(self):
         import socket
         with tempfile.TemporaryDirectory() as d:
