@@ -225,7 +225,7 @@ class SpedasProfile(Compare):
         self.assertGreater(sum(1 for f in flags if f & ref.FLAG_BEFORE), 100)
         self.assertTrue(any(r["type"] == "fge" and r["mode"] for r in self.rows))
 
-    def test_stdin_input_is_spooled_for_the_two_passes(self):
+    def test_stdin_input_equals_the_file(self):
         with open(self.raw) as f:
             text = f.read()
         out = os.path.join(self.d, "stdin.csv")
