@@ -43,13 +43,16 @@ TEST(HapiTime, RefusesWhatIsNotAValidTime) {
   }
 }
 
+// The text one formatter writes for `us` (its caches carried from call to call).
+std::string formatted(HapiTimeFormatter& f, int64_t us) {
+  char b[HapiTimeFormatter::kLength];
+  f.format(us, b);
+  return std::string(b, sizeof b);
+}
+
 TEST(HapiTime, FormatsOneLengthEverywhere) {
   HapiTimeFormatter f;
-  char b[HapiTimeFormatter::kLength];
-  auto s = [&](int64_t us) {
-    f.format(us, b);
-    return std::string(b, sizeof b);
-  };
+  auto s = [&](int64_t us) { return formatted(f, us); };
   EXPECT_EQ(s(k20270115T080001 + 7813), "2027-01-15T08:00:01.007813Z");
   EXPECT_EQ(s(1483228800000000 - 1), "2016-12-31T23:59:59.999999Z");  // the day cache turns over
   EXPECT_EQ(s(1483228800000000), "2017-01-01T00:00:00.000000Z");
@@ -62,11 +65,7 @@ TEST(HapiTime, FormatsOneLengthEverywhere) {
 
 TEST(HapiTime, TheCachedSecondTurnsOverAndBack) {
   HapiTimeFormatter f;
-  char b[HapiTimeFormatter::kLength];
-  auto s = [&](int64_t us) {
-    f.format(us, b);
-    return std::string(b, sizeof b);
-  };
+  auto s = [&](int64_t us) { return formatted(f, us); };
   EXPECT_EQ(s(k20270115T080001 + 999999), "2027-01-15T08:00:01.999999Z");
   EXPECT_EQ(s(k20270115T080001 + 1000000), "2027-01-15T08:00:02.000000Z");  // the next second
   EXPECT_EQ(s(k20270115T080001 + 5), "2027-01-15T08:00:01.000005Z");        // and back

@@ -15,6 +15,12 @@ PROGRAMS = {"fgmcal": "src", "fgmcald": "daemon", "fgm-sim": "tools", "fgm-sub":
             "fgm-replay": "tools", "fgm-proxy": "tools", "fgm-archive": "tools"}
 
 
+def write(path, text):
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
 def run(name, *args, timeout=20):
     return subprocess.run([os.path.join(BUILD, PROGRAMS[name], name), *args], capture_output=True, text=True,
                           timeout=timeout)
@@ -76,13 +82,9 @@ class ExitCodes(unittest.TestCase):
     def test_a_full_output_is_an_error_naming_the_reason(self):
         # The rows are written by their own thread (AsyncWriter): its failure still ends the run with 1.
         with tempfile.TemporaryDirectory() as d:
-            cal = os.path.join(d, "tha_fgmcal.txt")
-            with open(cal, "w") as f:
-                f.write("2020-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3.0\n")
-            raw = os.path.join(d, "raw.csv")
-            with open(raw, "w") as f:
-                f.write("time,b1,b2,b3,datatype\n")
-                f.writelines(f"{1.6e9 + i / 128.0!r},{i},{-i},7,fgh\n" for i in range(50000))
+            cal = write(os.path.join(d, "tha_fgmcal.txt"), "2020-01-01T00:00:00Z 0 0 0 1 0 0 0 1 0 0 0 1 3.0\n")
+            raw = write(os.path.join(d, "raw.csv"), "time,b1,b2,b3,datatype\n" +
+                        "".join(f"{1.6e9 + i / 128.0!r},{i},{-i},7,fgh\n" for i in range(50000)))
             for profile in ("seed", "spedas"):
                 with open("/dev/full", "w") as full:
                     p = subprocess.run([os.path.join(BUILD, "src", "fgmcal"), "apply", "--cal", cal, "--in", raw,
