@@ -24,7 +24,7 @@ using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {
   CLI::App app{"fgm-bench: end-to-end throughput/latency of fgmcald"};
-  std::string input, output, mode = "throughput";
+  std::string input, output, mode = "throughput", subscribe;
   size_t samples = 1024, frames = 2000;
   double fps = 5.0, seconds = 10.0;
   int probes = 5;
@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
   app.add_option("--frames-per-second", fps, "Total frame rate (latency)");
   app.add_option("--seconds", seconds, "Duration (latency)");
   app.add_option("--probes", probes, "Probes to rotate over (1..5)")->check(CLI::Range(1, 5));
+  app.add_option("--subscribe", subscribe,
+                 "Topic prefix to subscribe to (default: every topic). \"th\" takes the SSL frames only: the "
+                 "products are then made and published, but to no subscriber (their computation without their "
+                 "transport)");
   bool perigee = false, spinning = false, sun_pulse = false;
   app.add_flag("--sun-pulse", sun_pulse,
                "Give every frame a phase reference (sun_pulse_time), so the daemon's products (DSL, GSE, GSM, "
@@ -50,7 +54,7 @@ int main(int argc, char** argv) {
 
   zmq::context_t ctx(2);
   zmq::socket_t sub(ctx, zmq::socket_type::sub);
-  sub.set(zmq::sockopt::subscribe, "");
+  sub.set(zmq::sockopt::subscribe, subscribe);
   sub.set(zmq::sockopt::rcvhwm, 0);
   sub.connect(output);
   zmq::socket_t pub(ctx, zmq::socket_type::pub);

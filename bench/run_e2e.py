@@ -13,7 +13,8 @@ usage: bench/run_e2e.py [BUILD_DIR] [--profiles]   (default build/release)
   --profiles: only the spedas-vs-seed profile comparison (DAC correction cost end to end)
   --spin-tone: only the live spin-tone estimate's cost (spedas with and without it)
   --products: only the products' cost: SSL only against ssl+dsl+gse+gsm and spin fits (throughput and
-              process CPU per sample, every product message received)
+              process CPU per sample, every product message received; and "all, ssl read": every product
+              made and published while the client subscribes to the SSL frames only)
   --bare:     only fgmcald against the bare forwarder (bench/bare_forwarder.cpp): throughput, process
               CPU per sample, latency p50 at 200 frames/s, idle CPU and wake-ups
 """
@@ -200,11 +201,14 @@ def products(tmp):
         "+gse,gsm": f'[output]\ncoordinates = ["ssl", "gse", "gsm"]\n[attitude]\nfile = "{att}"\n',
         "+fgs": '[output]\nspin_fits = true\n',
         "all": f'[output]\ncoordinates = ["ssl", "dsl", "gse", "gsm"]\nspin_fits = true\n[attitude]\nfile = "{att}"\n',
+        "all, ssl read": None,  # every product made and published; the client subscribes to the SSL frames only
     }
     args = {}
     for name, text in variants.items():
         args[name] = []
-        if text:
+        if name == "all, ssl read":
+            args[name] = args["all"]
+        elif text:
             path = f"{tmp}/{name.strip('+').replace(',', '_')}.toml"
             with open(path, "w") as f:
                 f.write(text)
@@ -215,9 +219,10 @@ def products(tmp):
         runs = {k: [] for k in variants}
         for _ in range(3):  # interleaved, median of three
             for name in variants:
+                only_ssl = ["--subscribe", "th"] if name == "all, ssl read" else []
                 runs[name].append(run_cpu_case(tmp, ["--mode", "throughput", "--samples", str(n), "--frames",
-                                                     str(frames), "--spinning", "--sun-pulse", "--probes", "1"],
-                                               args[name], frames, n))
+                                                     str(frames), "--spinning", "--sun-pulse", "--probes", "1",
+                                                     *only_ssl], args[name], frames, n))
         med = {k: sorted(v)[1] for k, v in runs.items()}
         base = med["ssl"]
         cells = "".join(f"{m[0] / 1e6:>6.2f} {m[1]:>6.1f} ({m[0] / base[0]:.2f} {m[1] / base[1]:.2f})"
