@@ -18,9 +18,12 @@ import json
 import os
 import re
 import sqlite3
+import shutil
 import subprocess
 import tempfile
 import time
+
+TMPS = []  # temporary directories, removed at exit
 
 FRAMES, PER_FRAME, RATE = 10800, 1024, 128.0
 START = "2027-01-15T00:00:00Z"
@@ -136,7 +139,8 @@ while True:
 def raw_socket_copy(tmp, port, q):
     """The floor of a binary response (issue 26 item 5): the same bytes,
     fetched once from fgm-archive, sent from memory by a bare socket server in
-    another process, read by the same client. Best of 3 seconds."""
+    another process at the data threads' priority, read by the same client.
+    Best of 5 seconds."""
     c = http.client.HTTPConnection("127.0.0.1", port, timeout=600)
     c.request("GET", q)
     body = c.getresponse().read()
@@ -145,9 +149,12 @@ def raw_socket_copy(tmp, port, q):
     with open(path, "wb") as f:
         f.write(body)
     del body
-    srv = subprocess.Popen(["/usr/bin/python3", "-c", RAW_SERVER, path], stdout=subprocess.PIPE, text=True)
+    # At the priority of fgm-archive's data threads (nice +10, issue 28: HAPI yields to ingest),
+    # so both servers meet the client on the same terms.
+    srv = subprocess.Popen(["nice", "-n", "10", "/usr/bin/python3", "-c", RAW_SERVER, path], stdout=subprocess.PIPE,
+                           text=True)
     raw_port = int(srv.stdout.readline())
-    best = min(fetch(raw_port, "/")[2] for _ in range(3))
+    best = min(fetch(raw_port, "/")[2] for _ in range(5))
     srv.terminate()
     srv.wait(30)
     return best
@@ -163,6 +170,7 @@ def main():
     a = ap.parse_args()
     BUILD = a.build
     tmp = tempfile.mkdtemp(prefix="fgm-archive-bench-")
+    TMPS.append(tmp)
     write_cal(os.path.join(tmp, "cal"))
     samples = FRAMES * PER_FRAME
     rec_t, arc_t = [], []
@@ -187,7 +195,7 @@ def main():
     rows = []
     for fmt, rec_bytes in [("binary", 27 + 24 + 8), ("csv", None)]:
         best = None
-        for _ in range(2):
+        for _ in range(5):
             st, n, dt = fetch(port, q + f"&format={fmt}")
             assert st == 200, st
             if rec_bytes:
@@ -230,7 +238,7 @@ def main():
     print("|---|---:|---:|---:|")
     for fmt, n, dt in rows:
         print(f"| {fmt} | {n / 1e6:.0f} | {dt:.2f} | **{samples / dt / 1e6:.2f} M** |")
-    print(f"| raw socket copy of the binary bytes (a bare server) | {rows[0][1] / 1e6:.0f} | {raw_t:.2f} "
+    print(f"| raw socket copy of the binary bytes (a bare server, nice +10) | {rows[0][1] / 1e6:.0f} | {raw_t:.2f} "
           f"| {samples / raw_t / 1e6:.2f} M |")
     print(f"| binary / raw socket copy, time | | **{rows[0][2] / raw_t:.2f}x** | |")
     if ab:
@@ -242,4 +250,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    finally:  # the days of data (GBs) left in /tmp slowed the next runs' writes
+        for d in TMPS:
+            shutil.rmtree(d, ignore_errors=True)

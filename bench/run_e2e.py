@@ -22,10 +22,13 @@ import json
 import os
 import signal
 import socket
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
+
+TMPS = []  # temporary directories, removed at exit
 
 ARGS = [a for a in sys.argv[1:] if not a.startswith("--")]
 BUILD = ARGS[0] if ARGS else "build/release"
@@ -253,6 +256,7 @@ def run_cpu_case(tmp, bench_args, daemon_args, frames, n):
 
 def main():
     tmp = tempfile.mkdtemp(prefix="fgmcal-bench-")
+    TMPS.append(tmp)
     os.makedirs(f"{tmp}/cal")
     for p in ("tha", "thb", "thc", "thd", "the"):
         with open(f"{tmp}/cal/{p}_fgmcal.txt", "w") as f:
@@ -300,4 +304,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    finally:  # the days of data (GBs) left in /tmp slowed the next runs' writes
+        for d in TMPS:
+            shutil.rmtree(d, ignore_errors=True)

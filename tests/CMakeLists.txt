@@ -13,6 +13,7 @@ add_executable(fgmcal_core_tests
   core/contracts_test.cpp
   core/names_test.cpp
   core/helper_thread_test.cpp
+  core/async_writer_test.cpp
   core/host_port_test.cpp
   support/alloc_counter.cpp)
 target_link_libraries(fgmcal_core_tests PRIVATE fgmcal::core GTest::gtest_main fgmcal::options)
@@ -36,9 +37,8 @@ target_link_libraries(fgmcal_products_tests PRIVATE fgmcal::products GTest::gtes
 target_include_directories(fgmcal_products_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 gtest_discover_tests(fgmcal_products_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS products)
 
-add_executable(fgmcal_offline_tests offline/dac_stream_test.cpp offline/async_writer_test.cpp)
+add_executable(fgmcal_offline_tests offline/dac_stream_test.cpp)
 target_link_libraries(fgmcal_offline_tests PRIVATE fgmcal::offline GTest::gtest_main fgmcal::options)
-target_include_directories(fgmcal_offline_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/offline)  # offline-private headers
 gtest_discover_tests(fgmcal_offline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS offline)
 
 add_executable(fgmcal_cdf_tests cdf/cdf_test.cpp)

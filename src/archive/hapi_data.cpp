@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "details/hapi_impl.h"
+#include "fgmcal/async_writer.h"
 #include "fgmcal/helper_thread.h"
 #include "fgmcal/shortest_double.h"
 
@@ -243,18 +244,40 @@ void json_row(std::string& row, const char* time, const double* b, const StoredF
 
 void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink& sink) const {
   // The response's next chunk: rows are written into it in place (an append
-  // of a row made elsewhere was a libc call a sample).
-  std::vector<char> out(kFlushBytes + kMaxRowBytes);
+  // of a row made elsewhere was a libc call a sample). Binary chunks are sent
+  // by a writer thread while the next is made (two buffers alternating): the
+  // socket's copy was half of a binary response's time. CSV's blocks and JSON
+  // are sent from this thread.
+  std::vector<char> bufs[2] = {std::vector<char>(kFlushBytes + kMaxRowBytes),
+                               std::vector<char>(rq.format == Format::kBinary ? kFlushBytes + kMaxRowBytes : 0)};
+  std::vector<char>* out = &bufs[0];
   size_t used = 0;
   const auto append = [&](const std::string& t) {
-    if (used + t.size() > out.size()) out.resize(used + t.size());
-    std::memcpy(out.data() + used, t.data(), t.size());
+    if (used + t.size() > out->size()) out->resize(used + t.size());
+    std::memcpy(out->data() + used, t.data(), t.size());
     used += t.size();
   };
   bool alive = true;
+  std::unique_ptr<AsyncWriter> writer;
+  if (rq.format == Format::kBinary) {
+    writer = std::make_unique<AsyncWriter>([&sink](const char* p, size_t n) -> std::string {
+      return sink.write(p, n) ? std::string() : std::string("the client stopped reading");
+    });
+  }
   auto flush = [&] {
-    if (used > 0 && alive) alive = sink.write(out.data(), used);
+    if (used > 0 && alive) {
+      if (writer) {
+        alive = writer->write(out->data(), used, nullptr, 0).is_ok();
+        out = out == &bufs[0] ? &bufs[1] : &bufs[0];
+      } else {
+        alive = sink.write(out->data(), used);
+      }
+    }
     used = 0;
+  };
+  // Before the stream ends: what the writer holds is sent (or failed).
+  auto drain = [&] {
+    if (writer) alive = writer->finish().is_ok() && alive;
   };
   const char* fmt = rq.format == Format::kCsv ? "csv" : rq.format == Format::kBinary ? "binary" : "json";
   const HapiStatus& st = any ? kOk : kNoData;
@@ -294,7 +317,7 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
       case Format::kCsv:
         break;
       case Format::kBinary:
-        used = static_cast<size_t>(binary_row(out.data() + used, tbuf, b, f, rq) - out.data());
+        used = static_cast<size_t>(binary_row(out->data() + used, tbuf, b, f, rq) - out->data());
         break;
       case Format::kJson:
         json_row(text, tbuf, b, f, rq, first);
@@ -313,10 +336,12 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
     // Section 3.7.5: an error after the stream began ends it abnormally
     // (no final chunk), which the client must treat as a server error.
     flush();
+    drain();
     return;
   }
   if (rq.format == Format::kJson) append("\n]\n}\n");
   flush();
+  drain();
   if (alive) sink.done();
 }
 

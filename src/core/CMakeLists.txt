@@ -1,10 +1,11 @@
 # core: the document's calibration (THM_SOC_113): cal files, cal-file
 # creation from the document's tables, Mfilter, the SIMD kernel, the packet
 # header, times; the base utilities every layer shares (Status, checks, line
-# fields, the helper thread). Eigen only: no ZeroMQ, protobuf, spdlog or files beyond the
+# fields, the helper and writer threads). Eigen only: no ZeroMQ, protobuf, spdlog or files beyond the
 # cal file. The mission's processing beyond the document is in src/mission.
 add_library(fgmcal_core
   cal_builder.cpp
+  async_writer.cpp
   cal_file.cpp
   shortest_double.cpp
   helper_thread.cpp
@@ -19,7 +20,8 @@ target_include_directories(fgmcal_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIV
 find_package(Threads REQUIRED)
 target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE fgmcal::options)
 fgmcal_layer(fgmcal_core HEADERS
-  cal_builder.h cal_file.h cal_math.h calibrator.h check.h exit_codes.h fgm_header.h helper_thread.h line_fields.h
+  async_writer.h cal_builder.h cal_file.h cal_math.h calibrator.h check.h exit_codes.h fgm_header.h helper_thread.h
+  line_fields.h
   shortest_double.h
   sample_views.h
   host_port.h interpol.h iso_time.h names.h probe.h sim_chain.h status.h version.h)

@@ -9,8 +9,8 @@
 #include <thread>
 #include <vector>
 
-#include "async_writer.h"
 #include "collected_series.h"
+#include "fgmcal/async_writer.h"
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/helper_thread.h"
 #include "fgmcal/offline_products.h"
@@ -318,7 +318,11 @@ Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader
   run.held.reserve(2 * kBatch);
   if (!run.collecting && out && std::fputs(calibrated_csv_header(run.cols).c_str(), out) < 0)
     return Status::io_error(std::string("output: write failed: ") + std::strerror(errno));
-  if (!run.collecting && out) run.writer = std::make_unique<AsyncWriter>(out);
+  if (!run.collecting && out) {
+    run.writer = std::make_unique<AsyncWriter>([out](const char* p, size_t n) -> std::string {
+      return std::fwrite(p, 1, n, out) == n ? std::string() : std::string(std::strerror(errno));
+    });
+  }
   Status result = Status::ok();
   for (bool eof = false; !eof && result.is_ok();) {
     auto ready = run.read_more(in, &eof);

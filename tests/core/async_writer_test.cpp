@@ -1,13 +1,21 @@
-#include "async_writer.h"
+#include "fgmcal/async_writer.h"
 
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
 namespace fgmcal {
 namespace {
+
+AsyncWriter::Sink file_sink(std::FILE* f) {
+  return [f](const char* p, size_t n) -> std::string {
+    return std::fwrite(p, 1, n, f) == n ? std::string() : std::string(std::strerror(errno));
+  };
+}
 
 TEST(AsyncWriter, WritesEveryPieceInOrder) {
   const std::string path = ::testing::TempDir() + "/async_writer.txt";
@@ -16,7 +24,7 @@ TEST(AsyncWriter, WritesEveryPieceInOrder) {
   std::vector<std::string> bufs(2);
   std::string want;
   {
-    AsyncWriter w(f);
+    AsyncWriter w(file_sink(f));
     for (int k = 0; k < 1000; ++k) {
       std::string& b = bufs[static_cast<size_t>(k % 2)];  // the caller's alternating buffers
       b = "batch " + std::to_string(k) + " first half;second half " + std::to_string(k) + "\n";
@@ -40,7 +48,7 @@ TEST(AsyncWriter, AFailedWriteIsReportedWithItsReason) {
   ASSERT_NE(f, nullptr);
   std::setvbuf(f, nullptr, _IONBF, 0);  // each write reaches the device
   const std::string b(1 << 16, 'x');
-  AsyncWriter w(f);
+  AsyncWriter w(file_sink(f));
   ASSERT_TRUE(w.write(b.data(), b.size(), b.data(), 0).is_ok());  // the previous write (none) succeeded
   const Status st = w.finish();
   ASSERT_FALSE(st.is_ok());

@@ -1,11 +1,10 @@
-#include "async_writer.h"
+#include "fgmcal/async_writer.h"
 
-#include <cerrno>
-#include <cstring>
+#include <utility>
 
 namespace fgmcal {
 
-AsyncWriter::AsyncWriter(std::FILE* out) : out_(out), thread_([this] { loop(); }) {}
+AsyncWriter::AsyncWriter(Sink sink) : sink_(std::move(sink)), thread_([this] { loop(); }) {}
 
 AsyncWriter::~AsyncWriter() {
   (void)finish();
@@ -49,7 +48,7 @@ void AsyncWriter::loop() {
       std::string why;
       // After a failure nothing more is written (the output is incomplete anyway).
       for (int k = 0; k < 2 && !failed && why.empty(); ++k)
-        if (n[k] > 0 && std::fwrite(p[k], 1, n[k], out_) != n[k]) why = std::strerror(errno);
+        if (n[k] > 0) why = sink_(p[k], n[k]);
       lock.lock();
       if (error_.empty()) error_ = why;
       busy_ = false;
