@@ -192,12 +192,17 @@ class CsvBlocks {
   HelperThread helper_;
 };
 
-// The same in binary (section 3.7.4): the time's characters, then doubles and int32s.
-char* binary_row(char* p, const char* time, const double* b, const StoredFrame& f, const DataRequest& rq) {
-  std::memcpy(p, time, HapiTimeFormatter::kLength);
+// The same in binary (section 3.7.4): the time's characters, then doubles
+// and int32s, written in place (the time formatted into the record, the
+// values copied from the frame's blobs: this is every byte of a binary response).
+char* binary_row(char* p, HapiTimeFormatter& tf, int64_t us, const StoredFrame& f, uint32_t i,
+                 const DataRequest& rq) {
+  tf.format(us, p);
   p += HapiTimeFormatter::kLength;
-  if (rq.want[kB]) {
-    std::memcpy(p, b, 3 * sizeof(double));  // x86-64: little-endian IEEE 754
+  if (rq.want[kB]) {  // x86-64: little-endian IEEE 754, as the blobs hold them
+    std::memcpy(p, f.bx + size_t{i} * sizeof(double), sizeof(double));
+    std::memcpy(p + 8, f.by + size_t{i} * sizeof(double), sizeof(double));
+    std::memcpy(p + 16, f.bz + size_t{i} * sizeof(double), sizeof(double));
     p += 3 * sizeof(double);
   }
   if (rq.want[kFlags]) {
@@ -306,6 +311,11 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
   std::unique_ptr<CsvBlocks> csv;
   if (rq.format == Format::kCsv) csv = std::make_unique<CsvBlocks>(rq);
   const Status s = with_samples(rq, [&](const StoredFrame& f, uint32_t i, int64_t us) {
+    if (rq.format == Format::kBinary) {
+      used = static_cast<size_t>(binary_row(out->data() + used, tf, us, f, i, rq) - out->data());
+      if (used >= kFlushBytes) flush();
+      return alive;
+    }
     const double b[3] = {load_double(f.bx, i), load_double(f.by, i), load_double(f.bz, i)};
     if (rq.format == Format::kCsv) {  // formatted by the block (its own time formatters)
       if (used > 0) flush();          // the header first
@@ -313,17 +323,8 @@ void HapiServer::Impl::stream(const DataRequest& rq, bool any, httplib::DataSink
       return alive;
     }
     tf.format(us, tbuf);
-    switch (rq.format) {
-      case Format::kCsv:
-        break;
-      case Format::kBinary:
-        used = static_cast<size_t>(binary_row(out->data() + used, tbuf, b, f, rq) - out->data());
-        break;
-      case Format::kJson:
-        json_row(text, tbuf, b, f, rq, first);
-        append(text);
-        break;
-    }
+    json_row(text, tbuf, b, f, rq, first);
+    append(text);
     first = false;
     if (used >= kFlushBytes) flush();
     return alive;
