@@ -59,7 +59,7 @@ struct CsvBatch {
         out_rows(kBatch) {}
 };
 
-// Per-type time order is noted, counts are copied out and the DAC plan's corrections added.
+// Per-type time order is noted, counts are copied out and their DAC corrections (DacStream) added.
 void take_counts(CsvBatch& b, size_t n, std::array<double, 3>& last_time, std::array<bool, 3>& have_last,
                  CsvApplyStats& st) {
   for (size_t i = 0; i < n; ++i) {
@@ -220,9 +220,6 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
   return writer->write(text.data(), first, text.data() + mid * kMaxCalibratedRowChars, second);
 }
 
-}  // namespace
-
-namespace {
 
 // Rows held for the DAC correction beyond which DacStream::settle reads ahead
 // (~20 MB of rows; reached only where one series pauses while another goes on).

@@ -72,6 +72,7 @@ void send_status(httplib::Response& res, const HapiStatus& s, const std::string&
 // JSON has no NaN and a browser's JSON.parse would refuse the literal.
 void put_json_double(std::string& o, double v);
 
+// One CSV number at p: shortest round-trip digits, the fill as NaN (section 3.6.9).
 // REQUIRES: kMaxDoubleChars bytes at p. Returns the end.
 char* put_csv_double(char* p, double v);
 
