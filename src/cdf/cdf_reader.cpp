@@ -215,7 +215,14 @@ struct CdfFile::Layout {
 
   Status entries(uint64_t head, int32_t count, int32_t max_entry, const std::string& attr,
                  std::vector<std::optional<AttrValue>>* out) {
-    if (count < 0 || max_entry < -1 || max_entry >= (1 << 20)) return error(attr + ": entry counts out of range");
+    // Each entry is a record of at least 16 bytes, and so is each variable an
+    // entry number can name: counts beyond what the file holds are refused
+    // before the entries are sized by them (a looping chain of attributes
+    // claiming 2^20 entries each ran out of memory under the fuzzer).
+    const uint64_t most = f.bytes_.size() / 16;
+    if (count < 0 || max_entry < -1 || max_entry >= (1 << 20) || static_cast<uint64_t>(count) > most ||
+        static_cast<uint64_t>(max_entry + 1) > most)
+      return error(attr + ": entry counts out of range");
     out->resize(static_cast<size_t>(max_entry + 1));
     uint64_t at = head;
     for (int32_t i = 0; i < count; ++i) {
@@ -245,6 +252,9 @@ struct CdfFile::Layout {
   }
 
   Status attributes(uint64_t head, int32_t count) {
+    // An attribute record holds at least its 64-byte name (v2.6; 256 in v3).
+    if (count < 0 || static_cast<uint64_t>(count) > f.bytes_.size() / 64)
+      return error(std::to_string(count) + " attributes, more than the file holds");
     uint64_t at = head;
     for (int32_t i = 0; i < count; ++i) {
       RecordCursor c(f.bytes_, at, v3());
