@@ -125,10 +125,20 @@ class ArchiveReader {
 
   // Every dataset that holds at least one frame, by name.
   Result<std::vector<DatasetInfo>> datasets();
+  // Makes every later query on this reader see one state of the archive
+  // (a read transaction: the one at the next query), until the reader is
+  // destroyed; frames stored meanwhile are not seen. A response counted in
+  // one query and sent from another relies on it.
+  Status begin_snapshot();
+  // What frames() reads of each frame: its times only (start_time,
+  // sample_rate and samples; the rest zero or null, read from the index
+  // frames_spans alone where the archive has it), or everything.
+  enum class Columns { kTimes, kValues };
   // Calls `fn` for each frame of `ds` that may hold a sample in [start, stop),
   // in order of first-sample time, until `fn` returns false. Reads row by
   // row: memory does not grow with the span.
-  Status frames(const DatasetInfo& ds, double start, double stop, const std::function<bool(const StoredFrame&)>& fn);
+  Status frames(const DatasetInfo& ds, double start, double stop, const std::function<bool(const StoredFrame&)>& fn,
+                Columns columns = Columns::kValues);
   // Number of gaps recorded for `ds` in [start, stop).
   Result<int64_t> gaps(const DatasetInfo& ds, double start, double stop);
 

@@ -39,6 +39,10 @@ class HapiTimeFormatter {
  public:
   static constexpr size_t kLength = 27;
   void format(int64_t us, char* out);
+  // The times of samples i0 .. i0 + n - 1 of a frame (sample_time_us) into
+  // out, out + stride, ...: a binary response's time column, in place.
+  // REQUIRES: stride >= kLength.
+  void format_samples(double start_time, double sample_rate, uint32_t i0, uint32_t n, char* out, size_t stride);
 
  private:
   void format_second(int64_t sec);

@@ -70,14 +70,21 @@ Result<std::vector<DatasetInfo>> ArchiveReader::datasets() {
   return out;
 }
 
+Status ArchiveReader::begin_snapshot() {
+  return exec(db_, path_, "BEGIN");
+}
+
 Status ArchiveReader::frames(const DatasetInfo& ds, double start, double stop,
-                             const std::function<bool(const StoredFrame&)>& fn) {
+                             const std::function<bool(const StoredFrame&)>& fn, Columns columns) {
   Stmt q;
+  const bool values = columns == Columns::kValues;
   // The index is on first-sample time: a frame that began up to max_span
   // before `start` may still reach into the range.
   if (sqlite3_prepare_v2(db_,
-                         "SELECT t0,rate,n,flags,cal_version,sequence,bx,by,bz FROM frames "
-                         "WHERE dataset=? AND t0>=? AND t0<? AND t_end>? ORDER BY t0",
+                         values ? "SELECT t0,rate,n,flags,cal_version,sequence,bx,by,bz FROM frames "
+                                  "WHERE dataset=? AND t0>=? AND t0<? AND t_end>? ORDER BY t0"
+                                : "SELECT t0,rate,n FROM frames "
+                                  "WHERE dataset=? AND t0>=? AND t0<? AND t_end>? ORDER BY t0",
                          -1, &q.s, nullptr) != SQLITE_OK) {
     return sql_error(db_, path_, "cannot query frames");
   }
@@ -91,18 +98,20 @@ Status ArchiveReader::frames(const DatasetInfo& ds, double start, double stop,
     f.start_time = sqlite3_column_double(q.s, 0);
     f.sample_rate = sqlite3_column_double(q.s, 1);
     f.samples = static_cast<uint32_t>(sqlite3_column_int(q.s, 2));
-    f.flags = static_cast<uint32_t>(sqlite3_column_int64(q.s, 3));
-    f.cal_version = static_cast<uint64_t>(sqlite3_column_int64(q.s, 4));
-    f.sequence = static_cast<uint64_t>(sqlite3_column_int64(q.s, 5));
-    f.bx = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 6));
-    f.by = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 7));
-    f.bz = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 8));
-    const size_t need = size_t{f.samples} * sizeof(double);
-    if (static_cast<size_t>(sqlite3_column_bytes(q.s, 6)) < need ||
-        static_cast<size_t>(sqlite3_column_bytes(q.s, 7)) < need ||
-        static_cast<size_t>(sqlite3_column_bytes(q.s, 8)) < need) {
-      return Status::io_error(path_ + ": frame at t0=" + std::to_string(f.start_time) + " of " + ds.name +
-                              ": blobs shorter than its sample count");
+    if (values) {
+      f.flags = static_cast<uint32_t>(sqlite3_column_int64(q.s, 3));
+      f.cal_version = static_cast<uint64_t>(sqlite3_column_int64(q.s, 4));
+      f.sequence = static_cast<uint64_t>(sqlite3_column_int64(q.s, 5));
+      f.bx = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 6));
+      f.by = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 7));
+      f.bz = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 8));
+      const size_t need = size_t{f.samples} * sizeof(double);
+      if (static_cast<size_t>(sqlite3_column_bytes(q.s, 6)) < need ||
+          static_cast<size_t>(sqlite3_column_bytes(q.s, 7)) < need ||
+          static_cast<size_t>(sqlite3_column_bytes(q.s, 8)) < need) {
+        return Status::io_error(path_ + ": frame at t0=" + std::to_string(f.start_time) + " of " + ds.name +
+                                ": blobs shorter than its sample count");
+      }
     }
     if (!fn(f)) return Status::ok();
   }

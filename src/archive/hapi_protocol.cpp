@@ -123,4 +123,9 @@ double load_double(const unsigned char* p, uint32_t i) {
   return v;
 }
 
+size_t binary_record_bytes(const DataRequest& rq) {
+  return HapiTimeFormatter::kLength + (rq.want[kB] ? 3 * sizeof(double) : 0) + (rq.want[kFlags] ? 4 : 0) +
+         (rq.want[kCalVersion] ? 4 : 0);
+}
+
 }  // namespace fgmcal::details

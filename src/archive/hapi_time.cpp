@@ -1,3 +1,5 @@
+#include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -62,6 +64,17 @@ constexpr char kPairs[] =
     "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
     "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
     "8081828384858687888990919293949596979899";
+
+// std::llround of a finite x below 2^63 in magnitude, without the libc call
+// (it was a call a sample): x - trunc(x) is exact (Sterbenz's lemma for
+// |x| >= 1), so the halfway test is too, and halves go away from zero.
+int64_t round_half_away(double x) {
+  double r = std::trunc(x);
+  const double frac = x - r;
+  if (frac >= 0.5) r += 1.0;
+  if (frac <= -0.5) r -= 1.0;
+  return static_cast<int64_t>(r);
+}
 
 }  // namespace
 
@@ -186,8 +199,66 @@ void HapiTimeFormatter::format_second(int64_t sec) {
   sec_ = sec;
 }
 
+namespace {
+
+// sample_time_us of samples i0 .. i0 + n - 1, as exact integers in doubles:
+// the same operations in the same order (no contraction: -ffp-contract=off),
+// so each ISA's clone gives sample_time_us's values; the division is most of
+// a binary record's time, and vectors do four or eight at once.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FGMCAL_NO_CLONES)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void sample_times_us(double start_time, double sample_rate, uint32_t i0, uint32_t n, double* out) {
+  double i = i0;  // exact: sample indices are below 2^32
+  for (uint32_t k = 0; k < n; ++k, i += 1.0) {
+    const double x = (start_time + i / sample_rate) * 1e6;
+    double r = std::trunc(x);
+    const double frac = x - r;  // round_half_away's steps
+    r += frac >= 0.5 ? 1.0 : 0.0;
+    r -= frac <= -0.5 ? 1.0 : 0.0;
+    out[k] = r;
+  }
+}
+
+}  // namespace
+
+void HapiTimeFormatter::format_samples(double start_time, double sample_rate, uint32_t i0, uint32_t n, char* out,
+                                       size_t stride) {
+  // As format(), with the times made a block at a time, the second's bounds
+  // kept in microseconds (no division while the second holds) and the last
+  // eight characters ('.', six digits, 'Z') made in a register and stored at once.
+  constexpr uint32_t kBlock = 256;
+  double us_block[kBlock];
+  int64_t first_us = 0, end_us = 0;  // of sec_; empty until a second is formatted
+  for (uint32_t b = 0; b < n; b += kBlock) {
+    const uint32_t m_n = std::min(kBlock, n - b);
+    sample_times_us(start_time, sample_rate, i0 + b, m_n, us_block);
+    for (uint32_t k = 0; k < m_n; ++k, out += stride) {
+      const auto us = static_cast<int64_t>(us_block[k]);
+      if (us < first_us || us >= end_us) {
+        int64_t sec = us / 1'000'000;
+        if (us % 1'000'000 < 0) --sec;
+        if (sec != sec_) format_second(sec);
+        first_us = sec * 1'000'000;
+        end_us = first_us + 1'000'000;
+      }
+      const auto m = static_cast<unsigned>(us - first_us);
+      const auto pair = [](unsigned v) {
+        uint16_t d;
+        std::memcpy(&d, kPairs + 2 * v, 2);
+        return uint64_t{d};
+      };
+      static_assert(std::endian::native == std::endian::little, "the first character in the lowest byte");
+      const uint64_t tail = uint64_t{'.'} | pair(m / 10000) << 8 | pair(m / 100 % 100) << 24 | pair(m % 100) << 40 |
+                            uint64_t{'Z'} << 56;
+      std::memcpy(out, second_, 19);
+      std::memcpy(out + 19, &tail, 8);
+    }
+  }
+}
+
 int64_t sample_time_us(double start_time, double sample_rate, uint32_t i) {
-  return std::llround((start_time + i / sample_rate) * 1e6);
+  return round_half_away((start_time + i / sample_rate) * 1e6);
 }
 
 }  // namespace fgmcal

@@ -133,6 +133,30 @@ std::string lower(std::string s) {
   return s;
 }
 
+// A sized provider's body, straight to the socket. A provider that stops
+// short of its length (an error after the stream began) or would pass it
+// fails the response: the connection is closed, which is how the client
+// learns the body is incomplete.
+bool send_sized(int fd, httplib::Response& res) {
+  const size_t length = res.content_length_;
+  size_t sent = 0;
+  bool ok = true, done = false;
+  httplib::DataSink sink;
+  sink.write = [&](const char* d, size_t n) {
+    ok = ok && n <= length - sent && send_all(fd, d, n);
+    if (ok) sent += n;
+    return ok;
+  };
+  sink.done = [&] { done = true; };
+  sink.is_writable = [&] { return ok; };
+  while (ok && !done && sent < length) {
+    const size_t before = sent;
+    if (!res.content_provider_(sent, length - sent, sink) || sent == before) ok = false;
+  }
+  res.content_provider_success_ = ok && sent == length;
+  return res.content_provider_success_;
+}
+
 }  // namespace
 
 int parse_request(const std::string& in, HttpHead* head) {
@@ -203,9 +227,13 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
   handler(req, res);
   counters.requests.fetch_add(1, std::memory_order_relaxed);
   const bool head_only = req.method == "HEAD";
-  const bool chunked = res.content_provider_ && res.is_chunked_content_provider_;
+  // A provider is chunked, or sized (set_content_provider with a length:
+  // its body is written as it comes, and must come to that length).
+  const bool provided = static_cast<bool>(res.content_provider_);
+  const bool chunked = provided && res.is_chunked_content_provider_;
   const bool has_body = res.status != 204 && res.status != 304 && !(res.status >= 100 && res.status < 200);
-  const bool gz = has_body && wants_gzip(req, res);
+  // A sized body goes as it is (its length is the one announced).
+  const bool gz = has_body && !(provided && !chunked) && wants_gzip(req, res);
   std::string out = "HTTP/1.1 " + std::to_string(res.status) + " " +
                     (res.reason.empty() ? std::string(reason_for(res.status)) : res.reason) + "\r\n";
   for (const auto& [k, v] : res.headers) out += k + ": " + v + "\r\n";
@@ -215,12 +243,13 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
   if (send_chunked)
     out += "Transfer-Encoding: chunked\r\n";
   else if (has_body && !chunked && !res.has_header("Content-Length"))
-    out += "Content-Length: " + std::to_string(res.body.size()) + "\r\n";
+    out += "Content-Length: " + std::to_string(provided ? res.content_length_ : res.body.size()) + "\r\n";
   out += head.keep_alive ? "Connection: keep-alive\r\n\r\n" : "Connection: close\r\n\r\n";
   timeval tv{limits.write_timeout_s, 0};
   (void)::setsockopt(c.fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
   bool ok = send_all(c.fd, out.data(), out.size());
   if (!ok || head_only || !has_body) return ok && head.keep_alive;
+  if (!send_chunked && provided) return send_sized(c.fd, res) && head.keep_alive;
   if (!send_chunked) return send_all(c.fd, res.body.data(), res.body.size()) && head.keep_alive;
   const auto chunk = [&](const char* d, size_t n) {
     if (!ok || n == 0) return ok;

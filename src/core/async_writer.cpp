@@ -4,7 +4,8 @@
 
 namespace fgmcal {
 
-AsyncWriter::AsyncWriter(Sink sink) : sink_(std::move(sink)), thread_([this] { loop(); }) {}
+AsyncWriter::AsyncWriter(Sink sink, size_t depth)
+    : sink_(std::move(sink)), queue_(depth < 1 ? 1 : depth), thread_([this] { loop(); }) {}
 
 AsyncWriter::~AsyncWriter() {
   (void)finish();
@@ -18,12 +19,13 @@ AsyncWriter::~AsyncWriter() {
 
 Status AsyncWriter::write(const char* a, size_t na, const char* b, size_t nb) {
   std::unique_lock<std::mutex> lock(mu_);
-  cv_.wait(lock, [this] { return !busy_; });
-  piece_[0] = a;
-  piece_[1] = b;
-  len_[0] = na;
-  len_[1] = nb;
-  busy_ = true;
+  cv_.wait(lock, [this] { return queued_ < queue_.size(); });
+  Pieces& slot = queue_[(head_ + queued_) % queue_.size()];
+  slot.p[0] = a;
+  slot.p[1] = b;
+  slot.n[0] = na;
+  slot.n[1] = nb;
+  ++queued_;
   const std::string error = error_;
   lock.unlock();
   cv_.notify_all();
@@ -32,26 +34,27 @@ Status AsyncWriter::write(const char* a, size_t na, const char* b, size_t nb) {
 
 Status AsyncWriter::finish() {
   std::unique_lock<std::mutex> lock(mu_);
-  cv_.wait(lock, [this] { return !busy_; });
+  cv_.wait(lock, [this] { return queued_ == 0; });
   return error_.empty() ? Status::ok() : Status::io_error("output: write failed: " + error_);
 }
 
 void AsyncWriter::loop() {
   std::unique_lock<std::mutex> lock(mu_);
   while (true) {
-    cv_.wait(lock, [this] { return stop_ || busy_; });
-    if (busy_) {
-      const char* p[2] = {piece_[0], piece_[1]};
-      const size_t n[2] = {len_[0], len_[1]};
+    cv_.wait(lock, [this] { return stop_ || queued_ > 0; });
+    if (queued_ > 0) {
+      // The slot stays queued while it is written: write() cannot reuse it.
+      const Pieces w = queue_[head_];
       const bool failed = !error_.empty();
       lock.unlock();
       std::string why;
       // After a failure nothing more is written (the output is incomplete anyway).
       for (int k = 0; k < 2 && !failed && why.empty(); ++k)
-        if (n[k] > 0) why = sink_(p[k], n[k]);
+        if (w.n[k] > 0) why = sink_(w.p[k], w.n[k]);
       lock.lock();
       if (error_.empty()) error_ = why;
-      busy_ = false;
+      head_ = (head_ + 1) % queue_.size();
+      --queued_;
       cv_.notify_all();
       continue;
     }

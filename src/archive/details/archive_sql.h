@@ -16,7 +16,11 @@ constexpr const char* kDataTypes[] = {"fgl", "fgh", "fge"};
 constexpr const char* kCoordinates[] = {"ssl", "dsl", "gse", "gsm"};  // proto Coordinates order
 
 // The schema. `frames_by_time` is the (probe, data type, coordinates, time)
-// index: the dataset id stands for the first three.
+// index: the dataset id stands for the first three. `frames_spans` covers
+// what a range's sample count needs (a binary response's length), so the
+// count reads no frame row: a row holds its blobs, nearly a 64 KiB page each
+// (counting a day of FGH read 354 MB in 23 ms, the index 1.5 ms). An archive
+// made before it gets it at its writer's next open, reading every row once.
 inline constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS datasets(
   id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL,
@@ -30,6 +34,7 @@ CREATE TABLE IF NOT EXISTS frames(
   spin_period REAL NOT NULL, range INTEGER NOT NULL, mode INTEGER NOT NULL, filter INTEGER NOT NULL,
   bx BLOB NOT NULL, by BLOB NOT NULL, bz BLOB NOT NULL);
 CREATE UNIQUE INDEX IF NOT EXISTS frames_by_time ON frames(dataset, t0);
+CREATE INDEX IF NOT EXISTS frames_spans ON frames(dataset, t0, t_end, rate, n);
 CREATE TABLE IF NOT EXISTS gaps(
   dataset INTEGER NOT NULL, after_sequence INTEGER NOT NULL, next_sequence INTEGER NOT NULL, t REAL NOT NULL);
 CREATE INDEX IF NOT EXISTS gaps_by_time ON gaps(dataset, t);

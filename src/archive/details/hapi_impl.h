@@ -1,7 +1,8 @@
 // The HAPI server's state and endpoints (HapiServer's Impl), defined in one
 // file per kind of knowledge: hapi_metadata.cpp (about, capabilities,
 // catalog, info, the landing page), hapi_request.cpp (request parameters),
-// hapi_data.cpp (the data stream in CSV, binary and JSON), hapi_server.cpp
+// hapi_data.cpp (a data request, counted in a snapshot), hapi_binary.cpp and
+// hapi_text.cpp (the data stream in binary, CSV and JSON), hapi_server.cpp
 // (routing, start, stop). Private to the archive.
 #pragma once
 
@@ -62,12 +63,22 @@ struct HapiServer::Impl {
 
   void data(const httplib::Request& req, httplib::Response& res);
 
-  // Calls fn(frame, i, time_us) for each sample of the request's range, in
-  // order, until it returns false.
-  template <typename Fn>
-  Status with_samples(const DataRequest& rq, Fn&& fn) const;
+  // Calls fn(frame, begin, end) for each frame holding samples of the
+  // request's range, [begin, end) of its samples, in order, until fn returns
+  // false. Reads rq.reader (its snapshot).
+  Status with_spans(const DataRequest& rq, ArchiveReader::Columns columns,
+                    const std::function<bool(const StoredFrame&, uint32_t, uint32_t)>& fn) const;
 
-  void stream(const DataRequest& rq, bool any, httplib::DataSink& sink) const;
+  // A data response's header (section 3.7.2) as a JSON object without its
+  // closing brace, and as the '#' lines of CSV and binary.
+  std::string header_object(const DataRequest& rq, bool any) const;
+  std::string header_lines(const DataRequest& rq, bool any) const;
+
+  // The body of a data response (hapi_binary.cpp, hapi_text.cpp). An error
+  // after the stream began ends it without its final chunk or short of its
+  // length (section 3.7.5).
+  void stream_binary(const DataRequest& rq, bool any, httplib::DataSink& sink) const;
+  void stream_text(const DataRequest& rq, bool any, httplib::DataSink& sink) const;
 
   void route(const httplib::Request& req, httplib::Response& res);
 

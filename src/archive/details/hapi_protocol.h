@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -88,6 +89,13 @@ struct DataRequest {
   bool want[kNumParams] = {true, true, true, true};
   Format format = Format::kCsv;
   bool header = false;
+  // The archive as the request found it (begin_snapshot): counted and sent
+  // from the same state.
+  std::shared_ptr<ArchiveReader> reader;
 };
+
+// Bytes of one binary record (section 3.7.4) of the parameters `rq` wants:
+// the time's characters, 3 doubles for B, an int32 each for flags and cal_version.
+size_t binary_record_bytes(const DataRequest& rq);
 
 }  // namespace fgmcal::details

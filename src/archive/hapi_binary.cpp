@@ -1,0 +1,120 @@
+// A HAPI data response in binary (section 3.7.4): fixed-size records of the
+// time's characters, then doubles and int32s, little-endian (x86-64, as the
+// archive's blobs hold the doubles). Made a frame's span at a time, in
+// place, into chunks that a writer thread sends while the next are made.
+#include <algorithm>
+#include <cstring>
+#include <vector>
+
+#include "details/hapi_impl.h"
+#include "fgmcal/async_writer.h"
+
+namespace fgmcal {
+namespace {
+
+// Chunks of 1 MiB, up to three queued for the writer while a fourth is
+// filled: the writer's sends are the response's critical path (as long as
+// the raw socket copy's), and a queue lets it go on while the maker shares
+// its core with the client (interleaved A/B against one queued chunk, 25
+// pairs: median 1.27x the raw copy instead of 1.34x; 256 KiB chunks cost a
+// quarter more hand-overs for the same bytes).
+constexpr size_t kChunkBytes = size_t{1} << 20;
+constexpr size_t kQueued = 3;
+
+// Records made a block at a time, each column of the block in turn (each
+// loop has one kind of store) while the block stays in L1: 256 of 59 bytes.
+constexpr uint32_t kBlockRecords = 256;
+
+// flags and cal_version are the frame's: the same bytes in each record.
+struct Tail {
+  char bytes[8];
+  size_t len = 0;
+};
+
+Tail tail_of(const StoredFrame& f, const DataRequest& rq) {
+  Tail t;
+  if (rq.want[kFlags]) {
+    const auto v = static_cast<int32_t>(f.flags);
+    std::memcpy(t.bytes, &v, 4);
+    t.len += 4;
+  }
+  if (rq.want[kCalVersion]) {
+    const auto v = static_cast<int32_t>(f.cal_version);
+    std::memcpy(t.bytes + t.len, &v, 4);
+    t.len += 4;
+  }
+  return t;
+}
+
+// The records of samples [i, i + n) of f at p, `rec` bytes each.
+// REQUIRES: n <= kBlockRecords.
+void make_block(char* p, const StoredFrame& f, uint32_t i, uint32_t n, size_t rec, const DataRequest& rq,
+                const Tail& tail, HapiTimeFormatter& tf) {
+  tf.format_samples(f.start_time, f.sample_rate, i, n, p, rec);
+  char* q = p + HapiTimeFormatter::kLength;
+  if (rq.want[kB]) {
+    const unsigned char* src[3] = {f.bx + size_t{i} * sizeof(double), f.by + size_t{i} * sizeof(double),
+                                   f.bz + size_t{i} * sizeof(double)};
+    for (uint32_t k = 0; k < n; ++k) {
+      char* r = q + k * rec;
+      std::memcpy(r, src[0] + k * sizeof(double), sizeof(double));
+      std::memcpy(r + 8, src[1] + k * sizeof(double), sizeof(double));
+      std::memcpy(r + 16, src[2] + k * sizeof(double), sizeof(double));
+    }
+    q += 3 * sizeof(double);
+  }
+  if (tail.len == 8) {
+    for (uint32_t k = 0; k < n; ++k) std::memcpy(q + k * rec, tail.bytes, 8);
+  } else if (tail.len == 4) {
+    for (uint32_t k = 0; k < n; ++k) std::memcpy(q + k * rec, tail.bytes, 4);
+  }
+}
+
+}  // namespace
+
+void HapiServer::Impl::stream_binary(const DataRequest& rq, bool any, httplib::DataSink& sink) const {
+  const size_t rec = binary_record_bytes(rq);
+  std::vector<char> chunks((kQueued + 1) * kChunkBytes);  // filled in turn
+  size_t next = 0;  // the chunk being filled
+  char* out = chunks.data();
+  size_t used = 0;
+  AsyncWriter writer(
+      [&sink](const char* p, size_t n) -> std::string {
+        return sink.write(p, n) ? std::string() : std::string("the client stopped reading");
+      },
+      kQueued);
+  bool alive = true;
+  const std::string header = rq.header ? header_lines(rq, any) : std::string();  // lives until finish()
+  if (!header.empty()) alive = writer.write(header.data(), header.size(), nullptr, 0).is_ok();
+  const auto flush = [&] {
+    if (used > 0 && alive) {
+      alive = writer.write(out, used, nullptr, 0).is_ok();
+      next = (next + 1) % (kQueued + 1);
+      out = chunks.data() + next * kChunkBytes;
+    }
+    used = 0;
+  };
+  HapiTimeFormatter tf;
+  const Status s = with_spans(rq, ArchiveReader::Columns::kValues, [&](const StoredFrame& f, uint32_t i, uint32_t end) {
+    const Tail tail = tail_of(f, rq);
+    while (i < end && alive) {
+      const size_t room = (kChunkBytes - used) / rec;
+      if (room == 0) {
+        flush();
+        continue;
+      }
+      const auto n = static_cast<uint32_t>(std::min<size_t>({room, end - i, kBlockRecords}));
+      make_block(out + used, f, i, n, rec, rq, tail, tf);
+      used += n * rec;
+      i += n;
+    }
+    return alive;
+  });
+  // An error after the stream began (section 3.7.5): what was made is sent,
+  // and the response ends short of its length.
+  flush();
+  alive = writer.finish().is_ok() && alive;
+  if (s.is_ok() && alive) sink.done();
+}
+
+}  // namespace fgmcal
