@@ -142,8 +142,12 @@ endif()
 
 if(FGMCAL_BUILD_DAEMON)
   # fgm-archive: the archive, its HAPI server and the live page.
-  add_executable(fgmcal_archive_tests archive/hapi_time_test.cpp)
-  target_link_libraries(fgmcal_archive_tests PRIVATE fgmcal::archive GTest::gtest_main fgmcal::options)
+  pkg_check_modules(TEST_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  add_executable(fgmcal_archive_tests archive/hapi_time_test.cpp archive/archive_reader_test.cpp
+    archive/http_server_test.cpp)
+  target_include_directories(fgmcal_archive_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/archive)
+  target_link_libraries(fgmcal_archive_tests PRIVATE fgmcal::archive fgmcal::proto PkgConfig::TEST_HTTPLIB
+    GTest::gtest_main fgmcal::options)
   gtest_discover_tests(fgmcal_archive_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS archive)
   fgmcal_discover_py_tests(archive)
 endif()

@@ -133,26 +133,24 @@ std::string lower(std::string s) {
   return s;
 }
 
-// A sized provider's body, straight to the socket. A provider that stops
-// short of its length (an error after the stream began) or would pass it
-// fails the response: the connection is closed, which is how the client
-// learns the body is incomplete.
+// A sized provider's body, straight to the socket. The provider is called
+// once and writes the whole body (calling it again would restart a data
+// stream, not continue it). One that stops short of its length (an error
+// after the stream began) or would pass it fails the response: the
+// connection is closed, which is how the client learns the body is incomplete.
 bool send_sized(int fd, httplib::Response& res) {
   const size_t length = res.content_length_;
   size_t sent = 0;
-  bool ok = true, done = false;
+  bool ok = true;
   httplib::DataSink sink;
   sink.write = [&](const char* d, size_t n) {
     ok = ok && n <= length - sent && send_all(fd, d, n);
     if (ok) sent += n;
     return ok;
   };
-  sink.done = [&] { done = true; };
+  sink.done = [] {};
   sink.is_writable = [&] { return ok; };
-  while (ok && !done && sent < length) {
-    const size_t before = sent;
-    if (!res.content_provider_(sent, length - sent, sink) || sent == before) ok = false;
-  }
+  if (!res.content_provider_(0, length, sink)) ok = false;
   res.content_provider_success_ = ok && sent == length;
   return res.content_provider_success_;
 }
@@ -228,7 +226,7 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
   counters.requests.fetch_add(1, std::memory_order_relaxed);
   const bool head_only = req.method == "HEAD";
   // A provider is chunked, or sized (set_content_provider with a length:
-  // its body is written as it comes, and must come to that length).
+  // its body is written as it comes, in one call, and must come to that length).
   const bool provided = static_cast<bool>(res.content_provider_);
   const bool chunked = provided && res.is_chunked_content_provider_;
   const bool has_body = res.status != 204 && res.status != 304 && !(res.status >= 100 && res.status < 200);

@@ -2,7 +2,12 @@
 // microseconds computed independently (Python calendar.timegm).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "fgmcal/hapi.h"
 
@@ -78,6 +83,71 @@ TEST(HapiTime, TheCachedSecondTurnsOverAndBack) {
 TEST(HapiTime, SampleTimeIsStartPlusIOverRateRounded) {
   EXPECT_EQ(sample_time_us(1800000001.0, 128.0, 1), k20270115T080001 + 7813);  // 7812.5 rounds up
   EXPECT_EQ(sample_time_us(1800000001.0, 128.0, 128), k20270115T080001 + 1000000);
+  EXPECT_EQ(sample_time_us(-1800.0, 128.0, 1), -1800000000 + 7812);  // -1799992187.5: away from zero
+}
+
+// The wire contract's definition, written here with the C library's llround.
+int64_t definition_us(double t0, double rate, uint32_t i) {
+  return std::llround((t0 + i / rate) * 1e6);
+}
+
+// The frames a binary response meets: the mission's rates, starts on and off
+// the microsecond, before 1970, across a second, a midnight and a year.
+struct FrameRun {
+  double t0, rate;
+  uint32_t i0, n;
+};
+const std::vector<FrameRun> kRuns = {
+    {1800000001.0, 128.0, 0, 1},          {1800000001.0, 128.0, 0, 1024},      {1800000000.9999999, 128.0, 7, 300},
+    {1799971199.99, 16.0, 0, 513},        {1483228799.5, 8192.0, 100, 9000},   {-1800.0, 128.0, 0, 257},
+    {-0.25, 4.0, 0, 9},                   {1800000123.4567891, 4.0, 4000000, 256}, {1800000001.0, 2.5, 3, 255},
+    {1800000001.0078125, 1.0 / 3.0, 0, 40}};
+
+TEST(HapiTime, SampleTimeRoundsHalvesAsLlroundDoes) {
+  std::mt19937_64 rng(7);
+  for (const FrameRun& r : kRuns)
+    for (uint32_t k = 0; k < r.n; ++k) ASSERT_EQ(sample_time_us(r.t0, r.rate, r.i0 + k), definition_us(r.t0, r.rate, r.i0 + k));
+  // Random starts, half of them an exact half microsecond away from an integer.
+  std::uniform_real_distribution<double> start(-2e9, 4e9);
+  for (int k = 0; k < 200000; ++k) {
+    double t0 = start(rng);
+    if (k % 2) t0 = (std::floor(t0 * 1e6) + 0.5) / 1e6;
+    const auto i = static_cast<uint32_t>(rng() % 5000000);
+    ASSERT_EQ(sample_time_us(t0, 128.0, i), definition_us(t0, 128.0, i)) << t0 << " " << i;
+  }
+}
+
+// `us` as the C library writes it: gmtime_r, then the microseconds.
+std::string libc_text(int64_t us) {
+  int64_t sec = us / 1000000, micro = us % 1000000;
+  if (micro < 0) {
+    micro += 1000000;
+    --sec;
+  }
+  const auto t = static_cast<time_t>(sec);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char b[96];
+  std::snprintf(b, sizeof b, "%04d-%02d-%02dT%02d:%02d:%02d.%06dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
+                tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(micro));
+  return b;
+}
+
+TEST(HapiTime, FormatSamplesWritesEachSampleTimeIntoItsRecordOnly) {
+  constexpr size_t kStride = 59;  // a binary record of Time, B, flags, cal_version
+  HapiTimeFormatter f;
+  for (const FrameRun& r : kRuns) {
+    std::vector<char> out(r.n * kStride + 64, '#');
+    f.format_samples(r.t0, r.rate, r.i0, r.n, out.data(), kStride);
+    for (uint32_t k = 0; k < r.n; ++k) {
+      const char* rec = out.data() + k * kStride;
+      ASSERT_EQ(std::string(rec, HapiTimeFormatter::kLength), libc_text(definition_us(r.t0, r.rate, r.i0 + k)))
+          << "t0 " << r.t0 << " rate " << r.rate << " sample " << r.i0 + k;
+      ASSERT_EQ(std::string(rec + HapiTimeFormatter::kLength, kStride - HapiTimeFormatter::kLength),
+                std::string(kStride - HapiTimeFormatter::kLength, '#'));  // the values' bytes are not touched
+    }
+    EXPECT_EQ(std::string(out.data() + r.n * kStride, 64), std::string(64, '#'));
+  }
 }
 
 }  // namespace

@@ -313,6 +313,42 @@ class HapiTest(at.ArchiveTestCase):
         st, _, body = a.get("/hapi/data?id=tha_fgh_ssl&time.min=2027-01-15T08:00:01Z&time.max=2027-01-15T08:00:02Z")
         self.assertEqual(rows_csv(body), count("2027-01-15T08:00:01Z", "2027-01-15T08:00:02Z"))
 
+    def test_binary_is_sized_and_selects_what_csv_selects(self):
+        a = self.start(frames=self.standard_frames())
+        self.wait_stop("tha_fgh_ssl", "2027")
+        base = "/hapi/data?dataset=tha_fgh_ssl"
+
+        def binary(start, stop, extra=""):
+            st, h, body = a.get(f"{base}&start={start}&stop={stop}&format=binary{extra}")
+            self.assertEqual(st, 200)
+            # sized, not chunked: the length counted before the stream is the body's
+            self.assertNotIn("transfer-encoding", h)
+            self.assertEqual(int(h["content-length"]), len(body), (start, stop, extra))
+            return h, body
+
+        def csv_times(start, stop):
+            st, h, body = a.get(f"{base}&start={start}&stop={stop}")
+            self.assertEqual(h.get("transfer-encoding"), "chunked")  # text stays chunked
+            return [r[0] for r in rows_csv(body)]
+
+        mid = "2027-01-15T08:00:01.5078125Z"  # between two samples, inside a frame
+        for start, stop in [("2027-01-15T08:00:00Z", "2027-01-15T08:00:11Z"), ("2027-01-15T08:00:01Z", mid),
+                            (mid, "2027-01-15T08:00:09.25Z"), ("2027-01-15T08:00:04.9Z", "2027-01-15T08:00:06.1Z")]:
+            _, body = binary(start, stop)
+            times = [body[k:k + 27].decode() for k in range(0, len(body), 59)]
+            self.assertEqual(len(body) % 59, 0)
+            self.assertEqual(times, csv_times(start, stop), (start, stop))
+        # a subset with the header: '#' lines, then records of Time and flags only
+        _, body = binary("2027-01-15T08:00:01Z", mid, "&parameters=flags&include=header")
+        lines = body.split(b"\n")
+        head = b"".join(line[1:] + b"\n" for line in lines if line.startswith(b"#"))
+        self.assertEqual([p["name"] for p in json.loads(head)["parameters"]], ["Time", "flags"])
+        records = body[len(head) + head.count(b"\n"):]
+        self.assertEqual(len(records), 31 * len(csv_times("2027-01-15T08:00:01Z", mid)))
+        # no data: an empty sized body, 1201 in the status line
+        h, body = binary("2027-01-15T08:00:05.2Z", "2027-01-15T08:00:05.8Z")
+        self.assertEqual((body, h["content-length"]), (b"", "0"))
+
     def test_the_readme_reader_reads_a_dataset(self):
         frames = [at.ssl_frame(seq=k, t0=T0 + 4 * k, rate=4.0, n=16, datatype=0) for k in range(5)]
         a = self.start(frames=frames)

@@ -1,0 +1,93 @@
+// HttpServer's sized bodies (set_content_provider with a length) on a real
+// loopback socket, read by a bare client: the announced length, the body as
+// written, and a body that stops short or runs over ending the connection.
+#include "details/http_server.h"
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <unistd.h>
+
+#include <string>
+
+namespace fgmcal::details {
+namespace {
+
+// What the server sent for `path` until it closed the connection (or 10 s).
+std::string fetch_until_close(int port, const std::string& path) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  timeval tv{10, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return "connect failed";
+  }
+  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+  (void)::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
+  std::string got;
+  char buf[65536];
+  ssize_t n;
+  while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) got.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return got;
+}
+
+std::string body_of(const std::string& response) {
+  const size_t end = response.find("\r\n\r\n");
+  return end == std::string::npos ? std::string() : response.substr(end + 4);
+}
+
+class SizedBodyTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto handler = [](const httplib::Request& req, httplib::Response& res) {
+      // Each provider writes `written` bytes of a body announced as 100000.
+      const size_t written = req.path == "/whole" ? 100000 : req.path == "/short" ? 40000 : 100001;
+      res.set_content_provider(100000, "application/octet-stream",
+                               [written](size_t, size_t, httplib::DataSink& sink) {
+                                 std::string piece(1000, 'x');
+                                 for (size_t at = 0; at < written; at += piece.size()) {
+                                   piece.assign(std::min<size_t>(1000, written - at),
+                                                static_cast<char>('a' + at / 1000 % 26));
+                                   if (!sink.write(piece.data(), piece.size())) return true;
+                                 }
+                                 if (written == 100000) sink.done();
+                                 return true;
+                               });
+    };
+    server_ = std::make_unique<HttpServer>(HttpLimits{}, handler, [](const httplib::Request&) { return true; });
+    ASSERT_TRUE(server_->start("127.0.0.1", 0).is_ok());
+  }
+  void TearDown() override { server_->stop(); }
+  std::unique_ptr<HttpServer> server_;
+};
+
+TEST_F(SizedBodyTest, AnnouncesItsLengthAndSendsTheBodyAsWritten) {
+  const std::string r = fetch_until_close(server_->port(), "/whole");
+  EXPECT_NE(r.find("Content-Length: 100000\r\n"), std::string::npos) << r.substr(0, 300);
+  EXPECT_EQ(r.find("Transfer-Encoding"), std::string::npos);
+  const std::string body = body_of(r);
+  ASSERT_EQ(body.size(), 100000u);
+  for (size_t at = 0; at < body.size(); at += 1000) ASSERT_EQ(body[at], static_cast<char>('a' + at / 1000 % 26)) << at;
+}
+
+TEST_F(SizedBodyTest, ABodyThatStopsShortEndsTheConnectionShortOfItsLength) {
+  const std::string r = fetch_until_close(server_->port(), "/short");
+  EXPECT_NE(r.find("Content-Length: 100000\r\n"), std::string::npos);
+  EXPECT_EQ(body_of(r).size(), 40000u);  // then the server closed: the client knows it is incomplete
+}
+
+TEST_F(SizedBodyTest, ABodyThatWouldRunOverIsCutAtItsLengthAndEndsTheConnection) {
+  const std::string r = fetch_until_close(server_->port(), "/over");
+  EXPECT_NE(r.find("Content-Length: 100000\r\n"), std::string::npos);
+  EXPECT_EQ(body_of(r).size(), 100000u);  // never a byte past the length (the next response's place)
+}
+
+}  // namespace
+}  // namespace fgmcal::details
