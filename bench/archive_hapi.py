@@ -9,8 +9,10 @@
    Interleaved, best of --runs.
 2. HAPI data of that whole day in one request, binary and CSV: samples/s as
    the client receives them (Python reading 1 MiB chunks and discarding them).
+   Binary against a raw socket copy of the same bytes, fetched in turn
+   (--pairs times): the best of each, and the median of the pairs' ratios.
 
-Usage: /usr/bin/python3 bench/archive_hapi.py [BUILD] [--runs N]
+Usage: /usr/bin/python3 bench/archive_hapi.py [BUILD] [--runs N] [--pairs N] [--compare BUILD]
 """
 import argparse
 import http.client
@@ -18,6 +20,7 @@ import json
 import os
 import re
 import sqlite3
+import statistics
 import shutil
 import subprocess
 import tempfile
@@ -136,11 +139,12 @@ while True:
 """
 
 
-def raw_socket_copy(tmp, port, q):
+def raw_socket_server(tmp, port, q):
     """The floor of a binary response (issue 26 item 5): the same bytes,
     fetched once from fgm-archive, sent from memory by a bare socket server in
-    another process at the data threads' priority, read by the same client.
-    Best of 5 seconds."""
+    another process, at the data threads' priority (nice +10, issue 28: HAPI
+    yields to ingest) so both servers meet the client on the same terms.
+    Returns (process, port)."""
     c = http.client.HTTPConnection("127.0.0.1", port, timeout=600)
     c.request("GET", q)
     body = c.getresponse().read()
@@ -149,15 +153,28 @@ def raw_socket_copy(tmp, port, q):
     with open(path, "wb") as f:
         f.write(body)
     del body
-    # At the priority of fgm-archive's data threads (nice +10, issue 28: HAPI yields to ingest),
-    # so both servers meet the client on the same terms.
     srv = subprocess.Popen(["nice", "-n", "10", "/usr/bin/python3", "-c", RAW_SERVER, path], stdout=subprocess.PIPE,
                            text=True)
-    raw_port = int(srv.stdout.readline())
-    best = min(fetch(raw_port, "/")[2] for _ in range(5))
-    srv.terminate()
-    srv.wait(30)
-    return best
+    return srv, int(srv.stdout.readline())
+
+
+def binary_against_raw(port, q, tmp, pairs, samples):
+    """HAPI binary and the raw copy fetched in turn, `pairs` times: both meet
+    the same moments of a shared, noisy machine. Returns (hapi times, raw times)."""
+    srv, raw_port = raw_socket_server(tmp, port, q)
+    hapi, raw = [], []
+    try:
+        for _ in range(pairs):
+            st, n, dt = fetch(port, q)
+            assert st == 200 and n == samples * (27 + 24 + 8), (st, n)
+            hapi.append(dt)
+            st, n2, dt = fetch(raw_port, "/")
+            assert n2 == n, (n2, n)
+            raw.append(dt)
+    finally:
+        srv.terminate()
+        srv.wait(30)
+    return hapi, raw
 
 
 def main():
@@ -165,6 +182,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("build", nargs="?", default="build/release")
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--pairs", type=int, default=15, help="HAPI binary and raw copy fetched in turn, this many times")
     ap.add_argument("--compare", help="another build dir: its fgm-archive serves the same day too (HAPI A/B, "
                                       "interleaved, same run)")
     a = ap.parse_args()
@@ -192,17 +210,12 @@ def main():
     c.request("GET", "/hapi/info?dataset=tha_fgh_ssl")
     info = json.loads(c.getresponse().read())
     q = f"/hapi/data?dataset=tha_fgh_ssl&start={info['startDate']}&stop={info['stopDate']}"
-    rows = []
-    for fmt, rec_bytes in [("binary", 27 + 24 + 8), ("csv", None)]:
-        best = None
-        for _ in range(5):
-            st, n, dt = fetch(port, q + f"&format={fmt}")
-            assert st == 200, st
-            if rec_bytes:
-                assert n == samples * rec_bytes, (n, samples * rec_bytes)
-            best = dt if best is None or dt < best else best
-        rows.append((fmt, n, best))
-    raw_t = raw_socket_copy(tmp, port, q + "&format=binary")
+    best_csv, csv_bytes = None, 0
+    for _ in range(5):
+        st, csv_bytes, dt = fetch(port, q + "&format=csv")
+        assert st == 200, st
+        best_csv = dt if best_csv is None or dt < best_csv else best_csv
+    hapi_t, raw_t = binary_against_raw(port, q + "&format=binary", tmp, a.pairs, samples)
     ab = []
     if a.compare:
         q_log = open(os.path.join(tmp, "compare.log"), "w")
@@ -234,13 +247,20 @@ def main():
     print(f"| fgm-sim -> fgmcald -> fgm-archive (SQLite) | {ba:.2f} | {samples / ba / 1e6:.2f} M |")
     print(f"| ingest / bare sink ratio | | **{br / ba:.2f}** |")
     print()
+    bin_mb = samples * (27 + 24 + 8) / 1e6
+    med = statistics.median
+    ratios = [h / r for h, r in zip(hapi_t, raw_t)]
     print(f"| HAPI data, one request for the whole day ({samples} samples) | MB | seconds | samples/s |")
     print("|---|---:|---:|---:|")
-    for fmt, n, dt in rows:
-        print(f"| {fmt} | {n / 1e6:.0f} | {dt:.2f} | **{samples / dt / 1e6:.2f} M** |")
-    print(f"| raw socket copy of the binary bytes (a bare server, nice +10) | {rows[0][1] / 1e6:.0f} | {raw_t:.2f} "
-          f"| {samples / raw_t / 1e6:.2f} M |")
-    print(f"| binary / raw socket copy, time | | **{rows[0][2] / raw_t:.2f}x** | |")
+    print(f"| csv (best of 5) | {csv_bytes / 1e6:.0f} | {best_csv:.3f} | **{samples / best_csv / 1e6:.2f} M** |")
+    print(f"| binary, best of {a.pairs} / median | {bin_mb:.0f} | {min(hapi_t):.3f} / {med(hapi_t):.3f} "
+          f"| {samples / min(hapi_t) / 1e6:.2f} M / {samples / med(hapi_t) / 1e6:.2f} M |")
+    print(f"| raw socket copy of the binary bytes (a bare server, nice +10), best / median | {bin_mb:.0f} "
+          f"| {min(raw_t):.3f} / {med(raw_t):.3f} | {samples / min(raw_t) / 1e6:.2f} M / "
+          f"{samples / med(raw_t) / 1e6:.2f} M |")
+    print(f"| binary / raw socket copy, time: best / best | | **{min(hapi_t) / min(raw_t):.2f}x** | |")
+    print(f"| binary / raw socket copy, time: median of the {a.pairs} pairs' ratios | | "
+          f"**{med(ratios):.2f}x** | |")
     if ab:
         print()
         print(f"| HAPI A/B on the same day, best of 3 interleaved | {a.build} s | {a.compare} s | A / B speed |")

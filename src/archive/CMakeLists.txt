@@ -9,6 +9,10 @@ file(READ ${FGMCAL_QUICKLOOK_FILE} FGMCAL_QUICKLOOK_HTML)
 configure_file(web/quicklook_page.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/quicklook_page.h @ONLY)
 add_library(fgmcal_archive archive_writer.cpp archive_reader.cpp hapi_time.cpp hapi_protocol.cpp hapi_metadata.cpp hapi_request.cpp hapi_data.cpp hapi_binary.cpp hapi_text.cpp hapi_server.cpp archive_ingest.cpp http_server.cpp http_response.cpp)
 add_library(fgmcal::archive ALIAS fgmcal_archive)
+# The sample times' rounding (hapi_time.cpp) is vectorised only where GCC may
+# assume comparisons do not trap (its if-conversion); nothing here uses
+# floating-point exceptions, and every value is the same.
+set_source_files_properties(hapi_time.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(fgmcal_archive PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fgmcal_archive PUBLIC fgmcal::core fgmcal::transport SQLite::SQLite3
   PRIVATE fgmcal::proto PkgConfig::HTTPLIB ZLIB::ZLIB fgmcal::options)

@@ -203,20 +203,32 @@ namespace {
 
 // sample_time_us of samples i0 .. i0 + n - 1, as exact integers in doubles:
 // the same operations in the same order (no contraction: -ffp-contract=off),
-// so each ISA's clone gives sample_time_us's values; the division is most of
-// a binary record's time, and vectors do four or eight at once.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FGMCAL_NO_CLONES)
-__attribute__((target_clones("avx512f", "avx2", "default")))
-#endif
-void sample_times_us(double start_time, double sample_rate, uint32_t i0, uint32_t n, double* out) {
-  double i = i0;  // exact: sample indices are below 2^32
-  for (uint32_t k = 0; k < n; ++k, i += 1.0) {
-    const double x = (start_time + i / sample_rate) * 1e6;
+// so each ISA's clone gives sample_time_us's values, four or eight at once.
+// Where the rate is a power of two (every FGM rate), i / rate is i times its
+// exact inverse, bit for bit, and a multiplication is a tenth of a division.
+// REQUIRES: i0 + n < 2^31 (a frame's samples: its blobs are under 1 GB).
+template <bool kPowerOfTwo>
+void sample_times_body(double start_time, double sample_rate, double inverse, uint32_t i0, uint32_t n, double* out) {
+  for (uint32_t k = 0; k < n; ++k) {
+    const double i = static_cast<double>(static_cast<int32_t>(i0 + k));
+    const double x = (start_time + (kPowerOfTwo ? i * inverse : i / sample_rate)) * 1e6;
     double r = std::trunc(x);
     const double frac = x - r;  // round_half_away's steps
     r += frac >= 0.5 ? 1.0 : 0.0;
     r -= frac <= -0.5 ? 1.0 : 0.0;
     out[k] = r;
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(FGMCAL_NO_CLONES)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void sample_times_us(double start_time, double sample_rate, uint32_t i0, uint32_t n, double* out) {
+  int exponent = 0;
+  if (std::frexp(sample_rate, &exponent) == 0.5) {
+    sample_times_body<true>(start_time, sample_rate, 1.0 / sample_rate, i0, n, out);
+  } else {
+    sample_times_body<false>(start_time, sample_rate, 0.0, i0, n, out);
   }
 }
 
