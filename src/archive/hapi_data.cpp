@@ -81,10 +81,8 @@ void HapiServer::Impl::data(const httplib::Request& req, httplib::Response& res)
   // or binary without a header then has an empty body. It says so in the
   // HTTP status message as well (section 4.2).
   if (!any) res.reason = std::string("OK - HAPI ") + std::to_string(kNoData.code) + " " + kNoData.message;
-  if (req.method == "HEAD") {
-    res.set_header("Content-Type", mime);
-    return;
-  }
+  // A HEAD request gets the same headers (its length, or chunked); the
+  // server calls no provider for it.
   if (rq->format == Format::kBinary) {
     // Fixed-size records: the length is known, and a client reads a sized
     // body at half the cost of a chunked one (measured with Python's

@@ -236,9 +236,10 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
                     (res.reason.empty() ? std::string(reason_for(res.status)) : res.reason) + "\r\n";
   for (const auto& [k, v] : res.headers) out += k + ": " + v + "\r\n";
   if (gz) out += "Content-Encoding: gzip\r\nVary: Accept-Encoding\r\n";
-  // A gzip'ed body's length is known only at its end: chunked too.
+  // A gzip'ed body's length is known only at its end: chunked too. A HEAD
+  // request is told what its GET would be sent as (RFC 9110 section 9.3.2).
   const bool send_chunked = (chunked || gz) && !head_only;
-  if (send_chunked)
+  if (chunked || gz)
     out += "Transfer-Encoding: chunked\r\n";
   else if (has_body && !chunked && !res.has_header("Content-Length"))
     out += "Content-Length: " + std::to_string(provided ? res.content_length_ : res.body.size()) + "\r\n";

@@ -348,6 +348,12 @@ class HapiTest(at.ArchiveTestCase):
         # no data: an empty sized body, 1201 in the status line
         h, body = binary("2027-01-15T08:00:05.2Z", "2027-01-15T08:00:05.8Z")
         self.assertEqual((body, h["content-length"]), (b"", "0"))
+        # HEAD: the headers of the GET, no body
+        q = f"{base}&start=2027-01-15T08:00:01Z&stop={mid}"
+        st, h, body = a.get(q + "&format=binary", method="HEAD")
+        self.assertEqual((st, body, int(h["content-length"])), (200, b"", 59 * len(csv_times("2027-01-15T08:00:01Z", mid))))
+        st, h, body = a.get(q, method="HEAD")
+        self.assertEqual((st, body, h.get("transfer-encoding"), h.get("content-length")), (200, b"", "chunked", None))
 
     def test_the_readme_reader_reads_a_dataset(self):
         frames = [at.ssl_frame(seq=k, t0=T0 + 4 * k, rate=4.0, n=16, datatype=0) for k in range(5)]
