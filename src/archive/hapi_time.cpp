@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 
 #include "fgmcal/hapi.h"
@@ -65,15 +66,21 @@ constexpr char kPairs[] =
     "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
     "8081828384858687888990919293949596979899";
 
-// std::llround of a finite x below 2^63 in magnitude, without the libc call
-// (it was a call a sample): x - trunc(x) is exact (Sterbenz's lemma for
-// |x| >= 1), so the halfway test is too, and halves go away from zero.
+// An integral double as int64, or INT64_MIN where it has none (NaN, beyond
+// +-2^63: what glibc's llround gives there on x86-64, and no undefined cast).
+int64_t to_int64(double r) {
+  return r >= -9.2e18 && r <= 9.2e18 ? static_cast<int64_t>(r) : INT64_MIN;
+}
+
+// std::llround without the libc call (it was a call a sample): x - trunc(x)
+// is exact (Sterbenz's lemma for |x| >= 1), so the halfway test is too, and
+// halves go away from zero.
 int64_t round_half_away(double x) {
   double r = std::trunc(x);
   const double frac = x - r;
   if (frac >= 0.5) r += 1.0;
   if (frac <= -0.5) r -= 1.0;
-  return static_cast<int64_t>(r);
+  return to_int64(r);
 }
 
 }  // namespace
@@ -225,8 +232,9 @@ __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
 void sample_times_us(double start_time, double sample_rate, uint32_t i0, uint32_t n, double* out) {
   int exponent = 0;
-  if (std::frexp(sample_rate, &exponent) == 0.5) {
-    sample_times_body<true>(start_time, sample_rate, 1.0 / sample_rate, i0, n, out);
+  const double inverse = 1.0 / sample_rate;  // exact for a power of two unless it over- or underflows
+  if (std::frexp(sample_rate, &exponent) == 0.5 && std::isfinite(inverse) && inverse != 0) {
+    sample_times_body<true>(start_time, sample_rate, inverse, i0, n, out);
   } else {
     sample_times_body<false>(start_time, sample_rate, 0.0, i0, n, out);
   }
@@ -246,7 +254,7 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
     const uint32_t m_n = std::min(kBlock, n - b);
     sample_times_us(start_time, sample_rate, i0 + b, m_n, us_block);
     for (uint32_t k = 0; k < m_n; ++k, out += stride) {
-      const auto us = static_cast<int64_t>(us_block[k]);
+      const int64_t us = to_int64(us_block[k]);
       if (us < first_us || us >= end_us) {
         int64_t sec = us / 1'000'000;
         if (us % 1'000'000 < 0) --sec;

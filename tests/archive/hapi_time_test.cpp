@@ -133,6 +133,17 @@ std::string libc_text(int64_t us) {
   return b;
 }
 
+TEST(HapiTime, ATimeBeyondInt64IsWhatLlroundGivesAndFormats) {
+  // A frame with an absurd rate (the archive stores any positive one):
+  // no undefined cast, the value glibc's llround gives on x86-64.
+  EXPECT_EQ(sample_time_us(1800000000.0, 1e-300, 1), INT64_MIN);
+  HapiTimeFormatter f;
+  char rec[2 * HapiTimeFormatter::kLength];
+  f.format_samples(1800000000.0, 1e-300, 0, 2, rec, HapiTimeFormatter::kLength);
+  EXPECT_EQ(std::string(rec, HapiTimeFormatter::kLength), libc_text(definition_us(1800000000.0, 1e-300, 0)));
+  EXPECT_EQ(std::string(rec + HapiTimeFormatter::kLength, 4), "0000");  // year clamped, still 27 characters
+}
+
 TEST(HapiTime, FormatSamplesWritesEachSampleTimeIntoItsRecordOnly) {
   constexpr size_t kStride = 59;  // a binary record of Time, B, flags, cal_version
   HapiTimeFormatter f;
