@@ -199,7 +199,7 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  auto w = fgmcal::ArchiveWriter::open(a.db);
+  auto w = fgmcal::ArchiveWriter::open(a.db, [](const std::string& m) { log(1, "%s", m.c_str()); });
   if (!w.is_ok()) {
     log(3, "%s", w.status().message().c_str());
     return fgmcal::kExitRuntime;

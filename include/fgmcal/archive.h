@@ -59,8 +59,12 @@ struct StoredFrame {
 
 class ArchiveWriter {
  public:
-  // Opens (creating when missing) the database at `path`, WAL mode, schema in place.
-  static Result<ArchiveWriter> open(const std::string& path);
+  // Opens (creating when missing) the database at `path`, WAL mode, schema in
+  // place. An archive made by an earlier version may first need an index
+  // built over every frame (minutes for years of data): `note`, when given,
+  // is told so before it starts.
+  static Result<ArchiveWriter> open(const std::string& path,
+                                    const std::function<void(const std::string&)>& note = nullptr);
   ArchiveWriter(ArchiveWriter&& o) noexcept;
   ArchiveWriter& operator=(ArchiveWriter&& o) noexcept;
   ~ArchiveWriter();

@@ -26,7 +26,25 @@ std::string dataset_name(std::string_view probe, int datatype, int coordinates) 
 
 // ---- writer ----
 
-Result<ArchiveWriter> ArchiveWriter::open(const std::string& path) {
+namespace {
+
+// True when `db` holds frames but not yet the index `frames_spans` (an
+// archive made before it): kSchema's CREATE INDEX will read every row.
+bool spans_index_missing(sqlite3* db) {
+  Stmt q;
+  if (sqlite3_prepare_v2(db,
+                         "SELECT EXISTS(SELECT 1 FROM sqlite_master WHERE name='frames') AND "
+                         "NOT EXISTS(SELECT 1 FROM sqlite_master WHERE name='frames_spans')",
+                         -1, &q.s, nullptr) != SQLITE_OK) {
+    return false;
+  }
+  return sqlite3_step(q.s) == SQLITE_ROW && sqlite3_column_int(q.s, 0) != 0;
+}
+
+}  // namespace
+
+Result<ArchiveWriter> ArchiveWriter::open(const std::string& path,
+                                          const std::function<void(const std::string&)>& note) {
   ArchiveWriter w;
   w.path_ = path;
   if (sqlite3_open_v2(path.c_str(), &w.db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
@@ -41,9 +59,14 @@ Result<ArchiveWriter> ArchiveWriter::open(const std::string& path) {
   // a frame's blobs are tens of KiB, and with 4 KiB pages the writes go out
   // page by page, a syscall each, which is most of ingest's cost.
   for (const char* sql : {"PRAGMA page_size=65536", "PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL",
-                          "PRAGMA cache_size=-65536", kSchema}) {
+                          "PRAGMA cache_size=-65536"}) {
     if (Status st = exec(w.db_, path, sql); !st.is_ok()) return st;
   }
+  if (note && spans_index_missing(w.db_)) {
+    note(path + ": building the index frames_spans over every stored frame (once, for an archive made "
+                "before it: it reads the whole file)");
+  }
+  if (Status st = exec(w.db_, path, kSchema); !st.is_ok()) return st;
   const char* ins =
       "INSERT OR IGNORE INTO frames(dataset,t0,t_end,rate,n,sequence,cal_version,cal_time,cal_file,flags,"
       "records_used,filter_model,profile,spin_period,range,mode,filter,bx,by,bz) "

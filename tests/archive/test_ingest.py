@@ -91,8 +91,17 @@ class IngestTest(at.ArchiveTestCase):
         self.assertIn("30 frames, 30 stored, 0 already in the archive, 0 refused", out1.stdout)
         self.assertIn("30 frames, 0 stored, 30 already in the archive, 0 refused", out2.stdout)
         self.assertEqual(frame_count(db), 30)
+        # an archive made before the index frames_spans gets it at its next open, and says so
+        c = sqlite3.connect(db)
+        c.execute("DROP INDEX frames_spans")
+        c.commit()
+        c.close()
         # and the server reads them back exactly
         a = self.archive(f"ipc://{self.tmp}/none", db=db)
+        self.assertIn("building the index frames_spans over every stored frame", a.text())
+        c = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+        self.assertEqual(c.execute("SELECT count(*) FROM sqlite_master WHERE name='frames_spans'").fetchone()[0], 1)
+        c.close()
         st, _, body = a.get(f"/hapi/data?dataset=tha_fgh_ssl&start={at.iso_us(round(T0 * 1e6))}"
                             f"&stop={at.iso_us(round((T0 + 25) * 1e6))}")
         rows = [r.split(",") for r in body.decode().splitlines()]
