@@ -248,6 +248,7 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
   // kept in microseconds (no division while the second holds) and the last
   // eight characters ('.', six digits, 'Z') made in a register and stored at once.
   constexpr uint32_t kBlock = 256;
+  constexpr int64_t kSaneUs = 9'000'000'000'000'000'000;
   double us_block[kBlock];
   int64_t first_us = 0, end_us = 0;  // of sec_; empty until a second is formatted
   for (uint32_t b = 0; b < n; b += kBlock) {
@@ -255,6 +256,11 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
     sample_times_us(start_time, sample_rate, i0 + b, m_n, us_block);
     for (uint32_t k = 0; k < m_n; ++k, out += stride) {
       const int64_t us = to_int64(us_block[k]);
+      if (us < -kSaneUs || us > kSaneUs) {  // beyond year +-290000: the second's bounds would overflow
+        format(us, out);
+        first_us = end_us = 0;
+        continue;
+      }
       if (us < first_us || us >= end_us) {
         int64_t sec = us / 1'000'000;
         if (us % 1'000'000 < 0) --sec;
