@@ -72,15 +72,34 @@ int64_t to_int64(double r) {
   return r >= -9.2e18 && r <= 9.2e18 ? static_cast<int64_t>(r) : INT64_MIN;
 }
 
-// std::llround without the libc call (it was a call a sample): x - trunc(x)
-// is exact (Sterbenz's lemma for |x| >= 1), so the halfway test is too, and
-// halves go away from zero.
-int64_t round_half_away(double x) {
+// std::llround's value as a double, without the libc call (it was a call a
+// sample), in operations a loop can vectorise: x - trunc(x) is exact
+// (Sterbenz's lemma for |x| >= 1), so the halfway test is too, and halves go
+// away from zero.
+inline double round_half_away_exact(double x) {
   double r = std::trunc(x);
   const double frac = x - r;
-  if (frac >= 0.5) r += 1.0;
-  if (frac <= -0.5) r -= 1.0;
-  return to_int64(r);
+  r += frac >= 0.5 ? 1.0 : 0.0;
+  r -= frac <= -0.5 ? 1.0 : 0.0;
+  return r;
+}
+
+int64_t round_half_away(double x) {
+  return to_int64(round_half_away_exact(x));
+}
+
+// Characters 19..26 of a time: '.', the six digits of the microseconds m,
+// 'Z', made in a register and stored at once.
+inline void put_fraction(char* out, unsigned m) {
+  const auto pair = [](unsigned v) {
+    uint16_t d;
+    std::memcpy(&d, kPairs + 2 * v, 2);
+    return uint64_t{d};
+  };
+  static_assert(std::endian::native == std::endian::little, "the first character in the lowest byte");
+  const uint64_t chars =
+      uint64_t{'.'} | pair(m / 10000) << 8 | pair(m / 100 % 100) << 24 | pair(m % 100) << 40 | uint64_t{'Z'} << 56;
+  std::memcpy(out, &chars, 8);
 }
 
 }  // namespace
@@ -167,12 +186,8 @@ void HapiTimeFormatter::format(int64_t us, char* out) {
   // A stream's samples mostly share their second with the one before: then
   // only the six microsecond digits are new (the date and clock are copied).
   if (sec != sec_) format_second(sec);
-  std::memcpy(out, second_, 20);
-  const auto m = static_cast<unsigned>(micro);
-  std::memcpy(out + 20, kPairs + 2 * (m / 10000), 2);
-  std::memcpy(out + 22, kPairs + 2 * (m / 100 % 100), 2);
-  std::memcpy(out + 24, kPairs + 2 * (m % 100), 2);
-  out[26] = 'Z';
+  std::memcpy(out, second_, 19);
+  put_fraction(out + 19, static_cast<unsigned>(micro));
 }
 
 void HapiTimeFormatter::format_second(int64_t sec) {
@@ -218,12 +233,7 @@ template <bool kPowerOfTwo>
 void sample_times_body(double start_time, double sample_rate, double inverse, uint32_t i0, uint32_t n, double* out) {
   for (uint32_t k = 0; k < n; ++k) {
     const double i = static_cast<double>(static_cast<int32_t>(i0 + k));
-    const double x = (start_time + (kPowerOfTwo ? i * inverse : i / sample_rate)) * 1e6;
-    double r = std::trunc(x);
-    const double frac = x - r;  // round_half_away's steps
-    r += frac >= 0.5 ? 1.0 : 0.0;
-    r -= frac <= -0.5 ? 1.0 : 0.0;
-    out[k] = r;
+    out[k] = round_half_away_exact((start_time + (kPowerOfTwo ? i * inverse : i / sample_rate)) * 1e6);
   }
 }
 
@@ -244,9 +254,8 @@ void sample_times_us(double start_time, double sample_rate, uint32_t i0, uint32_
 
 void HapiTimeFormatter::format_samples(double start_time, double sample_rate, uint32_t i0, uint32_t n, char* out,
                                        size_t stride) {
-  // As format(), with the times made a block at a time, the second's bounds
-  // kept in microseconds (no division while the second holds) and the last
-  // eight characters ('.', six digits, 'Z') made in a register and stored at once.
+  // As format(), with the times made a block at a time and the second's
+  // bounds kept in microseconds (no division while the second holds).
   constexpr uint32_t kBlock = 256;
   constexpr int64_t kSaneUs = 9'000'000'000'000'000'000;
   double us_block[kBlock];
@@ -268,17 +277,8 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
         first_us = sec * 1'000'000;
         end_us = first_us + 1'000'000;
       }
-      const auto m = static_cast<unsigned>(us - first_us);
-      const auto pair = [](unsigned v) {
-        uint16_t d;
-        std::memcpy(&d, kPairs + 2 * v, 2);
-        return uint64_t{d};
-      };
-      static_assert(std::endian::native == std::endian::little, "the first character in the lowest byte");
-      const uint64_t tail = uint64_t{'.'} | pair(m / 10000) << 8 | pair(m / 100 % 100) << 24 | pair(m % 100) << 40 |
-                            uint64_t{'Z'} << 56;
       std::memcpy(out, second_, 19);
-      std::memcpy(out + 19, &tail, 8);
+      put_fraction(out + 19, static_cast<unsigned>(us - first_us));
     }
   }
 }

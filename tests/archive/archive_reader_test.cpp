@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,16 +39,25 @@ class ArchiveReaderTest : public ::testing::Test {
   void SetUp() override {
     path_ = ::testing::TempDir() + "/archive_reader_" + std::to_string(::getpid()) + ".db";
     std::remove(path_.c_str());
+    auto w = ArchiveWriter::open(path_);
+    ASSERT_TRUE(w.is_ok());
+    writer_.emplace(std::move(w.value()));
   }
   void TearDown() override {
+    writer_.reset();
     for (const char* ext : {"", "-wal", "-shm"}) std::remove((path_ + ext).c_str());
   }
-  void store(ArchiveWriter& w, double start, uint32_t n) {
+  void store(double start, uint32_t n) {
     bool stored = false;
-    ASSERT_TRUE(w.begin().is_ok());
-    ASSERT_TRUE(w.insert(frame(start, n), &stored).is_ok());
-    ASSERT_TRUE(w.commit().is_ok());
+    ASSERT_TRUE(writer_->begin().is_ok());
+    ASSERT_TRUE(writer_->insert(frame(start, n), &stored).is_ok());
+    ASSERT_TRUE(writer_->commit().is_ok());
     ASSERT_TRUE(stored);
+  }
+  ArchiveReader reader() {
+    auto r = ArchiveReader::open(path_);
+    EXPECT_TRUE(r.is_ok());
+    return std::move(r.value());
   }
   // The first-sample times of every frame of the one dataset `r` sees.
   static std::vector<double> starts(ArchiveReader& r, ArchiveReader::Columns cols) {
@@ -55,63 +65,58 @@ class ArchiveReaderTest : public ::testing::Test {
     EXPECT_TRUE(ds.is_ok());
     std::vector<double> out;
     if (!ds.is_ok() || ds.value().size() != 1) return out;
-    EXPECT_TRUE(r.frames(ds.value()[0], 0, 1e10,
-                         [&](const StoredFrame& f) {
-                           out.push_back(f.start_time);
-                           return true;
-                         },
-                         cols)
+    EXPECT_TRUE(r.frames(
+                     ds.value()[0], 0, 1e10,
+                     [&](const StoredFrame& f) {
+                       out.push_back(f.start_time);
+                       return true;
+                     },
+                     cols)
                     .is_ok());
     return out;
   }
   std::string path_;
+  std::optional<ArchiveWriter> writer_;
 };
 
 TEST_F(ArchiveReaderTest, ASnapshotDoesNotSeeFramesStoredAfterIt) {
-  auto w = ArchiveWriter::open(path_);
-  ASSERT_TRUE(w.is_ok());
-  store(w.value(), 1800000000.0, 1024);
-  auto r = ArchiveReader::open(path_);
-  ASSERT_TRUE(r.is_ok());
-  ASSERT_TRUE(r.value().begin_snapshot().is_ok());
-  EXPECT_EQ(starts(r.value(), ArchiveReader::Columns::kTimes), std::vector<double>({1800000000.0}));
-  store(w.value(), 1800000008.0, 1024);  // after the snapshot began, and before it, in time
-  store(w.value(), 1799999992.0, 1024);
-  EXPECT_EQ(starts(r.value(), ArchiveReader::Columns::kValues), std::vector<double>({1800000000.0}));
-  auto fresh = ArchiveReader::open(path_);
-  ASSERT_TRUE(fresh.is_ok());
-  EXPECT_EQ(starts(fresh.value(), ArchiveReader::Columns::kValues),
+  store(1800000000.0, 1024);
+  ArchiveReader r = reader();
+  ASSERT_TRUE(r.begin_snapshot().is_ok());
+  EXPECT_EQ(starts(r, ArchiveReader::Columns::kTimes), std::vector<double>({1800000000.0}));
+  store(1800000008.0, 1024);  // after the snapshot began, and before it, in time
+  store(1799999992.0, 1024);
+  EXPECT_EQ(starts(r, ArchiveReader::Columns::kValues), std::vector<double>({1800000000.0}));
+  ArchiveReader fresh = reader();
+  EXPECT_EQ(starts(fresh, ArchiveReader::Columns::kValues),
             std::vector<double>({1799999992.0, 1800000000.0, 1800000008.0}));
 }
 
 TEST_F(ArchiveReaderTest, TimesOnlyGivesTimesAndCountsWithoutValues) {
-  auto w = ArchiveWriter::open(path_);
-  ASSERT_TRUE(w.is_ok());
-  store(w.value(), 1800000000.0, 100);
-  auto r = ArchiveReader::open(path_);
-  ASSERT_TRUE(r.is_ok());
-  const auto ds = r.value().datasets();
+  store(1800000000.0, 100);
+  ArchiveReader r = reader();
+  const auto ds = r.datasets();
   ASSERT_TRUE(ds.is_ok());
   ASSERT_EQ(ds.value().size(), 1u);
   for (const auto cols : {ArchiveReader::Columns::kTimes, ArchiveReader::Columns::kValues}) {
     int seen = 0;
-    ASSERT_TRUE(r.value()
-                    .frames(ds.value()[0], 0, 1e10,
-                            [&](const StoredFrame& f) {
-                              ++seen;
-                              EXPECT_EQ(f.start_time, 1800000000.0);
-                              EXPECT_EQ(f.sample_rate, 128.0);
-                              EXPECT_EQ(f.samples, 100u);
-                              if (cols == ArchiveReader::Columns::kTimes) {
-                                EXPECT_EQ(f.bx, nullptr);
-                              } else {
-                                EXPECT_NE(f.bz, nullptr);
-                                EXPECT_EQ(f.flags, 2u);
-                                EXPECT_EQ(f.cal_version, 5u);
-                              }
-                              return true;
-                            },
-                            cols)
+    ASSERT_TRUE(r.frames(
+                     ds.value()[0], 0, 1e10,
+                     [&](const StoredFrame& f) {
+                       ++seen;
+                       EXPECT_EQ(f.start_time, 1800000000.0);
+                       EXPECT_EQ(f.sample_rate, 128.0);
+                       EXPECT_EQ(f.samples, 100u);
+                       if (cols == ArchiveReader::Columns::kTimes) {
+                         EXPECT_EQ(f.bx, nullptr);
+                       } else {
+                         EXPECT_NE(f.bz, nullptr);
+                         EXPECT_EQ(f.flags, 2u);
+                         EXPECT_EQ(f.cal_version, 5u);
+                       }
+                       return true;
+                     },
+                     cols)
                     .is_ok());
     EXPECT_EQ(seen, 1);
   }
