@@ -46,6 +46,13 @@ Tail tail_of(const StoredFrame& f, const DataRequest& rq) {
   return t;
 }
 
+// B of sample k of src's arrays at r: 24 bytes.
+inline void put_b(char* r, const unsigned char* const src[3], uint32_t k) {
+  std::memcpy(r, src[0] + k * sizeof(double), sizeof(double));
+  std::memcpy(r + 8, src[1] + k * sizeof(double), sizeof(double));
+  std::memcpy(r + 16, src[2] + k * sizeof(double), sizeof(double));
+}
+
 // The records of samples [i, i + n) of f at p, `rec` bytes each.
 // REQUIRES: n <= kBlockRecords.
 void make_block(char* p, const StoredFrame& f, uint32_t i, uint32_t n, size_t rec, const DataRequest& rq,
@@ -53,14 +60,19 @@ void make_block(char* p, const StoredFrame& f, uint32_t i, uint32_t n, size_t re
   tf.format_samples(f.start_time, f.sample_rate, i, n, p, rec);
   char* q = p + HapiTimeFormatter::kLength;
   if (rq.want[kB]) {
-    const unsigned char* src[3] = {f.bx + size_t{i} * sizeof(double), f.by + size_t{i} * sizeof(double),
-                                   f.bz + size_t{i} * sizeof(double)};
-    for (uint32_t k = 0; k < n; ++k) {
-      char* r = q + k * rec;
-      std::memcpy(r, src[0] + k * sizeof(double), sizeof(double));
-      std::memcpy(r + 8, src[1] + k * sizeof(double), sizeof(double));
-      std::memcpy(r + 16, src[2] + k * sizeof(double), sizeof(double));
+    const unsigned char* const src[3] = {f.bx + size_t{i} * sizeof(double), f.by + size_t{i} * sizeof(double),
+                                         f.bz + size_t{i} * sizeof(double)};
+    if (tail.len == 8) {
+      // Every parameter (the usual request): B and the tail in one pass,
+      // which GCC makes two 16-byte stores a record instead of four
+      // narrower ones in two passes (a tenth of the record maker's time).
+      for (uint32_t k = 0; k < n; ++k) {
+        put_b(q + k * rec, src, k);
+        std::memcpy(q + k * rec + 24, tail.bytes, 8);
+      }
+      return;
     }
+    for (uint32_t k = 0; k < n; ++k) put_b(q + k * rec, src, k);
     q += 3 * sizeof(double);
   }
   if (tail.len == 8) {

@@ -60,12 +60,6 @@ void put2(char* p, unsigned v) {
   p[1] = static_cast<char>('0' + v % 10);
 }
 
-// "00".."99": two digits a copy, for the six written every sample.
-constexpr char kPairs[] =
-    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
-    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
-    "8081828384858687888990919293949596979899";
-
 // An integral double as int64, or INT64_MIN where it has none (NaN, beyond
 // +-2^63: what glibc's llround gives there on x86-64, and no undefined cast).
 int64_t to_int64(double r) {
@@ -88,17 +82,34 @@ int64_t round_half_away(double x) {
   return to_int64(round_half_away_exact(x));
 }
 
-// Characters 19..26 of a time: '.', the six digits of the microseconds m,
-// 'Z', made in a register and stored at once.
-inline void put_fraction(char* out, unsigned m) {
-  const auto pair = [](unsigned v) {
-    uint16_t d;
-    std::memcpy(&d, kPairs + 2 * v, 2);
-    return uint64_t{d};
-  };
+// Characters 19..26 of a time, '.', the six digits of the microseconds and
+// 'Z', as two halves looked up by the first and last three digits and OR-ed
+// in a register: one division a sample instead of three, and one store.
+struct FractionHalves {
+  uint64_t first[1000];  // '.' and three digits: bytes 0..3
+  uint64_t last[1000];   // three digits and 'Z': bytes 4..7
+};
+
+constexpr FractionHalves make_fraction_halves() {
   static_assert(std::endian::native == std::endian::little, "the first character in the lowest byte");
-  const uint64_t chars =
-      uint64_t{'.'} | pair(m / 10000) << 8 | pair(m / 100 % 100) << 24 | pair(m % 100) << 40 | uint64_t{'Z'} << 56;
+  FractionHalves h{};
+  for (unsigned v = 0; v < 1000; ++v) {
+    const uint64_t d0 = '0' + v / 100, d1 = '0' + v / 10 % 10, d2 = '0' + v % 10;
+    h.first[v] = uint64_t{'.'} | d0 << 8 | d1 << 16 | d2 << 24;
+    h.last[v] = d0 << 32 | d1 << 40 | d2 << 48 | uint64_t{'Z'} << 56;
+  }
+  return h;
+}
+
+constexpr FractionHalves kFractionHalves = make_fraction_halves();
+
+// REQUIRES: m < 1'000'000.
+inline uint64_t fraction_chars(unsigned m) {
+  return kFractionHalves.first[m / 1000] | kFractionHalves.last[m % 1000];
+}
+
+inline void put_fraction(char* out, unsigned m) {
+  const uint64_t chars = fraction_chars(m);
   std::memcpy(out, &chars, 8);
 }
 
@@ -260,6 +271,17 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
   constexpr int64_t kSaneUs = 9'000'000'000'000'000'000;
   double us_block[kBlock];
   int64_t first_us = 0, end_us = 0;  // of sec_; empty until a second is formatted
+  // second_'s characters 0..15 and 11..18, held where the stores through
+  // `out` (a char*, which may alias any member) cannot make the compiler
+  // reload them. A time is then two 16-byte stores, 0..15 and 11..26 (the
+  // clock again, then the fraction), instead of three narrower ones.
+  char head[16];
+  uint64_t clock = 0;
+  const auto hold_second = [&] {
+    std::memcpy(head, second_, 16);
+    std::memcpy(&clock, second_ + 11, 8);
+  };
+  hold_second();
   for (uint32_t b = 0; b < n; b += kBlock) {
     const uint32_t m_n = std::min(kBlock, n - b);
     sample_times_us(start_time, sample_rate, i0 + b, m_n, us_block);
@@ -274,11 +296,13 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
         int64_t sec = us / 1'000'000;
         if (us % 1'000'000 < 0) --sec;
         if (sec != sec_) format_second(sec);
+        hold_second();
         first_us = sec * 1'000'000;
         end_us = first_us + 1'000'000;
       }
-      std::memcpy(out, second_, 19);
-      put_fraction(out + 19, static_cast<unsigned>(us - first_us));
+      const uint64_t clock_and_fraction[2] = {clock, fraction_chars(static_cast<unsigned>(us - first_us))};
+      std::memcpy(out, head, 16);
+      std::memcpy(out + 11, clock_and_fraction, 16);
     }
   }
 }

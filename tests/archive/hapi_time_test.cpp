@@ -144,6 +144,21 @@ TEST(HapiTime, ATimeBeyondInt64IsWhatLlroundGivesAndFormats) {
   EXPECT_EQ(std::string(rec + HapiTimeFormatter::kLength, 4), "0000");  // year clamped, still 27 characters
 }
 
+TEST(HapiTime, EveryMicrosecondOfASecondIsWrittenAsTheCLibraryWritesIt) {
+  // A million samples a second from a whole second: each fraction once, in
+  // the stream's path and in format()'s.
+  constexpr uint32_t kN = 1000000;
+  HapiTimeFormatter stream, one;
+  std::vector<char> out(size_t{kN} * HapiTimeFormatter::kLength);
+  stream.format_samples(1800000001.0, 1e6, 0, kN, out.data(), HapiTimeFormatter::kLength);
+  char b[32];
+  for (uint32_t m = 0; m < kN; ++m) {
+    std::snprintf(b, sizeof b, "2027-01-15T08:00:01.%06uZ", m);
+    ASSERT_EQ(std::string(out.data() + size_t{m} * HapiTimeFormatter::kLength, HapiTimeFormatter::kLength), b);
+    ASSERT_EQ(formatted(one, k20270115T080001 + m), b);
+  }
+}
+
 TEST(HapiTime, FormatSamplesWritesEachSampleTimeIntoItsRecordOnly) {
   constexpr size_t kStride = 59;  // a binary record of Time, B, flags, cal_version
   HapiTimeFormatter f;

@@ -338,6 +338,13 @@ class HapiTest(at.ArchiveTestCase):
             times = [body[k:k + 27].decode() for k in range(0, len(body), 59)]
             self.assertEqual(len(body) % 59, 0)
             self.assertEqual(times, csv_times(start, stop), (start, stop))
+        # subsets with B: each record is the full record's bytes of its parameters
+        _, full = binary("2027-01-15T08:00:00Z", "2027-01-15T08:00:11Z")
+        for params, keep in [("B", [(0, 51)]), ("B,flags", [(0, 55)]), ("B,cal_version", [(0, 51), (55, 59)]),
+                             ("cal_version", [(0, 27), (55, 59)])]:
+            _, sub = binary("2027-01-15T08:00:00Z", "2027-01-15T08:00:11Z", f"&parameters={params}")
+            want = b"".join(full[k + a:k + b] for k in range(0, len(full), 59) for a, b in keep)
+            self.assertEqual(sub, want, params)
         # a subset with the header: '#' lines, then records of Time and flags only
         _, body = binary("2027-01-15T08:00:01Z", mid, "&parameters=flags&include=header")
         lines = body.split(b"\n")
