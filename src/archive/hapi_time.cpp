@@ -265,42 +265,49 @@ void sample_times_us(double start_time, double sample_rate, uint32_t i0, uint32_
 
 void HapiTimeFormatter::format_samples(double start_time, double sample_rate, uint32_t i0, uint32_t n, char* out,
                                        size_t stride) {
-  // As format(), with the times made a block at a time and the second's
-  // bounds kept in microseconds (no division while the second holds).
+  // As format(), with the times made a block at a time. The second being
+  // written is held as bounds in doubles, [first, end): the sample times are
+  // integers in doubles, so one comparison pair and a subtraction give the
+  // microseconds of most samples, exactly while the bounds are below 2^53 us
+  // (year 2255; past it every sample takes the slow path, still right).
   constexpr uint32_t kBlock = 256;
   constexpr int64_t kSaneUs = 9'000'000'000'000'000'000;
+  constexpr int64_t kExactUs = int64_t{1} << 53;
   double us_block[kBlock];
-  int64_t first_us = 0, end_us = 0;  // of sec_; empty until a second is formatted
+  double first = 1, end = 0;  // empty: the next sample takes the slow path
   // second_'s characters 0..15 and 11..18, held where the stores through
   // `out` (a char*, which may alias any member) cannot make the compiler
   // reload them. A time is then two 16-byte stores, 0..15 and 11..26 (the
   // clock again, then the fraction), instead of three narrower ones.
   char head[16];
   uint64_t clock = 0;
-  const auto hold_second = [&] {
-    std::memcpy(head, second_, 16);
-    std::memcpy(&clock, second_ + 11, 8);
-  };
-  hold_second();
   for (uint32_t b = 0; b < n; b += kBlock) {
     const uint32_t m_n = std::min(kBlock, n - b);
     sample_times_us(start_time, sample_rate, i0 + b, m_n, us_block);
     for (uint32_t k = 0; k < m_n; ++k, out += stride) {
-      const int64_t us = to_int64(us_block[k]);
-      if (us < -kSaneUs || us > kSaneUs) {  // beyond year +-290000: the second's bounds would overflow
-        format(us, out);
-        first_us = end_us = 0;
-        continue;
-      }
-      if (us < first_us || us >= end_us) {
+      const double t = us_block[k];
+      unsigned micro;
+      if (t >= first && t < end) [[likely]] {
+        micro = static_cast<unsigned>(t - first);
+      } else {  // another second, or a time too far out for the bounds (NaN fails both tests)
+        const int64_t us = to_int64(t);
+        if (us < -kSaneUs || us > kSaneUs) {  // beyond year +-290000: the second's bounds would overflow
+          format(us, out);
+          first = 1, end = 0;
+          continue;
+        }
         int64_t sec = us / 1'000'000;
         if (us % 1'000'000 < 0) --sec;
         if (sec != sec_) format_second(sec);
-        hold_second();
-        first_us = sec * 1'000'000;
-        end_us = first_us + 1'000'000;
+        std::memcpy(head, second_, 16);
+        std::memcpy(&clock, second_ + 11, 8);
+        const int64_t first_us = sec * 1'000'000;
+        micro = static_cast<unsigned>(us - first_us);
+        const bool exact = first_us > -kExactUs && first_us + 1'000'000 < kExactUs;
+        first = exact ? static_cast<double>(first_us) : 1;
+        end = exact ? static_cast<double>(first_us + 1'000'000) : 0;
       }
-      const uint64_t clock_and_fraction[2] = {clock, fraction_chars(static_cast<unsigned>(us - first_us))};
+      const uint64_t clock_and_fraction[2] = {clock, fraction_chars(micro)};
       std::memcpy(out, head, 16);
       std::memcpy(out + 11, clock_and_fraction, 16);
     }

@@ -92,7 +92,8 @@ int64_t definition_us(double t0, double rate, uint32_t i) {
 }
 
 // The frames a binary response meets: the mission's rates, starts on and off
-// the microsecond, before 1970, across a second, a midnight and a year.
+// the microsecond, before 1970, across a second, a midnight and a year, and
+// beyond what a double holds exactly.
 struct FrameRun {
   double t0, rate;
   uint32_t i0, n;
@@ -101,7 +102,9 @@ const std::vector<FrameRun> kRuns = {
     {1800000001.0, 128.0, 0, 1},          {1800000001.0, 128.0, 0, 1024},      {1800000000.9999999, 128.0, 7, 300},
     {1799971199.99, 16.0, 0, 513},        {1483228799.5, 8192.0, 100, 9000},   {-1800.0, 128.0, 0, 257},
     {-0.25, 4.0, 0, 9},                   {1800000123.4567891, 4.0, 4000000, 256}, {1800000001.0, 2.5, 3, 255},
-    {1800000001.0078125, 1.0 / 3.0, 0, 40}};
+    {1800000001.0078125, 1.0 / 3.0, 0, 40},
+    // across 2^53 us (year 2255), where a double stops holding every microsecond
+    {9007199254.0, 128.0, 0, 300},        {9.1e9, 128.0, 0, 300},              {-9.1e9, 128.0, 0, 300}};
 
 TEST(HapiTime, SampleTimeRoundsHalvesAsLlroundDoes) {
   std::mt19937_64 rng(7);
@@ -156,6 +159,21 @@ TEST(HapiTime, EveryMicrosecondOfASecondIsWrittenAsTheCLibraryWritesIt) {
     std::snprintf(b, sizeof b, "2027-01-15T08:00:01.%06uZ", m);
     ASSERT_EQ(std::string(out.data() + size_t{m} * HapiTimeFormatter::kLength, HapiTimeFormatter::kLength), b);
     ASSERT_EQ(formatted(one, k20270115T080001 + m), b);
+  }
+}
+
+TEST(HapiTime, AFarTimeKeepsItsClockAndFractionUnderAClampedYear) {
+  // Year 38000 (1.2e18 us, where a double's spacing is 256 us): the year is
+  // written 9999, what follows it is the C library's.
+  HapiTimeFormatter f;
+  constexpr uint32_t kN = 3000;
+  std::vector<char> out(size_t{kN} * HapiTimeFormatter::kLength);
+  f.format_samples(1.2e12, 128.0, 0, kN, out.data(), HapiTimeFormatter::kLength);
+  for (uint32_t k = 0; k < kN; ++k) {
+    const std::string libc = libc_text(definition_us(1.2e12, 128.0, k));
+    const std::string got(out.data() + size_t{k} * HapiTimeFormatter::kLength, HapiTimeFormatter::kLength);
+    ASSERT_EQ(got.substr(0, 4), "9999");
+    ASSERT_EQ(got.substr(4), libc.substr(libc.size() - 23)) << "sample " << k;
   }
 }
 
