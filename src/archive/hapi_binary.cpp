@@ -12,14 +12,17 @@
 namespace fgmcal {
 namespace {
 
-// Chunks of 1 MiB, up to three queued for the writer while a fourth is
+// Chunks of 512 KiB, up to four queued for the writer while a fifth is
 // filled: the writer's sends are the response's critical path (as long as
 // the raw socket copy's), and a queue lets it go on while the maker shares
-// its core with the client (interleaved A/B against one queued chunk, 25
-// pairs: median 1.27x the raw copy instead of 1.34x; 256 KiB chunks cost a
-// quarter more hand-overs for the same bytes).
-constexpr size_t kChunkBytes = size_t{1} << 20;
-constexpr size_t kQueued = 3;
+// its core with the client. A chunk is half of this machine's per-core L2
+// (1 MiB), which a 1 MiB chunk fills along with the SQLite pages read for
+// it, and measured faster (three interleaved runs of 36-40 rounds against the raw copy: medians
+// 1.15-1.16x for 1 MiB x 3, 0.99-1.08x for 512 KiB x 4 or x 6, 1.04-1.06x
+// for 512 KiB x 2-3, 0.94-1.04x for 768 KiB x 3; 256 KiB x 12, 1.20x, pays
+// for twice the hand-overs).
+constexpr size_t kChunkBytes = size_t{512} << 10;
+constexpr size_t kQueued = 4;
 
 // Records made a block at a time, each column of the block in turn (each
 // loop has one kind of store) while the block stays in L1: 256 of 59 bytes.
