@@ -87,7 +87,8 @@ void make_block(char* p, const StoredFrame& f, uint32_t i, uint32_t n, size_t re
 
 }  // namespace
 
-void HapiServer::Impl::stream_binary(const DataRequest& rq, bool any, httplib::DataSink& sink) const {
+void HapiServer::Impl::stream_binary(const DataRequest& rq, const std::string& header,
+                                     httplib::DataSink& sink) const {
   const size_t rec = binary_record_bytes(rq);
   std::vector<char> chunks((kQueued + 1) * kChunkBytes);  // filled in turn
   size_t next = 0;  // the chunk being filled
@@ -99,7 +100,6 @@ void HapiServer::Impl::stream_binary(const DataRequest& rq, bool any, httplib::D
       },
       kQueued);
   bool alive = true;
-  const std::string header = rq.header ? header_lines(rq, any) : std::string();  // lives until finish()
   if (!header.empty()) alive = writer.write(header.data(), header.size(), nullptr, 0).is_ok();
   const auto flush = [&] {
     if (used > 0 && alive) {

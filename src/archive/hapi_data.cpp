@@ -87,12 +87,14 @@ void HapiServer::Impl::data(const httplib::Request& req, httplib::Response& res)
     // Fixed-size records: the length is known, and a client reads a sized
     // body at half the cost of a chunked one (measured with Python's
     // http.client); a shorter stream (an error) is an abnormal end too.
-    const uint64_t length = (rq->header ? header_lines(*rq, any).size() : 0) + samples * binary_record_bytes(*rq);
+    std::string header = rq->header ? header_lines(*rq, any) : std::string();
+    const uint64_t length = header.size() + samples * binary_record_bytes(*rq);
     if (length == 0) return res.set_content("", mime);
-    res.set_content_provider(length, mime, [this, rq, any](size_t, size_t, httplib::DataSink& sink) {
-      stream_binary(*rq, any, sink);
-      return true;
-    });
+    res.set_content_provider(length, mime,
+                             [this, rq, header = std::move(header)](size_t, size_t, httplib::DataSink& sink) {
+                               stream_binary(*rq, header, sink);
+                               return true;
+                             });
     return;
   }
   res.set_chunked_content_provider(mime, [this, rq, any](size_t, httplib::DataSink& sink) {

@@ -76,8 +76,9 @@ struct HapiServer::Impl {
 
   // The body of a data response (hapi_binary.cpp, hapi_text.cpp). An error
   // after the stream began ends it without its final chunk or short of its
-  // length (section 3.7.5).
-  void stream_binary(const DataRequest& rq, bool any, httplib::DataSink& sink) const;
+  // length (section 3.7.5). Binary's `header` is its header_lines (or empty),
+  // made once, for the response's length too.
+  void stream_binary(const DataRequest& rq, const std::string& header, httplib::DataSink& sink) const;
   void stream_text(const DataRequest& rq, bool any, httplib::DataSink& sink) const;
 
   void route(const httplib::Request& req, httplib::Response& res);
