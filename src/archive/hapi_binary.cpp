@@ -67,8 +67,8 @@ void make_block(char* p, const StoredFrame& f, uint32_t i, uint32_t n, size_t re
                                          f.bz + size_t{i} * sizeof(double)};
     if (tail.len == 8) {
       // Every parameter (the usual request): B and the tail in one pass,
-      // which GCC makes two 16-byte stores a record instead of four
-      // narrower ones in two passes (a tenth of the record maker's time).
+      // the tail held in a register (a tenth of the record maker's time
+      // against a second pass over the block).
       for (uint32_t k = 0; k < n; ++k) {
         put_b(q + k * rec, src, k);
         std::memcpy(q + k * rec + 24, tail.bytes, 8);

@@ -277,8 +277,8 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
   double first = 1, end = 0;  // empty: the next sample takes the slow path
   // second_'s characters 0..15 and 11..18, held where the stores through
   // `out` (a char*, which may alias any member) cannot make the compiler
-  // reload them. A time is then two 16-byte stores, 0..15 and 11..26 (the
-  // clock again, then the fraction), instead of three narrower ones.
+  // reload them: a time is then three stores from registers, 16 bytes at 0,
+  // the clock's 8 at 11 (again) and the fraction's 8 at 19.
   char head[16];
   uint64_t clock = 0;
   for (uint32_t b = 0; b < n; b += kBlock) {
