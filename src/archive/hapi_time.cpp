@@ -279,7 +279,7 @@ void HapiTimeFormatter::format_samples(double start_time, double sample_rate, ui
   // `out` (a char*, which may alias any member) cannot make the compiler
   // reload them: a time is then three stores from registers, 16 bytes at 0,
   // the clock's 8 at 11 (again) and the fraction's 8 at 19.
-  char head[16];
+  char head[16] = {};
   uint64_t clock = 0;
   for (uint32_t b = 0; b < n; b += kBlock) {
     const uint32_t m_n = std::min(kBlock, n - b);
