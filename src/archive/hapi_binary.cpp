@@ -87,11 +87,10 @@ void make_block(char* p, const StoredFrame& f, uint32_t i, uint32_t n, size_t re
 
 }  // namespace
 
-void HapiServer::Impl::stream_binary(const DataRequest& rq, const std::string& header,
-                                     httplib::DataSink& sink) const {
+void HapiServer::Impl::stream_binary(const DataRequest& rq, const std::string& header, httplib::DataSink& sink) const {
   const size_t rec = binary_record_bytes(rq);
   std::vector<char> chunks((kQueued + 1) * kChunkBytes);  // filled in turn
-  size_t next = 0;  // the chunk being filled
+  size_t next = 0;                                        // the chunk being filled
   char* out = chunks.data();
   size_t used = 0;
   AsyncWriter writer(
