@@ -17,10 +17,10 @@ namespace {
 // the raw socket copy's), and a queue lets it go on while the maker shares
 // its core with the client. A chunk is half of this machine's per-core L2
 // (1 MiB), which a 1 MiB chunk fills along with the SQLite pages read for
-// it, and measured faster (three interleaved runs of 36-40 rounds against the raw copy: medians
-// 1.15-1.16x for 1 MiB x 3, 0.99-1.08x for 512 KiB x 4 or x 6, 1.04-1.06x
-// for 512 KiB x 2-3, 0.94-1.04x for 768 KiB x 3; 256 KiB x 12, 1.20x, pays
-// for twice the hand-overs).
+// it; measured in three interleaved runs of 36-40 rounds against the raw
+// copy, medians 1.15-1.16x for 1 MiB x 3, 0.99-1.08x for 512 KiB x 4 or x 6,
+// 1.04-1.06x for 512 KiB x 2-3, 0.94-1.04x for 768 KiB x 3, 1.20x for
+// 256 KiB x 12 (twice the hand-overs).
 constexpr size_t kChunkBytes = size_t{512} << 10;
 constexpr size_t kQueued = 4;
 
