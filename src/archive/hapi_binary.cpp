@@ -24,8 +24,9 @@ namespace {
 constexpr size_t kChunkBytes = size_t{512} << 10;
 constexpr size_t kQueued = 4;
 
-// Records made a block at a time, each column of the block in turn (each
-// loop has one kind of store) while the block stays in L1: 256 of 59 bytes.
+// Records made a block at a time, the times of the block first, then its
+// values (B and the tail in one loop), while the block stays in L1: 256 of
+// 59 bytes.
 constexpr uint32_t kBlockRecords = 256;
 
 // flags and cal_version are the frame's: the same bytes in each record.
