@@ -4,8 +4,8 @@
 // precision for the sun, dipole and GSM angle: up to ~3e-3 nT apart at 6500 nT).
 //
 // Conventions (stated once, here):
-//  - phase: phi = (2 pi / spin_period) (t - sun_pulse_time); at the sun pulse
-//    SSL x looks at the sun. B_dsl = Rz(phi) B_ssl.
+//  - phase: phi from the sample's phase reference (phase_reference.h); at the
+//    sun pulse SSL x looks at the sun. B_dsl = Rz(phi) B_ssl.
 //  - attitude: the spin axis right ascension and declination in GEI of date,
 //    degrees, the values to use (spin-axis corrections already applied).
 //  - times: unix seconds UTC, no leap seconds.
@@ -25,12 +25,6 @@
 namespace fgmcal {
 
 using Vec3 = std::array<double, 3>;
-
-// The spin phase of a sample at t. REQUIRES: spin_period > 0.
-inline double spin_phase(double t, double sun_pulse_time, double spin_period) {
-  const double w = 2.0 * std::numbers::pi / spin_period;
-  return w * (t - sun_pulse_time);
-}
 
 // B_dsl = Rz(phi) B_ssl. The daemon's DSL frames and `fgmcal apply
 // --coordinates dsl` both call this, so the two agree bit for bit.

@@ -20,6 +20,7 @@
 #include "fgmcal/calibrator.h"
 #include "fgmcal/csv_samples.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/phase_reference.h"
 #include "fgmcal/spin_harmonics.h"
 #include "fgmcal/spin_tone.h"
 #include "fgmcal/status.h"
@@ -63,7 +64,7 @@ class SpinTonePlan {
   ~SpinTonePlan();
   SpinTonePlan(SpinTonePlan&&) noexcept;
   void collect(DataType type, double t, double x, double y, double z, uint32_t flags, double cal_time,
-               double sun_pulse_time, double spin_period);
+               const PhaseReference& phase);
   void solve(const CalFile& cal);
   bool solved() const { return solved_; }
   // REQUIRES: solved(). Adds the corrected rows to stats->spin_tone_corrected;

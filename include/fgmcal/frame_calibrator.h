@@ -1,6 +1,7 @@
-// calibrate_frame: one accepted RawFrame -> one SslFrame, exactly as the
-// daemon publishes it. Shared by fgmcald's worker and `fgmcal apply` on
-// recordings, so live and offline results are bit-identical by construction.
+// FrameCalibrator: one accepted RawFrame -> one SslFrame, exactly as the
+// daemon publishes it, with the frame's phase reference for the products.
+// Shared by fgmcald's worker and `fgmcal apply` on recordings, so live and
+// offline results are bit-identical by construction.
 // Thread-safety: `calib` and `out` belong to the calling thread.
 #pragma once
 
@@ -13,6 +14,7 @@
 #include "fgmcal/cal_file.h"
 #include "fgmcal/calibrator.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/phase_reference.h"
 #include "fgmcal/daemon_counters.h"
 #include "fgmcal/spin_harmonics.h"
 #include "fgmcal/spin_tone.h"
@@ -31,7 +33,7 @@ struct FrameInfo {
   uint64_t sequence = 0;
   double start_time = 0.0;
   SampleParams params;          // from check_raw_frame
-  double sun_pulse_time = 0.0;  // the phase reference; 0 or not finite: none
+  double sun_pulse_time = 0.0;  // the frame's sun pulse; 0 or not finite: none (PhaseReference::from_pulse)
 };
 
 // The state one thread carries from frame to frame: the calibrator's cache
@@ -55,6 +57,9 @@ class FrameCalibrator {
     // table error in `harmonics`; the frame is still calibrated).
     size_t harmonics_corrected = 0, harmonics_no_phase = 0, harmonics_shadow = 0, harmonics_no_table = 0;
     Status harmonics = Status::ok();
+    // The frame's phase reference (its sun pulse with the spin period it was
+    // calibrated with), the one every product step of the frame takes.
+    PhaseReference phase;
   };
   // Turns the spin-harmonic removal on (source non-null) or off; the step
   // runs after the kernel and before the live spin tone. REQUIRES: source and
@@ -85,8 +90,7 @@ class FrameCalibrator {
   SpinHarmonicSource* harmonics_ = nullptr;
   const ShadowIntervals* shadows_ = nullptr;
   // Returns the frame's spin-harmonic flag bits.
-  uint32_t remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, double spin_period, const SslView& ov,
-                            Report* r);
+  uint32_t remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, const SslView& ov, Report* r);
 };
 
 }  // namespace fgmcal

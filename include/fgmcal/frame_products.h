@@ -8,15 +8,18 @@
 
 #include "fgm.pb.h"
 #include "fgmcal/coordinates.h"
+#include "fgmcal/phase_reference.h"
 #include "fgmcal/spin_fit.h"
 
 namespace fgmcal {
 
-// Rewrites `ssl` (SSL) as DSL in `dsl`, B_dsl = Rz(phi) B_ssl with
-// phi = 2 pi (t - sun_pulse_time) / spin_period. Allocation: none once `dsl`
-// has held a frame of this size. REQUIRES: spin_period > 0.
-void despin_frame(const themis::fgm::v1::SslFrame& ssl, double sun_pulse_time, double spin_period,
-                  themis::fgm::v1::SslFrame* dsl);
+// Rewrites `ssl` (SSL) as DSL in `dsl`, B_dsl = Rz(phi) B_ssl with phi the
+// frame's phase reference at each sample. Allocation: none once `dsl` has
+// held a frame of this size. REQUIRES: phase.valid().
+void despin_frame(const themis::fgm::v1::SslFrame& ssl, const PhaseReference& phase, themis::fgm::v1::SslFrame* dsl);
+
+// The time of sample i of a frame: the wire contract's clock (TimeAxis::at).
+double frame_sample_time(const themis::fgm::v1::SslFrame& f, int i);
 
 // `dsl` (a despun frame) in GSE and GSM with the spin axis of `att` at each
 // sample; either output may be null. REQUIRES: dsl.coordinates() == DSL.

@@ -56,8 +56,9 @@ class OfflineProducts {
   CalibratedCsvColumns columns(CalibratedCsvColumns base) const;
   // Fills row's coordinate columns and feeds the row to its series' spin
   // fitter. `series` names the series (e.g. "fgl", "thb_fgh").
-  // sun_pulse_time NaN: no phase reference. Returns a write error of a spin-fit file.
-  Status on_row(const std::string& series, CalibratedRow& row, double sun_pulse_time, double spin_period);
+  // A phase that is not valid(): NaN coordinates, no spin. Returns a write
+  // error of a spin-fit file.
+  Status on_row(const std::string& series, CalibratedRow& row, const PhaseReference& phase);
   // Flushes and closes the spin-fit files (written under .part names and
   // renamed here). Returns the first write error.
   Status finish();

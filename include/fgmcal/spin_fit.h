@@ -7,8 +7,8 @@
 // apply --spin-fits`) and in the daemon, so the two agree bit for bit on the
 // same samples.
 //
-// Spins: the sun pulses are sun_pulse_time + k spin_period of each sample's
-// own phase reference; a sample belongs to the spin (p, p + T] (a sample on a
+// Spins: the sun pulses are those of each sample's own phase reference
+// (phase_reference.h: a frame's or row's pulse + k T, or the spin model's); a sample belongs to the spin (p, p + T] (a sample on a
 // pulse ends the earlier spin). The spin that holds the first sample started
 // before it and is not reported (the mission uses the pulses within the
 // data's span). A spin is complete when a sample of a later spin arrives or
@@ -27,6 +27,8 @@
 #include <cstdint>
 #include <limits>
 #include <vector>
+
+#include "fgmcal/phase_reference.h"
 
 namespace fgmcal {
 
@@ -60,9 +62,10 @@ class SpinFitter {
   explicit SpinFitter(size_t max_samples_per_spin = 16384);
 
   // Feeds one sample. Calls emit(const SpinFit&) for every spin it completes.
-  // sun_pulse_time NaN, or spin_period outside 0.5..60 s: no phase reference.
+  // A sample whose reference is not valid(), or whose spin period is outside
+  // 0.5..60 s, belongs to no spin (counted in no_phase()).
   template <typename Emit>
-  void push(double t, double x, double z, double sun_pulse_time, double spin_period, Emit&& emit);
+  void push(double t, double x, double z, const PhaseReference& phase, Emit&& emit);
 
   // A source restart: the spin in progress is dropped, the next one is the
   // first again.
@@ -75,7 +78,7 @@ class SpinFitter {
  private:
   enum class Step { kAdd, kNewSpin, kDrop };
   // Classifies t against the spin in progress; sets *p to t's spin start.
-  Step classify(double t, double sun_pulse_time, double spin_period, double* p);
+  Step classify(double t, const PhaseReference& phase, double* p);
   void begin(double p, double period);
   void add(double t, double x, double z);
   SpinFit finish(double next_pulse);
@@ -110,9 +113,9 @@ void SpinFitter::emit_gap(double from, double to, double period, Emit& emit) {
 }
 
 template <typename Emit>
-void SpinFitter::push(double t, double x, double z, double sun_pulse_time, double spin_period, Emit&& emit) {
+void SpinFitter::push(double t, double x, double z, const PhaseReference& phase, Emit&& emit) {
   double p = 0.0;
-  switch (classify(t, sun_pulse_time, spin_period, &p)) {
+  switch (classify(t, phase, &p)) {
     case Step::kDrop:
       return;
     case Step::kNewSpin:
@@ -128,7 +131,7 @@ void SpinFitter::push(double t, double x, double z, double sun_pulse_time, doubl
       // Only the very first spin is partial: any later one starts at a pulse inside the data.
       report_ = collecting_ || have_end_;
       have_end_ = false;
-      begin(p, spin_period);
+      begin(p, phase.period);
       break;
     case Step::kAdd:
       break;

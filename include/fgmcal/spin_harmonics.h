@@ -97,8 +97,6 @@ class ShadowIntervals {
   std::vector<std::pair<double, double>> spans_;
 };
 
-// The spin phase in degrees, [0, 360): 360 frac((t - sun_pulse_time) / spin_period).
-double spin_phase_degrees(double t, double sun_pulse_time, double spin_period);
 
 // Mfilt Mcal of a record and acquisition state: what S(phi) is multiplied by.
 // One per run of samples that share them (the callers cache it: a sample's

@@ -24,4 +24,4 @@ fgmcal_layer(fgmcal_core HEADERS
   line_fields.h
   shortest_double.h
   sample_views.h
-  host_port.h interpol.h iso_time.h names.h probe.h sim_chain.h status.h version.h)
+  host_port.h interpol.h iso_time.h names.h phase_reference.h probe.h sim_chain.h status.h version.h)

@@ -49,8 +49,9 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   out->set_cal_version(cal.version);
   out->set_cal_file(cal.file_name);
   const double spin_period = info.params.spin_period > 0 ? info.params.spin_period : rec.spin_period;
+  r.phase = PhaseReference::from_pulse(info.sun_pulse_time, spin_period);
   // The spin harmonics come off before the spin tone is estimated, as in the mission's chain.
-  const uint32_t harmonic_flags = harmonics_ ? remove_harmonics(cal, info, spin_period, ov, &r) : 0u;
+  const uint32_t harmonic_flags = harmonics_ ? remove_harmonics(cal, info, ov, &r) : 0u;
   uint32_t tone_flag = 0;
   if (!tone_.empty()) {
     // The offsets stay out of the frame: they would add two thirds to its
@@ -79,19 +80,19 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   return r;
 }
 
-uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, double spin_period,
-                                           const SslView& ov, Report* r) {
+uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, const SslView& ov,
+                                           Report* r) {
   const size_t n = ov.x.size();
-  // The daemon's phase rule (as for DSL), and the instrument's spin periods.
-  if (!(info.sun_pulse_time != 0.0 && std::isfinite(info.sun_pulse_time) && valid_spin_period(spin_period))) {
+  if (!r->phase.valid()) {
     r->harmonics_no_phase = n;
     return kFlagSpinHarmonicsSkipped;
   }
+  const TimeAxis axis{info.start_time, info.params.rate_hz, {}};
   uint32_t flags = 0;
   size_t rec = cal.file.size();  // the record of `m` (none yet)
   HarmonicMatrix m{};
   for (size_t i = 0; i < n; ++i) {
-    const double t = info.start_time + static_cast<double>(i) / info.params.rate_hz;
+    const double t = axis.at(i);
     if (shadows_ && shadows_->contains(t)) {
       ++r->harmonics_shadow;
       continue;
@@ -103,7 +104,7 @@ uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameIn
       flags |= kFlagSpinHarmonicsSkipped;
       continue;
     }
-    const auto s = table.value()->at(spin_phase_degrees(t, info.sun_pulse_time, spin_period));
+    const auto s = table.value()->at(r->phase.degrees(t));
     if (const size_t r_i = cal.file.select(t); r_i != rec) {  // once per record in the frame
       rec = r_i;
       m = harmonic_matrix(cal.file[rec], info.params, opts_);

@@ -2,14 +2,12 @@
 
 #include <cmath>
 
+#include "fgmcal/calibrator.h"
+
 namespace fgmcal {
 namespace {
 
 namespace pb = themis::fgm::v1;
-
-double sample_time(const pb::SslFrame& f, int i) {
-  return f.start_time() + static_cast<double>(i) / f.sample_rate();
-}
 
 // The metadata of `from` onto `to` (not the vectors, rewritten by the caller;
 // CopyFrom would copy three arrays only to overwrite them).
@@ -40,17 +38,20 @@ void copy_metadata(const pb::SslFrame& from, pb::Coordinates c, pb::SslFrame* to
 
 }  // namespace
 
-void despin_frame(const pb::SslFrame& ssl, double sun_pulse_time, double spin_period, pb::SslFrame* dsl) {
+double frame_sample_time(const pb::SslFrame& f, int i) {
+  return TimeAxis{f.start_time(), f.sample_rate(), {}}.at(static_cast<size_t>(i));
+}
+
+void despin_frame(const pb::SslFrame& ssl, const PhaseReference& phase, pb::SslFrame* dsl) {
   copy_metadata(ssl, pb::DSL, dsl);
-  dsl->set_spin_period(spin_period);
-  dsl->set_sun_pulse_time(sun_pulse_time);
+  dsl->set_spin_period(phase.period);
+  dsl->set_sun_pulse_time(phase.pulse);
   double* x = dsl->mutable_bx()->mutable_data();
   double* y = dsl->mutable_by()->mutable_data();
   double* z = dsl->mutable_bz()->mutable_data();
   for (int i = 0; i < ssl.bx_size(); ++i) {
     // The convention (phi = 0 at the sun pulse) is coordinates.h's, shared with `fgmcal apply`.
-    const Vec3 v =
-        ssl_to_dsl(spin_phase(sample_time(ssl, i), sun_pulse_time, spin_period), ssl.bx(i), ssl.by(i), ssl.bz(i));
+    const Vec3 v = ssl_to_dsl(phase.radians(frame_sample_time(ssl, i)), ssl.bx(i), ssl.by(i), ssl.bz(i));
     x[i] = v[0];
     y[i] = v[1];
     z[i] = v[2];
@@ -59,7 +60,7 @@ void despin_frame(const pb::SslFrame& ssl, double sun_pulse_time, double spin_pe
 
 bool attitude_covers(const pb::SslFrame& f, const Attitude& att) {
   const int n = f.bx_size();
-  return n > 0 && att.covers(sample_time(f, 0)) && att.covers(sample_time(f, n - 1));
+  return n > 0 && att.covers(frame_sample_time(f, 0)) && att.covers(frame_sample_time(f, n - 1));
 }
 
 void geo_frames(const pb::SslFrame& dsl, const Attitude& att, pb::SslFrame* gse, pb::SslFrame* gsm) {
@@ -67,7 +68,7 @@ void geo_frames(const pb::SslFrame& dsl, const Attitude& att, pb::SslFrame* gse,
   if (gsm) copy_metadata(dsl, pb::GSM, gsm);
   GeoInterpolator geo;
   for (int i = 0; i < dsl.bx_size(); ++i) {
-    const GeoVectors g = geo.at(att, sample_time(dsl, i), Vec3{dsl.bx(i), dsl.by(i), dsl.bz(i)});
+    const GeoVectors g = geo.at(att, frame_sample_time(dsl, i), Vec3{dsl.bx(i), dsl.by(i), dsl.bz(i)});
     if (gse) {
       gse->set_bx(i, g.gse[0]);
       gse->set_by(i, g.gse[1]);

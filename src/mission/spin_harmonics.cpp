@@ -217,11 +217,6 @@ bool ShadowIntervals::contains(double t) const {
   return it != spans_.begin() && t < std::prev(it)->second;
 }
 
-double spin_phase_degrees(double t, double sun_pulse_time, double spin_period) {
-  const double u = (t - sun_pulse_time) / spin_period;
-  return 360.0 * (u - std::floor(u));
-}
-
 HarmonicMatrix harmonic_matrix(const CalRecord& rec, const SampleParams& p, const CalOptions& opts) {
   Eigen::Matrix3d mf = Eigen::Matrix3d::Identity();
   if (filter_applies(opts, p))

@@ -5,7 +5,8 @@
 namespace fgmcal {
 
 void CollectedSeries::release_samples() {
-  for (auto* v : {&t, &x, &y, &z, &cal_time, &sun_pulse_time, &spin_period}) std::vector<double>().swap(*v);
+  for (auto* v : {&t, &x, &y, &z, &cal_time}) std::vector<double>().swap(*v);
+  std::vector<PhaseReference>().swap(phase);
   std::vector<uint32_t>().swap(flags);
 }
 

@@ -10,13 +10,15 @@
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/fgm_header.h"
+#include "fgmcal/phase_reference.h"
 
 namespace fgmcal {
 
 struct CollectedSeries {
   // The calibrated samples in input order. The columns a path does not need
   // stay empty (recordings keep their rows in the frames and collect t, x, y).
-  std::vector<double> t, x, y, z, cal_time, sun_pulse_time, spin_period;
+  std::vector<double> t, x, y, z, cal_time;
+  std::vector<PhaseReference> phase;
   std::vector<uint32_t> flags;
   // Filled by remove_spin_tone: what was subtracted and where.
   std::vector<double> tone_x, tone_y;

@@ -37,6 +37,7 @@ struct CsvBatch {
   const DacCorrection* dac = nullptr;  // rows' DAC corrections (null: off)
   std::vector<int32_t> b1, b2, b3;
   std::vector<double> t, x, y, z, cal_time, spin_period, stx, sty;
+  std::vector<PhaseReference> phase;  // each row's, built once in calibrate_runs
   std::vector<uint32_t> flags, dac_flag;
   std::vector<char> text[2];  // alternate batches: one is written while the next is formatted
   int current = 0;
@@ -53,6 +54,7 @@ struct CsvBatch {
         spin_period(kBatch),
         stx(kBatch),
         sty(kBatch),
+        phase(kBatch),
         flags(kBatch),
         dac_flag(kBatch),
         text{std::vector<char>(kBatch * kMaxCalibratedRowChars), std::vector<char>(kBatch * kMaxCalibratedRowChars)},
@@ -108,6 +110,7 @@ void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n
       b.cal_time[i] = cal[rec].time;
       // The spin period of the row's frame, as the daemon's: the row's own, else the record's.
       b.spin_period[i] = p.spin_period > 0 ? p.spin_period : cal[rec].spin_period;
+      b.phase[i] = PhaseReference::from_pulse(b.rows[i].sun_pulse_time, b.spin_period[i]);
       // Per row, not per run: a run that spans a record change may mix records with and without drift.
       if ((rep.flags & kFlagBzDrift) && cal[rec].has_bz_drift) b.flags[i] |= kFlagBzDrift;
       if (b.t[i] < cal[0].time) b.flags[i] |= kFlagBeforeFirstRecord;
@@ -135,7 +138,7 @@ Status remove_harmonics(const CalFile& cal, const CalOptions& opts, const SpinHa
   for (size_t i = 0; i < n; ++i) {
     const CsvSample& r = b.rows[i];
     if (r.missing) continue;
-    if (!std::isfinite(r.sun_pulse_time) || !valid_spin_period(b.spin_period[i])) {
+    if (!b.phase[i].valid()) {
       b.flags[i] |= kFlagSpinHarmonicsSkipped;
       ++st.harmonics_no_phase;
       continue;
@@ -146,7 +149,7 @@ Status remove_harmonics(const CalFile& cal, const CalOptions& opts, const SpinHa
     }
     auto table = h.source->table_for(h.probe, b.t[i]);
     if (!table.is_ok()) return table.status();
-    const auto s = table.value()->at(spin_phase_degrees(b.t[i], r.sun_pulse_time, b.spin_period[i]));
+    const auto s = table.value()->at(b.phase[i].degrees(b.t[i]));
     // Mfilt Mcal once per run of rows with the same record and acquisition state.
     const size_t rec = cal.select(b.t[i]);
     if (rec != m_rec || !same_state(r.params, m_params)) {
@@ -200,8 +203,7 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
   if (products) {
     for (size_t i = 0; i < n; ++i) {
       b.out_rows[i] = row_of(b, i, cols);
-      if (Status st = products->on_row(data_type_name(b.rows[i].params.type), b.out_rows[i], b.rows[i].sun_pulse_time,
-                                       b.spin_period[i]);
+      if (Status st = products->on_row(data_type_name(b.rows[i].params.type), b.out_rows[i], b.phase[i]);
           !st.is_ok())
         return st;
     }
@@ -262,7 +264,7 @@ struct CsvRun {
     if (collecting) {
       for (size_t i = 0; i < n; ++i)
         spin->collect(b.rows[i].params.type, b.t[i], b.x[i], b.y[i], b.z[i], b.flags[i], b.cal_time[i],
-                      b.rows[i].sun_pulse_time, b.spin_period[i]);
+                      b.phase[i]);
     } else {
       if (opts.spin_tone == SpinToneMode::kLive) live_spin_tone(cal, lives, b, n, st);
       if (Status w = write_batch(b, n, cols, products, writer.get(), helper); !w.is_ok()) return w;

@@ -102,14 +102,13 @@ Status OfflineProducts::write_fit(Series& s, const SpinFit& f) {
   return Status::ok();
 }
 
-Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, double sun_pulse_time, double spin_period) {
-  const bool phase = std::isfinite(sun_pulse_time) && std::isfinite(spin_period) && spin_period > 0.0;
-  if (!phase) ++st_.no_phase;
+Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, const PhaseReference& phase) {
+  if (!phase.valid()) ++st_.no_phase;
   if (o_.dsl || o_.gse || o_.gsm) {
     Vec3 dsl{kNaN, kNaN, kNaN};
     GeoVectors g{{kNaN, kNaN, kNaN}, {kNaN, kNaN, kNaN}};
-    if (phase) {
-      dsl = ssl_to_dsl(spin_phase(row.t, sun_pulse_time, spin_period), row.x, row.y, row.z);
+    if (phase.valid()) {
+      dsl = ssl_to_dsl(phase.radians(row.t), row.x, row.y, row.z);
       if (o_.gse || o_.gsm) {
         if (!o_.attitude->covers(row.t)) ++st_.beyond_attitude;
         g = geo_.at(*o_.attitude, row.t, dsl);
@@ -126,7 +125,7 @@ Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, doub
   if (!s.is_ok()) return s.status();
   Series& ser = *s.value();
   Status st = Status::ok();
-  ser.fitter.push(row.t, row.x, row.z, phase ? sun_pulse_time : kNaN, spin_period, [&](const SpinFit& f) {
+  ser.fitter.push(row.t, row.x, row.z, phase, [&](const SpinFit& f) {
     if (st.is_ok()) st = write_fit(ser, f);
   });
   return st;

@@ -12,6 +12,7 @@
 #include "collected_series.h"
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/frame_calibrator.h"
+#include "fgmcal/frame_products.h"
 #include "fgmcal/offline_products.h"
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/recording.h"
@@ -49,9 +50,6 @@ Result<Cals> load_cals(const RecordingApplyArgs& a) {
   return cals;
 }
 
-double sample_time(const pb::SslFrame& ssl, size_t i) {
-  return ssl.start_time() + static_cast<double>(i) / ssl.sample_rate();
-}
 
 // What one pass over the recording met besides its frames.
 struct PassReport {
@@ -62,7 +60,7 @@ struct PassReport {
 
 // Every accepted frame of the recording, calibrated as the daemon does (the
 // same acceptance, sequence rule and FrameCalibrator), in order, handed to
-// fn(frame, probe, ssl, live tone x, live tone y, sun pulse time (NaN: no phase reference)).
+// fn(frame, probe, ssl, live tone x, live tone y, the frame's phase reference).
 template <typename Fn>
 Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport* report, const Fn& fn) {
   auto rd = RecordingReader::open(a.in);
@@ -111,11 +109,7 @@ Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport*
     report->harmonics_corrected += rep.harmonics_corrected;
     report->harmonics_no_phase += rep.harmonics_no_phase;
     report->harmonics_shadow += rep.harmonics_shadow;
-    // The daemon's rule for a phase reference (worker.cpp): a pulse time that is set and finite.
-    const double sun_pulse = view.sun_pulse_time != 0.0 && std::isfinite(view.sun_pulse_time)
-                                 ? view.sun_pulse_time
-                                 : std::numeric_limits<double>::quiet_NaN();
-    if (Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n), sun_pulse); !st.is_ok()) return st;
+    if (Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n), rep.phase); !st.is_ok()) return st;
   }
   report->torn = rd.value().torn_tail() ? rd.value().tail_message() : std::string();
   return Status::ok();
@@ -133,10 +127,10 @@ Status solve_spin_tone(const RecordingApplyArgs& a, const Cals& cals, std::vecto
   PassReport ignored;
   Status st = for_each_frame(a, cals, &ignored,
                              [&](const RecordingFrame&, uint8_t probe, const pb::SslFrame& ssl, std::span<const double>,
-                                 std::span<const double>, double) {
+                                 std::span<const double>, const PhaseReference&) {
                                CollectedSeries& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())].s;
                                for (int i = 0; i < ssl.bx_size(); ++i) {
-                                 s.t.push_back(sample_time(ssl, static_cast<size_t>(i)));
+                                 s.t.push_back(frame_sample_time(ssl, i));
                                  s.x.push_back(ssl.bx(i));
                                  s.y.push_back(ssl.by(i));
                                }
@@ -184,14 +178,14 @@ struct RowOutput {
 // The frame's rows as calibrated CSV: the frame's flags, the spin-tone bit
 // only where that row was corrected; the products take each row in order.
 Status write_rows(const RowOutput& o, const pb::SslFrame& ssl, const std::vector<uint8_t>& row_tone,
-                  std::span<const double> live_x, std::span<const double> live_y, double sun_pulse) {
+                  std::span<const double> live_x, std::span<const double> live_y, const PhaseReference& phase) {
   const uint32_t tone_bits = kFlagSpinTone | kFlagSpinToneEstimated;
   const std::string series = ssl.probe() + "_" + data_type_name(static_cast<DataType>(ssl.datatype()));
   char line[kMaxCalibratedRowChars];
   for (size_t i = 0; i < row_tone.size(); ++i) {
     const int ii = static_cast<int>(i);
     CalibratedRow row;
-    row.t = sample_time(ssl, i);
+    row.t = frame_sample_time(ssl, ii);
     row.x = ssl.bx(ii);
     row.y = ssl.by(ii);
     row.z = ssl.bz(ii);
@@ -204,7 +198,7 @@ Status write_rows(const RowOutput& o, const pb::SslFrame& ssl, const std::vector
       row.tone_y = o.exact ? ssl.spin_tone_y(ii) : live_y[i];
     }
     if (o.products) {
-      if (Status st = o.products->on_row(series, row, sun_pulse, ssl.spin_period()); !st.is_ok()) return st;
+      if (Status st = o.products->on_row(series, row, phase); !st.is_ok()) return st;
     }
     if (!o.csv) continue;  // a recording output: only the products' files
     const char* end = write_calibrated_row(line, row, o.cols);
@@ -263,7 +257,7 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
   Status st =
       for_each_frame(a, cals, &report,
                      [&](const RecordingFrame& f, uint8_t probe, pb::SslFrame& ssl, std::span<const double> live_x,
-                         std::span<const double> live_y, double sun_pulse) {
+                         std::span<const double> live_y, const PhaseReference& phase) {
                        const size_t n = static_cast<size_t>(ssl.bx_size());
                        row_tone.assign(n, 0);
                        if (exact) {
@@ -280,7 +274,7 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
                              !ap.is_ok() || !out.products)
                            return ap;
                        }
-                       if (Status wr = write_rows(out, ssl, row_tone, live_x, live_y, sun_pulse); !wr.is_ok())
+                       if (Status wr = write_rows(out, ssl, row_tone, live_x, live_y, phase); !wr.is_ok())
                          return Status::io_error(tmp + ": " + wr.message());
                        return Status::ok();
                      });

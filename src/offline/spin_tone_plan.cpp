@@ -20,7 +20,7 @@ SpinTonePlan::~SpinTonePlan() = default;
 SpinTonePlan::SpinTonePlan(SpinTonePlan&&) noexcept = default;
 
 void SpinTonePlan::collect(DataType type, double t, double x, double y, double z, uint32_t flags, double cal_time,
-                           double sun_pulse_time, double spin_period) {
+                           const PhaseReference& phase) {
   CollectedSeries& s = *series_[static_cast<size_t>(type)];
   s.t.push_back(t);
   s.x.push_back(x);
@@ -28,8 +28,7 @@ void SpinTonePlan::collect(DataType type, double t, double x, double y, double z
   s.z.push_back(z);
   s.flags.push_back(flags);
   s.cal_time.push_back(cal_time);
-  s.sun_pulse_time.push_back(sun_pulse_time);
-  s.spin_period.push_back(spin_period);
+  s.phase.push_back(phase);
   order_.push_back(static_cast<uint8_t>(type));
 }
 
@@ -55,7 +54,7 @@ Status SpinTonePlan::format_slice(size_t r0, size_t r1, std::array<size_t, 3> po
     row.tone_y = s.tone_y[i];
     if (products) {
       const auto type = static_cast<DataType>(order_[r]);
-      if (Status st = products->on_row(data_type_name(type), row, s.sun_pulse_time[i], s.spin_period[i]); !st.is_ok())
+      if (Status st = products->on_row(data_type_name(type), row, s.phase[i]); !st.is_ok())
         return st;
     }
     if (text) p = write_calibrated_row(p, row, cols);

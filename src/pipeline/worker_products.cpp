@@ -1,23 +1,18 @@
 // The worker's product stages on the SSL frame just published (README "Spin
 // fits and GSE/GSM"): DSL, GSE, GSM frames and spin fits, each computed by
 // the functions `fgmcal apply` uses, into messages allocated at start-up.
-#include <cmath>
-#include <limits>
-
 #include "worker.h"
 
 namespace fgmcal::details {
 
 namespace pb = themis::fgm::v1;
 
-void Worker::publish_products(const FrameSlot& s) {
+void Worker::publish_products(const FrameSlot& s, const PhaseReference& phase) {
   const bool geo = cfg_.output_gse || cfg_.output_gsm;
   if (!cfg_.output_dsl && !geo && !cfg_.output_spin_fits) return;
-  // The frame's phase reference, by the rule the daemon has always used for DSL.
-  const bool phase = s.sun_pulse_time != 0.0 && std::isfinite(s.sun_pulse_time) && out_.spin_period() > 0;
-  if (!phase) counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
-  if (phase && (cfg_.output_dsl || geo)) {
-    despin_frame(out_, s.sun_pulse_time, out_.spin_period(), &dsl_out_);
+  if (!phase.valid()) counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
+  if (phase.valid() && (cfg_.output_dsl || geo)) {
+    despin_frame(out_, phase, &dsl_out_);
     if (cfg_.output_dsl && send(s, dsl_topics_[s.probe].c_str(), dsl_out_, false)) {
       counters_.dsl_frames_out.fetch_add(1, std::memory_order_relaxed);
       counters_.dsl_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
@@ -30,7 +25,7 @@ void Worker::publish_products(const FrameSlot& s) {
     attitude_ = attitude_reg_.get();
     seen_attitude_generation_ = gen;
   }
-  if (phase && geo) publish_geo(s);
+  if (phase.valid() && geo) publish_geo(s);
   if (cfg_.output_spin_fits) publish_spin_fits(s, phase);
 }
 
@@ -51,15 +46,12 @@ void Worker::publish_geo(const FrameSlot& s) {
     counters_.gsm_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
 }
 
-void Worker::publish_spin_fits(const FrameSlot& s, bool phase) {
+void Worker::publish_spin_fits(const FrameSlot& s, const PhaseReference& phase) {
   SpinFitter& fitter = *fitters_[s.probe * 3 + static_cast<size_t>(s.params.type)];
   const uint64_t overflows = fitter.overflows();
-  // As `fgmcal apply --spin-fits` feeds it: sample time start + i / rate, SSL x and z, NaN without a phase.
-  const double sun = phase ? s.sun_pulse_time : std::numeric_limits<double>::quiet_NaN();
-  const double period = out_.spin_period();
+  // As `fgmcal apply --spin-fits` feeds it: the frame's sample clock, SSL x and z, the frame's phase.
   for (int i = 0; i < out_.bx_size(); ++i) {
-    const double t = out_.start_time() + static_cast<double>(i) / out_.sample_rate();
-    fitter.push(t, out_.bx(i), out_.bz(i), sun, period, [&](const SpinFit& f) {
+    fitter.push(frame_sample_time(out_, i), out_.bx(i), out_.bz(i), phase, [&](const SpinFit& f) {
       spin_fit_message(f, kProbeNames[s.probe], out_.datatype(), out_.cal_version(), out_.profile(), attitude_.get(),
                        cfg_.output_gse, cfg_.output_gsm, &fit_out_);
       send_fit(s, fit_out_);

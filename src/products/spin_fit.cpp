@@ -130,21 +130,14 @@ void SpinFitter::reset() {
   overflow_ = collecting_ = report_ = have_end_ = false;
 }
 
-SpinFitter::Step SpinFitter::classify(double t, double s, double period, double* p) {
+SpinFitter::Step SpinFitter::classify(double t, const PhaseReference& phase, double* p) {
   // A spin period outside the instrument's (0.5..60 s) is no phase reference:
   // a tiny one would make every sample a spin, and a gap of them endless.
-  if (!std::isfinite(s) || !valid_spin_period(period) || !std::isfinite(t)) {
+  if (!phase.valid() || !valid_spin_period(phase.period) || !std::isfinite(t)) {
     ++no_phase_;
     return Step::kDrop;
   }
-  // The spin (p, p + T] that holds t, p = s + k T, decided by comparing with
-  // the pulses as computed (so a sample on a pulse ends the earlier spin).
-  const double k = std::floor((t - s) / period);
-  double q = s + k * period;
-  if (t <= q)
-    q = s + (k - 1.0) * period;
-  else if (t > q + period)
-    q = s + (k + 1.0) * period;
+  const double q = phase.spin_start(t);
   *p = q;
   if (collecting_) {
     if (std::fabs(q - p_) < period_ / 2.0) {

@@ -1,4 +1,5 @@
 #include "fgmcal/coordinates.h"
+#include "fgmcal/phase_reference.h"
 
 #include <gtest/gtest.h>
 
@@ -48,11 +49,11 @@ TEST(Attitude, RightAscensionIsUnwrappedAcross360AndExtrapolated) {
 }
 
 TEST(Coordinates, DespinHasPhaseZeroAtThePulseAndTurnsWithTheSpin) {
-  const Vec3 v = ssl_to_dsl(spin_phase(100.0, 100.0, 3.0), 1.0, 2.0, 3.0);
+  const Vec3 v = ssl_to_dsl(PhaseReference{100.0, 3.0}.radians(100.0), 1.0, 2.0, 3.0);
   EXPECT_EQ(v[0], 1.0);
   EXPECT_EQ(v[1], 2.0);
   // A quarter spin later SSL x points along DSL y.
-  const Vec3 q = ssl_to_dsl(spin_phase(100.75, 100.0, 3.0), 1.0, 0.0, 0.0);
+  const Vec3 q = ssl_to_dsl(PhaseReference{100.0, 3.0}.radians(100.75), 1.0, 0.0, 0.0);
   EXPECT_NEAR(q[0], 0.0, 1e-15);
   EXPECT_NEAR(q[1], 1.0, 1e-15);
 }

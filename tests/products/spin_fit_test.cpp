@@ -18,7 +18,7 @@ std::vector<SpinFit> feed(SpinFitter& f, double t0, double rate, double seconds,
   std::vector<SpinFit> out;
   for (long i = 0; i < static_cast<long>(seconds * rate); ++i) {
     const double t = t0 + static_cast<double>(i) / rate;
-    f.push(t, x(t, sun, period), 5.0, sun, period, [&](const SpinFit& s) { out.push_back(s); });
+    f.push(t, x(t, sun, period), 5.0, PhaseReference{sun, period}, [&](const SpinFit& s) { out.push_back(s); });
   }
   return out;
 }
@@ -77,7 +77,7 @@ TEST(SpinFit, AGapGivesEmptySpinsAndALongGapNone) {
   SpinFitter f;
   std::vector<SpinFit> out;
   const auto push = [&](double t) {
-    f.push(t, sinusoid(t, 0.0, 3.0), 1.0, 0.0, 3.0, [&](const SpinFit& s) { out.push_back(s); });
+    f.push(t, sinusoid(t, 0.0, 3.0), 1.0, PhaseReference{0.0, 3.0}, [&](const SpinFit& s) { out.push_back(s); });
   };
   // (0,3] is partial; 9.0 lands on a pulse and closes (6,9] at once.
   for (double t = 0.5; t < 10; t += 0.25) push(t);
@@ -106,12 +106,12 @@ TEST(SpinFit, TimeGoingBackAndNoPhaseAreCountedNotFitted) {
   SpinFitter f;
   int n = 0;
   const auto cb = [&](const SpinFit&) { ++n; };
-  f.push(10.0, 1, 1, 9.0, 3.0, cb);
-  f.push(9.5, 1, 1, 9.0, 3.0, cb);
-  f.push(11.0, 1, 1, NAN, 3.0, cb);
-  f.push(11.0, 1, 1, 9.0, 0.0, cb);
-  f.push(12.0, 1, 1, 9.0, 1e-300, cb);  // not a spin period: would make every sample a spin
-  f.push(13.0, 1, 1, 9.0, 61.0, cb);
+  f.push(10.0, 1, 1, PhaseReference{9.0, 3.0}, cb);
+  f.push(9.5, 1, 1, PhaseReference{9.0, 3.0}, cb);
+  f.push(11.0, 1, 1, PhaseReference{NAN, 3.0}, cb);
+  f.push(11.0, 1, 1, PhaseReference{9.0, 0.0}, cb);
+  f.push(12.0, 1, 1, PhaseReference{9.0, 1e-300}, cb);  // not a spin period: would make every sample a spin
+  f.push(13.0, 1, 1, PhaseReference{9.0, 61.0}, cb);
   EXPECT_EQ(f.backwards(), 1u);
   EXPECT_EQ(f.no_phase(), 4u);
   EXPECT_EQ(n, 0);
@@ -124,7 +124,7 @@ TEST(SpinFit, NoAllocationAfterConstruction) {
   const long before = test::allocation_count();
   for (int i = 0; i < 128 * 30; ++i) {
     const double t = 100.0 + i / 128.0;
-    f.push(t, sinusoid(t, 99.0, 3.0), 2.0, 99.0, 3.0, [&](const SpinFit& s) { out.push_back(s); });
+    f.push(t, sinusoid(t, 99.0, 3.0), 2.0, PhaseReference{99.0, 3.0}, [&](const SpinFit& s) { out.push_back(s); });
   }
   EXPECT_EQ(test::allocation_count() - before, 0);
   EXPECT_EQ(out.size(), 9u);
