@@ -30,6 +30,7 @@
 #include "fgmcal/l1_fgm.h"
 #include "fgmcal/offline_products.h"
 #include "fgmcal/spin_harmonics.h"
+#include "fgmcal/spin_model_table.h"
 #include "fgmcal/version.h"
 #if FGMCAL_WITH_RECORDINGS
 #include "fgmcal/recording.h"
@@ -65,16 +66,9 @@ int run_build(const BuildArgs& a) {
     src.has_time = true;
     src.time = *t;
   }
-  auto loaded = fgmcal::load_components(src);
-  if (!loaded.is_ok()) return fail(loaded.status().message());
-  const fgmcal::CalRecord rec = fgmcal::build_record(loaded.value().components);
-  std::string text = "# " + loaded.value().probe + " cal record built by fgmcal " FGMCAL_VERSION " from " +
-                     a.components + " (boom " + a.boom + ")\n";
-  for (const std::string& p : loaded.value().provenance) text += "#   " + p + "\n";
-  text += fgmcal::format_cal_record(rec) + "\n";
-  // The printed record must parse back; a failure here is a builder bug.
-  auto back = fgmcal::CalFile::parse(text, "<built record>");
-  if (!back.is_ok()) return fail("built record does not parse back: " + back.status().message());
+  auto built = fgmcal::built_cal_record_text(src, "fgmcal " FGMCAL_VERSION);
+  if (!built.is_ok()) return fail(built.status().message());
+  const std::string& text = built.value();
   if (a.out == "-") {
     std::fputs(text.c_str(), stdout);
     return 0;
@@ -104,43 +98,13 @@ fgmcal::CalOptions resolve_options(const ApplyArgs& a) {
   return o;
 }
 
-// --spin-harmonics PATH and --shadows FILE (spin_harmonics.h).
-struct HarmonicsInput {
-  std::unique_ptr<fgmcal::SpinHarmonicSource> source;
-  std::unique_ptr<fgmcal::ShadowIntervals> shadows;
-  fgmcal::SpinHarmonicStep step;
-};
-
-fgmcal::Status open_harmonics(const ApplyArgs& a, const fgmcal::CalFile& cal, HarmonicsInput* h) {
-  if (cal.probe() < 0) {
-    return fgmcal::Status::invalid_argument(
-        a.cal + ": the spin-harmonic tables are per probe: name the cal file th?_fgmcal.txt or pass --probe");
-  }
-  h->source = std::make_unique<fgmcal::SpinHarmonicSource>(a.spin_harmonics);
-  if (!a.shadows.empty()) {
-    auto s = fgmcal::ShadowIntervals::load(a.shadows);
-    if (!s.is_ok()) return s.status();
-    h->shadows = std::make_unique<fgmcal::ShadowIntervals>(std::move(s.value()));
-  }
-  h->step = {h->source.get(), h->shadows.get(), static_cast<size_t>(cal.probe())};
-  return fgmcal::Status::ok();
-}
-
-// --coordinates, --attitude and --spin-fits (offline_products.h).
+// --coordinates, --attitude and --spin-fits (offline_products.h), with what the products' files record.
 fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
-  fgmcal::ProductOptions p;
-  if (fgmcal::Status st = fgmcal::parse_coordinates(a.coordinates, &p); !st.is_ok()) return st;
-  p.spin_fits_path = a.spin_fits;
-  p.probe = a.probe;
-  p.source = a.in;
-  p.generated_by = "fgmcal " FGMCAL_VERSION " apply --profile " + a.profile;
-  if ((p.gse || p.gsm) && a.attitude.empty())
-    return fgmcal::Status::invalid_argument("--coordinates gse or gsm needs --attitude FILE (time,spinras,spindec)");
-  if (!a.attitude.empty()) {
-    auto att = fgmcal::load_attitude_file(a.attitude);
-    if (!att.is_ok()) return att.status();
-    p.attitude = std::make_shared<fgmcal::Attitude>(std::move(att.value()));
-  }
+  auto p = fgmcal::product_options(a.coordinates, a.attitude, a.spin_fits);
+  if (!p.is_ok()) return p;
+  p.value().probe = a.probe;
+  p.value().source = a.in;
+  p.value().generated_by = "fgmcal " FGMCAL_VERSION " apply --profile " + a.profile;
   return p;
 }
 
@@ -218,9 +182,10 @@ int run_apply(const ApplyArgs& a) {
   if (a.cal.empty()) return usage("--cal-dir is for recordings; CSV and CDF input need --cal FILE");
   auto cal = fgmcal::CalFile::load(a.cal, parse_opts);
   if (!cal.is_ok()) return fail(cal.status().message());
-  HarmonicsInput hin;
+  fgmcal::SpinHarmonicInput hin;
   if (harmonics) {
-    if (auto st = open_harmonics(a, cal.value(), &hin); !st.is_ok()) return fail(st.message());
+    if (auto st = fgmcal::open_spin_harmonics(a.spin_harmonics, a.shadows, cal.value(), a.cal, &hin); !st.is_ok())
+      return fail(st.message());
   }
   const int cal_probe = cal.value().probe();
   fgmcal::ApplyRun run{opts,
@@ -258,25 +223,40 @@ int run_check(const std::string& path) {
   return 0;
 }
 
-}  // namespace
+struct SpinModelArgs {
+  std::vector<std::string> state, at;
+  std::string times;
+  int eclipse_corrections = 0;
+  bool no_phase_correction = false;
+};
 
-int main(int argc, char** argv) {
-  CLI::App app{"fgmcal " FGMCAL_VERSION ": THEMIS FGM calibration (THM_SOC_113) - build cal files, calibrate samples"};
-  app.require_subcommand(1);
-  app.set_version_flag("--version", FGMCAL_VERSION);
+int run_spin_model(const SpinModelArgs& a) {
+  if (a.at.empty() == a.times.empty()) return usage("spin-model needs exactly one of --at TIME... or --times FILE.csv");
+  const fgmcal::SpinModelRequest r{a.state, a.at, a.times, {a.eclipse_corrections, !a.no_phase_correction}};
+  const fgmcal::Status st = fgmcal::print_spin_model(r, stdout, stderr);
+  if (st.code() == fgmcal::Status::Code::kInvalidArgument) return usage(st.message());
+  return st.is_ok() ? 0 : fail(st.message());
+}
 
-  BuildArgs b;
-  auto* build = app.add_subcommand("build", "Compose a cal record from pre-flight components and print it");
-  build->add_option("--components", b.components, "Component file (deploy/preflight/th?.toml)")
-      ->required()
+CLI::App* add_spin_model_command(CLI::App& app, SpinModelArgs& m) {
+  auto* c = app.add_subcommand("spin-model", "Print the mission's spin model from L1 state CDFs at given times (CSV: " +
+                                                 std::string(fgmcal::kSpinModelHeader) + ")");
+  c->add_option("--state", m.state,
+                "L1 state CDF th?_l1_state_YYYYMMDD[_v0?].cdf; repeatable or comma-separated (a day and its "
+                "neighbours are merged, a segment in two files counted once)")
+      ->required();
+  c->add_option("--eclipse-corrections", m.eclipse_corrections,
+                "0: the standard model (default, as thm_cotrans, pyspedas themis.fgm and L2); 1: the "
+                "eclipse-corrected model; 2: 1 plus the FGM offsets (spin fits)")
+      ->check(CLI::Range(0, 2));
+  c->add_flag("--no-phase-correction", m.no_phase_correction, "Do not subtract the V03 spin phase correction");
+  c->add_option("--at", m.at, "Times (unix s or ISO-8601 UTC)");
+  c->add_option("--times", m.times, "A CSV whose column 'time' holds the times (unix s or ISO)")
       ->check(CLI::ExistingFile);
-  build->add_option("--boom", b.boom, "Boom state")->check(CLI::IsMember({"stowed", "deployed"}));
-  build->add_option("--time", b.time, "Record time, ISO UTC (default: the file's `time`)");
-  build->add_option("--set", b.sets, "Override a component: KEY=TOML value (e.g. ofgm.z=-4)");
-  build->add_option("--overlay", b.overlays, "TOML file merged over the components")->check(CLI::ExistingFile);
-  build->add_option("--out", b.out, "Output file ('-' = stdout)");
+  return c;
+}
 
-  ApplyArgs a;
+CLI::App* add_apply_command(CLI::App& app, ApplyArgs& a) {
   auto* apply = app.add_subcommand("apply", "Calibrate raw samples (CSV) into nT in SSL");
   apply->add_option("--cal", a.cal, "Cal file (th?_fgmcal.txt)")->check(CLI::ExistingFile);
   apply->add_option("--cal-dir", a.cal_dir, "Directory of th?_fgmcal.txt (recordings with several probes)")
@@ -353,12 +333,39 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));
+  return apply;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgmcal " FGMCAL_VERSION ": THEMIS FGM calibration (THM_SOC_113) - build cal files, calibrate samples"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", FGMCAL_VERSION);
+
+  BuildArgs b;
+  auto* build = app.add_subcommand("build", "Compose a cal record from pre-flight components and print it");
+  build->add_option("--components", b.components, "Component file (deploy/preflight/th?.toml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  build->add_option("--boom", b.boom, "Boom state")->check(CLI::IsMember({"stowed", "deployed"}));
+  build->add_option("--time", b.time, "Record time, ISO UTC (default: the file's `time`)");
+  build->add_option("--set", b.sets, "Override a component: KEY=TOML value (e.g. ofgm.z=-4)");
+  build->add_option("--overlay", b.overlays, "TOML file merged over the components")->check(CLI::ExistingFile);
+  build->add_option("--out", b.out, "Output file ('-' = stdout)");
+
+  ApplyArgs a;
+  auto* apply = add_apply_command(app, a);
 
   std::string check_path;
   auto* check = app.add_subcommand("check", "Parse a cal file and report its records or the first error");
   check->add_option("cal", check_path, "Cal file")->required();
 
+  SpinModelArgs sm;
+  auto* spin_model = add_spin_model_command(app, sm);
+
   FGMCAL_CLI_PARSE(app, argc, argv);
+  if (spin_model->parsed()) return run_spin_model(sm);
   if (build->parsed()) return run_build(b);
   if (apply->parsed()) return run_apply(a);
   if (check->parsed()) return run_check(check_path);

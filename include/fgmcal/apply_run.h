@@ -4,6 +4,7 @@
 // Thread-safety: one run per thread.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -29,6 +30,17 @@ struct ApplyRun {
   ProgressFn progress;
   std::string probe;  // for CDF names; may be empty for CSV output
 };
+
+// --spin-harmonics PATH and --shadows FILE (spin_harmonics.h), opened for a run.
+struct SpinHarmonicInput {
+  std::unique_ptr<SpinHarmonicSource> source;
+  std::unique_ptr<ShadowIntervals> shadows;
+  SpinHarmonicStep step;
+};
+// Errors: a cal file of no known probe (the tables are per probe; `cal_path`
+// named), a shadow file that does not load.
+Status open_spin_harmonics(const std::string& tables, const std::string& shadows, const CalFile& cal,
+                           const std::string& cal_path, SpinHarmonicInput* h);
 
 // Calibrates `in` into `out` (CSV path, "-" or *.cdf). On error nothing is
 // left under `out` (stdout: the message says how many samples were written).

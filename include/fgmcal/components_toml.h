@@ -35,4 +35,10 @@ struct LoadedComponents {
 // Returns the components or an error naming the file and key.
 Result<LoadedComponents> load_components(const ComponentSources& src);
 
+// `fgmcal build`'s output: a comment naming the probe, `generated_by`, the
+// file and the boom state, the provenance lines, then the record built from
+// the components. The text is parsed back before it is returned (a failure
+// there is a builder bug, reported as such).
+Result<std::string> built_cal_record_text(const ComponentSources& src, const std::string& generated_by);
+
 }  // namespace fgmcal

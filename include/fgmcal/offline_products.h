@@ -42,6 +42,12 @@ struct ProductOptions {
 // Parses --coordinates: a comma-separated subset of ssl,dsl,gse,gsm.
 Status parse_coordinates(const std::string& list, ProductOptions* out);
 
+// `fgmcal apply`'s --coordinates, --attitude (a CSV or a state CDF,
+// attitude_file.h) and --spin-fits as options. Errors: a bad list, GSE or GSM
+// without an attitude, an attitude file that does not load.
+Result<ProductOptions> product_options(const std::string& coordinates, const std::string& attitude,
+                                       const std::string& spin_fits);
+
 struct ProductStats {
   uint64_t no_phase = 0;           // rows without a phase reference (NaN coordinates, no spin)
   uint64_t beyond_attitude = 0;    // rows outside the attitude's span (extrapolated)

@@ -30,8 +30,8 @@ struct PhaseReference {
   // The reference sun pulse (unix s): for a pulse source any pulse of the
   // spin, for the model the last pulse at or before the sample. NaN: none.
   double pulse = kNaN;
-  double period = 0.0;     // seconds
-  double model_deg = kNaN; // the model's phase at the sample (degrees, [0, 360)); NaN: a pulse source
+  double period = 0.0;      // seconds
+  double model_deg = kNaN;  // the model's phase at the sample (degrees, [0, 360)); NaN: a pulse source
 
   // None: no DSL, GSE, GSM, spin fit or spin harmonics for the sample.
   static PhaseReference none() { return PhaseReference{}; }

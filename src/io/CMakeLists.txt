@@ -10,7 +10,8 @@ add_library(fgmcal_io
   l1_fgm.cpp
   l2_cdf.cpp
   spin_fit_cdf.cpp
-  attitude_file.cpp)
+  attitude_file.cpp
+  state_cdf.cpp)
 add_library(fgmcal::io ALIAS fgmcal_io)
 target_link_libraries(fgmcal_io PUBLIC fgmcal::core fgmcal::cdf fgmcal::products PRIVATE tomlplusplus::tomlplusplus fgmcal::options)
-fgmcal_layer(fgmcal_io HEADERS calibrated_csv.h components_toml.h csv_samples.h recording.h spin_fit_csv.h l1_fgm.h l2_cdf.h spin_fit_cdf.h attitude_file.h)
+fgmcal_layer(fgmcal_io HEADERS calibrated_csv.h components_toml.h csv_samples.h recording.h spin_fit_csv.h l1_fgm.h l2_cdf.h spin_fit_cdf.h attitude_file.h state_cdf.h)

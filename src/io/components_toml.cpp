@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "fgmcal/cal_file.h"
 #include "fgmcal/iso_time.h"
 
 namespace fgmcal {
@@ -195,6 +196,19 @@ Result<LoadedComponents> load_components(const ComponentSources& src) {
     k.time = *t;
   }
   return out;
+}
+
+Result<std::string> built_cal_record_text(const ComponentSources& src, const std::string& generated_by) {
+  auto loaded = load_components(src);
+  if (!loaded.is_ok()) return loaded.status();
+  const CalRecord rec = build_record(loaded.value().components);
+  std::string text = "# " + loaded.value().probe + " cal record built by " + generated_by + " from " + src.path +
+                     " (boom " + (src.boom == Boom::kStowed ? "stowed" : "deployed") + ")\n";
+  for (const std::string& p : loaded.value().provenance) text += "#   " + p + "\n";
+  text += format_cal_record(rec) + "\n";
+  auto back = CalFile::parse(text, "<built record>");
+  if (!back.is_ok()) return Status::parse_error("built record does not parse back: " + back.status().message());
+  return text;
 }
 
 }  // namespace fgmcal

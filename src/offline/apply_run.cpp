@@ -17,6 +17,22 @@ std::string with_suffix(const std::string& path, const std::string& suffix) {
 
 }  // namespace
 
+Status open_spin_harmonics(const std::string& tables, const std::string& shadows, const CalFile& cal,
+                           const std::string& cal_path, SpinHarmonicInput* h) {
+  if (cal.probe() < 0)
+    return Status::invalid_argument(cal_path +
+                                    ": the spin-harmonic tables are per probe: name the cal file th?_fgmcal.txt or "
+                                    "pass --probe");
+  h->source = std::make_unique<SpinHarmonicSource>(tables);
+  if (!shadows.empty()) {
+    auto s = ShadowIntervals::load(shadows);
+    if (!s.is_ok()) return s.status();
+    h->shadows = std::make_unique<ShadowIntervals>(std::move(s.value()));
+  }
+  h->step = {h->source.get(), h->shadows.get(), static_cast<size_t>(cal.probe())};
+  return Status::ok();
+}
+
 Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) {
   OfflineProducts prod(r.products);
   const bool cdf_out = out_path != "-" && is_cdf_path(out_path);

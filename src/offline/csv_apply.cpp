@@ -203,8 +203,7 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
   if (products) {
     for (size_t i = 0; i < n; ++i) {
       b.out_rows[i] = row_of(b, i, cols);
-      if (Status st = products->on_row(data_type_name(b.rows[i].params.type), b.out_rows[i], b.phase[i]);
-          !st.is_ok())
+      if (Status st = products->on_row(data_type_name(b.rows[i].params.type), b.out_rows[i], b.phase[i]); !st.is_ok())
         return st;
     }
   }
@@ -221,7 +220,6 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
   helper.run([&] { first = format(0, mid); }, [&] { second = format(mid, n); });
   return writer->write(text.data(), first, text.data() + mid * kMaxCalibratedRowChars, second);
 }
-
 
 // Rows held for the DAC correction beyond which DacStream::settle reads ahead
 // (~20 MB of rows; reached only where one series pauses while another goes on).
@@ -249,8 +247,8 @@ struct CsvRun {
   CsvApplyStats st;
   std::array<double, 3> last_time{};
   std::array<bool, 3> have_last{};
-  std::vector<CsvSample> held;       // rows read and not yet calibrated
-  std::vector<DacCorrection> corr;   // with dac: held's corrections
+  std::vector<CsvSample> held;      // rows read and not yet calibrated
+  std::vector<DacCorrection> corr;  // with dac: held's corrections
 
   // The steps over held[from, from + n).
   Status process(size_t from, size_t n) {
@@ -263,8 +261,7 @@ struct CsvRun {
       if (Status h = remove_harmonics(cal, opts, *harmonics, b, n, st); !h.is_ok()) return h;
     if (collecting) {
       for (size_t i = 0; i < n; ++i)
-        spin->collect(b.rows[i].params.type, b.t[i], b.x[i], b.y[i], b.z[i], b.flags[i], b.cal_time[i],
-                      b.phase[i]);
+        spin->collect(b.rows[i].params.type, b.t[i], b.x[i], b.y[i], b.z[i], b.flags[i], b.cal_time[i], b.phase[i]);
     } else {
       if (opts.spin_tone == SpinToneMode::kLive) live_spin_tone(cal, lives, b, n, st);
       if (Status w = write_batch(b, n, cols, products, writer.get(), helper); !w.is_ok()) return w;

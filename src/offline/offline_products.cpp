@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 
+#include "fgmcal/attitude_file.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/probe.h"
 #include "fgmcal/spin_fit_csv.h"
@@ -159,6 +160,21 @@ void OfflineProducts::abandon() {
     std::remove((s->path + ".part").c_str());
   }
   series_.clear();
+}
+
+Result<ProductOptions> product_options(const std::string& coordinates, const std::string& attitude,
+                                       const std::string& spin_fits) {
+  ProductOptions p;
+  if (Status st = parse_coordinates(coordinates, &p); !st.is_ok()) return st;
+  p.spin_fits_path = spin_fits;
+  if ((p.gse || p.gsm) && attitude.empty())
+    return Status::invalid_argument("--coordinates gse or gsm needs --attitude FILE (time,spinras,spindec)");
+  if (!attitude.empty()) {
+    auto att = load_attitude_file(attitude);
+    if (!att.is_ok()) return att.status();
+    p.attitude = std::make_shared<Attitude>(std::move(att.value()));
+  }
+  return p;
 }
 
 }  // namespace fgmcal

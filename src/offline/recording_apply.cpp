@@ -50,7 +50,6 @@ Result<Cals> load_cals(const RecordingApplyArgs& a) {
   return cals;
 }
 
-
 // What one pass over the recording met besides its frames.
 struct PassReport {
   std::map<std::string, uint64_t> rejected;  // frames skipped, by reason
