@@ -83,6 +83,9 @@ int run_build(const BuildArgs& a) {
 struct ApplyArgs {
   std::string cal, cal_dir, in, out, profile = "seed", filter_model, kr, dac, dac_table, probe, out_format, spin_tone;
   std::string coordinates = "ssl", attitude, spin_fits, spin_harmonics, shadows, datatype;
+  std::vector<std::string> state;
+  int eclipse_corrections = 0;
+  bool no_phase_correction = false;
   double rate = 0.0;
   unsigned averaging_mode = 2;
 };
@@ -176,6 +179,7 @@ int run_apply(const ApplyArgs& a) {
 #if FGMCAL_WITH_RECORDINGS
   if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
     if (fgmcal::is_cdf_path(a.out)) return usage("CDF output is for CSV and L1 CDF input, not recordings");
+    if (!a.state.empty()) return usage("--state is for CSV and L1 CDF input (recordings carry their sun pulses)");
     return run_apply_recording(a, opts, dac_table, parse_opts.probe, products.value(), harmonics);
   }
 #endif
@@ -196,8 +200,15 @@ int run_apply(const ApplyArgs& a) {
                        "fgmcal " FGMCAL_VERSION " apply --profile " + a.profile,
                        a.spin_harmonics,
                        progress_line(),
-                       cal_probe >= 0 ? fgmcal::kProbeNames[static_cast<size_t>(cal_probe)] : probe};
+                       cal_probe >= 0 ? fgmcal::kProbeNames[static_cast<size_t>(cal_probe)] : probe,
+                       {},
+                       {},
+                       false};
   run.products.probe = run.probe;
+  if (fgmcal::Status st = fgmcal::attach_spin_model(a.state, {a.eclipse_corrections, !a.no_phase_correction},
+                                                    harmonics ? &hin : nullptr, &run);
+      !st.is_ok())
+    return fail(st.message() + "; no output written to " + a.out);
   if (l1) {
     if (run.probe.empty())
       return usage(a.in + ": name the probe: an L1 file th?_l1_fgm_*.cdf, a cal file th?_fgmcal.txt or --probe");
@@ -223,35 +234,32 @@ int run_check(const std::string& path) {
   return 0;
 }
 
-struct SpinModelArgs {
-  std::vector<std::string> state, at;
-  std::string times;
-  int eclipse_corrections = 0;
-  bool no_phase_correction = false;
-};
+// The spin model's options, the same for `apply` and `spin-model`.
+constexpr const char* kStateHelp =
+    "L1 state CDF(s) th?_l1_state_YYYYMMDD[_v0?].cdf, repeatable or comma-separated (a day and its neighbours "
+    "merged, a segment in two files counted once): the mission's spin model";
+constexpr const char* kEclipseHelp =
+    "0: the standard spin model (default, as thm_cotrans, pyspedas themis.fgm and L2); 1: the eclipse-corrected "
+    "model; 2: 1 plus the FGM offsets (spin fits)";
+constexpr const char* kNoCorrectionHelp = "Do not subtract the V03 spin phase correction of the spin model";
 
-int run_spin_model(const SpinModelArgs& a) {
-  if (a.at.empty() == a.times.empty()) return usage("spin-model needs exactly one of --at TIME... or --times FILE.csv");
-  const fgmcal::SpinModelRequest r{a.state, a.at, a.times, {a.eclipse_corrections, !a.no_phase_correction}};
+int run_spin_model(const fgmcal::SpinModelRequest& r) {
+  if (r.at.empty() == r.times_csv.empty())
+    return usage("spin-model needs exactly one of --at TIME... or --times FILE.csv");
   const fgmcal::Status st = fgmcal::print_spin_model(r, stdout, stderr);
   if (st.code() == fgmcal::Status::Code::kInvalidArgument) return usage(st.message());
   return st.is_ok() ? 0 : fail(st.message());
 }
 
-CLI::App* add_spin_model_command(CLI::App& app, SpinModelArgs& m) {
+CLI::App* add_spin_model_command(CLI::App& app, fgmcal::SpinModelRequest& m) {
   auto* c = app.add_subcommand("spin-model", "Print the mission's spin model from L1 state CDFs at given times (CSV: " +
                                                  std::string(fgmcal::kSpinModelHeader) + ")");
-  c->add_option("--state", m.state,
-                "L1 state CDF th?_l1_state_YYYYMMDD[_v0?].cdf; repeatable or comma-separated (a day and its "
-                "neighbours are merged, a segment in two files counted once)")
-      ->required();
-  c->add_option("--eclipse-corrections", m.eclipse_corrections,
-                "0: the standard model (default, as thm_cotrans, pyspedas themis.fgm and L2); 1: the "
-                "eclipse-corrected model; 2: 1 plus the FGM offsets (spin fits)")
-      ->check(CLI::Range(0, 2));
-  c->add_flag("--no-phase-correction", m.no_phase_correction, "Do not subtract the V03 spin phase correction");
+  c->add_option("--state", m.state, kStateHelp)->required();
+  c->add_option("--eclipse-corrections", m.opts.eclipse_level, kEclipseHelp)->check(CLI::Range(0, 2));
+  c->add_flag_callback(
+      "--no-phase-correction", [&m] { m.opts.phase_correction = false; }, kNoCorrectionHelp);
   c->add_option("--at", m.at, "Times (unix s or ISO-8601 UTC)");
-  c->add_option("--times", m.times, "A CSV whose column 'time' holds the times (unix s or ISO)")
+  c->add_option("--times", m.times_csv, "A CSV whose column 'time' holds the times (unix s or ISO)")
       ->check(CLI::ExistingFile);
   return c;
 }
@@ -331,6 +339,9 @@ CLI::App* add_apply_command(CLI::App& app, ApplyArgs& a) {
       ->add_option("--shadows", a.shadows,
                    "Shadow intervals, CSV start,stop (unix s): spin harmonics not removed there")
       ->check(CLI::ExistingFile);
+  apply->add_option("--state", a.state, kStateHelp + std::string(": every row's phase and spin period"));
+  apply->add_option("--eclipse-corrections", a.eclipse_corrections, kEclipseHelp)->check(CLI::Range(0, 2));
+  apply->add_flag("--no-phase-correction", a.no_phase_correction, kNoCorrectionHelp);
   apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
       ->check(CLI::Range(0, 3));
   return apply;
@@ -361,7 +372,7 @@ int main(int argc, char** argv) {
   auto* check = app.add_subcommand("check", "Parse a cal file and report its records or the first error");
   check->add_option("cal", check_path, "Cal file")->required();
 
-  SpinModelArgs sm;
+  fgmcal::SpinModelRequest sm;
   auto* spin_model = add_spin_model_command(app, sm);
 
   FGMCAL_CLI_PARSE(app, argc, argv);

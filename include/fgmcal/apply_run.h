@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/calibrator.h"
@@ -15,6 +16,7 @@
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/spin_model.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -29,6 +31,10 @@ struct ApplyRun {
   std::string spin_harmonics;                   // --spin-harmonics as given (the summary)
   ProgressFn progress;
   std::string probe;  // for CDF names; may be empty for CSV output
+  // --state: the spin model, every row's phase reference (null: the rows' own).
+  std::shared_ptr<const SpinModel> spin_model;
+  std::string state_files;  // the files it came from (the summary)
+  bool l1_input = false;    // an L1 CDF (which carries no phase of its own)
 };
 
 // --spin-harmonics PATH and --shadows FILE (spin_harmonics.h), opened for a run.
@@ -41,6 +47,13 @@ struct SpinHarmonicInput {
 // named), a shadow file that does not load.
 Status open_spin_harmonics(const std::string& tables, const std::string& shadows, const CalFile& cal,
                            const std::string& cal_path, SpinHarmonicInput* h);
+
+// --state: loads the spin model of the files in `state` (repeatable values,
+// comma lists) for run->probe and makes it the run's phase reference; its
+// eclipses become the shadows of `harmonics` (may be null) unless it has its
+// own. No files: nothing changes. Errors name the file and the variable.
+Status attach_spin_model(const std::vector<std::string>& state, const SpinModelOptions& opts,
+                         SpinHarmonicInput* harmonics, ApplyRun* run);
 
 // Calibrates `in` into `out` (CSV path, "-" or *.cdf). On error nothing is
 // left under `out` (stdout: the message says how many samples were written).

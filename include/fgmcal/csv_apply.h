@@ -40,6 +40,7 @@ struct CsvApplyStats {
   uint64_t harmonics_corrected = 0;  // rows whose spin harmonics were removed (kFlagSpinHarmonics)
   uint64_t harmonics_no_phase = 0;   // rows left uncorrected for want of a phase reference
   uint64_t harmonics_shadow = 0;     // rows left uncorrected in shadow
+  uint64_t beyond_spin_model = 0;    // rows more than 1 h outside the spin model (extrapolated)
 };
 
 // The spin-harmonic step of calibrate_csv (spin_harmonics.h): its tables, the
@@ -133,20 +134,32 @@ class DacStream {
 // Called after every batch with the running stats (for a progress display).
 using ProgressFn = std::function<void(const CsvApplyStats&, uint64_t bytes_read)>;
 
+class SpinModel;  // spin_model.h (products)
+
+// The optional steps of calibrate_csv; a null member is a step that is off.
+struct CsvApplySteps {
+  // The DAC correction when opts.dac_correction.
+  DacStream* dac = nullptr;
+  // When opts.spin_tone == kExact, an unsolved plan: the rows are kept in it
+  // and nothing is written (`out` may be null; SpinTonePlan::write prints
+  // them). With kLive each data type's rows go through a SpinToneLive in
+  // order and end in spin_tone_x,spin_tone_y (what was subtracted).
+  SpinTonePlan* spin = nullptr;
+  // The coordinate columns and spin fits (offline_products.h).
+  OfflineProducts* products = nullptr;
+  // The spin-harmonic removal, after kr and the DAC correction and before the
+  // spin tone; a month without a table is an error.
+  const SpinHarmonicStep* harmonics = nullptr;
+  // The mission's spin model: every row's phase reference and spin period
+  // (the rows' own sun_pulse_time and spin_period are then not used).
+  const SpinModel* spin_model = nullptr;
+  ProgressFn progress;
+};
+
 // Returns the first input error (naming file and line) or an I/O error; the
 // caller decides what happens to the partial output.
-// `dac`: the DAC correction when opts.dac_correction (else nullptr).
-// `spin`: when opts.spin_tone == kExact, an unsolved plan: the rows are
-// kept in it and nothing is written (`out` may be null; SpinTonePlan::write
-// prints them). With kLive each data type's rows go through a SpinToneLive in
-// order and end in spin_tone_x,spin_tone_y (what was subtracted).
 // Output flags per row: the ApplyFlag bits of that sample.
-// `products` (may be null): the coordinate columns and spin fits (offline_products.h).
-// `harmonics` (may be null: off): the spin-harmonic removal, after kr and the
-// DAC correction and before the spin tone; a month without a table is an error.
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
-                     CsvApplyStats* stats, const ProgressFn& progress, DacStream* dac = nullptr,
-                     SpinTonePlan* spin = nullptr, OfflineProducts* products = nullptr,
-                     const SpinHarmonicStep* harmonics = nullptr);
+                     const CsvApplySteps& steps, CsvApplyStats* stats);
 
 }  // namespace fgmcal

@@ -91,12 +91,17 @@ class SpinHarmonicSource {
 class ShadowIntervals {
  public:
   static Result<ShadowIntervals> load(const std::string& path);
+  // The spin model's eclipses (SpinModel::shadows), [start, end] in time order.
+  static ShadowIntervals from_spans(std::vector<std::pair<double, double>> spans) {
+    ShadowIntervals s;
+    s.spans_ = std::move(spans);
+    return s;
+  }
   bool contains(double t) const;
 
  private:
   std::vector<std::pair<double, double>> spans_;
 };
-
 
 // Mfilt Mcal of a record and acquisition state: what S(phi) is multiplied by.
 // One per run of samples that share them (the callers cache it: a sample's

@@ -1,5 +1,6 @@
 #include "fgmcal/apply_report.h"
 
+#include <algorithm>
 #include <cstdio>
 
 namespace fgmcal {
@@ -58,6 +59,27 @@ void print_products(const ProductOptions& o, const ProductStats& s) {
   if (!o.spin_fits_path.empty())
     std::fprintf(stderr, "fgmcal apply: %llu spins, %llu with a fit\n", static_cast<unsigned long long>(s.spins),
                  static_cast<unsigned long long>(s.fitted));
+}
+
+void print_phase_source(const std::string& state_files, bool l1_input, const CsvApplyStats& s, const ProductStats& p) {
+  if (!state_files.empty()) {
+    std::fprintf(stderr,
+                 "fgmcal apply: phase reference and spin period of every row from the spin model of %s (the rows' "
+                 "own sun_pulse_time and spin_period, if any, not used)\n",
+                 state_files.c_str());
+    if (s.beyond_spin_model)
+      std::fprintf(stderr,
+                   "fgmcal apply: warning: %llu rows more than 1 h outside the spin model: extrapolated as SPEDAS "
+                   "does\n",
+                   static_cast<unsigned long long>(s.beyond_spin_model));
+    return;
+  }
+  if (!l1_input) return;
+  std::fprintf(stderr,
+               "fgmcal apply: an L1 file carries no phase and no --state was given: no DSL, GSE, GSM, spin fits or "
+               "spin harmonics (%llu rows without a phase), and Mfilter took the cal file's spin period "
+               "(--state th?_l1_state_YYYYMMDD.cdf gives the mission's spin model)\n",
+               static_cast<unsigned long long>(std::max(p.no_phase, s.harmonics_no_phase)));
 }
 
 }  // namespace fgmcal

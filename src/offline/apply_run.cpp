@@ -4,6 +4,8 @@
 #include "fgmcal/apply_report.h"
 #include "fgmcal/cdf.h"
 #include "fgmcal/l1_fgm.h"
+#include "fgmcal/spin_model_table.h"
+#include "fgmcal/state_cdf.h"
 
 namespace fgmcal {
 namespace {
@@ -33,6 +35,22 @@ Status open_spin_harmonics(const std::string& tables, const std::string& shadows
   return Status::ok();
 }
 
+Status attach_spin_model(const std::vector<std::string>& state, const SpinModelOptions& opts,
+                         SpinHarmonicInput* harmonics, ApplyRun* run) {
+  const std::vector<std::string> files = split_list_values(state);
+  if (files.empty()) return Status::ok();
+  auto m = load_spin_model(files, opts, run->probe.size() == 3 ? run->probe[2] : '\0');
+  if (!m.is_ok()) return m.status();
+  run->spin_model = std::make_shared<const SpinModel>(std::move(m.value()));
+  for (const std::string& f : files) run->state_files += (run->state_files.empty() ? "" : ",") + f;
+  // The model's eclipses are the shadows of spin-harmonic removal unless --shadows named others.
+  if (harmonics && !harmonics->shadows) {
+    harmonics->shadows = std::make_unique<ShadowIntervals>(ShadowIntervals::from_spans(run->spin_model->shadows()));
+    harmonics->step.shadows = harmonics->shadows.get();
+  }
+  return Status::ok();
+}
+
 Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) {
   OfflineProducts prod(r.products);
   const bool cdf_out = out_path != "-" && is_cdf_path(out_path);
@@ -48,7 +66,8 @@ Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) 
   // the mission's algorithm runs over each series, then they are written.
   SpinTonePlan tone;
   std::FILE* csv = out.value()->csv();
-  Status st = calibrate_csv(*r.cal, r.opts, *in.reader, csv, &stats, r.progress, in.dac.get(), &tone, pp, r.harmonics);
+  const CsvApplySteps steps{in.dac.get(), &tone, pp, r.harmonics, r.spin_model.get(), r.progress};
+  Status st = calibrate_csv(*r.cal, r.opts, *in.reader, csv, steps, &stats);
   if (st.is_ok() && r.opts.spin_tone == SpinToneMode::kExact) {
     tone.solve(*r.cal);
     st = tone.write(csv, &stats, pp);
@@ -66,6 +85,7 @@ Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) 
                                                       : Status::invalid_argument(st.message() + tail));
   }
   print_summary(r.opts, stats);
+  print_phase_source(r.state_files, r.l1_input, stats, prod.stats());
   print_harmonics(r.spin_harmonics, stats);
   print_products(r.products, prod.stats());
   return Status::ok();
@@ -80,6 +100,7 @@ Status apply_l1(const ApplyRun& r, const DacTable& dac_table, std::optional<Data
     const std::string type = data_type_name(s.type);
     const std::string path = only ? out : with_suffix(out, type);
     ApplyRun one = r;
+    one.l1_input = true;
     if (!only && !one.products.spin_fits_path.empty())
       one.products.spin_fits_path = with_suffix(one.products.spin_fits_path, type);
     CsvInput in;

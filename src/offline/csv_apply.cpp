@@ -14,6 +14,7 @@
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/helper_thread.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/spin_model.h"
 
 namespace fgmcal {
 namespace {
@@ -88,8 +89,19 @@ void take_counts(CsvBatch& b, size_t n, std::array<double, 3>& last_time, std::a
   }
 }
 
+// The spin model's phase reference of every row, and its spin period as the
+// row's (Mfilter's, as thm_cal_fgm.pro L709 takes the model's per sample).
+void take_model_phases(const SpinModel& model, CsvSample* rows, CsvBatch& b, size_t n, CsvApplyStats& st) {
+  for (size_t i = 0; i < n; ++i) {
+    b.phase[i] = model.phase(rows[i].time);
+    if (model.far_outside(rows[i].time)) ++st.beyond_spin_model;
+    if (b.phase[i].valid()) rows[i].params.spin_period = b.phase[i].period;
+  }
+}
+
 // Runs of equal acquisition state through the kernel; each row's flags and record.
-void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n, CsvApplyStats& st) {
+void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n, bool model_phases,
+                    CsvApplyStats& st) {
   size_t off = 0;
   while (off < n) {
     size_t end = off + 1;
@@ -110,7 +122,7 @@ void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n
       b.cal_time[i] = cal[rec].time;
       // The spin period of the row's frame, as the daemon's: the row's own, else the record's.
       b.spin_period[i] = p.spin_period > 0 ? p.spin_period : cal[rec].spin_period;
-      b.phase[i] = PhaseReference::from_pulse(b.rows[i].sun_pulse_time, b.spin_period[i]);
+      if (!model_phases) b.phase[i] = PhaseReference::from_pulse(b.rows[i].sun_pulse_time, b.spin_period[i]);
       // Per row, not per run: a run that spans a record change may mix records with and without drift.
       if ((rep.flags & kFlagBzDrift) && cal[rec].has_bz_drift) b.flags[i] |= kFlagBzDrift;
       if (b.t[i] < cal[0].time) b.flags[i] |= kFlagBeforeFirstRecord;
@@ -237,6 +249,7 @@ struct CsvRun {
   SpinTonePlan* spin;
   OfflineProducts* products;
   const SpinHarmonicStep* harmonics;
+  const SpinModel* model = nullptr;
   bool collecting = false;
   CalibratedCsvColumns cols;
   std::array<std::unique_ptr<SpinToneLive>, 3> lives;
@@ -255,8 +268,9 @@ struct CsvRun {
     CsvBatch& b = *batch;
     b.rows = std::span<const CsvSample>(held).subspan(from, n);
     b.dac = dac ? corr.data() + from : nullptr;
+    if (model) take_model_phases(*model, held.data() + from, b, n, st);
     take_counts(b, n, last_time, have_last, st);
-    calibrate_runs(cal, calib, b, n, st);
+    calibrate_runs(cal, calib, b, n, model != nullptr, st);
     if (harmonics)
       if (Status h = remove_harmonics(cal, opts, *harmonics, b, n, st); !h.is_ok()) return h;
     if (collecting) {
@@ -303,9 +317,13 @@ struct CsvRun {
 }  // namespace
 
 Status calibrate_csv(const CalFile& cal, const CalOptions& opts, CsvSampleReader& in, std::FILE* out,
-                     CsvApplyStats* stats, const ProgressFn& progress, DacStream* dac, SpinTonePlan* spin,
-                     OfflineProducts* products, const SpinHarmonicStep* harmonics) {
-  CsvRun run(cal, opts, out, dac, spin, products, harmonics);
+                     const CsvApplySteps& steps, CsvApplyStats* stats) {
+  DacStream* dac = steps.dac;
+  SpinTonePlan* spin = steps.spin;
+  OfflineProducts* products = steps.products;
+  const ProgressFn& progress = steps.progress;
+  CsvRun run(cal, opts, out, dac, spin, products, steps.harmonics);
+  run.model = steps.spin_model;
   run.collecting = spin && !spin->solved() && opts.spin_tone == SpinToneMode::kExact;
   run.cols = CalibratedCsvColumns{.frame = false, .spin_tone = opts.spin_tone == SpinToneMode::kLive};
   if (products) run.cols = products->columns(run.cols);

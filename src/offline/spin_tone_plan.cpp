@@ -54,8 +54,7 @@ Status SpinTonePlan::format_slice(size_t r0, size_t r1, std::array<size_t, 3> po
     row.tone_y = s.tone_y[i];
     if (products) {
       const auto type = static_cast<DataType>(order_[r]);
-      if (Status st = products->on_row(data_type_name(type), row, s.phase[i]); !st.is_ok())
-        return st;
+      if (Status st = products->on_row(data_type_name(type), row, s.phase[i]); !st.is_ok()) return st;
     }
     if (text) p = write_calibrated_row(p, row, cols);
   }
