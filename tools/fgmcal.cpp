@@ -244,16 +244,14 @@ constexpr const char* kEclipseHelp =
 constexpr const char* kNoCorrectionHelp = "Do not subtract the V03 spin phase correction of the spin model";
 
 int run_spin_model(const fgmcal::SpinModelRequest& r) {
-  if (r.at.empty() == r.times_csv.empty())
-    return usage("spin-model needs exactly one of --at TIME... or --times FILE.csv");
+  if (r.at.empty() == r.times_csv.empty()) return usage("spin-model needs exactly one of --at or --times");
   const fgmcal::Status st = fgmcal::print_spin_model(r, stdout, stderr);
   if (st.code() == fgmcal::Status::Code::kInvalidArgument) return usage(st.message());
   return st.is_ok() ? 0 : fail(st.message());
 }
 
 CLI::App* add_spin_model_command(CLI::App& app, fgmcal::SpinModelRequest& m) {
-  auto* c = app.add_subcommand("spin-model", "Print the mission's spin model from L1 state CDFs at given times (CSV: " +
-                                                 std::string(fgmcal::kSpinModelHeader) + ")");
+  auto* c = app.add_subcommand("spin-model", "Print the mission's spin model from L1 state CDFs at given times");
   c->add_option("--state", m.state, kStateHelp)->required();
   c->add_option("--eclipse-corrections", m.opts.eclipse_level, kEclipseHelp)->check(CLI::Range(0, 2));
   c->add_flag_callback(

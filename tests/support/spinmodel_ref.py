@@ -526,7 +526,7 @@ class SpinModel:
         segments' initial_delta_phi and segflags (DEF L230-245): phase, period and last pulse
         are the level-1 model's. Segment flags bit 2 is outside mask 3, so it does not gate
         the delta phi (SIT L76)."""
-        scalar = not isinstance(times, (list, tuple))
+        scalar = not hasattr(times, "__len__")
         ts = [float(times)] if scalar else [float(t) for t in times]
         if any(t != t for t in ts):
             raise ValueError("NaN time: outside the reference's contract")
@@ -627,7 +627,7 @@ def read_tplot_vars(paths, names):
     from the FIRST file only (MLV L170-171 "if not keyword_set(info)"): a variable missing
     there is not loaded from later files; one missing in a later file just adds nothing;
     a non-record-varying one is taken from the first file only (MLV L307-308).
-    Times (C2T L61-62, L166-175): DEPEND_TIME (default 'time'), else DEPEND_0 (default
+    Times (C2T L62-63, L166-175): DEPEND_TIME (default 'time'), else DEPEND_0 (default
     'Epoch'), matched case-insensitively among the first file's variables; no time data ->
     no tplot variable (C2T L224). Float/double values equal to a finite FILLVAL become NaN
     (C2T L147-150). CDF_EPOCH values become unix seconds (C2T L141-145).
@@ -748,17 +748,20 @@ def load_state(paths, probe, level=0, use_correction=True):
     if level not in (0, 1, 2):
         raise ValueError("level must be 0, 1 or 2")
     tv = read_tplot_vars(list(paths), state_var_names(probe))
-    std = model_from_vars(tv, probe, 0)
-    model = std
     warnings = []
-    if level >= 1:
-        chain = [2, 1, 0] if level == 2 else [1, 0]
+    # PP L81-86: the standard model; NoModel here stops SPEDAS (message OBJ_INVALID).
+    models = {0: model_from_vars(tv, probe, 0)}
+    # PP L92-103 and L109-118: all three are built whatever level is asked for, so an
+    # error (not a NoModel) in the _ecl_ model stops SPEDAS even for level 0.
+    for want, chain in ((1, (1, 0)), (2, (2, 1, 0))):
         for ecl in chain:
             try:
-                model = std if ecl == 0 else model_from_vars(tv, probe, ecl)
+                models[want] = model_from_vars(tv, probe, ecl)
                 break
             except NoModel as e:
-                warnings.append("level %d model not built (%s): falling back" % (ecl, e))
+                if want == level:
+                    warnings.append("level %d model not built (%s): falling back" % (ecl, e))
+    model = models[level]
     model.use_correction = use_correction
     model.warnings = warnings
     P = "th" + probe

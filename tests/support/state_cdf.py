@@ -8,9 +8,10 @@ FILE LAYOUT (what write_state() writes; P = "th" + probe letter, e.g. "tha")
 ==========================================================================
 
 Every variable is a zVariable, 0-dimensional (one scalar a record, dims [], NumElems 1),
-record-varying, uncompressed, little-endian (CDR encoding 6) unless big_endian/cvvr_level
-ask otherwise. Type codes: CDF_DOUBLE 45, CDF_INT4 4 (any variable's type can be changed
-with types={suffix: code}: a reader must accept every numeric type and convert to double).
+record-varying (but the optional P_X_epoch0), uncompressed, little-endian (CDR encoding
+6) unless big_endian/cvvr_level ask otherwise. Type codes: CDF_DOUBLE 45, CDF_INT4 4 (any
+variable's type can be changed with types={suffix: code}: a reader must accept every
+numeric type and convert to double).
 
 Time bases (CDF_DOUBLE, unix seconds UTC, VAR_TYPE support_data, DEPEND_0 the base's
 virtual epoch, e.g. P_spin_epoch, which is NOT in the file unless virtual_epochs=True):
@@ -56,11 +57,14 @@ Omitted with ecl=False (older files).
   P_spin_ecl_fgm_corr_tend/_offset      the same with the _ecl_ prefix (level 2 reads these)
 
 Variable attributes on every data variable: VAR_TYPE "support_data", DEPEND_TIME, DEPEND_0
-(CDF_CHAR), CATDESC, FIELDNAM, UNITS (CDF_CHAR), FILLVAL (NaN as CDF_DOUBLE for real
-variables, -2147483648 as CDF_INT4 for integer ones). Time variables: VAR_TYPE
-support_data, DEPEND_0, CATDESC, FIELDNAM, UNITS "sec". Global attributes (CDF_CHAR):
-Project, Source_name, Discipline, Data_type, Descriptor, Data_version, Logical_file_id,
-Logical_source (P_l1_state), Logical_source_description, PI_name, TEXT, Generated_by.
+(CDF_CHAR), CATDESC, FIELDNAM, UNITS (CDF_CHAR), FILLVAL (NaN, of the variable's own
+type, for real variables; -2147483648 CDF_INT4 for CDF_INT4 ones; none for other integer
+types). SPEDAS turns float values equal to a finite FILLVAL into NaN
+(spd_cdf_info_to_tplot.pro L147-150): NaN never matches, so no value is changed.
+Time variables: VAR_TYPE support_data, DEPEND_0, CATDESC, FIELDNAM, UNITS "sec".
+Global attributes (CDF_CHAR): Project, Source_name, Discipline, Data_type, Descriptor,
+Data_version, Logical_file_id, Logical_source (P_l1_state), Logical_source_description,
+PI_name, TEXT, Generated_by.
 
 virtual_epochs=True adds, for every time base X, P_X_epoch0 (CDF_EPOCH, not record-varying,
 one record) and P_X_epoch (CDF_EPOCH, zero records, VIRTUAL "TRUE", FUNCT
@@ -455,7 +459,8 @@ def state_path(root, probe, day_start, version=None):
     """The mission's tree: th?/l1/state/YYYY/th?_l1_state_YYYYMMDD[_vNN].cdf"""
     import time as _time
     g = _time.gmtime(day_start)
-    name = "th%s_l1_state_%s%s.cdf" % (probe, _time.strftime("%Y%m%d", g), "_v%02d" % version if version is not None else "")
+    vers = "_v%02d" % version if version is not None else ""
+    name = "th%s_l1_state_%s%s.cdf" % (probe, _time.strftime("%Y%m%d", g), vers)
     return os.path.join(root, "th" + probe, "l1", "state", "%04d" % g.tm_year, name)
 
 
