@@ -58,6 +58,11 @@ Status read_model(const cdf::CdfFile& f, const std::string& prefix, bool require
   if (!t1.value() || t1.value()->v.size() != n)
     return Status::parse_error(f.name() + ": " + tend_name + ": " + std::to_string(n) + " records, its times " +
                                std::to_string(t1.value() ? t1.value()->v.size() : 0));
+  // Within a file the segments follow each other; across files they are sorted when merged.
+  for (size_t k = 1; k < n; ++k)
+    if (!(t1.value()->v[k] > t1.value()->v[k - 1]))
+      return Status::parse_error(f.name() + ": " + prefix + "time: segments out of order (record " +
+                                 std::to_string(k) + " does not start after record " + std::to_string(k - 1) + ")");
   SpinSegmentRecords r;
   r.t1 = std::move(t1.value()->v);
   r.t2 = std::move(tend.value()->v);

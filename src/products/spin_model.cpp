@@ -89,7 +89,8 @@ Status SpinModel::add(Segment n, const std::string& source) {
     return Status::ok();
   }
   Segment& l = segs_.back();
-  if (std::fabs(n.t1 - l.t2) <= 1.0e-6) {  // contiguous (within a microsecond, as SPEDAS since 2023)
+  // Contiguous within a microsecond, as SPEDAS since 2023; IDL's 1.0e-06 is a single-precision literal.
+  if (std::fabs(n.t1 - l.t2) <= static_cast<double>(1.0e-6f)) {
     n.c1 = l.c2;
     n.c2 = l.c2 + n.c2;
     segs_.push_back(n);
