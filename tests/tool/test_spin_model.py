@@ -101,6 +101,8 @@ class SpinModelTool(unittest.TestCase):
             self.assertEqual(row[4], want.spincount[i], "spin count at %r" % self.times[i])
             self.assertEqual(int(row[5]), want.segflag[i], "segflags at %r" % self.times[i])
             self.assertTrue(0.0 <= row[1] < 360.0 or not correction)
+        print("\nlevel %d, V03 %s: worst phase %.3g deg, period %.3g s, last pulse %.3g s, delta phi %.3g deg" %
+              (level, "on" if correction else "off", *worst), file=sys.stderr)
         return got, worst
 
     def test_each_level_with_and_without_the_v03_correction_equals_the_transcription(self):
@@ -169,6 +171,96 @@ class SpinModelTool(unittest.TestCase):
         p = run("spin-model", "--state", self.state, "--at", "yesterday")
         self.assertEqual(p.returncode, 2, p.stderr)
         self.assertIn("--at", p.stderr)
+
+
+CAL = "2008-01-01T00:00:00Z 1.5 -2.25 3.5 0.0821 0.0041 -0.9961 0.0012 -0.9999 -0.0021 -0.9962 -0.0031 0.0849 3.0\n"
+
+
+class L1WithState(unittest.TestCase):
+    """An L1 day and its state file through `fgmcal apply --state`."""
+
+    @classmethod
+    def setUpClass(cls):
+        import test_cdf  # the L1 layout helpers (header bytes, the mission's header rule, the writer)
+        cls.tmp = tempfile.TemporaryDirectory(prefix="fgmcal-l1state-")
+        d = cls.tmp.name
+        t0 = 1205107200.0 + 0.123
+        cls.syn = state_cdf.synth_segments(t0, t0 + 6 * 3600.0, period=3.05, spin_down=0.02,
+                                           gaps=[(t0 + 13500.0, t0 + 13547.0)], eclipse=[(t0 + 14000.0, t0 + 16000.0)],
+                                           seed=11)
+        cls.state = os.path.join(d, "tha_l1_state_20080310.cdf")
+        state_cdf.write_state(cls.state, "a", cls.syn.segments, ecl_segments=cls.syn.ecl_segments,
+                              correction=[(t0 + 1000.0, 0.25), (t0 + 20000.0, -0.4)])
+        cls.cal = os.path.join(d, "tha_fgmcal.txt")
+        with open(cls.cal, "w") as f:
+            f.write(CAL)
+        # FGL at 4 Hz, averaged on board (filter 2: Mfilter takes the spin period), across a gap and an eclipse.
+        times, counts, heds, hed_times = [], [], [], []
+        t = t0 + 13400.0
+        for k in range(45):
+            heds.append(test_cdf.header("fgl", 0, 2, 0, (8, 8, 8)))
+            hed_times.append(t)
+            for i in range(256):
+                ph = 2 * math.pi * (t + i / 4.0) / 3.05
+                counts.append([int(132000 + 60000 * math.sin(ph + c)) for c in range(3)])
+                times.append(t + i / 4.0)
+            t += 64.0
+        cls.rows = test_cdf.mission_rows("fgl", times, counts, heds, hed_times)
+        cls.counts = counts
+        cls.l1 = os.path.join(d, "tha_l1_fgm_20080310_v01.cdf")
+        test_cdf.make_l1(cls.l1, {"fgl": (times, counts, heds, hed_times)})
+        cls.dir = d
+
+    def apply(self, *extra):
+        out = os.path.join(self.dir, "out_%d.csv" % len(extra))
+        p = run("apply", "--cal", self.cal, "--in", self.l1, "--datatype", "fgl", "--profile", "spedas",
+                "--spin-tone", "off", "--dac-correction", "off", "--coordinates", "ssl,dsl", "--out", out, *extra)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        header, rows = read_out(out)
+        return (header, [[float(v) for v in r] for r in rows]), p.stderr
+
+    def test_ssl_takes_the_models_period_and_dsl_its_phase(self):
+        (header, rows), err = self.apply("--state", self.state)
+        self.assertIn("spin model of " + self.state, err)
+        col = {n: i for i, n in enumerate(header)}
+        model = ref.load_state([self.state], "a", level=0)
+        m = model.interp_t([r["time"] for r in self.rows])
+        recs = mission_ref.parse_cal(CAL, 0)
+        worst_ssl = worst_dsl = 0.0
+        for i, (row, out) in enumerate(zip(self.rows, rows)):
+            self.assertEqual(out[col["time"]], row["time"])
+            want = mission_ref.calibrate(recs, dict(row, spin=m.spinper[i]), 0, self.counts[i])
+            x, y, z = out[col["bx"]], out[col["by"]], out[col["bz"]]
+            worst_ssl = max(worst_ssl, abs(x - want[0]), abs(y - want[1]), abs(z - want[2]))
+            phi = m.spinphase[i] * math.pi / 180.0
+            dx, dy = x * math.cos(phi) - y * math.sin(phi), x * math.sin(phi) + y * math.cos(phi)
+            worst_dsl = max(worst_dsl, abs(out[col["bx_dsl"]] - dx), abs(out[col["by_dsl"]] - dy),
+                            abs(out[col["bz_dsl"]] - z))
+        print("\nL1 + state: worst |SSL - ref| %.3g nT, |DSL - ref despin| %.3g nT" % (worst_ssl, worst_dsl),
+              file=sys.stderr)
+        self.assertLess(worst_ssl, 1e-9)
+        self.assertLess(worst_dsl, 1e-6)
+        # The model's period (3.05 s) is not the cal record's (3.0 s): without it SSL differs.
+        (_, plain), err = self.apply()
+        self.assertGreater(max(abs(a[col["bx"]] - b[col["bx"]]) for a, b in zip(rows, plain)), 1e-4)
+        self.assertTrue(all(math.isnan(r[col["bx_dsl"]]) for r in plain))
+        self.assertIn("an L1 file carries no phase and no --state was given", err)
+        self.assertIn("Mfilter took the cal file's spin period", err)
+
+    def test_spin_fits_are_bounded_by_the_models_pulses(self):
+        fits = os.path.join(self.dir, "fgs.csv")
+        _, err = self.apply("--state", self.state, "--spin-fits", fits)
+        with open(fits) as f:
+            head = f.readline().strip().split(",")
+            fit_rows = [[float(v) for v in line.split(",")] for line in f if line.strip()]
+        self.assertGreater(len(fit_rows), 500, err)
+        model = ref.load_state([self.state], "a", level=0)
+        # Each spin's time is the middle of two of the model's sun pulses.
+        t = [r[head.index("time")] for r in fit_rows]
+        m = model.interp_t(t)
+        for i, ti in enumerate(t):
+            half = ti - m.t_last[i]
+            self.assertLess(abs(half - m.spinper[i] / 2.0), 2e-3, "spin %d at %r" % (i, ti))
 
 
 if __name__ == "__main__":
