@@ -262,6 +262,43 @@ class L1WithState(unittest.TestCase):
             half = ti - m.t_last[i]
             self.assertLess(abs(half - m.spinper[i] / 2.0), 2e-3, "spin %d at %r" % (i, ti))
 
+    def test_spin_harmonics_take_the_models_phase_and_its_eclipses_as_shadows(self):
+        import numpy as np
+        import test_spin_harmonics as sh
+        tables = os.path.join(self.dir, "spin_cal")
+        os.makedirs(tables, exist_ok=True)
+        table = sh.table_rows(40.0)
+        sh.write_table(os.path.join(tables, "tha_default_avgdist.txt"), table)
+        (header, rows), err = self.apply("--state", self.state, "--spin-harmonics", tables)
+        col = {n: i for i, n in enumerate(header)}
+        model = ref.load_state([self.state], "a", level=0)
+        m = model.interp_t([r["time"] for r in self.rows])
+        shadows = model.shadows()
+        self.assertTrue(shadows)
+        recs = mission_ref.parse_cal(CAL, 0)
+        M = recs[0]["M"]
+        corrected = in_shadow = 0
+        worst = 0.0
+        for i, (row, out) in enumerate(zip(self.rows, rows)):
+            want = np.array(mission_ref.calibrate(recs, dict(row, spin=m.spinper[i]), 0, self.counts[i])[:3])
+            shadow = any(a <= row["time"] < b for a, b in shadows)
+            flags = int(out[col["flags"]])
+            if shadow:
+                in_shadow += 1
+                self.assertFalse(flags & sh.FLAG_HARMONICS, row["time"])
+            else:
+                corrected += 1
+                self.assertTrue(flags & sh.FLAG_HARMONICS, row["time"])
+                T = m.spinper[i]
+                k = 128.0 / 4.0 * math.sin(math.pi / 128.0 / T) / math.sin(math.pi / 4.0 / T)
+                want = want - np.array([k, k, 1.0]) * (M @ sh.interp(table, m.spinphase[i]))
+            got = np.array([out[col["bx"]], out[col["by"]], out[col["bz"]]])
+            worst = max(worst, float(np.max(np.abs(got - want))))
+        self.assertGreater(corrected, 1000)
+        self.assertGreater(in_shadow, 1000)
+        self.assertLess(worst, 1e-9)
+        self.assertIn("in shadow", err)
+
 
 if __name__ == "__main__":
     unittest.main(argv=sys.argv[:1])
