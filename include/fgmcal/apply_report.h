@@ -18,6 +18,6 @@ void print_products(const ProductOptions& o, const ProductStats& s);
 // Where the rows' phase and spin period came from: the spin model of
 // `state_files` (rows far outside it counted), or, for an L1 input without
 // one, that nothing needing a phase ran and Mfilter took the cal file's period.
-void print_phase_source(const std::string& state_files, bool l1_input, const CsvApplyStats& s, const ProductStats& p);
+void print_phase_source(const std::string& state_files, bool l1_input, const CsvApplyStats& s);
 
 }  // namespace fgmcal

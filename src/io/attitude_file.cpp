@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "fgmcal/cdf.h"
+#include "fgmcal/interpol.h"
 
 namespace fgmcal {
 namespace {
@@ -34,6 +35,15 @@ Result<std::vector<double>> doubles(const cdf::CdfFile& f, const cdf::Variable& 
   return out;
 }
 
+// apply_spinaxis_corrections.pro: INTERPOL between the correction's times,
+// held at the first value before them and at the last from the last on.
+double held_interpol(const std::vector<double>& x, const std::vector<double>& v, double t) {
+  if (x.size() < 2 || t < x.front()) return v.front();
+  if (t >= x.back()) return v.back();
+  const size_t s = interpol_segment(x.size(), t, [&](size_t k) { return x[k]; });
+  return interpol_linear(t, x[s], x[s + 1], v[s], v[s + 1]);
+}
+
 Result<Attitude> from_state_cdf(const std::string& path) {
   auto f = cdf::CdfFile::open(path);
   if (!f.is_ok()) return f.status();
@@ -58,6 +68,24 @@ Result<Attitude> from_state_cdf(const std::string& path) {
                                " (" + std::to_string(t.value().size()) + ") disagree in records");
   std::vector<Attitude::Row> rows(t.value().size());
   for (size_t i = 0; i < rows.size(); ++i) rows[i] = {t.value()[i], r.value()[i], d.value()[i]};
+  // th?_spinras_correction / th?_spindec_correction: corrected = raw - interpolated correction.
+  for (const auto& [suffix, field] :
+       {std::pair{"_spinras_correction", &Attitude::Row::ra}, std::pair{"_spindec_correction", &Attitude::Row::dec}}) {
+    const std::string name = ras.value()->name.substr(0, 3) + suffix;
+    const cdf::Variable* cv = file.find(name);
+    if (!cv) continue;
+    std::string ct_name = ras.value()->name.substr(0, 3) + "_spin_corr_time";
+    if (auto dt = file.var_attr(*cv, "DEPEND_TIME"); dt && dt->text()) ct_name = *dt->text();
+    const cdf::Variable* ctv = file.find(ct_name);
+    if (!ctv) return Status::not_found(path + ": " + ct_name + ": missing (the times of " + name + ")");
+    auto ct = doubles(file, *ctv);
+    if (!ct.is_ok()) return ct.status();
+    auto cval = doubles(file, *cv);
+    if (!cval.is_ok()) return cval.status();
+    if (ct.value().size() != cval.value().size() || ct.value().empty())
+      return Status::parse_error(path + ": " + name + " and " + ct_name + " disagree in records (or are empty)");
+    for (Attitude::Row& row : rows) row.*field -= held_interpol(ct.value(), cval.value(), row.time);
+  }
   return Attitude::from_rows(std::move(rows), path + ": " + ras.value()->name);
 }
 

@@ -1,6 +1,5 @@
 #include "fgmcal/apply_report.h"
 
-#include <algorithm>
 #include <cstdio>
 
 namespace fgmcal {
@@ -61,7 +60,7 @@ void print_products(const ProductOptions& o, const ProductStats& s) {
                  static_cast<unsigned long long>(s.fitted));
 }
 
-void print_phase_source(const std::string& state_files, bool l1_input, const CsvApplyStats& s, const ProductStats& p) {
+void print_phase_source(const std::string& state_files, bool l1_input, const CsvApplyStats& s) {
   if (!state_files.empty()) {
     std::fprintf(stderr,
                  "fgmcal apply: phase reference and spin period of every row from the spin model of %s (the rows' "
@@ -77,9 +76,9 @@ void print_phase_source(const std::string& state_files, bool l1_input, const Csv
   if (!l1_input) return;
   std::fprintf(stderr,
                "fgmcal apply: an L1 file carries no phase and no --state was given: no DSL, GSE, GSM, spin fits or "
-               "spin harmonics (%llu rows without a phase), and Mfilter took the cal file's spin period "
+               "spin harmonics for its %llu rows, and Mfilter took the cal file's spin period "
                "(--state th?_l1_state_YYYYMMDD.cdf gives the mission's spin model)\n",
-               static_cast<unsigned long long>(std::max(p.no_phase, s.harmonics_no_phase)));
+               static_cast<unsigned long long>(s.samples));
 }
 
 }  // namespace fgmcal

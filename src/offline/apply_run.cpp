@@ -85,7 +85,7 @@ Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) 
                                                       : Status::invalid_argument(st.message() + tail));
   }
   print_summary(r.opts, stats);
-  print_phase_source(r.state_files, r.l1_input, stats, prod.stats());
+  print_phase_source(r.state_files, r.l1_input, stats);
   print_harmonics(r.spin_harmonics, stats);
   print_products(r.products, prod.stats());
   return Status::ok();

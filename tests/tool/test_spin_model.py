@@ -299,6 +299,36 @@ class L1WithState(unittest.TestCase):
         self.assertLess(worst, 1e-9)
         self.assertIn("in shadow", err)
 
+    def test_attitude_from_a_state_cdf_applies_its_spin_axis_corrections(self):
+        t0 = self.rows[0]["time"] - 600.0
+        ras = [(t0 + 60.0 * i, 280.0 + 0.001 * i) for i in range(80)]
+        dec = [(t, -60.0 - 0.0005 * i) for i, (t, _) in enumerate(ras)]
+        # One time variable for the phase and spin-axis corrections (the mission's layout).
+        ct = [t0 + 300.0, t0 + 2000.0, t0 + 3500.0]
+        rc = list(zip(ct, (0.1, 0.35, -0.2)))
+        dc = list(zip(ct, (-0.2, 0.15, 0.05)))
+        state = os.path.join(self.dir, "tha_l1_state_att.cdf")
+        state_cdf.write_state(state, "a", self.syn.segments, correction=list(zip(ct, (0.0, 0.0, 0.0))), spinras=ras,
+                              spindec=dec, spinras_correction=rc, spindec_correction=dc)
+        times = [t for t, _ in ras]
+        cra = ref.apply_spinaxis_correction(times, [v for _, v in ras], [t for t, _ in rc], [v for _, v in rc])
+        cdec = ref.apply_spinaxis_correction(times, [v for _, v in dec], [t for t, _ in dc], [v for _, v in dc])
+        corrected = os.path.join(self.dir, "att_corrected.csv")
+        raw = os.path.join(self.dir, "att_raw.csv")
+        for path, (r_, d_) in ((corrected, (cra, cdec)), (raw, ([v for _, v in ras], [v for _, v in dec]))):
+            with open(path, "w") as f:
+                f.write("time,spinras,spindec\n" + "".join("%r,%r,%r\n" % x for x in zip(times, r_, d_)))
+        outs = {}
+        for name, att in (("state", state), ("corrected", corrected), ("raw", raw)):
+            out = os.path.join(self.dir, "att_%s.csv" % name)
+            p = run("apply", "--cal", self.cal, "--in", self.l1, "--datatype", "fgl", "--state", self.state,
+                    "--coordinates", "gse,gsm", "--attitude", att, "--out", out)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            with open(out) as f:
+                outs[name] = f.read()
+        self.assertEqual(outs["state"], outs["corrected"])
+        self.assertNotEqual(outs["state"], outs["raw"])
+
 
 if __name__ == "__main__":
     unittest.main(argv=sys.argv[:1])
