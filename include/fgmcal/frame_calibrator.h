@@ -5,6 +5,7 @@
 // Thread-safety: `calib` and `out` belong to the calling thread.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -17,6 +18,7 @@
 #include "fgmcal/phase_reference.h"
 #include "fgmcal/daemon_counters.h"
 #include "fgmcal/spin_harmonics.h"
+#include "fgmcal/spin_model.h"
 #include "fgmcal/spin_tone.h"
 
 namespace fgmcal {
@@ -57,10 +59,22 @@ class FrameCalibrator {
     // table error in `harmonics`; the frame is still calibrated).
     size_t harmonics_corrected = 0, harmonics_no_phase = 0, harmonics_shadow = 0, harmonics_no_table = 0;
     Status harmonics = Status::ok();
-    // The frame's phase reference (its sun pulse with the spin period it was
-    // calibrated with), the one every product step of the frame takes.
-    PhaseReference phase;
+    // The frame's phase references (its sun pulse with the spin period it was
+    // calibrated with, or the spin model's at each sample), the ones every
+    // product step of the frame takes. Valid until the next calibrate().
+    FramePhases phases;
+    size_t beyond_spin_model = 0;  // samples more than 1 h outside the spin model
   };
+  // The spin model of each probe (null: none) and when it serves: `every_frame`
+  // (spin_model.source = "model", `fgmcal apply --state` on recordings) or only
+  // frames without a sun pulse ("frames"). A frame it serves gets each
+  // sample's phase and spin period from the model: Mfilter, spin harmonics and
+  // the live spin tone then run sample by sample with it, as `fgmcal apply
+  // --state` does on rows. REQUIRES: the models outlive their use here.
+  void set_spin_models(const std::array<const SpinModel*, kNumProbes>& models, bool every_frame) {
+    models_ = models;
+    every_frame_ = every_frame;
+  }
   // Turns the spin-harmonic removal on (source non-null) or off; the step
   // runs after the kernel and before the live spin tone. REQUIRES: source and
   // shadows outlive their use here (the owner swaps them between frames).
@@ -89,6 +103,14 @@ class FrameCalibrator {
   std::string model_, profile_;
   SpinHarmonicSource* harmonics_ = nullptr;
   const ShadowIntervals* shadows_ = nullptr;
+  std::array<const SpinModel*, kNumProbes> models_{};
+  bool every_frame_ = false;
+  PhaseReference frame_phase_;          // a frame's pulse
+  std::vector<PhaseReference> phases_;  // the model's, per sample (grown once per larger frame)
+  // The model path: the kernel and the live spin tone sample by sample with the model's period.
+  ApplyReport calibrate_with_model(const SpinModel& model, const CalSnapshot& cal, const FrameInfo& info,
+                                   const CountsView& in, const SslView& ov, Report* r);
+  size_t tone_by_sample(SpinToneLive& live, const CalSnapshot& cal, const FrameInfo& info, const SslView& ov);
   // Returns the frame's spin-harmonic flag bits.
   uint32_t remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, const SslView& ov, Report* r);
 };

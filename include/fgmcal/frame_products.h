@@ -13,10 +13,11 @@
 
 namespace fgmcal {
 
-// Rewrites `ssl` (SSL) as DSL in `dsl`, B_dsl = Rz(phi) B_ssl with phi the
-// frame's phase reference at each sample. Allocation: none once `dsl` has
-// held a frame of this size. REQUIRES: phase.valid().
-void despin_frame(const themis::fgm::v1::SslFrame& ssl, const PhaseReference& phase, themis::fgm::v1::SslFrame* dsl);
+// Rewrites `ssl` (SSL) as DSL in `dsl`, B_dsl = Rz(phi) B_ssl with phi each
+// sample's phase reference; the frame's sun_pulse_time and spin_period are
+// the first sample's. Allocation: none once `dsl` has held a frame of this
+// size. REQUIRES: phases.all_valid(), phases of one or the frame's samples.
+void despin_frame(const themis::fgm::v1::SslFrame& ssl, const FramePhases& phases, themis::fgm::v1::SslFrame* dsl);
 
 // The time of sample i of a frame: the wire contract's clock (TimeAxis::at).
 double frame_sample_time(const themis::fgm::v1::SslFrame& f, int i);

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <numbers>
 
@@ -78,6 +79,20 @@ struct PhaseReference {
     else if (t > q + period)
       q = pulse + (k + 1.0) * period;
     return q;
+  }
+};
+
+// The phase references of a frame's samples: one for them all (the frame's sun
+// pulse) or one each (the spin model at each sample's time).
+struct FramePhases {
+  const PhaseReference* refs = nullptr;
+  size_t count = 0;  // 1, or the frame's samples
+  const PhaseReference& at(size_t i) const { return count == 1 ? refs[0] : refs[i]; }
+  // Returns true iff every sample has a phase.
+  bool all_valid() const {
+    for (size_t i = 0; i < count; ++i)
+      if (!refs[i].valid()) return false;
+    return count > 0;
   }
 };
 

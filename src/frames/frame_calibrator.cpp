@@ -1,5 +1,6 @@
 #include "fgmcal/frame_calibrator.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace fgmcal {
@@ -36,9 +37,12 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   const SslView ov{std::span<double>(out->mutable_bx()->mutable_data(), n),
                    std::span<double>(out->mutable_by()->mutable_data(), n),
                    std::span<double>(out->mutable_bz()->mutable_data(), n)};
+  const bool has_pulse = std::isfinite(info.sun_pulse_time) && info.sun_pulse_time != 0.0;
+  const SpinModel* spin_model = models_[info.probe] && (every_frame_ || !has_pulse) ? models_[info.probe] : nullptr;
   // Cache key: one per (probe, cal version).
-  const ApplyReport rep = calib.apply(cal.file, cal.version * kNumProbes + info.probe, info.params,
-                                      TimeAxis{info.start_time, info.params.rate_hz, {}}, in, ov);
+  const ApplyReport rep = spin_model ? calibrate_with_model(*spin_model, cal, info, in, ov, &r)
+                                     : calib.apply(cal.file, cal.version * kNumProbes + info.probe, info.params,
+                                                   TimeAxis{info.start_time, info.params.rate_hz, {}}, in, ov);
   out->set_probe(kProbeNames[info.probe]);
   out->set_datatype(static_cast<themis::fgm::v1::DataType>(info.params.type));
   out->set_sequence(info.sequence);
@@ -48,8 +52,13 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   out->set_cal_time(rec.time);
   out->set_cal_version(cal.version);
   out->set_cal_file(cal.file_name);
-  const double spin_period = info.params.spin_period > 0 ? info.params.spin_period : rec.spin_period;
-  r.phase = PhaseReference::from_pulse(info.sun_pulse_time, spin_period);
+  const double frame_period = info.params.spin_period > 0 ? info.params.spin_period : rec.spin_period;
+  // The model's frames carry the first sample's period (each sample had its own).
+  const double spin_period = spin_model && phases_[0].valid() ? phases_[0].period : frame_period;
+  if (!spin_model) {
+    frame_phase_ = PhaseReference::from_pulse(info.sun_pulse_time, spin_period);
+    r.phases = FramePhases{&frame_phase_, 1};
+  }
   // The spin harmonics come off before the spin tone is estimated, as in the mission's chain.
   const uint32_t harmonic_flags = harmonics_ ? remove_harmonics(cal, info, ov, &r) : 0u;
   uint32_t tone_flag = 0;
@@ -62,9 +71,13 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
       tone_y_.resize(n);
     }
     SpinToneLive& live = *tone_[info.probe * 3 + static_cast<size_t>(info.params.type)];
-    r.spin_tone_corrected = live.process(info.params.type, info.start_time, info.params.rate_hz, spin_period, rec.time,
+    if (spin_model) {
+      r.spin_tone_corrected = tone_by_sample(live, cal, info, ov);
+    } else {
+      r.spin_tone_corrected = live.process(info.params.type, info.start_time, info.params.rate_hz, spin_period, rec.time,
                                          cal.file.next_change(rep.first_record), ov.x, ov.y,
                                          std::span<double>(tone_x_.data(), n), std::span<double>(tone_y_.data(), n));
+    }
     if (r.spin_tone_corrected) tone_flag = kFlagSpinToneEstimated;
   }
   out->set_flags(rep.flags | (r.dac.corrections ? kFlagDacCorrected : 0u) | tone_flag | harmonic_flags);
@@ -80,10 +93,56 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
   return r;
 }
 
+size_t FrameCalibrator::tone_by_sample(SpinToneLive& live, const CalSnapshot& cal, const FrameInfo& info,
+                                       const SslView& ov) {
+  // As `fgmcal apply --spin-tone live --state` on rows: one sample at a time, its own period and record.
+  const TimeAxis axis{info.start_time, info.params.rate_hz, {}};
+  size_t corrected = 0;
+  for (size_t i = 0; i < ov.x.size(); ++i) {
+    const double t = axis.at(i);
+    const size_t rec = cal.file.select(t);
+    const double period = phases_[i].valid() ? phases_[i].period : cal.file[rec].spin_period;
+    corrected += live.process(info.params.type, t, info.params.rate_hz, period, cal.file[rec].time,
+                              cal.file.next_change(rec), ov.x.subspan(i, 1), ov.y.subspan(i, 1),
+                              std::span<double>(tone_x_.data() + i, 1), std::span<double>(tone_y_.data() + i, 1));
+  }
+  return corrected;
+}
+
+ApplyReport FrameCalibrator::calibrate_with_model(const SpinModel& model, const CalSnapshot& cal, const FrameInfo& info,
+                                                  const CountsView& in, const SslView& ov, Report* r) {
+  const size_t n = ov.x.size();
+  if (phases_.size() < n) phases_.resize(n);  // once per larger frame, as `out`'s arrays
+  const TimeAxis axis{info.start_time, info.params.rate_hz, {}};
+  ApplyReport rep;
+  SampleParams p = info.params;
+  for (size_t i = 0; i < n; ++i) {
+    const double t = axis.at(i);
+    phases_[i] = model.phase(t);
+    if (model.far_outside(t)) ++r->beyond_spin_model;
+    // The model's period is the sample's (thm_cal_fgm.pro L709); none valid: the frame's rule.
+    p.spin_period = phases_[i].valid() ? phases_[i].period : info.params.spin_period;
+    const auto one = [i](auto s) { return s.subspan(i, 1); };
+    const ApplyReport a = calib_.apply(cal.file, cal.version * kNumProbes + info.probe, p, TimeAxis{t, p.rate_hz, {}},
+                                       CountsView{one(in.b1), one(in.b2), one(in.b3)},
+                                       SslView{one(ov.x), one(ov.y), one(ov.z)});
+    if (i == 0 || a.first_record != rep.first_record + rep.records_used - 1) {
+      if (i == 0) rep.first_record = a.first_record;
+      ++rep.records_used;
+    }
+    rep.nan_samples += a.nan_samples;
+    rep.bz_unavailable += a.bz_unavailable;
+    rep.flags |= a.flags;
+  }
+  if (rep.records_used > 1) rep.flags |= kFlagRecordChange;
+  r->phases = FramePhases{phases_.data(), n};
+  return rep;
+}
+
 uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, const SslView& ov,
                                            Report* r) {
   const size_t n = ov.x.size();
-  if (!r->phase.valid()) {
+  if (r->phases.count == 1 && !r->phases.at(0).valid()) {
     r->harmonics_no_phase = n;
     return kFlagSpinHarmonicsSkipped;
   }
@@ -93,6 +152,11 @@ uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameIn
   HarmonicMatrix m{};
   for (size_t i = 0; i < n; ++i) {
     const double t = axis.at(i);
+    if (!r->phases.at(i).valid()) {
+      ++r->harmonics_no_phase;
+      flags |= kFlagSpinHarmonicsSkipped;
+      continue;
+    }
     if (shadows_ && shadows_->contains(t)) {
       ++r->harmonics_shadow;
       continue;
@@ -104,7 +168,7 @@ uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameIn
       flags |= kFlagSpinHarmonicsSkipped;
       continue;
     }
-    const auto s = table.value()->at(r->phase.degrees(t));
+    const auto s = table.value()->at(r->phases.at(i).degrees(t));
     if (const size_t r_i = cal.file.select(t); r_i != rec) {  // once per record in the frame
       rec = r_i;
       m = harmonic_matrix(cal.file[rec], info.params, opts_);

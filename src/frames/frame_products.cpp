@@ -42,16 +42,16 @@ double frame_sample_time(const pb::SslFrame& f, int i) {
   return TimeAxis{f.start_time(), f.sample_rate(), {}}.at(static_cast<size_t>(i));
 }
 
-void despin_frame(const pb::SslFrame& ssl, const PhaseReference& phase, pb::SslFrame* dsl) {
+void despin_frame(const pb::SslFrame& ssl, const FramePhases& phases, pb::SslFrame* dsl) {
   copy_metadata(ssl, pb::DSL, dsl);
-  dsl->set_spin_period(phase.period);
-  dsl->set_sun_pulse_time(phase.pulse);
+  dsl->set_spin_period(phases.at(0).period);
+  dsl->set_sun_pulse_time(phases.at(0).pulse);
   double* x = dsl->mutable_bx()->mutable_data();
   double* y = dsl->mutable_by()->mutable_data();
   double* z = dsl->mutable_bz()->mutable_data();
   for (int i = 0; i < ssl.bx_size(); ++i) {
     // The convention (phi = 0 at the sun pulse) is coordinates.h's, shared with `fgmcal apply`.
-    const Vec3 v = ssl_to_dsl(phase.radians(frame_sample_time(ssl, i)), ssl.bx(i), ssl.by(i), ssl.bz(i));
+    const Vec3 v = ssl_to_dsl(phases.at(static_cast<size_t>(i)).radians(frame_sample_time(ssl, i)), ssl.bx(i), ssl.by(i), ssl.bz(i));
     x[i] = v[0];
     y[i] = v[1];
     z[i] = v[2];

@@ -108,7 +108,7 @@ Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport*
     report->harmonics_corrected += rep.harmonics_corrected;
     report->harmonics_no_phase += rep.harmonics_no_phase;
     report->harmonics_shadow += rep.harmonics_shadow;
-    if (Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n), rep.phase); !st.is_ok()) return st;
+    if (Status st = fn(f, probe, ssl, calib.last_tone_x(n), calib.last_tone_y(n), rep.phases); !st.is_ok()) return st;
   }
   report->torn = rd.value().torn_tail() ? rd.value().tail_message() : std::string();
   return Status::ok();
@@ -126,7 +126,7 @@ Status solve_spin_tone(const RecordingApplyArgs& a, const Cals& cals, std::vecto
   PassReport ignored;
   Status st = for_each_frame(a, cals, &ignored,
                              [&](const RecordingFrame&, uint8_t probe, const pb::SslFrame& ssl, std::span<const double>,
-                                 std::span<const double>, const PhaseReference&) {
+                                 std::span<const double>, const FramePhases&) {
                                CollectedSeries& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())].s;
                                for (int i = 0; i < ssl.bx_size(); ++i) {
                                  s.t.push_back(frame_sample_time(ssl, i));
@@ -177,7 +177,7 @@ struct RowOutput {
 // The frame's rows as calibrated CSV: the frame's flags, the spin-tone bit
 // only where that row was corrected; the products take each row in order.
 Status write_rows(const RowOutput& o, const pb::SslFrame& ssl, const std::vector<uint8_t>& row_tone,
-                  std::span<const double> live_x, std::span<const double> live_y, const PhaseReference& phase) {
+                  std::span<const double> live_x, std::span<const double> live_y, const FramePhases& phases) {
   const uint32_t tone_bits = kFlagSpinTone | kFlagSpinToneEstimated;
   const std::string series = ssl.probe() + "_" + data_type_name(static_cast<DataType>(ssl.datatype()));
   char line[kMaxCalibratedRowChars];
@@ -197,7 +197,7 @@ Status write_rows(const RowOutput& o, const pb::SslFrame& ssl, const std::vector
       row.tone_y = o.exact ? ssl.spin_tone_y(ii) : live_y[i];
     }
     if (o.products) {
-      if (Status st = o.products->on_row(series, row, phase); !st.is_ok()) return st;
+      if (Status st = o.products->on_row(series, row, phases.at(i)); !st.is_ok()) return st;
     }
     if (!o.csv) continue;  // a recording output: only the products' files
     const char* end = write_calibrated_row(line, row, o.cols);
@@ -256,7 +256,7 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
   Status st =
       for_each_frame(a, cals, &report,
                      [&](const RecordingFrame& f, uint8_t probe, pb::SslFrame& ssl, std::span<const double> live_x,
-                         std::span<const double> live_y, const PhaseReference& phase) {
+                         std::span<const double> live_y, const FramePhases& phases) {
                        const size_t n = static_cast<size_t>(ssl.bx_size());
                        row_tone.assign(n, 0);
                        if (exact) {
@@ -273,7 +273,7 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
                              !ap.is_ok() || !out.products)
                            return ap;
                        }
-                       if (Status wr = write_rows(out, ssl, row_tone, live_x, live_y, phase); !wr.is_ok())
+                       if (Status wr = write_rows(out, ssl, row_tone, live_x, live_y, phases); !wr.is_ok())
                          return Status::io_error(tmp + ": " + wr.message());
                        return Status::ok();
                      });

@@ -243,7 +243,7 @@ void Worker::publish(FrameSlot& s, const CalSnapshot& cal) {
     counters_.bz_unavailable[s.probe].fetch_add(rep.apply.bz_unavailable, std::memory_order_relaxed);
   }
   if (!send(s, kProbeNames[s.probe], out_, true)) return;  // not sent: no products either
-  publish_products(s, rep.phase);
+  publish_products(s, rep.phases);
 }
 
 }  // namespace fgmcal::details

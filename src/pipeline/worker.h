@@ -68,9 +68,9 @@ class Worker {
   void publish(FrameSlot& s, const CalSnapshot& cal);
   void publish_null(const FrameSlot& s);
   // The products of the SSL frame in out_ (worker_products.cpp).
-  void publish_products(const FrameSlot& s, const PhaseReference& phase);
+  void publish_products(const FrameSlot& s, const FramePhases& phases);
   void publish_geo(const FrameSlot& s);
-  void publish_spin_fits(const FrameSlot& s, const PhaseReference& phase);
+  void publish_spin_fits(const FrameSlot& s, const FramePhases& phases);
   // Publishes a spin-fit message on fgs/<probe>.
   void send_fit(const FrameSlot& s, themis::fgm::v1::SpinFit& fit);
   // Returns false iff the frame was not sent: an output error, the shutdown

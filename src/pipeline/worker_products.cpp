@@ -7,12 +7,13 @@ namespace fgmcal::details {
 
 namespace pb = themis::fgm::v1;
 
-void Worker::publish_products(const FrameSlot& s, const PhaseReference& phase) {
+void Worker::publish_products(const FrameSlot& s, const FramePhases& phases) {
   const bool geo = cfg_.output_gse || cfg_.output_gsm;
   if (!cfg_.output_dsl && !geo && !cfg_.output_spin_fits) return;
-  if (!phase.valid()) counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
-  if (phase.valid() && (cfg_.output_dsl || geo)) {
-    despin_frame(out_, phase, &dsl_out_);
+  const bool phase = phases.all_valid();
+  if (!phase) counters_.dsl_no_phase.fetch_add(1, std::memory_order_relaxed);
+  if (phase && (cfg_.output_dsl || geo)) {
+    despin_frame(out_, phases, &dsl_out_);
     if (cfg_.output_dsl && send(s, dsl_topics_[s.probe].c_str(), dsl_out_, false)) {
       counters_.dsl_frames_out.fetch_add(1, std::memory_order_relaxed);
       counters_.dsl_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
@@ -25,8 +26,8 @@ void Worker::publish_products(const FrameSlot& s, const PhaseReference& phase) {
     attitude_ = attitude_reg_.get();
     seen_attitude_generation_ = gen;
   }
-  if (phase.valid() && geo) publish_geo(s);
-  if (cfg_.output_spin_fits) publish_spin_fits(s, phase);
+  if (phase && geo) publish_geo(s);
+  if (cfg_.output_spin_fits) publish_spin_fits(s, phases);
 }
 
 void Worker::publish_geo(const FrameSlot& s) {
@@ -46,12 +47,12 @@ void Worker::publish_geo(const FrameSlot& s) {
     counters_.gsm_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
 }
 
-void Worker::publish_spin_fits(const FrameSlot& s, const PhaseReference& phase) {
+void Worker::publish_spin_fits(const FrameSlot& s, const FramePhases& phases) {
   SpinFitter& fitter = *fitters_[s.probe * 3 + static_cast<size_t>(s.params.type)];
   const uint64_t overflows = fitter.overflows();
   // As `fgmcal apply --spin-fits` feeds it: the frame's sample clock, SSL x and z, the frame's phase.
   for (int i = 0; i < out_.bx_size(); ++i) {
-    fitter.push(frame_sample_time(out_, i), out_.bx(i), out_.bz(i), phase, [&](const SpinFit& f) {
+    fitter.push(frame_sample_time(out_, i), out_.bx(i), out_.bz(i), phases.at(static_cast<size_t>(i)), [&](const SpinFit& f) {
       spin_fit_message(f, kProbeNames[s.probe], out_.datatype(), out_.cal_version(), out_.profile(), attitude_.get(),
                        cfg_.output_gse, cfg_.output_gsm, &fit_out_);
       send_fit(s, fit_out_);
