@@ -126,6 +126,8 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
   r.dac_table = &dac_table;
   r.probe = probe;
   r.products = products;
+  r.state = fgmcal::split_list_values(a.state);
+  r.spin_model_opts = {a.eclipse_corrections, !a.no_phase_correction};
   std::unique_ptr<fgmcal::ShadowIntervals> shadows;
   if (harmonics) {
     r.spin_harmonics = a.spin_harmonics;
@@ -179,7 +181,6 @@ int run_apply(const ApplyArgs& a) {
 #if FGMCAL_WITH_RECORDINGS
   if (a.in != "-" && fgmcal::is_recording_file(a.in)) {
     if (fgmcal::is_cdf_path(a.out)) return usage("CDF output is for CSV and L1 CDF input, not recordings");
-    if (!a.state.empty()) return usage("--state is for CSV and L1 CDF input (recordings carry their sun pulses)");
     return run_apply_recording(a, opts, dac_table, parse_opts.probe, products.value(), harmonics);
   }
 #endif

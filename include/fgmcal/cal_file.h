@@ -93,5 +93,4 @@ class CalFile {
 // Formats one record as a cal-file line (no line end).
 std::string format_cal_record(const CalRecord& r);
 
-
 }  // namespace fgmcal

@@ -64,8 +64,8 @@ class CsvColumns {
     SampleParams params;
   };
   // Parses one data row (no line end) into *out. `line_no` is used in messages.
-  Status parse_row(std::string_view row, const CsvDefaults& d, const std::string& name, size_t line_no,
-                   CsvSample* out, StateCache* cache = nullptr) const;
+  Status parse_row(std::string_view row, const CsvDefaults& d, const std::string& name, size_t line_no, CsvSample* out,
+                   StateCache* cache = nullptr) const;
   size_t count() const { return ncols_; }
 
  private:

@@ -48,6 +48,9 @@ struct DaemonConfig {
   bool output_spin_fits = false;                // output.spin_fits: a SpinFit per spin on "fgs/<probe>"
   // [attitude]
   std::string attitude_file;  // attitude.file: time,spinras,spindec (needed by gse/gsm), hot-reloaded
+  // [spin_model]
+  std::string spin_model_file;          // spin_model.file: L1 state CDF(s), a file or a directory, hot-reloaded
+  bool spin_model_every_frame = false;  // spin_model.source = "model" (else "frames": frames without a sun pulse)
   // [calibration]
   std::string cal_dir = "cal";
   CalOptions cal;              // calibration.profile, then filter_model / kr / dac_correction over it

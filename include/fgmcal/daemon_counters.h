@@ -87,6 +87,11 @@ struct DaemonCounters {
   C spin_fit_overflows{0};    // spins with more samples than a fitter holds (reported with npoints 0)
   C attitude_reloads_ok{0}, attitude_reloads_failed{0};
   C attitude_version{0};  // gauge: version of the attitude file in service (0 = none)
+  // The spin model (spin_model.file).
+  C spin_model_frames{0};        // frames whose phase and spin period came from the model
+  C spin_model_extrapolated{0};  // samples more than 1 h outside the model (extrapolated as SPEDAS)
+  C spin_model_reloads_ok{0}, spin_model_reloads_failed{0};
+  C spin_model_version{0};  // gauge: version of the spin model in service (0 = none)
   // Spin harmonics (calibration.spin_harmonics).
   std::array<C, kNumProbes> harmonics_corrected{};                      // samples with the spin harmonics removed
   C harmonics_no_phase{0}, harmonics_shadow{0}, harmonics_no_table{0};  // samples left uncorrected, by reason

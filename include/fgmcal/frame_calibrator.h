@@ -15,13 +15,21 @@
 #include "fgmcal/cal_file.h"
 #include "fgmcal/calibrator.h"
 #include "fgmcal/dac_correction.h"
-#include "fgmcal/phase_reference.h"
 #include "fgmcal/daemon_counters.h"
+#include "fgmcal/names.h"
+#include "fgmcal/phase_reference.h"
 #include "fgmcal/spin_harmonics.h"
 #include "fgmcal/spin_model.h"
 #include "fgmcal/spin_tone.h"
 
 namespace fgmcal {
+
+// When the spin model is a frame's phase reference (the daemon's
+// spin_model.source): only for frames without a sun pulse, or for every frame
+// (archived L1 replayed through fgm-replay, `fgmcal apply --state`).
+enum class SpinModelSource { kFrames, kModel };
+inline constexpr NameTable<SpinModelSource, 2> kSpinModelSourceNames{
+    {{{SpinModelSource::kFrames, "frames"}, {SpinModelSource::kModel, "model"}}}};
 
 // One version of one probe's cal file, as in service.
 struct CalSnapshot {
@@ -63,17 +71,20 @@ class FrameCalibrator {
     // calibrated with, or the spin model's at each sample), the ones every
     // product step of the frame takes. Valid until the next calibrate().
     FramePhases phases;
+    bool from_spin_model = false;  // the phases and spin periods are the spin model's
     size_t beyond_spin_model = 0;  // samples more than 1 h outside the spin model
   };
-  // The spin model of each probe (null: none) and when it serves: `every_frame`
-  // (spin_model.source = "model", `fgmcal apply --state` on recordings) or only
-  // frames without a sun pulse ("frames"). A frame it serves gets each
+  // The spin model of each probe (null: none) and when it serves (`source`). A frame it serves gets each
   // sample's phase and spin period from the model: Mfilter, spin harmonics and
   // the live spin tone then run sample by sample with it, as `fgmcal apply
   // --state` does on rows. REQUIRES: the models outlive their use here.
-  void set_spin_models(const std::array<const SpinModel*, kNumProbes>& models, bool every_frame) {
+  // A probe's model also gives the shadows of its spin-harmonic removal when
+  // set_spin_harmonics named none (the model's eclipses, as SPEDAS).
+  void set_spin_models(const std::array<const SpinModel*, kNumProbes>& models, SpinModelSource source) {
     models_ = models;
-    every_frame_ = every_frame;
+    every_frame_ = source == SpinModelSource::kModel;
+    for (size_t p = 0; p < kNumProbes; ++p)
+      model_shadows_[p] = models[p] ? ShadowIntervals::from_spans(models[p]->shadows()) : ShadowIntervals();
   }
   // Turns the spin-harmonic removal on (source non-null) or off; the step
   // runs after the kernel and before the live spin tone. REQUIRES: source and
@@ -104,6 +115,7 @@ class FrameCalibrator {
   SpinHarmonicSource* harmonics_ = nullptr;
   const ShadowIntervals* shadows_ = nullptr;
   std::array<const SpinModel*, kNumProbes> models_{};
+  std::array<ShadowIntervals, kNumProbes> model_shadows_{};
   bool every_frame_ = false;
   PhaseReference frame_phase_;          // a frame's pulse
   std::vector<PhaseReference> phases_;  // the model's, per sample (grown once per larger frame)

@@ -4,12 +4,15 @@
 // to the live one, the DAC correction's frame rule included.
 #pragma once
 
+#include <array>
+#include <memory>
 #include <string>
 
 #include "fgmcal/cal_math.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/offline_products.h"
 #include "fgmcal/spin_harmonics.h"
+#include "fgmcal/spin_model.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -26,6 +29,10 @@ struct RecordingApplyArgs {
   ProductOptions products;     // --coordinates, --attitude, --spin-fits (CSV output; spin fits for either)
   std::string spin_harmonics;  // --spin-harmonics PATH ("" = off)
   const ShadowIntervals* shadows = nullptr;  // --shadows
+  // --state: the state files (or directories); each probe's spin model is the
+  // phase reference of every frame of that probe.
+  std::vector<std::string> state;
+  SpinModelOptions spin_model_opts;
 };
 
 // Writes SSL as CSV or as an SslFrame recording. Frames the daemon would

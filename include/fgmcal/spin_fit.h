@@ -8,15 +8,12 @@
 // same samples.
 //
 // Spins: the sun pulses are those of each sample's own phase reference
-// (phase_reference.h: a frame's or row's pulse + k T, or the spin model's); a sample belongs to the spin (p, p + T] (a sample on a
-// pulse ends the earlier spin). The spin that holds the first sample started
-// before it and is not reported (the mission uses the pulses within the
-// data's span). A spin is complete when a sample of a later spin arrives or
-// a sample lands on its closing pulse. Spins without samples between two
-// that have some are reported empty (npoints 0), for gaps up to
-// kMaxGapSeconds; a longer gap reports none (the mission's spin model would
-// have real pulses there, extrapolating ours over hours means nothing).
-// Samples without a phase reference, or earlier than the spin being
+// (phase_reference.h: a frame's or row's pulse + k T, or the spin model's); a sample belongs to the spin (p, p + T] (a
+// sample on a pulse ends the earlier spin). The spin that holds the first sample started before it and is not reported
+// (the mission uses the pulses within the data's span). A spin is complete when a sample of a later spin arrives or a
+// sample lands on its closing pulse. Spins without samples between two that have some are reported empty (npoints 0),
+// for gaps up to kMaxGapSeconds; a longer gap reports none (the mission's spin model would have real pulses there,
+// extrapolating ours over hours means nothing). Samples without a phase reference, or earlier than the spin being
 // collected (time going back), belong to no spin and are counted.
 //
 // Thread-safety: one SpinFitter belongs to one thread. Allocation: none after

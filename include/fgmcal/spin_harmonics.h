@@ -90,6 +90,7 @@ class SpinHarmonicSource {
 // applied: CSV `start,stop`, a header line allowed, sorted on load.
 class ShadowIntervals {
  public:
+  ShadowIntervals() = default;  // none
   static Result<ShadowIntervals> load(const std::string& path);
   // The spin model's eclipses (SpinModel::shadows), [start, end] in time order.
   static ShadowIntervals from_spans(std::vector<std::pair<double, double>> spans) {

@@ -14,9 +14,12 @@
 // Thread-safety: pure functions.
 #pragma once
 
+#include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "fgmcal/probe.h"
 #include "fgmcal/spin_model.h"
 #include "fgmcal/status.h"
 
@@ -30,5 +33,13 @@ Result<SpinModelInput> read_state_spin_model(const std::vector<std::string>& pat
 
 // read_state_spin_model then SpinModel::build. `source` in errors: the files.
 Result<SpinModel> load_spin_model(const std::vector<std::string>& paths, const SpinModelOptions& opts, char probe = 0);
+
+// The spin model of every probe that `paths` (state files, or directories
+// searched below for *.cdf) hold: files grouped by probe (their name
+// th?_l1_state_..., else their variables), each group merged and built as
+// load_spin_model does. Probes without files: null. Errors: no state file
+// found, or the first file or model that fails (naming it).
+using SpinModels = std::array<std::shared_ptr<const SpinModel>, kNumProbes>;
+Result<SpinModels> load_spin_models(const std::vector<std::string>& paths, const SpinModelOptions& opts);
 
 }  // namespace fgmcal

@@ -74,9 +74,9 @@ FrameCalibrator::Report FrameCalibrator::calibrate(const CalSnapshot& cal, const
     if (spin_model) {
       r.spin_tone_corrected = tone_by_sample(live, cal, info, ov);
     } else {
-      r.spin_tone_corrected = live.process(info.params.type, info.start_time, info.params.rate_hz, spin_period, rec.time,
-                                         cal.file.next_change(rep.first_record), ov.x, ov.y,
-                                         std::span<double>(tone_x_.data(), n), std::span<double>(tone_y_.data(), n));
+      r.spin_tone_corrected = live.process(info.params.type, info.start_time, info.params.rate_hz, spin_period,
+                                           rec.time, cal.file.next_change(rep.first_record), ov.x, ov.y,
+                                           std::span<double>(tone_x_.data(), n), std::span<double>(tone_y_.data(), n));
     }
     if (r.spin_tone_corrected) tone_flag = kFlagSpinToneEstimated;
   }
@@ -123,9 +123,9 @@ ApplyReport FrameCalibrator::calibrate_with_model(const SpinModel& model, const 
     // The model's period is the sample's (thm_cal_fgm.pro L709); none valid: the frame's rule.
     p.spin_period = phases_[i].valid() ? phases_[i].period : info.params.spin_period;
     const auto one = [i](auto s) { return s.subspan(i, 1); };
-    const ApplyReport a = calib_.apply(cal.file, cal.version * kNumProbes + info.probe, p, TimeAxis{t, p.rate_hz, {}},
-                                       CountsView{one(in.b1), one(in.b2), one(in.b3)},
-                                       SslView{one(ov.x), one(ov.y), one(ov.z)});
+    const ApplyReport a =
+        calib_.apply(cal.file, cal.version * kNumProbes + info.probe, p, TimeAxis{t, p.rate_hz, {}},
+                     CountsView{one(in.b1), one(in.b2), one(in.b3)}, SslView{one(ov.x), one(ov.y), one(ov.z)});
     if (i == 0 || a.first_record != rep.first_record + rep.records_used - 1) {
       if (i == 0) rep.first_record = a.first_record;
       ++rep.records_used;
@@ -136,6 +136,7 @@ ApplyReport FrameCalibrator::calibrate_with_model(const SpinModel& model, const 
   }
   if (rep.records_used > 1) rep.flags |= kFlagRecordChange;
   r->phases = FramePhases{phases_.data(), n};
+  r->from_spin_model = true;
   return rep;
 }
 
@@ -147,6 +148,7 @@ uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameIn
     return kFlagSpinHarmonicsSkipped;
   }
   const TimeAxis axis{info.start_time, info.params.rate_hz, {}};
+  const ShadowIntervals* shadows = shadows_ ? shadows_ : models_[info.probe] ? &model_shadows_[info.probe] : nullptr;
   uint32_t flags = 0;
   size_t rec = cal.file.size();  // the record of `m` (none yet)
   HarmonicMatrix m{};
@@ -157,7 +159,7 @@ uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameIn
       flags |= kFlagSpinHarmonicsSkipped;
       continue;
     }
-    if (shadows_ && shadows_->contains(t)) {
+    if (shadows && shadows->contains(t)) {
       ++r->harmonics_shadow;
       continue;
     }

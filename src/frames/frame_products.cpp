@@ -51,7 +51,8 @@ void despin_frame(const pb::SslFrame& ssl, const FramePhases& phases, pb::SslFra
   double* z = dsl->mutable_bz()->mutable_data();
   for (int i = 0; i < ssl.bx_size(); ++i) {
     // The convention (phi = 0 at the sun pulse) is coordinates.h's, shared with `fgmcal apply`.
-    const Vec3 v = ssl_to_dsl(phases.at(static_cast<size_t>(i)).radians(frame_sample_time(ssl, i)), ssl.bx(i), ssl.by(i), ssl.bz(i));
+    const Vec3 v = ssl_to_dsl(phases.at(static_cast<size_t>(i)).radians(frame_sample_time(ssl, i)), ssl.bx(i),
+                              ssl.by(i), ssl.bz(i));
     x[i] = v[0];
     y[i] = v[1];
     z[i] = v[2];

@@ -248,7 +248,8 @@ Status CsvColumns::parse_row(std::string_view row, const CsvDefaults& d, const s
     }
   }
   if (n != ncols_) {
-    return Status::parse_error(r.where() + "expected " + std::to_string(ncols_) + " fields, found " + std::to_string(n));
+    return Status::parse_error(r.where() + "expected " + std::to_string(ncols_) + " fields, found " +
+                               std::to_string(n));
   }
   *out = CsvSample{};
   if (Status st = parse_time(r, out); !st.is_ok()) return st;

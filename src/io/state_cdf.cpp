@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <numeric>
 #include <optional>
 
@@ -61,8 +62,8 @@ Status read_model(const cdf::CdfFile& f, const std::string& prefix, bool require
   // Within a file the segments follow each other; across files they are sorted when merged.
   for (size_t k = 1; k < n; ++k)
     if (!(t1.value()->v[k] > t1.value()->v[k - 1]))
-      return Status::parse_error(f.name() + ": " + prefix + "time: segments out of order (record " +
-                                 std::to_string(k) + " does not start after record " + std::to_string(k - 1) + ")");
+      return Status::parse_error(f.name() + ": " + prefix + "time: segments out of order (record " + std::to_string(k) +
+                                 " does not start after record " + std::to_string(k - 1) + ")");
   SpinSegmentRecords r;
   r.t1 = std::move(t1.value()->v);
   r.t2 = std::move(tend.value()->v);
@@ -228,6 +229,47 @@ Result<SpinModel> load_spin_model(const std::vector<std::string>& paths, const S
   std::string source;
   for (const std::string& p : paths) source += (source.empty() ? "" : ",") + p;
   return SpinModel::build(in.value(), opts, source);
+}
+
+Result<SpinModels> load_spin_models(const std::vector<std::string>& paths, const SpinModelOptions& opts) {
+  std::vector<std::string> files;
+  for (const std::string& p : paths) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(p, ec)) {
+      files.push_back(p);
+      continue;
+    }
+    std::vector<std::string> found;
+    for (auto it = std::filesystem::recursive_directory_iterator(p, ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec))
+      if (it->is_regular_file(ec) && it->path().extension() == ".cdf") found.push_back(it->path().string());
+    if (ec) return Status::io_error(p + ": cannot list: " + ec.message());
+    std::sort(found.begin(), found.end());
+    files.insert(files.end(), found.begin(), found.end());
+  }
+  if (files.empty()) return Status::not_found("no state file (th?_l1_state_YYYYMMDD.cdf) in " + paths.front());
+  std::array<std::vector<std::string>, kNumProbes> by_probe;
+  for (const std::string& f : files) {
+    const std::string base = std::filesystem::path(f).filename().string();
+    int probe = base.size() > 3 && base[3] == '_' ? probe_index(base.substr(0, 3)) : -1;
+    if (probe < 0) {
+      auto cdf = cdf::CdfFile::open(f);
+      if (!cdf.is_ok()) return cdf.status();
+      const auto letter = probe_of(cdf.value());
+      if (!letter) return Status::not_found(f + ": th?_spin_tend: missing (not a state CDF with a spin model)");
+      probe = probe_index(std::string("th") + *letter);
+      if (probe < 0) return Status::parse_error(f + ": th" + *letter + "_spin_tend: not a probe fgmcal knows");
+    }
+    by_probe[static_cast<size_t>(probe)].push_back(f);
+  }
+  SpinModels out;
+  for (size_t p = 0; p < kNumProbes; ++p) {
+    if (by_probe[p].empty()) continue;
+    auto m = load_spin_model(by_probe[p], opts, kProbeNames[p][2]);
+    if (!m.is_ok()) return m.status();
+    out[p] = std::make_shared<const SpinModel>(std::move(m.value()));
+  }
+  return out;
 }
 
 }  // namespace fgmcal

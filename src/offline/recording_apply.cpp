@@ -18,6 +18,7 @@
 #include "fgmcal/recording.h"
 #include "fgmcal/sequence_tracker.h"
 #include "fgmcal/spin_tone.h"
+#include "fgmcal/state_cdf.h"
 
 namespace fgmcal {
 
@@ -61,7 +62,8 @@ struct PassReport {
 // same acceptance, sequence rule and FrameCalibrator), in order, handed to
 // fn(frame, probe, ssl, live tone x, live tone y, the frame's phase reference).
 template <typename Fn>
-Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport* report, const Fn& fn) {
+Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, const SpinModels& spin_models, PassReport* report,
+                      const Fn& fn) {
   auto rd = RecordingReader::open(a.in);
   if (!rd.is_ok()) return rd.status();
   uint32_t with_cal = 0;
@@ -74,6 +76,9 @@ Status for_each_frame(const RecordingApplyArgs& a, const Cals& cals, PassReport*
     harmonics = std::make_unique<SpinHarmonicSource>(a.spin_harmonics);
     calib.set_spin_harmonics(harmonics.get(), a.shadows);
   }
+  std::array<const SpinModel*, kNumProbes> models{};
+  for (size_t p = 0; p < kNumProbes; ++p) models[p] = spin_models[p].get();
+  calib.set_spin_models(models, SpinModelSource::kModel);
   SequenceTracker seq;
   pb::RawFrame raw;
   RawFrameView view;
@@ -122,9 +127,10 @@ struct ToneSeries {
   size_t at = 0;  // next sample of the second pass
 };
 
-Status solve_spin_tone(const RecordingApplyArgs& a, const Cals& cals, std::vector<ToneSeries>& series) {
+Status solve_spin_tone(const RecordingApplyArgs& a, const Cals& cals, const SpinModels& models,
+                       std::vector<ToneSeries>& series) {
   PassReport ignored;
-  Status st = for_each_frame(a, cals, &ignored,
+  Status st = for_each_frame(a, cals, models, &ignored,
                              [&](const RecordingFrame&, uint8_t probe, const pb::SslFrame& ssl, std::span<const double>,
                                  std::span<const double>, const FramePhases&) {
                                CollectedSeries& s = series[probe * 3 + static_cast<size_t>(ssl.datatype())].s;
@@ -219,11 +225,17 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
   auto loaded = load_cals(a);
   if (!loaded.is_ok()) return loaded.status();
   const Cals& cals = loaded.value();
+  SpinModels models{};
+  if (!a.state.empty()) {
+    auto m = load_spin_models(a.state, a.spin_model_opts);
+    if (!m.is_ok()) return m.status();
+    models = m.value();
+  }
   const bool exact = a.opts.spin_tone == SpinToneMode::kExact;
   const bool tone_columns = exact || a.opts.spin_tone == SpinToneMode::kLive;
   std::vector<ToneSeries> series(kNumProbes * 3);
   if (exact) {
-    if (Status st = solve_spin_tone(a, cals, series); !st.is_ok()) return st;
+    if (Status st = solve_spin_tone(a, cals, models, series); !st.is_ok()) return st;
   }
   // Written under a temporary name and renamed at the end: a failed run leaves no partial output.
   const std::string tmp = a.out + ".part";
@@ -254,7 +266,7 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
   uint64_t frames = 0, samples = 0, tone_corrected = 0;
   PassReport report;
   Status st =
-      for_each_frame(a, cals, &report,
+      for_each_frame(a, cals, models, &report,
                      [&](const RecordingFrame& f, uint8_t probe, pb::SslFrame& ssl, std::span<const double> live_x,
                          std::span<const double> live_y, const FramePhases& phases) {
                        const size_t n = static_cast<size_t>(ssl.bx_size());

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "details/config_rules.h"
+#include "fgmcal/frame_calibrator.h"
 #include "fgmcal/host_port.h"
 #include "fgmcal/probe.h"
 #include "fgmcal/zmq_transport.h"
@@ -37,6 +38,10 @@ spin_fits = false                   # a SpinFit message per completed spin on "f
 
 [attitude]
 file = ""                           # spin-axis attitude CSV time,spinras,spindec (GEI of date, degrees); re-read on change
+
+[spin_model]
+file = ""                           # L1 state CDF(s) th?_l1_state_*.cdf, a file or a directory: the mission's spin model; re-read on change
+source = "frames"                   # frames: it serves frames without a sun pulse | model: every frame (replayed archive L1)
 
 [calibration]
 cal_dir = "cal"                     # holds tha_fgmcal.txt .. the_fgmcal.txt
@@ -185,6 +190,14 @@ const Key kKeys[] = {
         }},
     FGMCAL_KEY("output.spin_fits", get(n, w, &c.output_spin_fits)),
     FGMCAL_KEY("attitude.file", get(n, w, &c.attitude_file)),
+    FGMCAL_KEY("spin_model.file", get(n, w, &c.spin_model_file)),
+    Key{"spin_model.source",
+        [](const toml::node& n, const std::string& w, DaemonConfig& c) -> Status {
+          SpinModelSource src = SpinModelSource::kFrames;
+          if (Status st = get_choice(n, w, kSpinModelSourceNames, &src); !st.is_ok()) return st;
+          c.spin_model_every_frame = src == SpinModelSource::kModel;
+          return Status::ok();
+        }},
     FGMCAL_KEY("calibration.cal_dir", get(n, w, &c.cal_dir)),
     FGMCAL_KEY("calibration.filter_model", get_choice(n, w, kFilterModelNames, &c.cal.filter_model)),
     FGMCAL_KEY("calibration.kr", get_choice(n, w, kKrModeNames, &c.cal.kr_mode)),
@@ -266,6 +279,8 @@ Status validate_daemon_config(const DaemonConfig& c) {
     return Status::invalid_argument("output.endpoint '" + c.output_endpoint + "' is not tcp://, ipc:// or inproc://");
   }
   if (c.cal_dir.empty()) return Status::invalid_argument("calibration.cal_dir is empty");
+  if (c.spin_model_every_frame && c.spin_model_file.empty())
+    return Status::invalid_argument("spin_model.source \"model\" needs spin_model.file (L1 state CDFs)");
   if ((c.output_gse || c.output_gsm) && c.attitude_file.empty()) {
     return Status::invalid_argument("output.coordinates \"gse\"/\"gsm\" needs attitude.file (time,spinras,spindec)");
   }

@@ -26,7 +26,7 @@ struct Pipeline::Impl {
         dac_table(std::move(table)),
         handoff(p.cfg_.ring_slots, p.cfg_.max_samples),
         receiver(p.cfg_, p.counters_, handoff, log),
-        worker(p.cfg_, p.counters_, handoff, registry, attitude, harmonics, dac_table, log),
+        worker(p.cfg_, p.counters_, handoff, registry, attitude, harmonics, spin_models, dac_table, log),
         watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, registry, p.counters_, [this](bool err, const std::string& m) {
           if (err)
             log->error("cal: {}", m);
@@ -35,6 +35,33 @@ struct Pipeline::Impl {
         }) {
     if (!p.cfg_.attitude_file.empty()) att_watcher = attitude_watcher(p.cfg_, p.counters_);
     if (!p.cfg_.spin_harmonics.empty()) harm_watcher = harmonics_watcher(p.cfg_, p.counters_);
+    if (!p.cfg_.spin_model_file.empty()) model_watcher = spin_model_watcher(p.cfg_, p.counters_);
+  }
+
+  // spin_model.file, every state file read at once so the worker does no I/O;
+  // re-read on change: a bad file keeps the previous model.
+  std::unique_ptr<details::ReloadWatcher> spin_model_watcher(const DaemonConfig& cfg, DaemonCounters& counters) {
+    const std::string path = cfg.spin_model_file;
+    auto load = [this, path, &counters, version = uint64_t{0}]() mutable -> Result<std::string> {
+      auto m = load_spin_models({path}, SpinModelOptions{});
+      if (!m.is_ok()) return m.status();
+      std::string probes;
+      for (size_t p = 0; p < kNumProbes; ++p)
+        if (m.value()[p]) probes += std::string(probes.empty() ? "" : ",") + kProbeNames[p];
+      spin_models.set(std::make_shared<const SpinModels>(std::move(m.value())));
+      counters.spin_model_version.store(++version, std::memory_order_relaxed);
+      return path + ": spin model version " + std::to_string(version) + " in service for " + probes;
+    };
+    auto report = [this, &counters](bool ok, bool initial, const std::string& m) {
+      if (ok) {
+        if (!initial) counters.spin_model_reloads_ok.fetch_add(1, std::memory_order_relaxed);
+        log->info("spin model: {}", m);
+        return;
+      }
+      if (!initial) counters.spin_model_reloads_failed.fetch_add(1, std::memory_order_relaxed);
+      log->error("spin model: {}; {}", m, spin_models.get() ? "keeping the version in service" : "none in service");
+    };
+    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
   }
 
   // attitude.file, re-read on change: a bad file keeps the previous one.
@@ -160,13 +187,15 @@ struct Pipeline::Impl {
   CalRegistry registry;
   details::AttitudeRegistry attitude;
   details::HarmonicsRegistry harmonics;
+  details::SpinModelRegistry spin_models;
   const DacTable dac_table;  // read-only once the threads start
   details::Handoff handoff;
   details::Receiver receiver;
   details::Worker worker;
   CalWatcher watcher;
-  std::unique_ptr<details::ReloadWatcher> att_watcher;   // with attitude.file
-  std::unique_ptr<details::ReloadWatcher> harm_watcher;  // with calibration.spin_harmonics
+  std::unique_ptr<details::ReloadWatcher> att_watcher;    // with attitude.file
+  std::unique_ptr<details::ReloadWatcher> harm_watcher;   // with calibration.spin_harmonics
+  std::unique_ptr<details::ReloadWatcher> model_watcher;  // with spin_model.file
   std::thread rx_thread, worker_thread;
 };
 
@@ -260,6 +289,12 @@ Status Pipeline::start() {
     if (!impl_->harm_watcher->initial_load())
       return Status::invalid_argument("calibration.spin_harmonics: the tables cannot be read (see the log)");
     impl_->harm_watcher->start();
+  }
+  if (impl_->model_watcher) {
+    // As the tables: a model asked for that cannot be read stops start-up.
+    if (!impl_->model_watcher->initial_load())
+      return Status::invalid_argument("spin_model.file: the spin model cannot be read (see the log)");
+    impl_->model_watcher->start();
   }
   return impl_->start_threads();
 }

@@ -10,14 +10,15 @@ namespace fgmcal::details {
 namespace pb = themis::fgm::v1;
 
 Worker::Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, const CalRegistry& registry,
-               const AttitudeRegistry& attitude, const HarmonicsRegistry& harmonics, const DacTable& dac_table,
-               std::shared_ptr<spdlog::logger> log)
+               const AttitudeRegistry& attitude, const HarmonicsRegistry& harmonics,
+               const SpinModelRegistry& spin_models, const DacTable& dac_table, std::shared_ptr<spdlog::logger> log)
     : cfg_(cfg),
       counters_(counters),
       handoff_(handoff),
       registry_(registry),
       attitude_reg_(attitude),
       harmonics_reg_(harmonics),
+      spin_model_reg_(spin_models),
       calibrator_(cfg.cal, dac_table),
       limited_(std::move(log)) {
   out_.mutable_bx()->Reserve(static_cast<int>(cfg.max_samples));
@@ -226,12 +227,16 @@ bool Worker::send(const FrameSlot& s, const char* topic, google::protobuf::Messa
 
 void Worker::publish(FrameSlot& s, const CalSnapshot& cal) {
   refresh_harmonics();
+  refresh_spin_models();
   // The slot is the worker's until pop(): the DAC correction rewrites its counts in place.
   const FrameCalibrator::Report rep =
       calibrator_.calibrate(cal, FrameInfo{s.probe, s.sequence, s.start_time, s.params, s.sun_pulse_time},
                             std::span<int32_t>(s.b1.data(), s.n), std::span<int32_t>(s.b2.data(), s.n),
                             std::span<int32_t>(s.b3.data(), s.n), &out_);
   if (harmonics_) count_harmonics(s, rep);
+  if (rep.from_spin_model) counters_.spin_model_frames.fetch_add(1, std::memory_order_relaxed);
+  if (rep.beyond_spin_model)
+    counters_.spin_model_extrapolated.fetch_add(rep.beyond_spin_model, std::memory_order_relaxed);
   if (rep.dac.jumps) counters_.dac_jumps[s.probe].fetch_add(rep.dac.jumps, std::memory_order_relaxed);
   if (rep.spin_tone_corrected) {
     counters_.spin_tone_estimated[s.probe].fetch_add(rep.spin_tone_corrected, std::memory_order_relaxed);

@@ -32,8 +32,8 @@ namespace fgmcal::details {
 class Worker {
  public:
   Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& handoff, const CalRegistry& registry,
-         const AttitudeRegistry& attitude, const HarmonicsRegistry& harmonics, const DacTable& dac_table,
-         std::shared_ptr<spdlog::logger> log);
+         const AttitudeRegistry& attitude, const HarmonicsRegistry& harmonics, const SpinModelRegistry& spin_models,
+         const DacTable& dac_table, std::shared_ptr<spdlog::logger> log);
 
   // REQUIRES: before run().
   void attach(zmq::socket_t pub, zmq::socket_t monitor = {}) {
@@ -95,6 +95,7 @@ class Worker {
   const CalRegistry& registry_;
   const AttitudeRegistry& attitude_reg_;
   const HarmonicsRegistry& harmonics_reg_;
+  const SpinModelRegistry& spin_model_reg_;
 
   // The worker thread only.
   zmq::socket_t pub_;
@@ -115,6 +116,9 @@ class Worker {
   std::shared_ptr<HarmonicsInService> harmonics_;  // in calibrator_; refreshed when harmonics_reg_'s moves
   uint64_t seen_harmonics_generation_ = 0;
   void refresh_harmonics();
+  std::shared_ptr<const SpinModels> spin_models_;  // in calibrator_; refreshed when spin_model_reg_'s moves
+  uint64_t seen_spin_model_generation_ = 0;
+  void refresh_spin_models();
   void count_harmonics(const FrameSlot& s, const FrameCalibrator::Report& rep);
   std::vector<std::unique_ptr<SpinFitter>> fitters_;  // [probe * 3 + type], with output.spin_fits
 };

@@ -52,11 +52,12 @@ void Worker::publish_spin_fits(const FrameSlot& s, const FramePhases& phases) {
   const uint64_t overflows = fitter.overflows();
   // As `fgmcal apply --spin-fits` feeds it: the frame's sample clock, SSL x and z, the frame's phase.
   for (int i = 0; i < out_.bx_size(); ++i) {
-    fitter.push(frame_sample_time(out_, i), out_.bx(i), out_.bz(i), phases.at(static_cast<size_t>(i)), [&](const SpinFit& f) {
-      spin_fit_message(f, kProbeNames[s.probe], out_.datatype(), out_.cal_version(), out_.profile(), attitude_.get(),
-                       cfg_.output_gse, cfg_.output_gsm, &fit_out_);
-      send_fit(s, fit_out_);
-    });
+    fitter.push(frame_sample_time(out_, i), out_.bx(i), out_.bz(i), phases.at(static_cast<size_t>(i)),
+                [&](const SpinFit& f) {
+                  spin_fit_message(f, kProbeNames[s.probe], out_.datatype(), out_.cal_version(), out_.profile(),
+                                   attitude_.get(), cfg_.output_gse, cfg_.output_gsm, &fit_out_);
+                  send_fit(s, fit_out_);
+                });
   }
   if (fitter.overflows() != overflows)
     counters_.spin_fit_overflows.fetch_add(fitter.overflows() - overflows, std::memory_order_relaxed);
@@ -75,6 +76,18 @@ void Worker::refresh_harmonics() {
   harmonics_ = harmonics_reg_.get();
   calibrator_.set_spin_harmonics(harmonics_ ? &harmonics_->source : nullptr,
                                  harmonics_ && harmonics_->shadows ? &*harmonics_->shadows : nullptr);
+}
+
+void Worker::refresh_spin_models() {
+  // A new model is taken between frames, as a new cal file is.
+  const uint64_t gen = spin_model_reg_.generation();
+  if (gen == seen_spin_model_generation_) return;
+  seen_spin_model_generation_ = gen;
+  spin_models_ = spin_model_reg_.get();
+  std::array<const SpinModel*, kNumProbes> m{};
+  if (spin_models_)
+    for (size_t p = 0; p < kNumProbes; ++p) m[p] = (*spin_models_)[p].get();
+  calibrator_.set_spin_models(m, cfg_.spin_model_every_frame ? SpinModelSource::kModel : SpinModelSource::kFrames);
 }
 
 void Worker::count_harmonics(const FrameSlot& s, const FrameCalibrator::Report& rep) {

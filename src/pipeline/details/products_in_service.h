@@ -1,5 +1,5 @@
 // What the worker takes from the reload watchers besides the cal files: the
-// attitude (GSE/GSM) and the spin-harmonic tables with their shadows. Each
+// attitude (GSE/GSM), the spin model and the spin-harmonic tables with their shadows. Each
 // version is built whole by a watcher and handed over through a Registry; the
 // worker is then its only user (the tables' source keeps a month memo).
 #pragma once
@@ -9,6 +9,7 @@
 #include "details/reload_watcher.h"
 #include "fgmcal/coordinates.h"
 #include "fgmcal/spin_harmonics.h"
+#include "fgmcal/state_cdf.h"
 
 namespace fgmcal::details {
 
@@ -19,6 +20,8 @@ struct HarmonicsInService {
 };
 
 using AttitudeRegistry = Registry<const Attitude>;
+// Each probe's spin model (null: none), built whole from spin_model.file.
+using SpinModelRegistry = Registry<const SpinModels>;
 using HarmonicsRegistry = Registry<HarmonicsInService>;
 
 }  // namespace fgmcal::details
