@@ -146,6 +146,23 @@ class SpinModelTool(unittest.TestCase):
                 self.assertLess(abs(row[3] - want.t_last[i]), 1e-7, times[i])
                 self.assertEqual(row[4], want.spincount[i], times[i])
 
+    def test_jcdf_reads_the_tests_state_files_as_meant(self):
+        """state_cdf.py writes the state files: JCDF, an independent reader, must read them as meant."""
+        import re
+        p = subprocess.run(["java", "-cp", "/usr/share/java/jcdf.jar", "uk.ac.bristol.star.cdf.util.CdfList", "-data",
+                            self.state], capture_output=True, text=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        for var, key in (("tha_spin_tend", "tend"), ("tha_spin_spinper", "spinper"), ("tha_spin_c", "c"),
+                         ("tha_spin_nspins", "nspins"), ("tha_spin_segflags", "segflags")):
+            block = p.stdout.split("Variable " + var + ":")[1].split("Variable ")[0] if ("Variable " + var + ":") in \
+                p.stdout else p.stdout.split(var + " ")[1].split("Variable ")[0]
+            self.assertIn("DEPEND_TIME:\ttha_spin_time", block, var)
+            vals = [float(v) for _, v in re.findall(r"^\s*(\d+):\t(.*)$", block, re.M)]
+            want = [float(s_[key]) for s_ in self.syn.segments]
+            self.assertEqual(len(vals), len(want), var)
+            for a, b in zip(vals, want):
+                self.assertLessEqual(abs(a - b), 2 * math.ulp(b) if b else 0.0, var)
+
     def test_at_takes_unix_and_iso_times_and_far_times_are_said_once(self):
         p = run("spin-model", "--state", self.state, "--at", repr(self.t0 + 100.0), "--at", "2008-03-10T01:00:00Z",
                 "--at", repr(self.t0 - 10 * 3600.0), "--at", repr(self.t0 - 9 * 3600.0))
