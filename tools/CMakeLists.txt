@@ -3,7 +3,7 @@
 # flags and calls a library target under src/ for everything else.
 #
 # The offline tool `fgmcal`: CSV and (with the daemon layers) recordings.
-add_executable(fgmcal fgmcal.cpp)
+add_executable(fgmcal fgmcal.cpp fgmcal_l2.cpp)
 # Where the tests, benches and demo have always found it.
 set_target_properties(fgmcal PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)
 target_link_libraries(fgmcal PRIVATE fgmcal::offline CLI11::CLI11 fgmcal::options)

@@ -32,6 +32,7 @@
 #include "fgmcal/spin_harmonics.h"
 #include "fgmcal/spin_model_table.h"
 #include "fgmcal/version.h"
+#include "fgmcal_cli.h"
 #if FGMCAL_WITH_RECORDINGS
 #include "fgmcal/recording.h"
 #include "fgmcal/recording_apply.h"
@@ -39,15 +40,7 @@
 
 namespace {
 
-int fail(const std::string& msg) {
-  std::fprintf(stderr, "fgmcal: error: %s\n", msg.c_str());
-  return fgmcal::kExitRuntime;
-}
-
-int usage(const std::string& msg) {
-  std::fprintf(stderr, "fgmcal: error: %s (see --help)\n", msg.c_str());
-  return fgmcal::kExitUsage;
-}
+using namespace fgmcal::cli;
 
 struct BuildArgs {
   std::string components, boom = "deployed", time, out = "-";
@@ -80,26 +73,11 @@ int run_build(const BuildArgs& a) {
   return 0;
 }
 
-struct ApplyArgs {
-  std::string cal, cal_dir, in, out, profile = "seed", filter_model, kr, dac, dac_table, probe, out_format, spin_tone;
-  std::string coordinates = "ssl", attitude, spin_fits, spin_harmonics, shadows, datatype;
-  std::vector<std::string> state;
-  int eclipse_corrections = 0;
-  bool no_phase_correction = false;
+struct ApplyArgs : CalArgs {
+  std::string cal, cal_dir, in, out, probe, out_format;
+  std::string coordinates = "ssl", attitude, spin_fits, datatype;
   double rate = 0.0;
-  unsigned averaging_mode = 2;
 };
-
-// The profile first, then every single option given explicitly over it.
-fgmcal::CalOptions resolve_options(const ApplyArgs& a) {
-  fgmcal::CalOptions o = fgmcal::options_for_profile(*fgmcal::parse_profile(a.profile));  // CLI11 checked names
-  if (!a.filter_model.empty()) o.filter_model = *fgmcal::parse_filter_model(a.filter_model);
-  if (!a.kr.empty()) o.kr_mode = *fgmcal::parse_kr_mode(a.kr);
-  if (!a.dac.empty()) o.dac_correction = *fgmcal::kSwitchNames.parse(a.dac);
-  if (!a.spin_tone.empty()) o.spin_tone = *fgmcal::parse_spin_tone_mode(a.spin_tone);
-  o.averaging_mode = a.averaging_mode;
-  return o;
-}
 
 // --coordinates, --attitude and --spin-fits (offline_products.h), with what the products' files record.
 fgmcal::Result<fgmcal::ProductOptions> product_options(const ApplyArgs& a) {
@@ -235,34 +213,6 @@ int run_check(const std::string& path) {
   return 0;
 }
 
-// The spin model's options, the same for `apply` and `spin-model`.
-constexpr const char* kStateHelp =
-    "L1 state CDF(s) th?_l1_state_YYYYMMDD[_v0?].cdf, repeatable or comma-separated (a day and its neighbours "
-    "merged, a segment in two files counted once): the mission's spin model";
-constexpr const char* kEclipseHelp =
-    "0: the standard spin model (default, as thm_cotrans, pyspedas themis.fgm and L2); 1: the eclipse-corrected "
-    "model; 2: 1 plus the FGM offsets (spin fits)";
-constexpr const char* kNoCorrectionHelp = "Do not subtract the V03 spin phase correction of the spin model";
-
-int run_spin_model(const fgmcal::SpinModelRequest& r) {
-  if (r.at.empty() == r.times_csv.empty()) return usage("spin-model needs exactly one of --at or --times");
-  const fgmcal::Status st = fgmcal::print_spin_model(r, stdout, stderr);
-  if (st.code() == fgmcal::Status::Code::kInvalidArgument) return usage(st.message());
-  return st.is_ok() ? 0 : fail(st.message());
-}
-
-CLI::App* add_spin_model_command(CLI::App& app, fgmcal::SpinModelRequest& m) {
-  auto* c = app.add_subcommand("spin-model", "Print the mission's spin model from L1 state CDFs at given times");
-  c->add_option("--state", m.state, kStateHelp)->required();
-  c->add_option("--eclipse-corrections", m.opts.eclipse_level, kEclipseHelp)->check(CLI::Range(0, 2));
-  c->add_flag_callback(
-      "--no-phase-correction", [&m] { m.opts.phase_correction = false; }, kNoCorrectionHelp);
-  c->add_option("--at", m.at, "Times (unix s or ISO-8601 UTC)");
-  c->add_option("--times", m.times_csv, "A CSV whose column 'time' holds the times (unix s or ISO)")
-      ->check(CLI::ExistingFile);
-  return c;
-}
-
 CLI::App* add_apply_command(CLI::App& app, ApplyArgs& a) {
   auto* apply = app.add_subcommand("apply", "Calibrate raw samples (CSV) into nT in SSL");
   apply->add_option("--cal", a.cal, "Cal file (th?_fgmcal.txt)")->check(CLI::ExistingFile);
@@ -282,32 +232,7 @@ CLI::App* add_apply_command(CLI::App& app, ApplyArgs& a) {
       ->required();
   apply->add_option("--out-format", a.out_format, "For recording input: csv or recording (default: by extension)")
       ->check(CLI::IsMember({"csv", "recording"}));
-  apply
-      ->add_option(
-          "--profile", a.profile,
-          "seed (default): the document's choices (filter model seed, kr header, no DAC correction). "
-          "spedas: the mission's default processing: filter model spedas, kr fixed, dfilt at every "
-          "rate, FGE calibrated whatever its mode, cal tokens 14-15 for probe E only, probe E Bz NaN "
-          "from 2024-05-25, DAC correction on, spin-tone removal on. Single options below override the profile")
-      ->check(CLI::IsMember(fgmcal::kProfileNames.names()));
-  apply
-      ->add_option("--spin-tone", a.spin_tone,
-                   "Spin-tone removal of SSL x, y: on (the mission's batch algorithm over the whole input; "
-                   "the spedas profile's), live (the daemon's causal estimate, to reproduce it), off "
-                   "(overrides the profile's)")
-      ->check(CLI::IsMember(fgmcal::kSpinToneModeNames.names()));
-  apply->add_option("--filter-model", a.filter_model, "Mfilter model (overrides the profile's)")
-      ->check(CLI::IsMember(fgmcal::kFilterModelNames.names()));
-  apply
-      ->add_option("--kr", a.kr,
-                   "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23) (overrides the profile's)")
-      ->check(CLI::IsMember(fgmcal::kKrModeNames.names()));
-  apply->add_option("--dac-correction", a.dac, "DAC non-linearity correction on|off (overrides the profile's)")
-      ->check(CLI::IsMember(fgmcal::kSwitchNames.names()));
-  apply
-      ->add_option("--dac-table", a.dac_table,
-                   "DAC tables (default: the built-in deploy/dac/thm_fgm_dac_corrections.txt)")
-      ->check(CLI::ExistingFile);
+  add_calibration_options(apply, a);
   apply->add_option("--probe", a.probe, "Probe of --cal when its name is not th?_fgmcal.txt")
       ->check(CLI::IsMember(fgmcal::probe_name_list()));
   apply->add_option("--datatype", a.datatype, "L1 CDF input: calibrate only this data type (output named as --out)")
@@ -329,20 +254,6 @@ CLI::App* add_apply_command(CLI::App& app, ApplyArgs& a) {
                     "time,bx,by,bz,a,sigma,npoints (bx,by,bz in DSL), then GSE/GSM columns as --coordinates asks; "
                     "*.cdf: an ISTP CDF (thP_fgs_dsl, _gse, _gsm, _btotal, _time, _epoch, _a, _sigma, _npoints); "
                     "a further series goes to <name>_<series>.csv (.cdf)");
-  apply->add_option("--spin-harmonics", a.spin_harmonics,
-                    "Remove the spin harmonics (the mission's last default step; off without it, in every profile): "
-                    "PATH is one table for every month, or a directory of the mission's monthly files "
-                    "th?_YYYYMM01_YYYYMMDD_avgdist.txt and th?_default_avgdist.txt (the month's, else the default); "
-                    "'off' turns it off. Rows and frames need a phase reference (sun_pulse_time)");
-  apply
-      ->add_option("--shadows", a.shadows,
-                   "Shadow intervals, CSV start,stop (unix s): spin harmonics not removed there")
-      ->check(CLI::ExistingFile);
-  apply->add_option("--state", a.state, kStateHelp + std::string(": every row's phase and spin period"));
-  apply->add_option("--eclipse-corrections", a.eclipse_corrections, kEclipseHelp)->check(CLI::Range(0, 2));
-  apply->add_flag("--no-phase-correction", a.no_phase_correction, kNoCorrectionHelp);
-  apply->add_option("--averaging-mode", a.averaging_mode, "Header filter mode that marks on-board averaging")
-      ->check(CLI::Range(0, 3));
   return apply;
 }
 
@@ -374,7 +285,12 @@ int main(int argc, char** argv) {
   fgmcal::SpinModelRequest sm;
   auto* spin_model = add_spin_model_command(app, sm);
 
+
+  L2Args l2;
+  auto* l2_cmd = add_l2_command(app, l2);
+
   FGMCAL_CLI_PARSE(app, argc, argv);
+  if (l2_cmd->parsed()) return run_l2(l2, argv[0]);
   if (spin_model->parsed()) return run_spin_model(sm);
   if (build->parsed()) return run_build(b);
   if (apply->parsed()) return run_apply(a);

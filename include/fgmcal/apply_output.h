@@ -25,6 +25,9 @@ struct ApplyOutputArgs {
   CalibratedCsvColumns columns;  // what the rows carry (CDF variables)
   std::string source;            // the input's name (CDF TEXT)
   std::string generated_by;
+  // Rows into this file, which another owns (the daily L2 file of all data
+  // types, l2_day.h); then `path` only names it and finish() does not close it.
+  L2CdfWriter* shared_cdf = nullptr;
 };
 
 class ApplyOutput {
@@ -46,6 +49,7 @@ class ApplyOutput {
   std::FILE* file_ = nullptr;
   std::unique_ptr<char[]> buf_;
   std::unique_ptr<L2CdfWriter> cdf_;
+  L2CdfWriter* shared_ = nullptr;
 };
 
 }  // namespace fgmcal

@@ -15,6 +15,7 @@
 #include "fgmcal/csv_input.h"
 #include "fgmcal/dac_correction.h"
 #include "fgmcal/fgm_header.h"
+#include "fgmcal/l2_cdf.h"
 #include "fgmcal/offline_products.h"
 #include "fgmcal/spin_model.h"
 #include "fgmcal/status.h"
@@ -35,6 +36,9 @@ struct ApplyRun {
   std::shared_ptr<const SpinModel> spin_model;
   std::string state_files;  // the files it came from (the summary)
   bool l1_input = false;    // an L1 CDF (which carries no phase of its own)
+  // The rows into this CDF, which the caller owns and closes (the daily L2 file, l2_day.h).
+  L2CdfWriter* shared_cdf = nullptr;
+  bool quiet = false;  // no summary lines on stderr
 };
 
 // --spin-harmonics PATH and --shadows FILE (spin_harmonics.h), opened for a run.

@@ -17,6 +17,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/cdf_writer.h"
@@ -31,6 +32,7 @@ struct L2CdfOptions {
   int gzip_level = 0;
   std::string source;        // the input's name, in TEXT
   std::string generated_by;  // e.g. "fgmcal 0.1.0 --profile spedas"
+  std::vector<std::string> parents;  // ISTP Parents: the input files (none: no attribute)
 };
 
 class L2CdfWriter {
@@ -41,6 +43,9 @@ class L2CdfWriter {
   Status row(DataType type, const CalibratedRow& r);
   // Writes the rest and renames the file into place.
   Status close();
+  // The file being written, for other series of the same file (the daily L2
+  // file's spin fits, SpinFitCdfWriter::attach). Valid until close().
+  cdf::CdfWriter& file() { return *w_; }
 
  private:
   struct Series;

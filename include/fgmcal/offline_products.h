@@ -36,7 +36,11 @@ struct ProductOptions {
   std::string spin_fits_path;                // empty: no spin fits; *.cdf: an ISTP CDF (spin_fit_cdf.h)
   std::string probe;                         // a CDF's names (a series "thX_..." names its own)
   std::string source, generated_by;          // a CDF's TEXT and Generated_by
-  bool any() const { return dsl || gse || gsm || !spin_fits_path.empty(); }
+  // Instead of spin_fits_path: every fit of the (one) series into this writer
+  // of a file another owns (the daily L2 file's thP_fgs_*); not closed here.
+  SpinFitCdfWriter* shared_fits = nullptr;
+  bool spin_fits() const { return !spin_fits_path.empty() || shared_fits; }
+  bool any() const { return dsl || gse || gsm || spin_fits(); }
 };
 
 // Parses --coordinates: a comma-separated subset of ssl,dsl,gse,gsm.
@@ -83,6 +87,7 @@ class OfflineProducts {
     SpinFitter fitter;
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> out{nullptr, std::fclose};
     std::unique_ptr<SpinFitCdfWriter> cdf;  // instead of `out` for a *.cdf path
+    SpinFitCdfWriter* shared = nullptr;     // ProductOptions::shared_fits
   };
   Result<Series*> series(const std::string& name);
   Status write_fit(Series& s, const SpinFit& f);

@@ -26,13 +26,20 @@ class SpinFitCdfWriter {
   static Result<std::unique_ptr<SpinFitCdfWriter>> create(const std::string& path, const std::string& probe, bool gse,
                                                           bool gsm, const std::string& source,
                                                           const std::string& generated_by);
+  // The same variables in a file another writer owns (the daily L2 file:
+  // L2CdfWriter::file()); close() then only writes the rows held.
+  // REQUIRES: `file` outlives this writer's close().
+  static Result<std::unique_ptr<SpinFitCdfWriter>> attach(cdf::CdfWriter& file, const std::string& probe, bool gse,
+                                                          bool gsm);
   Status row(const SpinFitRow& r);
   Status close();
 
  private:
   SpinFitCdfWriter() = default;
+  Status declare(const std::string& probe, bool gse, bool gsm);
   Status flush();
-  std::unique_ptr<cdf::CdfWriter> w_;
+  std::unique_ptr<cdf::CdfWriter> owned_;
+  cdf::CdfWriter* w_ = nullptr;
   int time_ = -1, epoch_ = -1, dsl_ = -1, gse_ = -1, gsm_ = -1, btotal_ = -1, a_ = -1, sigma_ = -1, npoints_ = -1;
   std::vector<double> t_, v_dsl_, v_gse_, v_gsm_, v_btotal_, v_a_, v_sigma_;
   std::vector<int64_t> v_epoch_;

@@ -38,6 +38,11 @@ Result<std::unique_ptr<L2CdfWriter>> L2CdfWriter::create(const std::string& path
   l->w_ = std::move(w.value());
   l->o_ = std::move(options);
   details::global_attributes(*l->w_, l->o_.probe, l->o_.source, l->o_.generated_by, path);
+  if (!l->o_.parents.empty()) {
+    std::vector<cdf::AttrValue> parents;
+    for (const std::string& f : l->o_.parents) parents.push_back(CdfWriter::text(f));
+    l->w_->global_attribute("Parents", std::move(parents));
+  }
   return l;
 }
 

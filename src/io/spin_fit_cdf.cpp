@@ -22,9 +22,24 @@ Result<std::unique_ptr<SpinFitCdfWriter>> SpinFitCdfWriter::create(const std::st
   auto w = CdfWriter::create(path, {});
   if (!w.is_ok()) return w.status();
   std::unique_ptr<SpinFitCdfWriter> s(new SpinFitCdfWriter());
-  s->w_ = std::move(w.value());
-  CdfWriter& c = *s->w_;
-  details::global_attributes(c, probe, source, generated_by, path);
+  s->owned_ = std::move(w.value());
+  s->w_ = s->owned_.get();
+  details::global_attributes(*s->w_, probe, source, generated_by, path);
+  if (Status st = s->declare(probe, gse, gsm); !st.is_ok()) return st;
+  return s;
+}
+
+Result<std::unique_ptr<SpinFitCdfWriter>> SpinFitCdfWriter::attach(CdfWriter& file, const std::string& probe, bool gse,
+                                                                   bool gsm) {
+  std::unique_ptr<SpinFitCdfWriter> s(new SpinFitCdfWriter());
+  s->w_ = &file;
+  if (Status st = s->declare(probe, gse, gsm); !st.is_ok()) return st;
+  return s;
+}
+
+Status SpinFitCdfWriter::declare(const std::string& probe, bool gse, bool gsm) {
+  SpinFitCdfWriter* s = this;
+  CdfWriter& c = *w_;
   const std::string b = probe + "_fgs";
   Status st = Status::ok();
   std::tie(s->time_, s->epoch_) = details::time_variables(c, b, "Spin fit", &st);
@@ -56,7 +71,7 @@ Result<std::unique_ptr<SpinFitCdfWriter>> SpinFitCdfWriter::create(const std::st
   s->a_ = scalar("a", Type::kDouble, "support_data", "Spin fit: the constant term A of SSL x", "nT");
   s->sigma_ = scalar("sigma", Type::kDouble, "support_data", "Spin fit: the residual's standard deviation", "nT");
   s->npoints_ = scalar("npoints", Type::kInt4, "support_data", "Spin fit: the points kept after clipping", nullptr);
-  return s;
+  return Status::ok();
 }
 
 Status SpinFitCdfWriter::row(const SpinFitRow& r) {
@@ -90,7 +105,7 @@ Status SpinFitCdfWriter::flush() {
 
 Status SpinFitCdfWriter::close() {
   if (Status st = flush(); !st.is_ok()) return st;
-  return w_->close();
+  return owned_ ? owned_->close() : Status::ok();
 }
 
 }  // namespace fgmcal

@@ -17,12 +17,16 @@ bool is_cdf_path(const std::string& p) {
 Result<std::unique_ptr<ApplyOutput>> ApplyOutput::open(const ApplyOutputArgs& a) {
   std::unique_ptr<ApplyOutput> o(new ApplyOutput());
   o->path_ = a.path;
+  if (a.shared_cdf) {
+    o->shared_ = a.shared_cdf;
+    return o;
+  }
   if (a.path != "-" && is_cdf_path(a.path)) {
     if (probe_index(a.probe) < 0)
       return Status::invalid_argument(a.path +
                                       ": a CDF output needs the probe for its variable names (th?_fgmcal.txt, "
                                       "an L1 file name or --probe)");
-    L2CdfOptions l2{a.probe, a.columns, 0, a.source, a.generated_by};
+    L2CdfOptions l2{a.probe, a.columns, 0, a.source, a.generated_by, {}};
     auto w = L2CdfWriter::create(a.path, l2);
     if (!w.is_ok()) return w.status();
     o->cdf_ = std::move(w.value());
@@ -49,8 +53,8 @@ ApplyOutput::~ApplyOutput() {
 }
 
 void ApplyOutput::attach(OfflineProducts& p) {
-  if (!cdf_) return;
-  L2CdfWriter* w = cdf_.get();
+  L2CdfWriter* w = shared_ ? shared_ : cdf_.get();
+  if (!w) return;
   p.set_row_sink([w](const std::string& series, const CalibratedRow& r) {
     // The series is a data type name for CSV and L1 input (calibrate_csv).
     const auto type = parse_data_type(series);
@@ -60,6 +64,7 @@ void ApplyOutput::attach(OfflineProducts& p) {
 }
 
 Status ApplyOutput::finish(Status run) {
+  if (shared_) return run;  // its owner closes it
   if (cdf_) {
     if (run.is_ok()) run = cdf_->close();
     cdf_.reset();  // without close() the writer removes its partial file

@@ -55,7 +55,7 @@ void print_products(const ProductOptions& o, const ProductStats& s) {
                  "linearly from its first or last two rows, as SPEDAS does\n",
                  static_cast<unsigned long long>(s.beyond_attitude));
   for (const std::string& f : s.files) std::fprintf(stderr, "fgmcal apply: spin fits written to %s\n", f.c_str());
-  if (!o.spin_fits_path.empty())
+  if (o.spin_fits())
     std::fprintf(stderr, "fgmcal apply: %llu spins, %llu with a fit\n", static_cast<unsigned long long>(s.spins),
                  static_cast<unsigned long long>(s.fitted));
 }

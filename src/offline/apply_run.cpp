@@ -53,11 +53,11 @@ Status attach_spin_model(const std::vector<std::string>& state, const SpinModelO
 
 Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) {
   OfflineProducts prod(r.products);
-  const bool cdf_out = out_path != "-" && is_cdf_path(out_path);
+  const bool cdf_out = r.shared_cdf || (out_path != "-" && is_cdf_path(out_path));
   OfflineProducts* pp = r.products.any() || cdf_out ? &prod : nullptr;
   const ApplyOutputArgs oa{out_path, r.probe,
                            prod.columns({.frame = false, .spin_tone = r.opts.spin_tone != SpinToneMode::kOff}), r.in,
-                           r.generated_by};
+                           r.generated_by, r.shared_cdf};
   auto out = ApplyOutput::open(oa);
   if (!out.is_ok()) return out.status();
   out.value()->attach(prod);
@@ -84,6 +84,7 @@ Status apply_rows(const ApplyRun& r, CsvInput& in, const std::string& out_path) 
     return Status(st.code() == Status::Code::kIoError ? Status::io_error(st.message() + tail)
                                                       : Status::invalid_argument(st.message() + tail));
   }
+  if (r.quiet) return Status::ok();
   print_summary(r.opts, stats);
   print_phase_source(r.state_files, r.l1_input, stats);
   print_harmonics(r.spin_harmonics, stats);

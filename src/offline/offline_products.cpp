@@ -55,6 +55,12 @@ Result<OfflineProducts::Series*> OfflineProducts::series(const std::string& name
     if (s->name == name) return s.get();
   auto s = std::make_unique<Series>();
   s->name = name;
+  if (o_.shared_fits) {
+    if (!series_.empty()) return Status::invalid_argument("spin fits of a second series '" + name + "' for one file");
+    s->shared = o_.shared_fits;
+    series_.push_back(std::move(s));
+    return series_.back().get();
+  }
   const std::string& fits = o_.spin_fits_path;
   const bool cdf = fits.size() > 4 &&
                    (fits.compare(fits.size() - 4, 4, ".cdf") == 0 || fits.compare(fits.size() - 4, 4, ".CDF") == 0);
@@ -97,6 +103,7 @@ Status OfflineProducts::write_fit(Series& s, const SpinFit& f) {
   }
   ++st_.spins;
   if (f.npoints > kSpinFitMinPoints) ++st_.fitted;
+  if (s.shared) return s.shared->row(r);
   if (s.cdf) return s.cdf->row(r);
   const size_t len = static_cast<size_t>(write_spin_fit_row(line, r) - line);
   if (std::fwrite(line, 1, len, s.out.get()) != len) return Status::io_error(write_failed(s.path + ".part"));
@@ -121,7 +128,7 @@ Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, cons
   }
   if (sink_)
     if (Status st = sink_(name, row); !st.is_ok()) return st;
-  if (o_.spin_fits_path.empty()) return Status::ok();
+  if (!o_.spin_fits()) return Status::ok();
   auto s = series(name);
   if (!s.is_ok()) return s.status();
   Series& ser = *s.value();
@@ -134,6 +141,7 @@ Status OfflineProducts::on_row(const std::string& name, CalibratedRow& row, cons
 
 Status OfflineProducts::finish() {
   for (auto& s : series_) {
+    if (s->shared) continue;  // its file's owner closes it
     if (s->cdf) {
       if (Status st = s->cdf->close(); !st.is_ok()) return st;
       st_.files.push_back(s->path);
@@ -153,6 +161,7 @@ Status OfflineProducts::finish() {
 void OfflineProducts::abandon() {
   for (auto& s : series_) {
     s->out.reset();
+    if (s->shared) continue;
     if (s->cdf) {
       s->cdf.reset();  // removes its partial file
       continue;
