@@ -6,7 +6,7 @@
 // their _time (DEPEND_TIME), _epoch (TT2000, DEPEND_0), _flags, _cal_time
 // (l2_cdf.h), and the spin fits of FGL, the continuous type, as thP_fgs_{dsl,
 // gse,gsm,btotal,a,sigma,npoints} (spin_fit_cdf.h). Logical_file_id is the
-// file's stem, Parents the input files. The values are those of `fgmcal apply
+// file's stem, Parents the input CDFs (ISTP: "CDF>" and their stems). The values are those of `fgmcal apply
 // --state S... --attitude S --coordinates ssl,dsl,gse,gsm --spin-fits` with
 // the same options, bit for bit: the same functions produce them.
 // The file is written as <path>.part and renamed when complete.

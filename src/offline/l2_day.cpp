@@ -61,8 +61,10 @@ Result<std::string> write_l2_day(const L2DayArgs& a) {
   std::error_code ec;
   std::filesystem::create_directories(std::filesystem::path(out).parent_path(), ec);
   if (ec) return Status::io_error(out + ": cannot create its directory: " + ec.message());
-  std::vector<std::string> parents{leaf(a.l1)};
-  for (const std::string& s : a.state) parents.push_back(leaf(s));
+  // ISTP's syntax for a CDF parent: "CDF>" and its logical file id (its stem).
+  const auto parent = [](const std::string& p) { return "CDF>" + std::filesystem::path(p).stem().string(); };
+  std::vector<std::string> parents{parent(a.l1)};
+  for (const std::string& s : a.state) parents.push_back(parent(s));
   CalibratedCsvColumns cols{.frame = false, .spin_tone = a.opts.spin_tone != SpinToneMode::kOff};
   cols.dsl = cols.gse = cols.gsm = true;
   auto l2 = L2CdfWriter::create(out, {probe, cols, 0, a.l1, a.generated_by, parents});

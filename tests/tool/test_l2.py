@@ -1,0 +1,154 @@
+#!/usr/bin/python3
+"""The mission's daily L2 files (issue 36): `fgmcal l2` on one L1 day writes
+ROOT/tha/l2/fgm/YYYY/tha_l2_fgm_YYYYMMDD_v01.cdf with every data type and the
+FGL spin fits in one file, each variable bit for bit what `fgmcal apply --state
+... --attitude ... --coordinates ssl,dsl,gse,gsm --spin-fits` writes (read back
+by tests/support/cdf_py.py's reader, an implementation apart from fgmcal's),
+ISTP attributes (Logical_file_id the stem, Parents the inputs,
+COORDINATE_SYSTEM on every vector), and JCDF reads it.
+
+usage: test_l2.py FGMCAL_BINARY SOURCE_DIR
+"""
+import math
+import os
+import random
+import struct
+import subprocess
+import sys
+import tempfile
+import unittest
+
+FGMCAL = sys.argv[1] if len(sys.argv) > 1 else "build/release/src/fgmcal"
+SRC = sys.argv[2] if len(sys.argv) > 2 else "."
+sys.path.insert(0, os.path.join(SRC, "tests", "support"))
+sys.path.insert(0, os.path.join(SRC, "tests", "tool"))
+import cdf_py  # noqa: E402
+import state_cdf  # noqa: E402
+import test_cdf  # noqa: E402  (the L1 layout: packets of changing state, the writer)
+
+JCDF = "/usr/share/java/jcdf.jar"
+TYPES = ("fgl", "fgh", "fge")
+VECTORS = ("ssl", "dsl", "gse", "gsm")
+
+
+def run(*args):
+    return subprocess.run([FGMCAL, *args], capture_output=True, text=True, timeout=300)
+
+
+def bits(values):
+    """Values as exact bit patterns (NaN equal to NaN)."""
+    out = []
+    for v in values:
+        if isinstance(v, float):
+            out.append(struct.pack("<d", v))
+        elif isinstance(v, (list, tuple)):
+            out.append(tuple(bits(v)))
+        else:
+            out.append(v)
+    return out
+
+
+def write_day(d, t0, name="tha_l1_fgm_20200101_v01.cdf", seed=23):
+    """An L1 day (the FGL, FGH and FGE packets of test_cdf) and its state file."""
+    rng = random.Random(seed)
+    data = {dt: test_cdf.packets(dt, rng) for dt in TYPES}
+    l1 = os.path.join(d, name)
+    test_cdf.make_l1(l1, data)
+    return l1
+
+
+def write_state(path, t0, seed=4):
+    syn = state_cdf.synth_segments(t0 - 3600.0 + 0.25, t0 + 7200.0, period=2.98, spin_down=0.01, seed=seed,
+                                   gaps=[(t0 + 30.0, t0 + 41.0)])
+    ras = [(t0 - 3600.0 + 60.0 * i, 20.0 + 0.003 * i) for i in range(200)]
+    dec = [(t, 71.0 - 0.002 * i) for i, (t, _) in enumerate(ras)]
+    ct = [t0 - 100.0, t0 + 500.0]
+    state_cdf.write_state(path, "a", syn.segments, correction=list(zip(ct, (0.2, -0.3))), spinras=ras, spindec=dec,
+                          spinras_correction=list(zip(ct, (0.05, 0.1))), spindec_correction=list(zip(ct, (0.0, -0.02))))
+    return path
+
+
+class L2Day(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="fgmcal-l2-")
+        d = cls.dir = cls.tmp.name
+        cls.cal = os.path.join(d, "tha_fgmcal.txt")
+        with open(cls.cal, "w") as f:
+            f.write(test_cdf.CAL)
+        cls.l1 = write_day(d, test_cdf.T0)
+        cls.state = write_state(os.path.join(d, "tha_l1_state_20200101.cdf"), test_cdf.T0)
+        cls.root = os.path.join(d, "l2")
+        p = run("l2", "--cal", cls.cal, "--in", cls.l1, "--state", cls.state, "--out-tree", cls.root)
+        assert p.returncode == 0, p.stderr
+        cls.out = os.path.join(cls.root, "tha", "l2", "fgm", "2020", "tha_l2_fgm_20200101_v01.cdf")
+        assert p.stdout.strip() == cls.out, p.stdout
+        cls.apply_out = os.path.join(d, "x.cdf")
+        q = run("apply", "--cal", cls.cal, "--in", cls.l1, "--profile", "spedas", "--state", cls.state, "--attitude",
+                cls.state, "--coordinates", "ssl,dsl,gse,gsm", "--spin-fits", os.path.join(d, "fgs.cdf"), "--out",
+                cls.apply_out)
+        assert q.returncode == 0, q.stderr
+
+    def test_every_variable_equals_apply_bit_for_bit(self):
+        r = cdf_py.Reader(self.out)
+        for dt in TYPES:
+            a = cdf_py.Reader(os.path.join(self.dir, f"x_{dt}.cdf"))
+            names = [n for n in a.vars if n.startswith(f"tha_{dt}_")]
+            for v in [f"tha_{dt}_{s}" for s in VECTORS + ("btotal", "time", "epoch", "flags", "cal_time")]:
+                self.assertIn(v, names)
+            for n in names:
+                self.assertIn(n, r.vars, n)
+                self.assertEqual(bits(r.values(n)), bits(a.values(n)), n)
+        fits = cdf_py.Reader(os.path.join(self.dir, "fgs_fgl.cdf"))
+        fgs = [n for n in fits.vars if n.startswith("tha_fgs_")]
+        for v in ("tha_fgs_dsl", "tha_fgs_gse", "tha_fgs_gsm", "tha_fgs_btotal", "tha_fgs_sigma", "tha_fgs_npoints",
+                  "tha_fgs_time", "tha_fgs_epoch"):
+            self.assertIn(v, fgs)
+        for n in fgs:
+            self.assertIn(n, r.vars, n)
+            self.assertEqual(bits(r.values(n)), bits(fits.values(n)), n)
+        self.assertGreater(len(r.values("tha_fgs_time")), 10, "spin fits from the model")
+        dsl = r.values("tha_fgl_dsl")
+        self.assertFalse(any(math.isnan(x) for x in dsl[:30]), "DSL from the spin model")
+
+    def test_istp_attributes_name_the_file_and_its_inputs(self):
+        r = cdf_py.Reader(self.out)
+        self.assertEqual(r.gattrs["Logical_file_id"][0], "tha_l2_fgm_20200101_v01")
+        self.assertTrue(r.gattrs["Logical_file_id"][0].startswith(r.gattrs["Logical_source"][0]))
+        # ISTP: a CDF parent as "CDF>" and its logical file id.
+        self.assertEqual(list(r.gattrs["Parents"].values()), ["CDF>tha_l1_fgm_20200101_v01", "CDF>tha_l1_state_20200101"])
+        for dt in TYPES + ("fgs",):
+            for s in VECTORS:
+                n = f"tha_{dt}_{s}"
+                if n not in r.vars:
+                    self.assertEqual((dt, s), ("fgs", "ssl"))
+                    continue
+                num = r.vars[n]["num"]
+                self.assertEqual(r.vattrs["COORDINATE_SYSTEM"][num], s.upper(), n)
+                self.assertEqual(r.vattrs["DEPEND_TIME"][num], f"tha_{dt}_time", n)
+                self.assertEqual(r.vattrs["DEPEND_0"][num], f"tha_{dt}_epoch", n)
+        self.assertFalse(os.path.exists(self.out + ".part"))
+
+    def test_jcdf_reads_every_variable(self):
+        p = subprocess.run(["java", "-cp", JCDF, "uk.ac.bristol.star.cdf.util.CdfList", self.out],
+                           capture_output=True, text=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        r = cdf_py.Reader(self.out)
+        for n in r.vars:
+            self.assertIn(n, p.stdout, n)
+
+    def test_without_state_or_with_a_bad_name_nothing_is_written(self):
+        p = run("l2", "--cal", self.cal, "--in", self.l1, "--out-tree", os.path.join(self.dir, "none"))
+        self.assertEqual(p.returncode, 2, p.stderr)
+        self.assertIn("--state", p.stderr)
+        odd = os.path.join(self.dir, "day.cdf")
+        with open(self.l1, "rb") as f, open(odd, "wb") as g:
+            g.write(f.read())
+        p = run("l2", "--cal", self.cal, "--in", odd, "--state", self.state, "--out-tree", os.path.join(self.dir, "no"))
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("th?_l1_fgm_YYYYMMDD_v01.cdf", p.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "no")))
+
+
+if __name__ == "__main__":
+    unittest.main(argv=sys.argv[:1])
