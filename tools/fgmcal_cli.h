@@ -48,7 +48,7 @@ struct L2Args : CalArgs {
   L2Args() { profile = "spedas"; }  // the mission's processing by default
   std::string cal, in, out_tree, tree, probes = "all", from, to;
   unsigned jobs = 0;  // 0: the cores
-  bool force = false;
+  bool force = false, quiet = false;
 };
 CLI::App* add_l2_command(CLI::App& app, L2Args& a);
 int run_l2(const L2Args& a, const char* argv0);

@@ -1,13 +1,21 @@
 // `fgmcal l2` (the mission's daily L2 files), `fgmcal spin-model`, and the
 // calibration options every processing command shares (fgmcal_cli.h).
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <string>
+#include <thread>
 
 #include "fgmcal/apply_run.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/iso_time.h"
 #include "fgmcal/l1_fgm.h"
 #include "fgmcal/l2_day.h"
+#include "fgmcal/l2_tree.h"
 #include "fgmcal/probe.h"
 #include "fgmcal/version.h"
 #include "fgmcal_cli.h"
@@ -40,7 +48,8 @@ void add_calibration_options(CLI::App* c, CalArgs& a) {
       ->check(CLI::IsMember(kSpinToneModeNames.names()));
   c->add_option("--filter-model", a.filter_model, "Mfilter model (overrides the profile's)")
       ->check(CLI::IsMember(kFilterModelNames.names()));
-  c->add_option("--kr", a.kr, "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23) (overrides the profile's)")
+  c->add_option("--kr", a.kr,
+                "Range factor: header (50000/2^(16+range)) or fixed (25000/2^23) (overrides the profile's)")
       ->check(CLI::IsMember(kKrModeNames.names()));
   c->add_option("--dac-correction", a.dac, "DAC non-linearity correction on|off (overrides the profile's)")
       ->check(CLI::IsMember(kSwitchNames.names()));
@@ -91,8 +100,9 @@ CLI::App* add_spin_model_command(CLI::App& app, SpinModelRequest& m) {
 
 CLI::App* add_l2_command(CLI::App& app, L2Args& a) {
   auto* c = app.add_subcommand(
-      "l2", "Write the mission's daily L2 FGM files thP/l2/fgm/YYYY/thP_l2_fgm_YYYYMMDD_v01.cdf (SPEDAS and pyspedas "
-            "load them by name): one L1 day (--in) or every day of a tree (--tree)");
+      "l2",
+      "Write the mission's daily L2 FGM files thP/l2/fgm/YYYY/thP_l2_fgm_YYYYMMDD_v01.cdf (SPEDAS and pyspedas "
+      "load them by name): one L1 day (--in) or every day of a tree (--tree)");
   c->add_option("--cal", a.cal, "Cal file th?_fgmcal.txt (one day; a tree has th?/l1/fgm/0000/th?_fgmcal.txt)")
       ->check(CLI::ExistingFile);
   c->add_option("--in", a.in, "The L1 FGM CDF of one day, th?_l1_fgm_YYYYMMDD_v01.cdf")->check(CLI::ExistingFile);
@@ -103,6 +113,7 @@ CLI::App* add_l2_command(CLI::App& app, L2Args& a) {
   c->add_option("--to", a.to, "Tree: the last day, YYYY-MM-DD");
   c->add_option("-j,--jobs", a.jobs, "Tree: days in parallel (default: the cores)");
   c->add_flag("--force", a.force, "Tree: rewrite days whose output is up to date");
+  c->add_flag("--quiet", a.quiet, "No summary lines (the tree's one-day processes)");
   add_calibration_options(c, a);
   return c;
 }
@@ -140,17 +151,77 @@ int run_l2_day(const L2Args& a) {
   d.harmonics = harmonics ? &hin.step : nullptr;
   d.model_opts = a.model_options();
   d.generated_by = "fgmcal " FGMCAL_VERSION " l2 --profile " + a.profile;
+  d.quiet = a.quiet;
   auto out = write_l2_day(d);
   if (!out.is_ok()) return fail(out.status().message());
-  std::printf("%s\n", out.value().c_str());
+  if (!a.quiet) std::printf("%s\n", out.value().c_str());
   return 0;
+}
+
+// The calibration options as given, for the one-day processes of a tree.
+std::vector<std::string> calibration_flags(const L2Args& a) {
+  std::vector<std::string> f{"--profile", a.profile};
+  for (const auto& [flag, value] :
+       {std::pair{"--filter-model", &a.filter_model}, std::pair{"--kr", &a.kr}, std::pair{"--dac-correction", &a.dac},
+        std::pair{"--dac-table", &a.dac_table}, std::pair{"--spin-tone", &a.spin_tone},
+        std::pair{"--spin-harmonics", &a.spin_harmonics}, std::pair{"--shadows", &a.shadows}})
+    if (!value->empty()) f.insert(f.end(), {flag, *value});
+  f.insert(f.end(), {"--eclipse-corrections", std::to_string(a.eclipse_corrections), "--averaging-mode",
+                     std::to_string(a.averaging_mode)});
+  if (a.no_phase_correction) f.push_back("--no-phase-correction");
+  return f;
+}
+
+Result<int64_t> day_arg(const std::string& s, const char* flag) {
+  const auto t = parse_iso_time(s + "T00:00:00Z");
+  if (s.size() != 10 || !t) return Status::invalid_argument(std::string(flag) + " '" + s + "' is not YYYY-MM-DD");
+  return static_cast<int64_t>(std::floor(*t / 86400.0));
+}
+
+int run_l2_tree(const L2Args& a, const char* argv0) {
+  if (!a.cal.empty() || !a.in.empty() || !a.state.empty())
+    return usage("l2 --tree finds each day's --cal, --in and --state in the tree; give none of them");
+  if (a.from.empty() || a.to.empty()) return usage("l2 --tree needs --from YYYY-MM-DD and --to YYYY-MM-DD");
+  L2TreeArgs t;
+  t.tree = a.tree;
+  t.out_tree = a.out_tree;
+  for (const std::string& p : split_list_values({a.probes})) {
+    if (p == "all") {
+      t.probes.assign(kProbeNames.begin(), kProbeNames.end());
+      continue;
+    }
+    const std::string name = p.size() == 1 ? "th" + p : p;
+    if (probe_index(name) < 0) return usage("--probes: '" + p + "' is not a probe (a..e, tha..the or all)");
+    t.probes.push_back(name);
+  }
+  auto from = day_arg(a.from, "--from"), to = day_arg(a.to, "--to");
+  if (!from.is_ok()) return usage(from.status().message());
+  if (!to.is_ok()) return usage(to.status().message());
+  t.from = from.value();
+  t.to = to.value();
+  t.jobs = a.jobs ? a.jobs : std::max(1u, std::thread::hardware_concurrency());
+  t.force = a.force;
+  std::error_code ec;
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  t.day_command = {ec ? std::string(argv0) : self, "l2", "--quiet"};
+  const std::vector<std::string> flags = calibration_flags(a);
+  t.day_command.insert(t.day_command.end(), flags.begin(), flags.end());
+  t.tables_from_tree = a.spin_harmonics.empty();
+  t.progress = isatty(STDERR_FILENO) != 0;
+  auto st = fgmcal::run_l2_tree(t);
+  if (!st.is_ok()) return fail(st.status().message());
+  const L2TreeStats& s = st.value();
+  std::fprintf(stderr, "fgmcal l2: %llu written, %llu up to date, %llu failed, %llu without L1 (%s .. %s)\n",
+               static_cast<unsigned long long>(s.written), static_cast<unsigned long long>(s.up_to_date),
+               static_cast<unsigned long long>(s.failed), static_cast<unsigned long long>(s.no_l1), a.from.c_str(),
+               a.to.c_str());
+  return s.failed ? kExitRuntime : 0;
 }
 
 }  // namespace
 
 int run_l2(const L2Args& a, const char* argv0) {
-  (void)argv0;
-  if (!a.tree.empty()) return usage("l2 --tree: not yet");
+  if (!a.tree.empty()) return run_l2_tree(a, argv0);
   return run_l2_day(a);
 }
 

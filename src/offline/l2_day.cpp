@@ -35,7 +35,8 @@ std::string l2_day_path(const std::string& root, const std::string& probe, const
 Result<std::string> write_l2_day(const L2DayArgs& a) {
   const std::string probe = probe_from_l1_name(a.l1), day = l1_day_of_name(a.l1);
   if (probe.empty() || day.empty())
-    return Status::invalid_argument(a.l1 + ": not named th?_l1_fgm_YYYYMMDD_v01.cdf (the probe and day of its L2 file)");
+    return Status::invalid_argument(a.l1 +
+                                    ": not named th?_l1_fgm_YYYYMMDD_v01.cdf (the probe and day of its L2 file)");
   const std::string out = l2_day_path(a.out_tree, probe, day);
   ApplyRun run;
   run.opts = a.opts;
@@ -47,7 +48,11 @@ Result<std::string> write_l2_day(const L2DayArgs& a) {
   run.quiet = a.quiet;
   // The mission's products: every coordinate system, the spin model, the spin axis of the day's state file.
   if (Status st = attach_spin_model(a.state, a.model_opts, nullptr, &run); !st.is_ok()) return st;
-  auto att = load_attitude_file(a.attitude.empty() ? a.state.front() : a.attitude);
+  // The spin axis of the day's own state file (its name has the day), else the first one.
+  std::string att_file = a.attitude;
+  for (const std::string& s : a.state)
+    if (att_file.empty() && leaf(s).find("_l1_state_" + day) != std::string::npos) att_file = s;
+  auto att = load_attitude_file(att_file.empty() ? a.state.front() : att_file);
   if (!att.is_ok()) return att.status();
   run.products.dsl = run.products.gse = run.products.gsm = true;
   run.products.attitude = std::make_shared<const Attitude>(std::move(att.value()));
@@ -79,8 +84,8 @@ Result<std::string> write_l2_day(const L2DayArgs& a) {
     one.products.shared_fits = s.type == DataType::kFgl ? fits.value().get() : nullptr;
     CsvInput in;
     const std::string name = a.l1 + ": " + probe + "_" + data_type_name(s.type);
-    if (Status st = open_rows_input(&s.rows, name, a.opts, *a.cal, a.dac_table ? *a.dac_table : DacTable::builtin(),
-                                    &in);
+    if (Status st =
+            open_rows_input(&s.rows, name, a.opts, *a.cal, a.dac_table ? *a.dac_table : DacTable::builtin(), &in);
         !st.is_ok())
       return st;
     if (Status st = apply_rows(one, in, out); !st.is_ok()) return st;

@@ -150,5 +150,101 @@ class L2Day(unittest.TestCase):
         self.assertFalse(os.path.exists(os.path.join(self.dir, "no")))
 
 
+def l1_day(path, t0, seed):
+    """One day of FGL (4/16 Hz packets) and FGH from t0 + 600 s, in the L1 layout."""
+    rng = random.Random(seed)
+    data = {}
+    for dt, rate, n in (("fgl", 4.0, 40), ("fgh", 128.0, 128)):
+        times, counts, heds, hed_times = [], [], [], []
+        t = t0 + 600.0
+        for k in range(20):
+            code = 0 if dt == "fgh" else (0, 2)[k % 2]
+            r = rate if dt == "fgh" else 2.0 ** (2 + code)
+            heds.append(test_cdf.header(dt, code, 2, 0, (8, 8, 8)))
+            hed_times.append(t)
+            for i in range(n):
+                ph = 2 * math.pi * (t + i / r) / 2.98
+                times.append(t + i / r)
+                counts.append([int(132000 + 60000 * math.sin(ph + c) + rng.choice((0, 0, 1600))) for c in range(3)])
+            t += n / r
+        data[dt] = (times, counts, heds, hed_times)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    test_cdf.make_l1(path, data)
+
+
+class L2Tree(unittest.TestCase):
+    DAY0 = 1577836800.0  # 2020-01-01
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="fgmcal-l2tree-")
+        d = cls.tmp.name
+        cls.tree, cls.out = os.path.join(d, "in"), os.path.join(d, "out")
+        cal_dir = os.path.join(cls.tree, "tha", "l1", "fgm", "0000")
+        os.makedirs(cal_dir)
+        with open(os.path.join(cal_dir, "tha_fgmcal.txt"), "w") as f:
+            f.write(test_cdf.CAL)
+        cls.l1 = []
+        for k in range(3):
+            p = os.path.join(cls.tree, "tha", "l1", "fgm", "2020", "tha_l1_fgm_202001%02d_v01.cdf" % (k + 1))
+            l1_day(p, cls.DAY0 + 86400.0 * k, seed=k)
+            cls.l1.append(p)
+        syn = state_cdf.synth_segments(cls.DAY0 - 86400.0 + 0.3, cls.DAY0 + 4 * 86400.0 - 0.3, period=2.98,
+                                       spin_down=0.01, seed=9, day_files=True)
+        ras = [(cls.DAY0 - 86400.0 + 600.0 * i, 20.0 + 0.003 * i) for i in range(5 * 144)]
+        dec = [(t, 71.0 - 0.002 * i) for i, (t, _) in enumerate(ras)]
+        cls.states = state_cdf.write_days(cls.tree, "a", syn, spinras=ras, spindec=dec)
+
+    def l2(self, *extra):
+        return run("l2", "--tree", self.tree, "--out-tree", self.out, "--probes", "a", "--from", "2020-01-01", "--to",
+                   "2020-01-03", "-j", "2", *extra)
+
+    def out_of(self, k):
+        return os.path.join(self.out, "tha", "l2", "fgm", "2020", "tha_l2_fgm_202001%02d_v01.cdf" % (k + 1))
+
+    def test_a_tree_of_three_days_then_up_to_date_then_one_changed_then_one_broken(self):
+        p = self.l2()
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("3 written, 0 up to date, 0 failed, 0 without L1", p.stderr)
+        self.assertIn("no spin-harmonic tables", p.stderr)
+        for k in range(3):
+            self.assertTrue(os.path.exists(self.out_of(k)), k)
+        # The middle day equals the one-day command on the same inputs, bit for bit.
+        one = os.path.join(self.tmp.name, "one")
+        day_states = [s for s in self.states if any(x in s for x in ("20200101", "20200102", "20200103"))]
+        q = run("l2", "--cal", os.path.join(self.tree, "tha", "l1", "fgm", "0000", "tha_fgmcal.txt"), "--in",
+                self.l1[1], "--state", ",".join(day_states), "--out-tree", one)
+        self.assertEqual(q.returncode, 0, q.stderr)
+        a, b = cdf_py.Reader(self.out_of(1)), cdf_py.Reader(q.stdout.strip())
+        self.assertEqual(sorted(a.vars), sorted(b.vars))
+        for n in a.vars:
+            self.assertEqual(bits(a.values(n)), bits(b.values(n)), n)
+        self.assertGreater(len(a.values("tha_fgs_time")), 10)
+        # A second run writes nothing.
+        before = [os.stat(self.out_of(k)).st_mtime_ns for k in range(3)]
+        p = self.l2()
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("0 written, 3 up to date, 0 failed", p.stderr)
+        self.assertEqual([os.stat(self.out_of(k)).st_mtime_ns for k in range(3)], before)
+        # One changed input (the last day's state file is the middle day's neighbour too).
+        os.utime(self.l1[0])  # now: newer than its output
+        p = self.l2()
+        self.assertIn("1 written, 2 up to date, 0 failed", p.stderr)
+        self.assertNotEqual(os.stat(self.out_of(0)).st_mtime_ns, before[0])
+        # One broken L1 day fails alone, named with its reason; the others are written.
+        with open(self.l1[2], "r+b") as f:
+            f.truncate(300)
+        p = self.l2("--force")
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("2 written, 0 up to date, 1 failed", p.stderr)
+        self.assertIn("tha 2020-01-03 failed (" + self.l1[2] + ")", p.stderr)
+        self.assertFalse(os.path.exists(self.out_of(2) + ".part"))
+        # A day without L1 is counted, not failed.
+        p = run("l2", "--tree", self.tree, "--out-tree", self.out, "--probes", "a,b", "--from", "2020-01-01", "--to",
+                "2020-01-02")
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("0 written, 2 up to date, 0 failed, 2 without L1", p.stderr)
+
+
 if __name__ == "__main__":
     unittest.main(argv=sys.argv[:1])
