@@ -217,6 +217,8 @@ class L2Tree(unittest.TestCase):
         self.assertEqual(q.returncode, 0, q.stderr)
         a, b = cdf_py.Reader(self.out_of(1)), cdf_py.Reader(q.stdout.strip())
         self.assertEqual(sorted(a.vars), sorted(b.vars))
+        self.assertEqual(list(a.gattrs["Parents"].values()), ["CDF>tha_l1_fgm_20200102_v01", "CDF>tha_l1_state_20200101",
+                                                            "CDF>tha_l1_state_20200102", "CDF>tha_l1_state_20200103"])
         for n in a.vars:
             self.assertEqual(bits(a.values(n)), bits(b.values(n)), n)
         self.assertGreater(len(a.values("tha_fgs_time")), 10)
