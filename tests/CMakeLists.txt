@@ -81,6 +81,10 @@ set_tests_properties(tool.spin_model PROPERTIES LABELS tool TIMEOUT 300)
 add_test(NAME tool.l2 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_l2.py
          $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
 set_tests_properties(tool.l2 PROPERTIES LABELS tool TIMEOUT 300)
+# A real one-node Slurm started by the test (skipped, with the reason, without slurm-wlm and munge or root).
+add_test(NAME tool.slurm COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool/test_slurm.py
+         $<TARGET_FILE:fgmcal> ${PROJECT_SOURCE_DIR})
+set_tests_properties(tool.slurm PROPERTIES LABELS tool TIMEOUT 600)
 add_test(NAME tool.spinmodel_ref_selftest COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/support/spinmodel_ref_selftest.py)
 set_tests_properties(tool.spinmodel_ref_selftest PROPERTIES LABELS tool TIMEOUT 120)
 # Spin-tone removal against an independent transcription of the mission's algorithm.

@@ -10,7 +10,8 @@ PKGS=(g++ cmake ninja-build pkg-config git
       python3 python3-numpy python3-zmq python3-protobuf python3-matplotlib python3-yaml
       prometheus
       libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev libbrotli-dev libjs-dygraphs chromium
-      libjcdf-java default-jre-headless)
+      libjcdf-java default-jre-headless
+      slurmctld slurmd slurm-client munge)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -172,28 +172,35 @@ def l1_day(path, t0, seed):
     test_cdf.make_l1(path, data)
 
 
-class L2Tree(unittest.TestCase):
-    DAY0 = 1577836800.0  # 2020-01-01
+DAY0 = 1577836800.0  # 2020-01-01
 
+
+def make_tree(d):
+    """The mission's L1 tree under d/in: three days of probe A (2020-01-01..03), its cal file, the state files
+    of those days and their neighbours. Returns (tree, L1 files, state files)."""
+    tree = os.path.join(d, "in")
+    cal_dir = os.path.join(tree, "tha", "l1", "fgm", "0000")
+    os.makedirs(cal_dir)
+    with open(os.path.join(cal_dir, "tha_fgmcal.txt"), "w") as f:
+        f.write(test_cdf.CAL)
+    l1 = []
+    for k in range(3):
+        p = os.path.join(tree, "tha", "l1", "fgm", "2020", "tha_l1_fgm_202001%02d_v01.cdf" % (k + 1))
+        l1_day(p, DAY0 + 86400.0 * k, seed=k)
+        l1.append(p)
+    syn = state_cdf.synth_segments(DAY0 - 86400.0 + 0.3, DAY0 + 4 * 86400.0 - 0.3, period=2.98, spin_down=0.01,
+                                   seed=9, day_files=True)
+    ras = [(DAY0 - 86400.0 + 600.0 * i, 20.0 + 0.003 * i) for i in range(5 * 144)]
+    dec = [(t, 71.0 - 0.002 * i) for i, (t, _) in enumerate(ras)]
+    return tree, l1, state_cdf.write_days(tree, "a", syn, spinras=ras, spindec=dec)
+
+
+class L2Tree(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.tmp = tempfile.TemporaryDirectory(prefix="fgmcal-l2tree-")
-        d = cls.tmp.name
-        cls.tree, cls.out = os.path.join(d, "in"), os.path.join(d, "out")
-        cal_dir = os.path.join(cls.tree, "tha", "l1", "fgm", "0000")
-        os.makedirs(cal_dir)
-        with open(os.path.join(cal_dir, "tha_fgmcal.txt"), "w") as f:
-            f.write(test_cdf.CAL)
-        cls.l1 = []
-        for k in range(3):
-            p = os.path.join(cls.tree, "tha", "l1", "fgm", "2020", "tha_l1_fgm_202001%02d_v01.cdf" % (k + 1))
-            l1_day(p, cls.DAY0 + 86400.0 * k, seed=k)
-            cls.l1.append(p)
-        syn = state_cdf.synth_segments(cls.DAY0 - 86400.0 + 0.3, cls.DAY0 + 4 * 86400.0 - 0.3, period=2.98,
-                                       spin_down=0.01, seed=9, day_files=True)
-        ras = [(cls.DAY0 - 86400.0 + 600.0 * i, 20.0 + 0.003 * i) for i in range(5 * 144)]
-        dec = [(t, 71.0 - 0.002 * i) for i, (t, _) in enumerate(ras)]
-        cls.states = state_cdf.write_days(cls.tree, "a", syn, spinras=ras, spindec=dec)
+        cls.tree, cls.l1, cls.states = make_tree(cls.tmp.name)
+        cls.out = os.path.join(cls.tmp.name, "out")
 
     def l2(self, *extra):
         return run("l2", "--tree", self.tree, "--out-tree", self.out, "--probes", "a", "--from", "2020-01-01", "--to",
