@@ -182,6 +182,15 @@ Result<L2TreeStats> run_l2_tree(const L2TreeArgs& a) {
         ++st.up_to_date, ++done;
         continue;
       }
+      if (p.state.empty()) {  // no phase for any of its samples: nothing the mission would write
+        ++st.failed, ++done;
+        std::fprintf(stderr,
+                     "%sfgmcal l2: %s %s failed (%s): no state file (th?_l1_state_YYYYMMDD.cdf) for the day "
+                     "or its neighbours under %s/%s/l1/state\n",
+                     a.progress ? "\r" : "", probe.c_str(), iso_day(p.day).c_str(), p.l1.c_str(), a.tree.c_str(),
+                     probe.c_str());
+        continue;
+      }
       if (a.tables_from_tree && p.spin_cal.empty() && said_no_tables.insert(probe).second)
         std::fprintf(stderr,
                      "fgmcal l2: %s: no spin-harmonic tables in %s/%s/l1/fgm/0000/spin_cal: spin harmonics off\n",
@@ -189,7 +198,7 @@ Result<L2TreeStats> run_l2_tree(const L2TreeArgs& a) {
       while (running.size() >= std::max(1u, a.jobs)) reap(true);
       std::vector<std::string> args = a.day_command;
       args.insert(args.end(), {"--cal", p.cal, "--in", p.l1, "--out-tree", a.out_tree});
-      if (!p.state.empty()) args.insert(args.end(), {"--state", join(p.state)});
+      args.insert(args.end(), {"--state", join(p.state)});
       if (a.tables_from_tree && !p.spin_cal.empty()) args.insert(args.end(), {"--spin-harmonics", p.spin_cal});
       char log[] = "/tmp/fgmcal-l2-XXXXXX";
       const int fd = ::mkstemp(log);
