@@ -148,6 +148,10 @@ int run_apply(const ApplyArgs& a) {
     dac_table = t.value();
   }
   const bool l1 = a.in != "-" && fgmcal::cdf::file_looks_like_cdf(a.in);
+  // A file named *.cdf whose first bytes are not a CDF's is a broken CDF, not a CSV (issue 37).
+  if (!l1 && a.in != "-" && fgmcal::is_cdf_path(a.in))
+    return fail(a.in + ": not a CDF file (its first bytes are not a CDF's magic number); no output written to " +
+                a.out);
   // An L1 file's name gives the probe when --probe does not.
   const std::string probe = !a.probe.empty() ? a.probe : l1 ? fgmcal::probe_from_l1_name(a.in) : std::string();
   fgmcal::CalParseOptions parse_opts;
@@ -284,7 +288,6 @@ int main(int argc, char** argv) {
 
   fgmcal::SpinModelRequest sm;
   auto* spin_model = add_spin_model_command(app, sm);
-
 
   L2Args l2;
   auto* l2_cmd = add_l2_command(app, l2);

@@ -15,6 +15,7 @@
 // Thread-safety: one writer per thread.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,8 +31,8 @@ struct L2CdfOptions {
   std::string probe;             // "tha".."the"
   CalibratedCsvColumns columns;  // which vectors and extras the rows carry
   int gzip_level = 0;
-  std::string source;        // the input's name, in TEXT
-  std::string generated_by;  // e.g. "fgmcal 0.1.0 --profile spedas"
+  std::string source;                // the input's name, in TEXT
+  std::string generated_by;          // e.g. "fgmcal 0.1.0 --profile spedas"
   std::vector<std::string> parents;  // ISTP Parents: the input files (none: no attribute)
 };
 
@@ -54,6 +55,8 @@ class L2CdfWriter {
   Status flush(Series& s);
   std::unique_ptr<cdf::CdfWriter> w_;
   L2CdfOptions o_;
+  std::string path_;
+  double first_time_ = std::numeric_limits<double>::quiet_NaN();  // the first row's (Logical_file_id)
   std::unique_ptr<Series> series_[3];
 };
 

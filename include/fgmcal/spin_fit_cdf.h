@@ -10,6 +10,7 @@
 // Thread-safety: one writer per thread.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,6 +40,8 @@ class SpinFitCdfWriter {
   Status declare(const std::string& probe, bool gse, bool gsm);
   Status flush();
   std::unique_ptr<cdf::CdfWriter> owned_;
+  std::string probe_, path_;
+  double first_time_ = std::numeric_limits<double>::quiet_NaN();
   cdf::CdfWriter* w_ = nullptr;
   int time_ = -1, epoch_ = -1, dsl_ = -1, gse_ = -1, gsm_ = -1, btotal_ = -1, a_ = -1, sigma_ = -1, npoints_ = -1;
   std::vector<double> t_, v_dsl_, v_gse_, v_gsm_, v_btotal_, v_a_, v_sigma_;

@@ -92,7 +92,11 @@ Result<Attitude> from_state_cdf(const std::string& path) {
 }  // namespace
 
 Result<Attitude> load_attitude_file(const std::string& path) {
-  return cdf::file_looks_like_cdf(path) ? from_state_cdf(path) : Attitude::load(path);
+  if (cdf::file_looks_like_cdf(path)) return from_state_cdf(path);
+  const bool cdf_name = path.size() > 4 && (path.compare(path.size() - 4, 4, ".cdf") == 0 ||
+                                            path.compare(path.size() - 4, 4, ".CDF") == 0);
+  if (cdf_name) return Status::parse_error(path + ": not a CDF file (its first bytes are not a CDF's magic number)");
+  return Attitude::load(path);
 }
 
 }  // namespace fgmcal

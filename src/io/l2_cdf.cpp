@@ -37,6 +37,7 @@ Result<std::unique_ptr<L2CdfWriter>> L2CdfWriter::create(const std::string& path
   std::unique_ptr<L2CdfWriter> l(new L2CdfWriter());
   l->w_ = std::move(w.value());
   l->o_ = std::move(options);
+  l->path_ = path;
   details::global_attributes(*l->w_, l->o_.probe, l->o_.source, l->o_.generated_by, path);
   if (!l->o_.parents.empty()) {
     std::vector<cdf::AttrValue> parents;
@@ -91,12 +92,17 @@ Status L2CdfWriter::declare(DataType type) {
   common(s->flags, "support_data", dt + " fgmcal flags (README: flag bits)", "Flags");
   time_series(s->flags, true);
   w.variable_attribute("FILLVAL", s->flags, CdfWriter::int32s({-2147483647 - 1}));
+  w.variable_attribute("VALIDMIN", s->flags, CdfWriter::int32s({0}));
+  w.variable_attribute("VALIDMAX", s->flags, CdfWriter::int32s({2147483647}));
   w.variable_attribute("FORMAT", s->flags, CdfWriter::text("I6"));
   s->cal_time = w.add_variable(b + "_cal_time", Type::kDouble, {});
   common(s->cal_time, "support_data", dt + " time of the cal record applied, unix seconds UTC", "Cal record time");
   time_series(s->cal_time, true);
   w.variable_attribute("UNITS", s->cal_time, CdfWriter::text("sec"));
   w.variable_attribute("FILLVAL", s->cal_time, CdfWriter::doubles({-1.0e31}));
+  // Cal records of the mission begin in 2007; before 1970 or after 2100 is not a record time.
+  w.variable_attribute("VALIDMIN", s->cal_time, CdfWriter::doubles({0.0}));
+  w.variable_attribute("VALIDMAX", s->cal_time, CdfWriter::doubles({4102444800.0}));
   if (o_.columns.spin_tone) {
     s->tone = w.add_variable(b + "_spin_tone", Type::kDouble, {2});
     common(s->tone, "support_data", dt + " spin-tone offsets subtracted from SSL x, y", "Spin tone");
@@ -113,6 +119,7 @@ Status L2CdfWriter::row(DataType type, const CalibratedRow& r) {
   if (!series_[k])
     if (Status st = declare(type); !st.is_ok()) return st;
   Series& s = *series_[k];
+  if (std::isnan(first_time_)) first_time_ = r.t;
   s.t.push_back(r.t);
   s.v_epoch.push_back(cdf::tt2000_from_unix(r.t));
   s.v_ssl.insert(s.v_ssl.end(), {r.x, r.y, r.z});
@@ -147,6 +154,7 @@ Status L2CdfWriter::close() {
   for (auto& s : series_)
     if (s)
       if (Status st = flush(*s); !st.is_ok()) return st;
+  w_->global_attribute("Logical_file_id", {CdfWriter::text(details::logical_file_id(o_.probe, first_time_, path_))});
   return w_->close();
 }
 

@@ -24,6 +24,8 @@ Result<std::unique_ptr<SpinFitCdfWriter>> SpinFitCdfWriter::create(const std::st
   std::unique_ptr<SpinFitCdfWriter> s(new SpinFitCdfWriter());
   s->owned_ = std::move(w.value());
   s->w_ = s->owned_.get();
+  s->probe_ = probe;
+  s->path_ = path;
   details::global_attributes(*s->w_, probe, source, generated_by, path);
   if (Status st = s->declare(probe, gse, gsm); !st.is_ok()) return st;
   return s;
@@ -71,10 +73,17 @@ Status SpinFitCdfWriter::declare(const std::string& probe, bool gse, bool gsm) {
   s->a_ = scalar("a", Type::kDouble, "support_data", "Spin fit: the constant term A of SSL x", "nT");
   s->sigma_ = scalar("sigma", Type::kDouble, "support_data", "Spin fit: the residual's standard deviation", "nT");
   s->npoints_ = scalar("npoints", Type::kInt4, "support_data", "Spin fit: the points kept after clipping", nullptr);
+  c.variable_attribute("VALIDMIN", s->npoints_, CdfWriter::int32s({0}));
+  c.variable_attribute("VALIDMAX", s->npoints_, CdfWriter::int32s({2147483647}));
+  for (int v : {s->a_, s->sigma_}) {
+    c.variable_attribute("VALIDMIN", v, CdfWriter::doubles({-1.0e5}));
+    c.variable_attribute("VALIDMAX", v, CdfWriter::doubles({1.0e5}));
+  }
   return Status::ok();
 }
 
 Status SpinFitCdfWriter::row(const SpinFitRow& r) {
+  if (std::isnan(first_time_)) first_time_ = r.time;
   t_.push_back(r.time);
   v_epoch_.push_back(cdf::tt2000_from_unix(r.time));
   v_dsl_.insert(v_dsl_.end(), {r.bx, r.by, r.bz});
@@ -105,7 +114,9 @@ Status SpinFitCdfWriter::flush() {
 
 Status SpinFitCdfWriter::close() {
   if (Status st = flush(); !st.is_ok()) return st;
-  return owned_ ? owned_->close() : Status::ok();
+  if (!owned_) return Status::ok();  // the file's owner names it
+  owned_->global_attribute("Logical_file_id", {CdfWriter::text(details::logical_file_id(probe_, first_time_, path_))});
+  return owned_->close();
 }
 
 }  // namespace fgmcal

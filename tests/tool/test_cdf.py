@@ -238,7 +238,11 @@ class L1(unittest.TestCase):
                   "Mission_group", "Instrument_type", "TEXT", "Generated_by", "Generation_date"):
             self.assertIn(g, r.gattrs, g)
         self.assertEqual(r.gattrs["Logical_source"][0], "tha_l2_fgm")
-        self.assertEqual(r.gattrs["Logical_file_id"][0], "o")
+        # ISTP: Logical_file_id starts with Logical_source whatever the file is called (issue 37).
+        self.assertEqual(r.gattrs["Logical_file_id"][0], "tha_l2_fgm_20200101_v01")
+        for v in ("tha_fgh_flags", "tha_fgh_cal_time"):
+            self.assertIn(r.vars[v]["num"], va["VALIDMIN"], v)
+            self.assertIn(r.vars[v]["num"], va["VALIDMAX"], v)
         self.jcdf_agrees(cdf, rows)
 
     def jcdf_agrees(self, cdf, rows):
@@ -392,6 +396,22 @@ class BadFiles(unittest.TestCase):
         with open(cls.cal, "w") as f:
             f.write(CAL)
         cls.data = {"fgl": packets("fgl", random.Random(3))}
+
+    def test_a_file_named_cdf_that_is_not_one_is_said_so(self):
+        """issue 37: it was parsed as CSV ("--datatype is for L1 CDF input", "lacks required column 'time'")."""
+        path = os.path.join(self.dir, "tha_l1_fgm_20200101_v01.cdf")
+        with open(path, "wb") as f:
+            f.write(b"time,b1,b2,b3\n1,2,3,4\n")
+        for extra in (("--datatype", "fgl"), ()):
+            out = os.path.join(self.dir, "broken_out.csv")
+            p = run("apply", "--cal", self.cal, "--in", path, *extra, "--out", out)
+            self.assertEqual(p.returncode, 1, p.stderr)
+            self.assertIn(path + ": not a CDF file", p.stderr)
+            self.assertFalse(os.path.exists(out))
+        p = run("apply", "--cal", self.cal, "--in", path, "--out", os.path.join(self.dir, "x.csv"), "--coordinates",
+                "gse", "--attitude", path)
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("not a CDF file", p.stderr)
 
     def expect_error(self, path, *words):
         out = os.path.join(self.dir, "bad_out.csv")

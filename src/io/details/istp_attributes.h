@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cctype>
+#include <cmath>
 #include <ctime>
 #include <string>
 #include <utility>
@@ -28,8 +29,24 @@ inline std::string stem(const std::string& path) {
   return leaf;
 }
 
+// ISTP's Logical_file_id, source_descriptor_datatype_yyyyMMdd_vVV: it starts
+// with Logical_source (thP_l2_fgm) whatever the file is called, the date that
+// of the first record (UTC; none: the file's stem).
+inline std::string logical_file_id(const std::string& probe, double first_time, const std::string& path) {
+  if (!(std::fabs(first_time) < 1e11)) return stem(path);
+  const std::time_t t = static_cast<std::time_t>(std::floor(first_time));
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char date[16];
+  std::strftime(date, sizeof date, "%Y%m%d", &tm);
+  return probe + "_l2_fgm_" + date + "_v01";
+}
+
+// The global attributes but Logical_file_id, which the writer adds at its
+// close (logical_file_id: it needs the first record's date).
 inline void global_attributes(cdf::CdfWriter& w, const std::string& probe, const std::string& source,
                               const std::string& generated_by, const std::string& path) {
+  (void)path;
   const std::string p = upper(probe);
   char date[16];
   const std::time_t now = std::time(nullptr);
@@ -43,7 +60,6 @@ inline void global_attributes(cdf::CdfWriter& w, const std::string& probe, const
   w.global_attribute("Data_type", t("L2>Level 2"));
   w.global_attribute("Descriptor", t("FGM>Fluxgate Magnetometer"));
   w.global_attribute("Data_version", t("1"));
-  w.global_attribute("Logical_file_id", t(stem(path)));
   w.global_attribute("Logical_source", t(probe + "_l2_fgm"));
   w.global_attribute("Logical_source_description", t("THEMIS FGM magnetic field, calibrated by fgmcal"));
   w.global_attribute("PI_name", t("U. Auster, K.H. Glassmeier"));
