@@ -74,6 +74,9 @@ struct GeoFrame {
   double gst_deg = 0.0;                 // Greenwich sidereal time
 };
 GeoFrame geo_frame(double t);
+// The same with the dipole of the UT day of `dipole_day` (the rest at t): at
+// a midnight t, the limit of the day before (the dipole steps at 00:00).
+GeoFrame geo_frame(double t, double dipole_day);
 
 // The dipole axis in GEO (cdipdir): constant through each UT day.
 Vec3 dipole_direction_geo(int year, int day_of_year);
@@ -93,6 +96,7 @@ struct GeoTransform {
   double gsm_cos = 1.0, gsm_sin = 0.0;
 };
 GeoTransform geo_transform(const Attitude& att, double t);
+GeoTransform geo_transform(const Attitude& att, double t, double dipole_day);  // as geo_frame's
 
 // The transform at a sample time: evaluated exactly (geo_transform) on a grid
 // of kGeoGridSeconds and interpolated linearly in between. The geometry turns
@@ -100,7 +104,10 @@ GeoTransform geo_transform(const Attitude& att, double t);
 // the exact value by at most (7.3e-5 * 0.125)^2 / 8 = 1.0e-11 of |B| (2.6e-7
 // nT at 25000 nT), and it spares the ~15 trigonometric evaluations a sample
 // would cost. The grid is fixed in unix time, so every caller (the daemon,
-// `fgmcal apply`) gets the same value bit for bit.
+// `fgmcal apply`) gets the same value bit for bit. A cell that ends at a UT
+// midnight takes its end node with the day before's dipole (the node's limit
+// from inside the cell): SPEDAS's dipole is one value per UT day, and no cell
+// interpolates across its step.
 inline constexpr double kGeoGridSeconds = 0.125;  // a power of two: the grid times are exact
 
 struct GeoVectors {
@@ -119,6 +126,7 @@ class GeoInterpolator {
   const Attitude* att_ = nullptr;
   double t0_ = 0.0;
   bool have_ = false;
+  bool b_before_midnight_ = false;  // b_ is a midnight's left limit, not the next cell's start
   GeoTransform a_, b_;
 };
 

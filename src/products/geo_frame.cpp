@@ -80,6 +80,10 @@ Vec3 dipole_direction_geo(int year, int doy) {
 }
 
 GeoFrame geo_frame(double t) {
+  return geo_frame(t, t);
+}
+
+GeoFrame geo_frame(double t, double dipole_day) {
   // Beyond the year 5000 (and for a non-finite t) there is no calendar to
   // decompose: NaN, which makes every GSE/GSM value NaN.
   if (!(std::fabs(t) < 1e11)) {
@@ -111,7 +115,8 @@ GeoFrame geo_frame(double t) {
   const Vec3 ge{0.0, -std::sin(obliq), std::cos(obliq)};
   f.gei_to_gse = {gs, cross(ge, gs), ge};
   f.gst_deg = gst;
-  const Vec3 d = dipole_direction_geo(u.year, u.doy);
+  const UtTime ud = dipole_day == t ? u : decompose(dipole_day);
+  const Vec3 d = dipole_direction_geo(ud.year, ud.doy);
   const double cg = std::cos(gst * kDeg), sg = std::sin(gst * kDeg);
   const Vec3 gm{d[0] * cg - d[1] * sg, d[0] * sg + d[1] * cg, d[2]};
   const Vec3 gmgs = cross(gm, gs);
@@ -135,7 +140,11 @@ Vec3 dsl_to_gse(const GeoFrame& g, double ra_deg, double dec_deg, const Vec3& b)
 }
 
 GeoTransform geo_transform(const Attitude& att, double t) {
-  const GeoFrame g = geo_frame(t);
+  return geo_transform(att, t, t);
+}
+
+GeoTransform geo_transform(const Attitude& att, double t, double dipole_day) {
+  const GeoFrame g = geo_frame(t, dipole_day);
   const auto [ra, dec] = att.at(t);
   GeoTransform x;
   for (size_t k = 0; k < 3; ++k) {
@@ -152,9 +161,13 @@ GeoVectors GeoInterpolator::at(const Attitude& att, double t, const Vec3& b) {
   // Scaling by the power of two 1 / kGeoGridSeconds is exact: the same as dividing.
   const double t0 = std::floor(t * (1.0 / kGeoGridSeconds)) * kGeoGridSeconds;
   if (!have_ || &att != att_ || t0 != t0_) {
-    // The next cell shares a node with this one (the same value: geo_transform is a function of t).
-    a_ = have_ && &att == att_ && t0 == t0_ + kGeoGridSeconds ? b_ : geo_transform(att, t0);
-    b_ = geo_transform(att, t0 + kGeoGridSeconds);
+    // The next cell shares a node with this one (the same value: geo_transform is a function of t),
+    // unless that node was the left limit at a midnight.
+    const bool next = have_ && &att == att_ && t0 == t0_ + kGeoGridSeconds && !b_before_midnight_;
+    a_ = next ? b_ : geo_transform(att, t0);
+    const double t1 = t0 + kGeoGridSeconds;
+    b_before_midnight_ = std::floor(t1 / 86400.0) != std::floor(t0 / 86400.0);
+    b_ = geo_transform(att, t1, b_before_midnight_ ? t0 : t1);
     att_ = &att;
     t0_ = t0;
     have_ = true;

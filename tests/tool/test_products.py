@@ -191,6 +191,29 @@ class Products(unittest.TestCase):
         for s in spiky:  # clipped: the fit does not see the 500 nT spike
             self.assertLess(abs(s[1]) + abs(s[2]), 100)
 
+    def test_gsm_is_exact_across_ut_midnight(self):
+        """issue 37: the dipole is one value per UT day (cdipdir), stepping at 00:00; no geometry cell spans it."""
+        for name, midnight in (("leap", 1204329600.0), ("newyear", 1577836800.0)):  # 2008-03-01, 2020-01-01
+            t0, spin, sun = midnight - 20.0, 3.0, midnight - 21.3
+            att = attitude_rows(t0, 60, 300.0, 40.0)
+
+            def field(t, rng):
+                ph = 2 * math.pi * (t - sun) / spin
+                return (4000 * math.cos(ph), 4000 * math.sin(ph), -3000.0)
+
+            rows = self.series(t0, 40, 16, spin, sun, field)
+            (h, w), _, _ = self.apply("midnight_" + name, self.write_raw("midnight_" + name, rows),
+                                      self.write_attitude("midnight_" + name, att))
+            self.assertIn(midnight - 1 / 16, list(w[:, 0]))
+            self.assertIn(midnight, list(w[:, 0]))
+            worst = 0.0
+            for r, o in zip(rows, w):
+                dsl = ref.ssl_to_dsl(o[0], o[1:4], r["sun"], r["spin"])
+                _, gsm = ref.gse_gsm(o[0], dsl, att)
+                worst = max(worst, float(np.max(np.abs(o[12:15] - gsm))))
+            print(f"\n{name}: worst |GSM - ref| across midnight {worst:.3g} nT", file=sys.stderr)
+            self.assertLess(worst, 1e-6, name)
+
     def test_fgl_4_hz_2026_rows_without_phase_and_few_points(self):
         t0, spin, sun = 1767225600.0 + 86400 * 40, 3.0, 1767225600.0 + 86400 * 40 - 0.2  # 2026-02-10
         att = attitude_rows(t0, 60, 10.0, 89.0)
