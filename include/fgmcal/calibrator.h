@@ -44,7 +44,8 @@ enum ApplyFlag : uint32_t {
   kFlagSpinToneEstimated = 1u << 8,      // a live estimate of the spin-tone offset was subtracted from x, y
   kFlagMissingCount = 1u << 9,           // CSV input: a count was empty or NaN, the row is NaN
   kFlagSpinHarmonics = 1u << 10,         // the mission's spin-harmonic offsets were subtracted (spin_harmonics.h)
-  kFlagSpinHarmonicsSkipped = 1u << 11,  // spin harmonics on but not removed: no phase reference
+  kFlagSpinHarmonicsSkipped = 1u << 11,  // spin harmonics on but not removed: no phase reference, or (frames:
+                                         // fgmcald, apply on recordings) no table for the month (CSV: an error)
 };
 
 struct ApplyReport {

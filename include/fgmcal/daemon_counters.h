@@ -1,10 +1,15 @@
 // DaemonCounters: every event fgmcald counts (F Prime style: bad telemetry is
-// a counted event, never a crash). Relaxed atomics: each counter is written
-// by one thread and read by the stats reporter; no ordering is implied.
+// a counted event, never a crash). Each counter is written by one thread and
+// read by others (the stats reporter, /metrics). The counters are relaxed
+// atomics and imply no ordering, with one exception: `cal_version` is a
+// release/acquire hand-off (the cal watcher stores it with release once the
+// registry holds the snapshot; the receiver loads it with acquire to accept a
+// probe's frames, so the worker then finds that snapshot).
 #pragma once
 
 #include <array>
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -24,14 +29,17 @@ enum class Reject : uint8_t {
   kBadHeader,       // header present but not 16 bytes
   kBadField,        // range > 15, mode/filter > 3, spin_period < 0 or non-finite
   kOversized,       // more samples than a ring slot holds
-  kCount
+  // Not a reason: check_raw_frame's "acceptable". Last, so that it is also
+  // the number of reasons (kRejectReasons).
+  kAccepted
 };
+inline constexpr size_t kRejectReasons = static_cast<size_t>(Reject::kAccepted);
 const char* reject_name(Reject r);
 
 struct DaemonCounters {
   using C = std::atomic<uint64_t>;
   C messages_in{0}, frames_in{0}, samples_in{0}, frames_out{0}, samples_out{0}, bytes_in{0};
-  std::array<C, static_cast<size_t>(Reject::kCount)> rejects{};
+  std::array<C, kRejectReasons> rejects{};
   C dropped_oldest{0}, dropped_newest{0}, ring_full_waits{0}, output_waits{0}, output_errors{0};
   C ring_high_water{0};
   C reloads_ok{0}, reloads_failed{0};
@@ -73,6 +81,7 @@ struct DaemonCounters {
   std::array<C, kNumProbes> seq_gaps{};        // frames missing according to sequence numbers
   std::array<C, kNumProbes> seq_gap_events{};  // number of gaps
   std::array<C, kNumProbes> seq_resets{};      // sequence went backwards (source restart)
+  // Release/acquire (the header comment): non-zero once the probe's cal file is in the registry.
   std::array<C, kNumProbes> cal_version{};
   // Mission processing (spedas profile).
   std::array<C, kNumProbes> dac_jumps{};            // DAC jumps corrected (a component's correction became non-zero)

@@ -45,7 +45,7 @@ RawFrameView view_of(const themis::fgm::v1::RawFrame& raw);
 // the caller then runs the full parser, which decides.
 bool decode_raw_frame_in_place(const void* payload, size_t size, RawFrameView* v);
 
-// Returns Reject::kCount iff `raw` is acceptable, filling `p`; otherwise the
+// Returns Reject::kAccepted iff `raw` is acceptable, filling `p`; otherwise the
 // reason, with a one-line description in `*detail` (only then is anything
 // allocated). Does not check the probe name or the cal file.
 Reject check_raw_frame(const RawFrameView& raw, size_t max_samples, SampleParams* p, std::string* detail);

@@ -31,7 +31,7 @@ const char* reject_name(Reject r) {
       return "bad_field";
     case Reject::kOversized:
       return "oversized";
-    case Reject::kCount:
+    case Reject::kAccepted:
       break;
   }
   return "?";

@@ -219,7 +219,7 @@ Reject check_raw_frame(const RawFrameView& raw, size_t max_samples, SampleParams
   }
   p.rate_hz = rate;
   *out = p;
-  return Reject::kCount;
+  return Reject::kAccepted;
 }
 
 Acceptance accept_frame(const void* payload, size_t size, size_t max_samples, uint32_t probes_with_cal,
@@ -236,7 +236,7 @@ Acceptance accept_frame(const void* payload, size_t size, size_t max_samples, ui
   a.probe = static_cast<uint8_t>(probe);
   std::string detail;
   const Reject r = check_raw_frame(*view, max_samples, &a.params, &detail);
-  if (r != Reject::kCount) return Rejection{r, std::move(detail)};
+  if (r != Reject::kAccepted) return Rejection{r, std::move(detail)};
   if (!(probes_with_cal & (1u << probe))) {
     return Rejection{Reject::kNoCal, std::string(kProbeNames[a.probe]) + ": no cal file"};
   }

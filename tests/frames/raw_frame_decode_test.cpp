@@ -148,7 +148,7 @@ TEST(RawFrameDecode, AcceptFrameGivesTheSameVerdictOnBothPaths) {
     SampleParams p;
     std::string detail;
     const Reject want = check_raw_frame(frames[i], 4096, &p, &detail);
-    if (want == Reject::kCount) {
+    if (want == Reject::kAccepted) {
       ASSERT_TRUE(std::holds_alternative<AcceptedFrame>(a)) << i;
       EXPECT_EQ(std::get<AcceptedFrame>(a).params.rate_hz, p.rate_hz);
       EXPECT_EQ(std::get<AcceptedFrame>(a).probe, 2);

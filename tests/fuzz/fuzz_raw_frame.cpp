@@ -40,7 +40,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!parsed) return 0;
   fgmcal::SampleParams p;
   std::string detail;
-  if (fgmcal::check_raw_frame(raw, 4096, &p, &detail) != fgmcal::Reject::kCount) return 0;
+  if (fgmcal::check_raw_frame(raw, 4096, &p, &detail) != fgmcal::Reject::kAccepted) return 0;
   const size_t n = static_cast<size_t>(raw.b1_size());
   const fgmcal::CountsView in{std::span<const int32_t>(raw.b1().data(), n),
                               std::span<const int32_t>(raw.b2().data(), n),
