@@ -12,15 +12,6 @@ namespace {
 
 constexpr int64_t kUsPerDay = 86'400'000'000LL;  // parse_hapi_time's
 
-bool leap(long long y) {
-  return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
-}
-
-unsigned days_in_month(long long y, unsigned m) {
-  static constexpr unsigned kDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
-  return m == 2 && leap(y) ? 29 : kDays[m - 1];
-}
-
 // Reads exactly `n` digits at s[*pos]; false if they are not all digits.
 bool digits(std::string_view s, size_t* pos, size_t n, long long* v) {
   if (*pos + n > s.size()) return false;
@@ -39,20 +30,6 @@ size_t count_digits(std::string_view s, size_t pos) {
   size_t n = 0;
   while (pos + n < s.size() && s[pos + n] >= '0' && s[pos + n] <= '9') ++n;
   return n;
-}
-
-// Civil date of a day count since 1970-01-01 (proleptic Gregorian): the
-// inverse of days_from_civil, by 400-year eras.
-void civil_from_days(int64_t z, long long* y, unsigned* m, unsigned* d) {
-  z += 719468;
-  const int64_t era = (z >= 0 ? z : z - 146096) / 146097;
-  const unsigned doe = static_cast<unsigned>(z - era * 146097);
-  const unsigned yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const unsigned doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const unsigned mp = (5 * doy + 2) / 153;
-  *d = doy - (153 * mp + 2) / 5 + 1;
-  *m = mp < 10 ? mp + 3 : mp - 9;
-  *y = static_cast<long long>(yoe) + era * 400 + (*m <= 2);
 }
 
 void put2(char* p, unsigned v) {
@@ -127,7 +104,7 @@ std::optional<int64_t> parse_hapi_time(std::string_view s) {
     if (n == 3) {  // day of year
       long long doy = 0;
       digits(s, &pos, 3, &doy);
-      if (doy < 1 || doy > (leap(year) ? 366 : 365)) return std::nullopt;
+      if (doy < 1 || doy > (is_leap_year(year) ? 366 : 365)) return std::nullopt;
       days = days_from_civil(year, 1, 1) + doy - 1;
     } else if (n == 2) {
       digits(s, &pos, 2, &month);
@@ -208,16 +185,15 @@ void HapiTimeFormatter::format_second(int64_t sec) {
     --day;
   }
   if (day != day_) {
-    long long y;
-    unsigned m, d;
-    civil_from_days(day, &y, &m, &d);
+    const CivilDate date = civil_from_days(day);
+    const long long y = date.year;
     const unsigned yy = static_cast<unsigned>(y < 0 ? 0 : y > 9999 ? 9999 : y);
     put2(date_, yy / 100);
     put2(date_ + 2, yy % 100);
     date_[4] = '-';
-    put2(date_ + 5, m);
+    put2(date_ + 5, date.month);
     date_[7] = '-';
-    put2(date_ + 8, d);
+    put2(date_ + 8, date.day);
     day_ = day;
   }
   std::memcpy(second_, date_, 10);

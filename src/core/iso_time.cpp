@@ -4,17 +4,6 @@
 #include <cstdio>
 
 namespace fgmcal {
-
-// Howard Hinnant's days_from_civil: exact integer arithmetic for any year.
-long long days_from_civil(long long y, unsigned m, unsigned d) {
-  y -= m <= 2;
-  const long long era = (y >= 0 ? y : y - 399) / 400;
-  const unsigned yoe = static_cast<unsigned>(y - era * 400);
-  const unsigned doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-  const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-  return era * 146097 + static_cast<long long>(doe) - 719468;
-}
-
 namespace {
 
 bool digits(std::string_view s, size_t pos, size_t n, int* out) {
@@ -28,23 +17,6 @@ bool digits(std::string_view s, size_t pos, size_t n, int* out) {
   return true;
 }
 
-bool is_leap(int y) {
-  return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
-}
-
-void civil_from_days(long long z, int* y, unsigned* m, unsigned* d) {
-  z += 719468;
-  const long long era = (z >= 0 ? z : z - 146096) / 146097;
-  const unsigned doe = static_cast<unsigned>(z - era * 146097);
-  const unsigned yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const long long yy = static_cast<long long>(yoe) + era * 400;
-  const unsigned doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const unsigned mp = (5 * doy + 2) / 153;
-  *d = doy - (153 * mp + 2) / 5 + 1;
-  *m = mp < 10 ? mp + 3 : mp - 9;
-  *y = static_cast<int>(yy + (*m <= 2));
-}
-
 }  // namespace
 
 std::optional<double> parse_iso_time(std::string_view s) {
@@ -54,9 +26,8 @@ std::optional<double> parse_iso_time(std::string_view s) {
       !digits(s, 14, 2, &mi) || s[16] != ':' || !digits(s, 17, 2, &se)) {
     return std::nullopt;
   }
-  static constexpr int kDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
   if (mo < 1 || mo > 12) return std::nullopt;
-  const int mdays = kDays[mo - 1] + (mo == 2 && is_leap(y) ? 1 : 0);
+  const int mdays = static_cast<int>(days_in_month(y, static_cast<unsigned>(mo)));
   if (d < 1 || d > mdays || h > 23 || mi > 59 || se > 59) return std::nullopt;
   size_t pos = 19;
   double frac = 0.0;
@@ -85,12 +56,10 @@ std::string format_iso_time(double t) {
   const int milli = static_cast<int>(ms - secs * 1000);
   long long days = secs >= 0 ? secs / 86400 : -((-secs + 86399) / 86400);
   const long long sod = secs - days * 86400;
-  int y;
-  unsigned m, d;
-  civil_from_days(days, &y, &m, &d);
+  const CivilDate date = civil_from_days(days);
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%04d-%02u-%02uT%02lld:%02lld:%02lld.%03dZ", y, m, d, sod / 3600, (sod / 60) % 60,
-                sod % 60, milli);
+  std::snprintf(buf, sizeof buf, "%04d-%02u-%02uT%02lld:%02lld:%02lld.%03dZ", static_cast<int>(date.year), date.month,
+                date.day, sod / 3600, (sod / 60) % 60, sod % 60, milli);
   return buf;
 }
 

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -37,12 +36,6 @@ bool is_dir(const std::string& p) {
 bool is_file(const std::string& p) {
   struct stat st {};
   return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
-}
-
-int days_in_month(int year, int month) {
-  const int next_y = month == 12 ? year + 1 : year, next_m = month == 12 ? 1 : month + 1;
-  return static_cast<int>(days_from_civil(next_y, static_cast<unsigned>(next_m), 1) -
-                          days_from_civil(year, static_cast<unsigned>(month), 1));
 }
 
 }  // namespace
@@ -88,7 +81,7 @@ std::array<double, 3> SpinHarmonicTable::at(double phi) const {
 std::string spin_harmonic_month_file(size_t probe, int year, int month) {
   char b[64];
   std::snprintf(b, sizeof b, "%s_%04d%02d01_%04d%02d%02d_avgdist.txt", kProbeNames[probe], year, month, year, month,
-                days_in_month(year, month));
+                static_cast<int>(days_in_month(year, static_cast<unsigned>(month))));
   return b;
 }
 
@@ -148,15 +141,14 @@ Result<const SpinHarmonicTable*> SpinHarmonicSource::table_for(size_t probe, dou
   if (last_ && probe == last_probe_ && t >= last_lo_ && t < last_hi_) return last_;
   if (!(std::fabs(t) < 1e11)) return Status::invalid_argument("spin harmonics: a time beyond any calendar month");
   // The UTC calendar month of t: first-of-month 00:00 <= t < the next first.
-  const std::time_t secs = static_cast<std::time_t>(std::floor(t));
-  std::tm tm{};
-  gmtime_r(&secs, &tm);
-  const int year = tm.tm_year + 1900, month = tm.tm_mon + 1;
+  const long long secs = static_cast<long long>(std::floor(t));
+  const CivilDate date = civil_from_days(secs / 86400 - (secs % 86400 < 0 ? 1 : 0));
+  const int year = static_cast<int>(date.year), month = static_cast<int>(date.month);
   const auto key = std::make_pair(probe, year * 12 + month - 1);
   const auto remember = [&](const SpinHarmonicTable* table) {
     last_probe_ = probe;
     last_lo_ = 86400.0 * static_cast<double>(days_from_civil(year, static_cast<unsigned>(month), 1));
-    last_hi_ = last_lo_ + 86400.0 * days_in_month(year, month);
+    last_hi_ = last_lo_ + 86400.0 * days_in_month(year, static_cast<unsigned>(month));
     last_ = table;
     return table;
   };

@@ -36,17 +36,10 @@ UtTime decompose(double t) {
   const double sec = sod - 3600.0 * u.hour - 60.0 * u.minute;
   const double whole = std::floor(sec);
   u.second = whole + std::round((sec - whole) * 1e9) / 1e9;
-  // civil_from_days (proleptic Gregorian).
-  long long z = static_cast<long long>(dn) + 719468;
-  const long long era = (z >= 0 ? z : z - 146096) / 146097;
-  const long long doe = z - era * 146097;
-  const long long yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const long long doy_mar = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const long long mp = (5 * doy_mar + 2) / 153;
-  const long long m = mp < 10 ? mp + 3 : mp - 9;
-  const long long y = yoe + era * 400 + (m <= 2 ? 1 : 0);
+  const long long day = static_cast<long long>(dn);
+  const long long y = civil_from_days(day).year;
   u.year = static_cast<int>(y);
-  u.doy = static_cast<int>(static_cast<long long>(dn) - days_from_civil(y, 1, 1) + 1);
+  u.doy = static_cast<int>(day - days_from_civil(y, 1, 1) + 1);
   return u;
 }
 
