@@ -4,9 +4,14 @@
 // (or a Result<T> carrying either a value or a Status). "Full" and "would
 // block" are ordinary values of the callers' own types, never Status errors.
 //
+// Copies share the message (immutable): copying a Status, or a Result holding
+// one, allocates nothing, so an error found once can be handed out per sample
+// (SpinHarmonicSource's months without a table).
+//
 // Thread-safety: values; safe to copy between threads.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <utility>
 #include <variant>
@@ -31,13 +36,17 @@ class [[nodiscard]] Status {
   // Returns true iff the status is success.
   bool is_ok() const { return code_ == Code::kOk; }
   Code code() const { return code_; }
-  // The message names the place of the error (file:line, row, field).
-  const std::string& message() const { return message_; }
+  // The message names the place of the error (file:line, row, field); empty for ok.
+  const std::string& message() const { return message_ ? *message_ : empty_message(); }
 
  private:
-  Status(Code code, std::string msg) : code_(code), message_(std::move(msg)) {}
+  Status(Code code, std::string msg) : code_(code), message_(std::make_shared<const std::string>(std::move(msg))) {}
+  static const std::string& empty_message() {
+    static const std::string kEmpty;
+    return kEmpty;
+  }
   Code code_ = Code::kOk;
-  std::string message_;
+  std::shared_ptr<const std::string> message_;  // null for ok
 };
 
 // Result<T>: a T or a non-ok Status (a small stand-in for std::expected, which
