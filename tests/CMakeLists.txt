@@ -24,7 +24,9 @@ gtest_discover_tests(fgmcal_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS co
 
 add_executable(fgmcal_mission_tests
   mission/dac_correction_test.cpp
-  mission/spin_tone_test.cpp)
+  mission/spin_harmonics_test.cpp
+  mission/spin_tone_test.cpp
+  support/alloc_counter.cpp)
 target_link_libraries(fgmcal_mission_tests PRIVATE fgmcal::mission GTest::gtest_main fgmcal::options)
 target_compile_definitions(fgmcal_mission_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fgmcal_mission_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mission)

@@ -64,7 +64,9 @@ class SpinHarmonicSource {
   explicit SpinHarmonicSource(std::string path);
   // The table of `probe` for the UTC month of t, or an error naming the month
   // and the files looked for (no monthly file and no default), or the bad
-  // table's file:line. Loads each file once.
+  // table's file:line. Loads each file once and remembers each month's
+  // answer, a table or the miss: a month without a table costs a lookup a
+  // sample after its first, nothing allocated (the miss's Status is shared).
   Result<const SpinHarmonicTable*> table_for(size_t probe, double t);
   // Loads every table of the path now (each probe's monthly and default
   // files): table_for does no I/O afterwards (the daemon's worker). Returns
@@ -73,17 +75,25 @@ class SpinHarmonicSource {
   const std::string& path() const { return path_; }
 
  private:
+  // A month's answer: its table, or null and why (the files looked for).
+  struct Month {
+    const SpinHarmonicTable* table = nullptr;
+    Status missing;
+  };
   Result<const SpinHarmonicTable*> load_once(const std::string& file);
+  // Looks for the month's file, then the default; an error only for a bad table.
+  Result<Month> find_month(size_t probe, int year, int month);
+  static Result<const SpinHarmonicTable*> answer(const Month& m);
   std::string path_;
   bool is_dir_ = false;
   std::shared_ptr<const SpinHarmonicTable> single_;
   std::map<std::string, std::shared_ptr<const SpinHarmonicTable>> files_;  // by path; null: not there
-  std::map<std::pair<size_t, int>, const SpinHarmonicTable*> months_;      // (probe, year*12+month-1)
+  std::map<std::pair<size_t, int>, Month> months_;                         // (probe, year*12+month-1)
   bool preloaded_ = false;
-  // The month of the last answer: [last_lo_, last_hi_) unix s.
+  // The month of the last answer (in months_, whose nodes stay put): [last_lo_, last_hi_) unix s.
   size_t last_probe_ = 0;
   double last_lo_ = 0.0, last_hi_ = 0.0;
-  const SpinHarmonicTable* last_ = nullptr;
+  const Month* last_ = nullptr;
 };
 
 // Shadow intervals (start <= t < stop, unix s) in which the step is not

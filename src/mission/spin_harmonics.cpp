@@ -138,21 +138,31 @@ Result<const SpinHarmonicTable*> SpinHarmonicSource::table_for(size_t probe, dou
     return single_.get();
   }
   // The month of the previous call: most samples ask for it again (a frame, a batch of rows).
-  if (last_ && probe == last_probe_ && t >= last_lo_ && t < last_hi_) return last_;
-  if (!(std::fabs(t) < 1e11)) return Status::invalid_argument("spin harmonics: a time beyond any calendar month");
+  if (last_ && probe == last_probe_ && t >= last_lo_ && t < last_hi_) return answer(*last_);
+  if (!(std::fabs(t) < 1e11)) {
+    // Made once: a frame of such times asks per sample (a Status copy allocates nothing).
+    static const Status kBeyond = Status::invalid_argument("spin harmonics: a time beyond any calendar month");
+    return kBeyond;
+  }
   // The UTC calendar month of t: first-of-month 00:00 <= t < the next first.
   const long long secs = static_cast<long long>(std::floor(t));
   const CivilDate date = civil_from_days(secs / 86400 - (secs % 86400 < 0 ? 1 : 0));
   const int year = static_cast<int>(date.year), month = static_cast<int>(date.month);
   const auto key = std::make_pair(probe, year * 12 + month - 1);
-  const auto remember = [&](const SpinHarmonicTable* table) {
-    last_probe_ = probe;
-    last_lo_ = 86400.0 * static_cast<double>(days_from_civil(year, static_cast<unsigned>(month), 1));
-    last_hi_ = last_lo_ + 86400.0 * days_in_month(year, static_cast<unsigned>(month));
-    last_ = table;
-    return table;
-  };
-  if (auto m = months_.find(key); m != months_.end()) return remember(m->second);
+  auto m = months_.find(key);
+  if (m == months_.end()) {
+    auto found = find_month(probe, year, month);
+    if (!found.is_ok()) return found.status();  // a bad table: an error, not remembered as a miss
+    m = months_.emplace(key, std::move(found.value())).first;
+  }
+  last_probe_ = probe;
+  last_lo_ = 86400.0 * static_cast<double>(days_from_civil(year, static_cast<unsigned>(month), 1));
+  last_hi_ = last_lo_ + 86400.0 * days_in_month(year, static_cast<unsigned>(month));
+  last_ = &m->second;
+  return answer(m->second);
+}
+
+Result<SpinHarmonicSource::Month> SpinHarmonicSource::find_month(size_t probe, int year, int month) {
   const std::string deep = path_ + "/" + kProbeNames[probe] + "/l1/fgm/0000/spin_cal/";
   std::vector<std::string> looked;
   for (const std::string& name : {spin_harmonic_month_file(probe, year, month), spin_harmonic_default_file(probe)}) {
@@ -160,17 +170,19 @@ Result<const SpinHarmonicTable*> SpinHarmonicSource::table_for(size_t probe, dou
       looked.push_back(dir + name);
       auto r = load_once(dir + name);
       if (!r.is_ok()) return r.status();
-      if (r.value()) {
-        months_[key] = r.value();
-        return remember(r.value());
-      }
+      if (r.value()) return Month{r.value(), Status::ok()};
     }
   }
   char ym[32];
   std::snprintf(ym, sizeof ym, "%04d-%02d", year, month);
   std::string msg = std::string("spin harmonics: no table for ") + kProbeNames[probe] + " in " + ym + " (looked for";
   for (const std::string& l : looked) msg += " " + l;
-  return Status::not_found(msg + ")");
+  return Month{nullptr, Status::not_found(msg + ")")};
+}
+
+Result<const SpinHarmonicTable*> SpinHarmonicSource::answer(const Month& m) {
+  if (m.table) return m.table;
+  return m.missing;
 }
 
 Result<ShadowIntervals> ShadowIntervals::load(const std::string& path) {
