@@ -91,6 +91,7 @@ if(FGMCAL_BUILD_DAEMON)
   add_executable(fgmcal_pipeline_tests
     pipeline/cal_registry_test.cpp
     pipeline/daemon_config_test.cpp
+    pipeline/rate_limited_log_test.cpp
     pipeline/spsc_ring_test.cpp
     pipeline/spsc_ring_contract_test.cpp)
   # The pipeline's own headers (the ring, the registry) are visible to its tests only.

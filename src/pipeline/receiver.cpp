@@ -17,9 +17,14 @@ void Receiver::attach(zmq::socket_t sub, zmq::socket_t monitor) {
   monitor_ = std::move(monitor);
 }
 
-void Receiver::reject(Reject r, const std::string& detail) {
+void Receiver::reject(Reject r, std::string_view detail, std::string_view in_dir) {
   counters_.add_reject(r);
-  limited_.warn(static_cast<size_t>(r), std::string("input rejected (") + reject_name(r) + "): " + detail);
+  limited_.warn(RateLimitedLog::key_of(r), [&] {
+    std::string m = std::string("input rejected (") + reject_name(r) + "): ";
+    m += detail;
+    if (!in_dir.empty()) m.append(" in ").append(in_dir);
+    return m;
+  });
 }
 
 void Receiver::drain_monitor() {
@@ -30,9 +35,10 @@ void Receiver::drain_monitor() {
     std::string why;
     if (e->id == ZMQ_EVENT_DISCONNECTED) {
       counters_.peer_disconnects.fetch_add(1, std::memory_order_relaxed);
-      limited_.warn(RateLimitedLog::kKeyPeerDisconnected,
-                    "input peer disconnected (closed, restarted, or sent more than ZMQ_MAXMSGSIZE = " +
-                        std::to_string(cfg_.max_message_bytes() * 2) + " bytes)");
+      limited_.warn(RateLimitedLog::kKeyPeerDisconnected, [&] {
+        return "input peer disconnected (closed, restarted, or sent more than ZMQ_MAXMSGSIZE = " +
+               std::to_string(cfg_.max_message_bytes() * 2) + " bytes)";
+      });
       // libzmq reconnects by itself after an ordinary disconnect, and says
       // so (CONNECT_DELAYED/CONNECT_RETRIED/CONNECTED) at once; after a
       // protocol error on a connecting socket (4.3.4) it says nothing and
@@ -40,7 +46,8 @@ void Receiver::drain_monitor() {
       if (!cfg_.input_bind) reconnect_due_ = Clock::now() + std::chrono::milliseconds(300);
     } else if (transport::handshake_failure(*e, &why)) {
       counters_.auth_handshake_failed_input.fetch_add(1, std::memory_order_relaxed);
-      limited_.warn(RateLimitedLog::kKeyHandshake, "input handshake with " + e->address + " failed: " + why);
+      limited_.warn(RateLimitedLog::kKeyHandshake,
+                    [&] { return "input handshake with " + e->address + " failed: " + why; });
       // A connecting session whose handshake failed is over for good in
       // libzmq 4.3.4: try again in a second (the peer may be fixed by then).
       if (!cfg_.input_bind) reconnect_due_ = Clock::now() + std::chrono::seconds(1);
@@ -68,8 +75,8 @@ void Receiver::reconnect() {
     sub_.connect(cfg_.input_endpoint);
     counters_.input_reconnects.fetch_add(1, std::memory_order_relaxed);
   } catch (const zmq::error_t& e) {
-    limited_.warn(RateLimitedLog::kKeyPeerDisconnected + 1,
-                  "input " + cfg_.input_endpoint + ": reconnect failed: " + e.what());
+    limited_.warn(RateLimitedLog::kKeyReconnectFailed,
+                  [&] { return "input " + cfg_.input_endpoint + ": reconnect failed: " + e.what(); });
   }
 }
 
@@ -82,13 +89,15 @@ void Receiver::check_revocation() {
   sub_ = std::move(sockets.first);
   monitor_ = std::move(sockets.second);
   if (!st.is_ok()) {  // tried again at the next turn
-    limited_.warn(RateLimitedLog::kKeyRevocation + 1, "input: cannot rebind after a revocation: " + st.message());
+    limited_.warn(RateLimitedLog::kKeyRebindFailed,
+                  [&] { return "input: cannot rebind after a revocation: " + st.message(); });
     return;
   }
   reconnect_due_.reset();
   seen_revocations_ = g;
   counters_.auth_connections_cut.fetch_add(1, std::memory_order_relaxed);
-  limited_.warn(RateLimitedLog::kKeyRevocation, "input: a key was revoked: open connections cut, socket rebound");
+  limited_.warn(RateLimitedLog::kKeyRevocation,
+                [] { return "input: a key was revoked: open connections cut, socket rebound"; });
 }
 
 bool Receiver::note_sequence(size_t p, uint64_t seq) {
@@ -108,13 +117,15 @@ FrameSlot* Receiver::acquire_slot(size_t probe) {
   if (cfg_.policy == OverflowPolicy::kDropNewest) {
     counters_.dropped_newest.fetch_add(1, std::memory_order_relaxed);
     counters_.dropped_newest_per_probe[probe].fetch_add(1, std::memory_order_relaxed);
-    limited_.warn(RateLimitedLog::kKeyDropNewest, "ring full: dropping newest frames (ring.policy = drop-newest)");
+    limited_.warn(RateLimitedLog::kKeyDropNewest,
+                  [] { return "ring full: dropping newest frames (ring.policy = drop-newest)"; });
     return nullptr;
   }
   if (cfg_.policy == OverflowPolicy::kDropOldest) {
     handoff_.drop_oldest_requests.fetch_add(1, std::memory_order_release);
     handoff_.frame_ready.ring();  // the worker may be asleep on an empty-looking ring
-    limited_.warn(RateLimitedLog::kKeyDropOldest, "ring full: dropping oldest frames (ring.policy = drop-oldest)");
+    limited_.warn(RateLimitedLog::kKeyDropOldest,
+                  [] { return "ring full: dropping oldest frames (ring.policy = drop-oldest)"; });
   }
   // block: sleep until the worker frees a slot; meanwhile ZeroMQ queues and then pushes back.
   while (!(s = handoff_.ring.write_slot())) {
@@ -152,7 +163,8 @@ void Receiver::run() {
       // Not a time-out: counted, logged (rate-limited), and not retried at
       // once, so an error that persists cannot turn this loop into a spin.
       counters_.input_errors.fetch_add(1, std::memory_order_relaxed);
-      limited_.warn(RateLimitedLog::kKeyReceiveError, "input: a receive failed (ZeroMQ error); retrying in 10 ms");
+      limited_.warn(RateLimitedLog::kKeyReceiveError,
+                    [] { return "input: a receive failed (ZeroMQ error); retrying in 10 ms"; });
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
       continue;
     }
@@ -171,7 +183,7 @@ void Receiver::run() {
       if (counters_.cal_version[p].load(std::memory_order_acquire) != 0) with_cal |= 1u << p;
     Acceptance a = accept_frame(payload.data(), payload.size(), cfg_.max_samples, with_cal, &raw_, &view_);
     if (auto* r = std::get_if<Rejection>(&a)) {
-      reject(r->reason, r->reason == Reject::kNoCal ? r->detail + " in " + cfg_.cal_dir : r->detail);
+      reject(r->reason, r->detail, r->reason == Reject::kNoCal ? std::string_view(cfg_.cal_dir) : std::string_view());
       continue;
     }
     const AcceptedFrame& f = std::get<AcceptedFrame>(a);

@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string_view>
 #include <zmq.hpp>
 
 #include "details/handoff.h"
@@ -50,7 +51,8 @@ class Receiver {
   // Connect mode: a fresh connection after the peer's session ended.
   void reconnect();
   void check_revocation();
-  void reject(Reject r, const std::string& detail);
+  // Counts r and warns (rate-limited) with detail, then " in " in_dir if given.
+  void reject(Reject r, std::string_view detail, std::string_view in_dir = {});
   // The ring slot to fill under the overflow policy, or nullptr (drop-newest, counted).
   FrameSlot* acquire_slot(size_t probe);
   // Counts gaps and restarts; returns true iff the source restarted.

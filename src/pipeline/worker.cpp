@@ -51,12 +51,14 @@ void Worker::check_revocation() {
   pub_ = std::move(sockets.first);
   monitor_ = std::move(sockets.second);
   if (!st.is_ok()) {  // tried again at the next turn; meanwhile sends fail and are counted
-    limited_.warn(RateLimitedLog::kKeyRevocation + 1, "output: cannot rebind after a revocation: " + st.message());
+    limited_.warn(RateLimitedLog::kKeyRebindFailed,
+                  [&] { return "output: cannot rebind after a revocation: " + st.message(); });
     return;
   }
   seen_revocations_ = g;
   counters_.auth_connections_cut.fetch_add(1, std::memory_order_relaxed);
-  limited_.warn(RateLimitedLog::kKeyRevocation, "output: a key was revoked: open connections cut, socket rebound");
+  limited_.warn(RateLimitedLog::kKeyRevocation,
+                [] { return "output: a key was revoked: open connections cut, socket rebound"; });
 }
 
 void Worker::drain_monitor() {
@@ -68,7 +70,8 @@ void Worker::drain_monitor() {
     std::string why;
     if (!transport::handshake_failure(*e, &why)) continue;
     counters_.auth_handshake_failed_output.fetch_add(1, std::memory_order_relaxed);
-    limited_.warn(RateLimitedLog::kKeyHandshake, "output handshake with " + e->address + " failed: " + why);
+    limited_.warn(RateLimitedLog::kKeyHandshake,
+                  [&] { return "output handshake with " + e->address + " failed: " + why; });
   }
 }
 

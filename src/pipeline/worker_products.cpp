@@ -97,7 +97,8 @@ void Worker::count_harmonics(const FrameSlot& s, const FrameCalibrator::Report& 
   if (rep.harmonics_no_table == 0) return;
   // Published uncorrected (flag bit 11) and counted; the log names the month and the files looked for.
   counters_.harmonics_no_table.fetch_add(rep.harmonics_no_table, std::memory_order_relaxed);
-  limited_.warn(RateLimitedLog::kKeyHarmonics, rep.harmonics.message() + "; frames published uncorrected");
+  limited_.warn(RateLimitedLog::kKeyHarmonics,
+                [&] { return rep.harmonics.message() + "; frames published uncorrected"; });
 }
 
 }  // namespace fgmcal::details
