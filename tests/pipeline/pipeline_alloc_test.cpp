@@ -1,6 +1,9 @@
 // The daemon's per-frame path allocates nothing in steady state: a real
 // Pipeline on ipc:// sockets, counted with a global operator new. libzmq's
 // own message buffers use malloc and are outside what this counts.
+// A log line is not per frame: the rate-limited warnings (at most one per
+// kind per 5 s) are the one exception, and the measurement is taken where
+// none can be written.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -22,9 +25,13 @@ namespace fs = std::filesystem;
 // DAC state machine, the Bz rule and their counters run on the measured path.
 // With `products`, DSL, GSE, GSM and spin fits are on: frames carry a phase
 // reference and follow each other in time, so spins complete and are published.
-void expect_no_allocation_per_frame(Profile profile, bool products = false) {
-  const fs::path dir = fs::temp_directory_path() / ("fgmcal_alloc_" + std::to_string(::getpid()) + "_" +
-                                                    profile_name(profile) + (products ? "_products" : ""));
+// With `harmonics_missing`, calibration.spin_harmonics is a directory whose one
+// table is for another month (no default table): every sample has a phase and
+// no table, so each frame is published uncorrected, counted and (rate-limited) logged.
+void expect_no_allocation_per_frame(Profile profile, bool products = false, bool harmonics_missing = false) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("fgmcal_alloc_" + std::to_string(::getpid()) + "_" + profile_name(profile) +
+                                   (products ? "_products" : "") + (harmonics_missing ? "_harmonics" : ""));
   fs::create_directories(dir / "cal");
   std::ofstream(dir / "cal" / "tha_fgmcal.txt")
       << "2020-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 "
@@ -44,6 +51,12 @@ void expect_no_allocation_per_frame(Profile profile, bool products = false) {
     cfg.output_dsl = cfg.output_gse = cfg.output_gsm = cfg.output_spin_fits = true;
     cfg.attitude_file = (dir / "att.csv").string();
   }
+  if (harmonics_missing) {
+    fs::create_directories(dir / "harm");
+    std::ofstream(dir / "harm" / "tha_20200101_20200131_avgdist.txt")
+        << "0 0.1 0.2 0.3\n180 -0.1 0 0.1\n360 0.1 0.2 0.3\n";
+    cfg.spin_harmonics = (dir / "harm").string();
+  }
   Pipeline p(cfg);
   ASSERT_TRUE(p.start().is_ok());
 
@@ -62,6 +75,7 @@ void expect_no_allocation_per_frame(Profile profile, bool products = false) {
   std::vector<std::string> payloads;
   themis::fgm::v1::RawFrame f;
   double next_start[2] = {1.7e9, 1.7e9};  // per series (products: contiguous in time)
+  uint64_t samples = 0;
   for (int i = 0; i < kWarm + kMeasured; ++i) {
     f.Clear();
     f.set_probe("tha");
@@ -76,6 +90,8 @@ void expect_no_allocation_per_frame(Profile profile, bool products = false) {
       f.set_sun_pulse_time(1.7e9 - 0.5);
       next_start[i % 2] += n / f.sample_rate();
     }
+    if (harmonics_missing) f.set_sun_pulse_time(1.7e9 - 0.5);  // 2023-11: a phase, and no table
+    samples += static_cast<uint64_t>(n);
     for (int k = 0; k < n; ++k) {
       // b1 rises through the DAC threshold (132000 counts) and jumps by 1600 above it.
       const int b1 = 131000 + (k % 400) * 10;
@@ -111,12 +127,21 @@ void expect_no_allocation_per_frame(Profile profile, bool products = false) {
     }
     return got;
   };
+  // The first warm-up frame's warnings are logged (each kind once); the next
+  // could be 5 s later (RateLimitedLog), which bounds what is measured exactly.
+  const auto warm_start = std::chrono::steady_clock::now();
   ASSERT_EQ(send_recv(0, kWarm), kWarm);
   const long before = test::allocation_count();
   const int got = send_recv(kWarm, kWarm + kMeasured);
   const long allocs = test::allocation_count() - before;
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - warm_start).count();
   EXPECT_EQ(got, kMeasured);
-  EXPECT_EQ(allocs, 0) << allocs << " operator new calls for " << kMeasured << " frames";
+  if (seconds < 4.9) {
+    EXPECT_EQ(allocs, 0) << allocs << " operator new calls for " << kMeasured << " frames";
+  } else {  // (a slow machine) a rate-limited line a kind per 5 s may have been written: a few calls each
+    EXPECT_LE(allocs, 64 * static_cast<long>(seconds / 5.0))
+        << allocs << " operator new calls for " << kMeasured << " frames in " << seconds << " s";
+  }
   p.request_stop();
   p.wait();
   EXPECT_EQ(p.counters().frames_out.load(), static_cast<uint64_t>(kWarm + kMeasured));
@@ -126,6 +151,11 @@ void expect_no_allocation_per_frame(Profile profile, bool products = false) {
   if (products) {
     EXPECT_EQ(p.counters().gse_frames_out_per_probe[0].load(), static_cast<uint64_t>(kWarm + kMeasured));
     EXPECT_GT(p.counters().spin_fits_out_per_probe[0].load(), 1000u);
+  }
+  if (harmonics_missing) {  // every sample reached the table lookup and found none
+    EXPECT_EQ(p.counters().harmonics_no_table.load(), samples);
+    EXPECT_EQ(p.counters().harmonics_corrected[0].load(), 0u);
+    EXPECT_EQ(p.counters().harmonics_no_phase.load(), 0u);
   }
   fs::remove_all(dir);
 }
@@ -140,6 +170,13 @@ TEST(PipelineAlloc, NoAllocationPerFrameUnderTheSpedasProfile) {
 
 TEST(PipelineAlloc, NoAllocationPerFrameWithEveryProduct) {
   expect_no_allocation_per_frame(Profile::kSpedas, true);
+}
+
+// A month without a spin-harmonic table costs a lookup a sample: no message is
+// built per sample (SpinHarmonicSource remembers the miss) nor per frame (the
+// worker's warning is built only when the rate limiter lets it through).
+TEST(PipelineAlloc, NoAllocationPerFrameInAMonthWithoutASpinHarmonicTable) {
+  expect_no_allocation_per_frame(Profile::kSpedas, false, true);
 }
 
 }  // namespace
