@@ -52,16 +52,24 @@ struct Pipeline::Impl {
       counters.spin_model_version.store(++version, std::memory_order_relaxed);
       return path + ": spin model version " + std::to_string(version) + " in service for " + probes;
     };
-    auto report = [this, &counters](bool ok, bool initial, const std::string& m) {
-      if (ok) {
-        if (!initial) counters.spin_model_reloads_ok.fetch_add(1, std::memory_order_relaxed);
-        log->info("spin model: {}", m);
+    auto report = counted("spin model", counters.spin_model_reloads_ok, counters.spin_model_reloads_failed,
+                          [this] { return spin_models.get() != nullptr; });
+    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
+  }
+
+  // The one reporting rule of the watched files beside the cal files: a
+  // reload (the first load is not one) counted in `ok` or `failed`, each
+  // logged; a failed one leaves the version in service (CONFIG.md).
+  details::ReloadWatcher::Report counted(const char* what, DaemonCounters::C& ok, DaemonCounters::C& failed,
+                                         std::function<bool()> in_service) {
+    return [this, what, &ok, &failed, in_service](bool good, bool initial, const std::string& m) {
+      if (!initial) (good ? ok : failed).fetch_add(1, std::memory_order_relaxed);
+      if (good) {
+        log->info("{}: {}", what, m);
         return;
       }
-      if (!initial) counters.spin_model_reloads_failed.fetch_add(1, std::memory_order_relaxed);
-      log->error("spin model: {}; {}", m, spin_models.get() ? "keeping the version in service" : "none in service");
+      log->error("{}: {}; {}", what, m, in_service() ? "keeping the version in service" : "none in service");
     };
-    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
   }
 
   // attitude.file, re-read on change: a bad file keeps the previous one.
@@ -75,15 +83,8 @@ struct Pipeline::Impl {
       counters.attitude_version.store(++version, std::memory_order_relaxed);
       return path + ": attitude version " + std::to_string(version) + " in service, " + std::to_string(rows) + " rows";
     };
-    auto report = [this, &counters](bool ok, bool initial, const std::string& m) {
-      if (ok) {
-        if (!initial) counters.attitude_reloads_ok.fetch_add(1, std::memory_order_relaxed);
-        log->info("attitude: {}", m);
-        return;
-      }
-      counters.attitude_reloads_failed.fetch_add(1, std::memory_order_relaxed);
-      log->error("attitude: {}; {}", m, attitude.get() ? "keeping the version in service" : "no attitude in service");
-    };
+    auto report = counted("attitude", counters.attitude_reloads_ok, counters.attitude_reloads_failed,
+                          [this] { return attitude.get() != nullptr; });
     return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
   }
 
@@ -103,15 +104,8 @@ struct Pipeline::Impl {
       counters.harmonics_version.store(++version, std::memory_order_relaxed);
       return path + ": spin-harmonic tables version " + std::to_string(version) + " in service";
     };
-    auto report = [this, &counters](bool ok, bool initial, const std::string& m) {
-      if (ok) {
-        if (!initial) counters.harmonics_reloads_ok.fetch_add(1, std::memory_order_relaxed);
-        log->info("spin harmonics: {}", m);
-        return;
-      }
-      if (!initial) counters.harmonics_reloads_failed.fetch_add(1, std::memory_order_relaxed);
-      log->error("spin harmonics: {}; keeping the tables in service", m);
-    };
+    auto report = counted("spin harmonics", counters.harmonics_reloads_ok, counters.harmonics_reloads_failed,
+                          [this] { return harmonics.get() != nullptr; });
     return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
   }
 
