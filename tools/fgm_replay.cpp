@@ -258,6 +258,13 @@ int main(int argc, char** argv) {
     if (!src.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", src.status().message().c_str()), 1;
     return publish(a, sel, src.value(), src.value().size());
   }
+  // A file named *.cdf whose first bytes are not a CDF's is a broken CDF, not a recording (issue 37).
+  if (a.file.size() > 4 &&
+      (a.file.compare(a.file.size() - 4, 4, ".cdf") == 0 || a.file.compare(a.file.size() - 4, 4, ".CDF") == 0))
+    return std::fprintf(stderr,
+                        "fgm-replay: error: %s: not a CDF file (its first bytes are not a CDF's magic number)\n",
+                        a.file.c_str()),
+           1;
   auto reader = fgmcal::RecordingReader::open(a.file);
   if (!reader.is_ok()) return std::fprintf(stderr, "fgm-replay: error: %s\n", reader.status().message().c_str()), 1;
   // Count frames up front for the progress display / ETA.

@@ -412,6 +412,18 @@ class BadFiles(unittest.TestCase):
                 "gse", "--attitude", path)
         self.assertEqual(p.returncode, 1, p.stderr)
         self.assertIn("not a CDF file", p.stderr)
+        # The same for every command that reads L1 or state CDFs.
+        state = os.path.join(self.dir, "tha_l1_state_20200101.cdf")
+        with open(state, "wb") as f:
+            f.write(b"not a CDF either\n")
+        replay = os.path.join(os.path.dirname(os.path.dirname(FGMCAL)), "tools", "fgm-replay")
+        for cmd in ([FGMCAL, "spin-model", "--state", state, "--at", "1"],
+                    [FGMCAL, "l2", "--cal", self.cal, "--in", path, "--state", state, "--out-tree",
+                     os.path.join(self.dir, "l2x")],
+                    [replay, path, "--output", "ipc://" + os.path.join(self.dir, "replay.ipc")]):
+            q = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+            self.assertEqual(q.returncode, 1, (cmd, q.stderr))
+            self.assertIn(": not a CDF file", q.stderr, cmd)
 
     def expect_error(self, path, *words):
         out = os.path.join(self.dir, "bad_out.csv")
