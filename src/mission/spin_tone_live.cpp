@@ -3,6 +3,7 @@
 #include <cmath>
 #include <vector>
 
+#include "fgmcal/calibrator.h"
 #include "fgmcal/spin_tone.h"
 
 namespace fgmcal {
@@ -166,8 +167,9 @@ size_t SpinToneLive::process(DataType type, double start_time, double rate_hz, d
   const double omega = spin_period > 0 ? 2.0 * std::numbers::pi / (spin_period * rate_hz) : 0.0;
   const auto spp = static_cast<size_t>(std::clamp(kSpinToneChunkSeconds * rate_hz, 0.0, double(kMaxChunk)));
   const size_t n = x.size();
-  // Sample i is at start_time + i / rate_hz, the calibrator's time axis.
-  const auto time_of = [&](size_t i) { return start_time + static_cast<double>(i) / rate_hz; };
+  // The calibrator's time axis (the wire contract's sample clock).
+  const TimeAxis axis{start_time, rate_hz, {}};
+  const auto time_of = [&](size_t i) { return axis.at(i); };
   size_t corrected = 0;
   // Segments of samples that share a chunk and a record: the checks once per
   // segment, the per-sample work in plain loops.
