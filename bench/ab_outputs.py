@@ -16,7 +16,7 @@ header's creation time (wall clock by design). Nothing else.
 
 Inputs are built in the temp dir from the project's own test helpers
 (tests/support/cdf_py.py, fgm_csv.py, spin_sim.py, mission_ref.py are imported;
-the small builders of tests/tool/test_cdf.py, test_spin_harmonics.py,
+tests/tool/test_cdf.py's and test_spin_harmonics.py's builders too; those of
 tests/daemon/test_mission.py and fgmtest.py are copied below). The one
 recording made by the new build's own tools (fgm-sim -> fgm-record) uses an
 ipc:// socket inside the temp dir and bounded timeouts; it is skipped (and said
@@ -115,24 +115,12 @@ def write_state_cdf(path, probe, rows):
     w.write(path)
 
 
-# From tests/tool/test_spin_harmonics.py
-def table_rows(scale, step=5.0, last=355.0):
-    out = []
-    d = 0.0
-    while d <= last + 1e-9:
-        r = math.radians(d)
-        out.append((d, scale * (0.8 * math.cos(r) + 0.3 * math.sin(2 * r)), scale * (0.5 * math.sin(r) - 0.2),
-                    scale * 0.1 * math.cos(3 * r)))
-        d += step
-    return out
+# The tests' own builders (tests/tool), imported rather than copied.
+sys.path.insert(0, os.path.join(SRC, "tests", "tool"))
+import test_cdf  # noqa: E402
+import test_spin_harmonics  # noqa: E402
 
-
-def write_table(path, rows):
-    with open(path, "w") as f:
-        for i, (d, x, y, z) in enumerate(rows):
-            f.write(f"  {d!r}\t{x!r}   {y!r} {z!r}" + ("  extra tokens" if i == 3 else "") + "\n")
-            if i == 10:
-                f.write("\n")
+table_rows, write_table = test_spin_harmonics.table_rows, test_spin_harmonics.write_table
 
 
 def harmonics_dir(root):
@@ -147,53 +135,8 @@ def harmonics_dir(root):
 
 
 # ---------------------------------------------------------------- case 4: L1 CDF (tests/tool/test_cdf.py)
-L1_CAL = ("2020-01-01T00:00:00Z 1.5 -2.25 3.5 0.0821 0.0041 -0.9961 0.0012 -0.9999 -0.0021 -0.9962 -0.0031 0.0849 3.0\n"
-          "2020-01-01T00:20:00Z -0.5 0.75 -1.25 0.02 -0.01 -1.0 0.001 -1.0 0.002 -1.0 0.003 -0.004 2.9\n")
-L1_T0 = 1577836800.0 + 600  # 2020-01-01T00:10:00Z
-APID = {"fgl": 0x460, "fgh": 0x461, "fge": 0x462}
-
-
-def l1_header(dt, rate_code, filt, mode, ranges):
-    h = bytearray(16)
-    h[0], h[1] = APID[dt] >> 8, APID[dt] & 0xFF
-    h[13] = (filt << 6) | (mode << 2)
-    h[14] = (ranges[0] << 4) | ranges[1]
-    h[15] = (ranges[2] << 4) | rate_code
-    return list(h)
-
-
-def l1_packets(dt, rng):
-    times, counts, heds, hed_times = [], [], [], []
-    t = L1_T0 + {"fgl": 0.0, "fgh": 1.0, "fge": 2.0}[dt]
-    for k in range(24):
-        if dt == "fgl":
-            code = (0, 2, 1)[k % 3]
-            rate = 2.0 ** (2 + code)
-        else:
-            code, rate = 0, (128.0 if dt == "fgh" else 8.0)
-        filt = 2 if (dt != "fge" and k % 4 != 3) else 0
-        mode = 1 if k == 7 else 0
-        ranges = (8, 8, 8) if k % 5 else (7, 8, 9)
-        n = {"fgl": 20, "fgh": 96, "fge": 12}[dt]
-        heds.append(l1_header(dt, code, filt, mode, ranges))
-        hed_times.append(t)
-        for i in range(n):
-            times.append(t + i / rate)
-            ph = 2 * math.pi * (t + i / rate) / 3.0
-            counts.append([int(132000 + 60000 * math.sin(ph + c) + rng.choice((0, 0, 0, 1600))) for c in range(3)])
-        t += n / rate
-    return times, counts, heds, hed_times
-
-
-def make_l1(path, data, **writer_opts):
-    w = cdf_py.Writer(**writer_opts)
-    for dt, (times, counts, heds, hed_times) in data.items():
-        w.var(f"tha_{dt}", cdf_py.CDF_INT4, [3], counts)
-        w.var(f"tha_{dt}_time", cdf_py.CDF_DOUBLE, [], [[t] for t in times])
-        w.var(f"tha_{dt}_hed", cdf_py.CDF_UINT1, [16], heds)
-        w.var(f"tha_{dt}_hed_time", cdf_py.CDF_DOUBLE, [], [[t] for t in hed_times])
-    w.gattr("Project", "THEMIS")
-    w.write(path)
+L1_CAL, L1_T0 = test_cdf.CAL, test_cdf.T0
+l1_header, l1_packets, make_l1 = test_cdf.header, test_cdf.packets, test_cdf.make_l1
 
 
 # ---------------------------------------------------------------- case 5: recordings
