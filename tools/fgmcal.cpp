@@ -141,12 +141,9 @@ fgmcal::ProgressFn progress_line() {
 int run_apply(const ApplyArgs& a) {
   if (a.cal.empty() == a.cal_dir.empty()) return usage("apply needs exactly one of --cal FILE or --cal-dir DIR");
   const fgmcal::CalOptions opts = resolve_options(a);
-  fgmcal::DacTable dac_table = fgmcal::DacTable::builtin();
-  if (!a.dac_table.empty()) {
-    auto t = fgmcal::DacTable::load(a.dac_table);
-    if (!t.is_ok()) return fail(t.status().message());
-    dac_table = t.value();
-  }
+  auto dac = dac_table_of(a);
+  if (!dac.is_ok()) return fail(dac.status().message());
+  const fgmcal::DacTable& dac_table = dac.value();
   const bool l1 = a.in != "-" && fgmcal::cdf::file_looks_like_cdf(a.in);
   // A file named *.cdf whose first bytes are not a CDF's is a broken CDF, not a CSV (issue 37).
   if (!l1 && a.in != "-" && fgmcal::is_cdf_path(a.in))

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "fgmcal/cal_math.h"
+#include "fgmcal/dac_correction.h"
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/spin_model_table.h"
 
@@ -39,6 +40,8 @@ struct CalArgs {
 void add_calibration_options(CLI::App* c, CalArgs& a);
 // The profile first, then every single option given explicitly over it.
 CalOptions resolve_options(const CalArgs& a);
+// --dac-table: that file, else the built-in table.
+Result<DacTable> dac_table_of(const CalArgs& a);
 
 CLI::App* add_spin_model_command(CLI::App& app, SpinModelRequest& m);
 int run_spin_model(const SpinModelRequest& r);

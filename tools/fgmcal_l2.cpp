@@ -79,6 +79,11 @@ CalOptions resolve_options(const CalArgs& a) {
   return o;
 }
 
+Result<DacTable> dac_table_of(const CalArgs& a) {
+  if (a.dac_table.empty()) return DacTable::builtin();
+  return DacTable::load(a.dac_table);
+}
+
 int run_spin_model(const SpinModelRequest& r) {
   if (r.at.empty() == r.times_csv.empty()) return usage("spin-model needs exactly one of --at or --times");
   const Status st = print_spin_model(r, stdout, stderr);
@@ -130,12 +135,8 @@ int run_l2_day(const L2Args& a) {
   parse.bz_drift_probe_e_only = opts.bz_drift_probe_e_only;
   auto cal = CalFile::load(a.cal, parse);
   if (!cal.is_ok()) return fail(cal.status().message());
-  DacTable dac = DacTable::builtin();
-  if (!a.dac_table.empty()) {
-    auto t = DacTable::load(a.dac_table);
-    if (!t.is_ok()) return fail(t.status().message());
-    dac = t.value();
-  }
+  auto dac = dac_table_of(a);
+  if (!dac.is_ok()) return fail(dac.status().message());
   SpinHarmonicInput hin;
   const bool harmonics = !a.spin_harmonics.empty() && a.spin_harmonics != "off";
   if (harmonics)
@@ -147,7 +148,7 @@ int run_l2_day(const L2Args& a) {
   d.out_tree = a.out_tree;
   d.cal = &cal.value();
   d.opts = opts;
-  d.dac_table = &dac;
+  d.dac_table = &dac.value();
   d.harmonics = harmonics ? &hin.step : nullptr;
   d.model_opts = a.model_options();
   d.generated_by = "fgmcal " FGMCAL_VERSION " l2 --profile " + a.profile;

@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "support"))
 import cdf_py  # noqa: E402
 import fgmtest as ft  # noqa: E402
 import state_cdf  # noqa: E402
-from test_l1_replay import CAL, T0, l1_data  # noqa: E402
+from test_l1_replay import CAL, T0, L1Replay, l1_data  # noqa: E402
 from test_products import collect, same  # noqa: E402
 
 
@@ -59,14 +59,7 @@ class SpinModelDaemon(ft.DaemonTestCase):
             w.var(f"tha_{dt}_hed_time", cdf_py.CDF_DOUBLE, [], [[x] for x in hed_times])
         w.write(self.l1)
 
-    def start(self, *args):
-        p = subprocess.Popen([*args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        self.procs.append(p)
-        return p
-
-    def stop(self, p):
-        p.send_signal(signal.SIGTERM)
-        self.assertEqual(p.wait(30), 0)
+    start, stop = L1Replay.start, L1Replay.stop  # a process tracked by the fixture; SIGTERM and exit 0
 
     def replay_to(self, endpoint):
         p = subprocess.run([ft.binary("fgm-replay"), self.l1, "--output", endpoint, "--connect", "--speed", "max"],
