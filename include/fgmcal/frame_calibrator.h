@@ -98,6 +98,11 @@ class FrameCalibrator {
   // REQUIRES: b1, b2, b3 of equal size > 0; info.probe < kNumProbes.
   Report calibrate(const CalSnapshot& cal, const FrameInfo& info, std::span<int32_t> b1, std::span<int32_t> b2,
                    std::span<int32_t> b3, themis::fgm::v1::SslFrame* out);
+  // Sizes the per-sample state of the spin model's frames for frames of up
+  // to `max_samples` (the daemon, at start-up: no allocation per frame then).
+  void reserve_spin_model_samples(size_t max_samples) {
+    if (phases_.size() < max_samples) phases_.resize(max_samples);
+  }
   // A source restart (sequence reset) of `probe`: its DAC series begin again.
   void reset_probe(size_t probe);
   // kLive: the offsets subtracted from the last frame's x and y (size n).

@@ -36,6 +36,7 @@ Worker::Worker(const DaemonConfig& cfg, DaemonCounters& counters, Handoff& hando
     f->mutable_by()->Reserve(static_cast<int>(cfg.max_samples));
     f->mutable_bz()->Reserve(static_cast<int>(cfg.max_samples));
   }
+  if (!cfg.spin_model_file.empty()) calibrator_.reserve_spin_model_samples(cfg.max_samples);
   fit_out_.mutable_gse()->Reserve(3);
   fit_out_.mutable_gsm()->Reserve(3);
   if (cfg.output_spin_fits)
