@@ -11,7 +11,7 @@ if(FGMCAL_WERROR)
   target_compile_options(fgmcal_options INTERFACE -Werror)
 endif()
 if(FGMCAL_SANITIZE)
-  target_compile_options(fgmcal_options INTERFACE -fsanitize=${FGMCAL_SANITIZE} -fno-omit-frame-pointer -g)
+  target_compile_options(fgmcal_options INTERFACE -fsanitize=${FGMCAL_SANITIZE} -fno-omit-frame-pointer -g1)
   target_link_options(fgmcal_options INTERFACE -fsanitize=${FGMCAL_SANITIZE})
   if(FGMCAL_SANITIZE MATCHES "thread")
     # The target_clones ifunc resolver runs before the TSan runtime is up and crashes.
