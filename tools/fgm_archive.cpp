@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -32,9 +33,12 @@
 #include "fgmcal/exit_codes.h"
 #include "fgmcal/hapi.h"
 #include "fgmcal/host_port.h"
+#include "fgmcal/iso_time.h"
+#include "fgmcal/live_l2.h"
 #include "fgmcal/message_feed.h"
 #include "fgmcal/names.h"
 #include "fgmcal/recording.h"
+#include "fgmcal/version.h"
 #include "fgmcal/zmq_transport.h"
 
 namespace {
@@ -137,6 +141,8 @@ struct ArchiveArgs {
   std::vector<std::string> files;  // import
   std::string import_db;
   std::string server_key, client_key;  // CURVE (curve_client.h)
+  std::string l2_tree;                 // the daily L2 files (live_l2.h)
+  double l2_interval = 600, l2_grace = 120;
 };
 
 CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
@@ -168,6 +174,14 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
   app.add_option("--client-key", a.client_key,
                  "CURVE: this client's key pair (PREFIX.key, mode 0600); a refused handshake is logged and retried")
       ->check(CLI::ExistingFile);
+  app.add_option("--l2-tree", a.l2_tree,
+                 "Write each probe's daily L2 files (ROOT/thP/l2/fgm/YYYY/thP_l2_fgm_YYYYMMDD_v01.cdf) from what is "
+                 "archived, into this tree");
+  app.add_option("--l2-interval", a.l2_interval, "Seconds between rewrites of a probe's current day's L2 file")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--l2-grace", a.l2_grace,
+                 "Seconds after a day's last frame (the probe being on a later day) before its final L2 file")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--dygraphs-dir", a.dygraphs, "Directory of dygraph.min.js (Debian libjs-dygraphs)");
   app.add_option("--log-level", a.level, fgmcal::kLogLevelNames.choices())
       ->check(CLI::IsMember(fgmcal::kLogLevelNames.names()));
@@ -175,6 +189,37 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
   imp->add_option("--db", a.import_db, "SQLite database (created when missing)")->required();
   imp->add_option("files", a.files, "SSL recordings")->required()->check(CLI::ExistingFile);
   return imp;
+}
+
+// The live daily L2 files (--l2-tree), or none.
+std::unique_ptr<fgmcal::LiveL2Writer> start_l2(const ArchiveArgs& a, fgmcal::Status* st) {
+  if (a.l2_tree.empty()) return nullptr;
+  fgmcal::LiveL2Options o;
+  o.db_path = a.db;
+  o.root = a.l2_tree;
+  o.generated_by = "fgm-archive " FGMCAL_VERSION;
+  o.interval_s = a.l2_interval;
+  o.grace_s = a.l2_grace;
+  o.log = [](int level, const std::string& m) {
+    if (level == 1)
+      log(1, "%s", m.c_str());
+    else
+      log(2, "%s", m.c_str());
+  };
+  auto w = std::make_unique<fgmcal::LiveL2Writer>(std::move(o));
+  *st = w->start();
+  if (st->is_ok())
+    log(1, "daily L2 files into %s (the current day every %g s; an ended day %g s after its last frame)",
+        a.l2_tree.c_str(), a.l2_interval, a.l2_grace);
+  return w;
+}
+
+std::string l2_summary(const fgmcal::LiveL2Writer* w) {
+  if (!w) return "";
+  const fgmcal::LiveL2Counts c = w->counts();
+  std::string s = ", " + std::to_string(c.written) + " L2 files written (" + std::to_string(c.failed) + " failed";
+  for (const auto& [probe, t] : c.last_write) s += ", " + probe + " last at " + fgmcal::format_iso_time(t);
+  return s + ")";
 }
 
 }  // namespace
@@ -237,6 +282,12 @@ int main(int argc, char** argv) {
     log(1, "HAPI server on http://%s:%d/hapi, live page on http://%s:%d/", host.c_str(), hapi.port(), host.c_str(),
         hapi.port());
   }
+  fgmcal::Status l2_status = fgmcal::Status::ok();
+  auto l2 = start_l2(a, &l2_status);
+  if (!l2_status.is_ok()) {
+    log(3, "%s", l2_status.message().c_str());
+    return fgmcal::kExitRuntime;
+  }
   log(1, "archiving %s into %s%s", a.input.c_str(), a.db.c_str(),
       a.keep_days > 0 ? (" keeping " + std::to_string(a.keep_days) + " days").c_str() : "");
   fgmcal::IngestCounts c;
@@ -256,11 +307,12 @@ int main(int argc, char** argv) {
     feed.join();
     received = feed.received();
   }
+  if (l2) l2->stop();  // after ingest's last commit: the files hold every frame stored
   hapi.stop();
   log(1,
       "stopped: received %llu, stored %llu frames and %llu spin fits, %llu duplicates, %llu refused, %llu gaps, %llu "
-      "pruned, %llu not stored (%llu refused batches), %llu CURVE handshakes refused",
+      "pruned, %llu not stored (%llu refused batches), %llu CURVE handshakes refused%s",
       ull(received), ull(c.stored), ull(c.spin_fits), ull(c.duplicate), ull(c.bad), ull(c.gaps), ull(c.pruned),
-      ull(c.unstored), ull(c.store_failures), ull(sock.value()->handshake_failures()));
+      ull(c.unstored), ull(c.store_failures), ull(sock.value()->handshake_failures()), l2_summary(l2.get()).c_str());
   return rc;
 }

@@ -52,9 +52,26 @@ struct StoredFrame {
   uint32_t flags = 0;
   uint64_t cal_version = 0;
   uint64_t sequence = 0;
+  double cal_time = 0;  // unix s of the cal record used for sample 0
   const unsigned char* bx = nullptr;
   const unsigned char* by = nullptr;
   const unsigned char* bz = nullptr;
+};
+
+// What a spin fit holds beyond its vectors (SpinFit a, sigma, npoints), kept
+// per probe and fit time for the daily L2 file's thP_fgs_a/_sigma/_npoints.
+struct StoredFitStats {
+  double time = 0, a = 0, sigma = 0;
+  uint32_t npoints = 0;
+};
+
+// Frames of one probe and UT day stored after a given row (ArchiveReader::
+// changes_since): what the daily L2 files must be rewritten for. A frame
+// reaching across midnight counts for both days.
+struct ArchiveChange {
+  std::string probe;
+  int64_t day = 0;                      // UT day: floor(unix s / 86400)
+  int64_t first_row = 0, last_row = 0;  // of the frames stored
 };
 
 class ArchiveWriter {
@@ -145,6 +162,13 @@ class ArchiveReader {
                 Columns columns = Columns::kValues);
   // Number of gaps recorded for `ds` in [start, stop).
   Result<int64_t> gaps(const DatasetInfo& ds, double start, double stop);
+  // Each (probe, UT day) with frames stored in rows after `row` (rows are
+  // numbered in the order they were stored), by probe and day.
+  Result<std::vector<ArchiveChange>> changes_since(int64_t row);
+  // Calls `fn` for the fit statistics of `probe` with time in [start, stop),
+  // in time order. An archive made before they were kept has none.
+  Status spin_fit_stats(const std::string& probe, double start, double stop,
+                        const std::function<void(const StoredFitStats&)>& fn);
 
  private:
   ArchiveReader() = default;

@@ -27,6 +27,11 @@
 
 namespace fgmcal {
 
+// The daily L2 file's place in the mission's tree (CDF.md section 6):
+// ROOT/thP/l2/fgm/YYYY/thP_l2_fgm_YYYYMMDD_v01.cdf, as SPEDAS and pyspedas look for it.
+// REQUIRES: yyyymmdd of 8 digits.
+std::string l2_day_path(const std::string& root, const std::string& probe, const std::string& yyyymmdd);
+
 struct L2CdfOptions {
   std::string probe;             // "tha".."the"
   CalibratedCsvColumns columns;  // which vectors and extras the rows carry

@@ -19,6 +19,7 @@
 #include "fgmcal/apply_run.h"
 #include "fgmcal/cal_file.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/l2_cdf.h"
 #include "fgmcal/spin_model.h"
 #include "fgmcal/status.h"
 
@@ -40,8 +41,6 @@ struct L2DayArgs {
 
 // The L1 day's date as YYYYMMDD from its name (th?_l1_fgm_YYYYMMDD...), or "".
 std::string l1_day_of_name(const std::string& path);
-// ROOT/thP/l2/fgm/YYYY/thP_l2_fgm_YYYYMMDD_v01.cdf. REQUIRES: yyyymmdd of 8 digits.
-std::string l2_day_path(const std::string& root, const std::string& probe, const std::string& yyyymmdd);
 
 // Writes the day's file; returns its path. Errors name the input and the
 // reason; nothing is left under the name on error.

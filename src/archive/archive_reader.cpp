@@ -81,7 +81,7 @@ Status ArchiveReader::frames(const DatasetInfo& ds, double start, double stop,
   // The index is on first-sample time: a frame that began up to max_span
   // before `start` may still reach into the range.
   if (sqlite3_prepare_v2(db_,
-                         values ? "SELECT t0,rate,n,flags,cal_version,sequence,bx,by,bz FROM frames "
+                         values ? "SELECT t0,rate,n,flags,cal_version,sequence,bx,by,bz,cal_time FROM frames "
                                   "WHERE dataset=? AND t0>=? AND t0<? AND t_end>? ORDER BY t0"
                                 : "SELECT t0,rate,n FROM frames "
                                   "WHERE dataset=? AND t0>=? AND t0<? AND t_end>? ORDER BY t0",
@@ -102,6 +102,7 @@ Status ArchiveReader::frames(const DatasetInfo& ds, double start, double stop,
       f.flags = static_cast<uint32_t>(sqlite3_column_int64(q.s, 3));
       f.cal_version = static_cast<uint64_t>(sqlite3_column_int64(q.s, 4));
       f.sequence = static_cast<uint64_t>(sqlite3_column_int64(q.s, 5));
+      f.cal_time = sqlite3_column_double(q.s, 9);
       f.bx = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 6));
       f.by = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 7));
       f.bz = static_cast<const unsigned char*>(sqlite3_column_blob(q.s, 8));
@@ -130,6 +131,56 @@ Result<int64_t> ArchiveReader::gaps(const DatasetInfo& ds, double start, double 
   sqlite3_bind_double(q.s, 3, stop);
   if (sqlite3_step(q.s) != SQLITE_ROW) return sql_error(db_, path_, "cannot count gaps");
   return sqlite3_column_int64(q.s, 0);
+}
+
+Result<std::vector<ArchiveChange>> ArchiveReader::changes_since(int64_t row) {
+  Stmt q;
+  // A frame counts for the day of its first sample and that of its last:
+  // t_end is just after the last sample, so a frame ending at midnight
+  // exactly does not reach the next day. CAST truncates, which is floor for
+  // every time after 1970 (no FGM frame is older). Rows are the frames' rowids, which
+  // grow with each insert (prune removes the oldest, never the newest).
+  if (sqlite3_prepare_v2(db_,
+                         "SELECT probe, day, min(r), max(r) FROM ("
+                         " SELECT d.probe AS probe, CAST(f.t0 / 86400.0 AS INTEGER) AS day, f.rowid AS r"
+                         " FROM frames f JOIN datasets d ON d.id = f.dataset WHERE f.rowid > ?1"
+                         " UNION ALL"
+                         " SELECT d.probe, CAST((f.t_end - 1e-6) / 86400.0 AS INTEGER), f.rowid"
+                         " FROM frames f JOIN datasets d ON d.id = f.dataset WHERE f.rowid > ?1)"
+                         " GROUP BY probe, day ORDER BY probe, day",
+                         -1, &q.s, nullptr) != SQLITE_OK) {
+    return sql_error(db_, path_, "cannot query what changed");
+  }
+  sqlite3_bind_int64(q.s, 1, row);
+  std::vector<ArchiveChange> out;
+  int rc;
+  while ((rc = sqlite3_step(q.s)) == SQLITE_ROW) {
+    out.push_back({reinterpret_cast<const char*>(sqlite3_column_text(q.s, 0)), sqlite3_column_int64(q.s, 1),
+                   sqlite3_column_int64(q.s, 2), sqlite3_column_int64(q.s, 3)});
+  }
+  if (rc != SQLITE_DONE) return sql_error(db_, path_, "cannot query what changed");
+  return out;
+}
+
+Status ArchiveReader::spin_fit_stats(const std::string& probe, double start, double stop,
+                                     const std::function<void(const StoredFitStats&)>& fn) {
+  Stmt q;
+  if (sqlite3_prepare_v2(db_, "SELECT t,a,sigma,npoints FROM fit_stats WHERE probe=? AND t>=? AND t<? ORDER BY t", -1,
+                         &q.s, nullptr) != SQLITE_OK) {
+    // An archive opened read-only before any writer of this version made the table.
+    if (std::strstr(sqlite3_errmsg(db_), "no such table")) return Status::ok();
+    return sql_error(db_, path_, "cannot query the fit statistics");
+  }
+  sqlite3_bind_text(q.s, 1, probe.data(), static_cast<int>(probe.size()), SQLITE_STATIC);
+  sqlite3_bind_double(q.s, 2, start);
+  sqlite3_bind_double(q.s, 3, stop);
+  int rc;
+  while ((rc = sqlite3_step(q.s)) == SQLITE_ROW) {
+    fn({sqlite3_column_double(q.s, 0), sqlite3_column_double(q.s, 1), sqlite3_column_double(q.s, 2),
+        static_cast<uint32_t>(sqlite3_column_int64(q.s, 3))});
+  }
+  if (rc != SQLITE_DONE) return sql_error(db_, path_, "cannot read the fit statistics");
+  return Status::ok();
 }
 
 }  // namespace fgmcal

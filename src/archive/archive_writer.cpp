@@ -58,13 +58,14 @@ Result<ArchiveWriter> ArchiveWriter::open(const std::string& path,
   // 64 KiB pages (set before the first table; ignored for an existing file):
   // a frame's blobs are tens of KiB, and with 4 KiB pages the writes go out
   // page by page, a syscall each, which is most of ingest's cost.
-  for (const char* sql : {"PRAGMA page_size=65536", "PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL",
-                          "PRAGMA cache_size=-65536"}) {
+  for (const char* sql :
+       {"PRAGMA page_size=65536", "PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL", "PRAGMA cache_size=-65536"}) {
     if (Status st = exec(w.db_, path, sql); !st.is_ok()) return st;
   }
   if (note && spans_index_missing(w.db_)) {
-    note(path + ": building the index frames_spans over every stored frame (once, for an archive made "
-                "before it: it reads the whole file)");
+    note(path +
+         ": building the index frames_spans over every stored frame (once, for an archive made "
+         "before it: it reads the whole file)");
   }
   if (Status st = exec(w.db_, path, kSchema); !st.is_ok()) return st;
   const char* ins =
@@ -211,6 +212,18 @@ Status ArchiveWriter::insert_spin_fit(const themis::fgm::v1::SpinFit& fit, int* 
     if (Status st = store(f, "fgs", coords, &one); !st.is_ok()) return st;
     *stored += one ? 1 : 0;
   }
+  // What the vectors' rows cannot hold: the daily L2 file's thP_fgs_a, _sigma, _npoints.
+  Stmt q;
+  if (sqlite3_prepare_v2(db_, "INSERT OR IGNORE INTO fit_stats(probe,t,a,sigma,npoints) VALUES(?,?,?,?,?)", -1, &q.s,
+                         nullptr) != SQLITE_OK) {
+    return sql_error(db_, path_, "cannot prepare the fit statistics insert");
+  }
+  sqlite3_bind_text(q.s, 1, fit.probe().data(), static_cast<int>(fit.probe().size()), SQLITE_STATIC);
+  sqlite3_bind_double(q.s, 2, fit.time());
+  sqlite3_bind_double(q.s, 3, fit.a());
+  sqlite3_bind_double(q.s, 4, fit.sigma());
+  sqlite3_bind_int64(q.s, 5, fit.npoints());
+  if (sqlite3_step(q.s) != SQLITE_DONE) return sql_error(db_, path_, "cannot store the fit statistics");
   return Status::ok();
 }
 

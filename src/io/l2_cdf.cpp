@@ -14,6 +14,10 @@
 
 namespace fgmcal {
 
+std::string l2_day_path(const std::string& root, const std::string& probe, const std::string& yyyymmdd) {
+  return root + "/" + probe + "/l2/fgm/" + yyyymmdd.substr(0, 4) + "/" + probe + "_l2_fgm_" + yyyymmdd + "_v01.cdf";
+}
+
 using cdf::CdfWriter;
 using cdf::Type;
 

@@ -28,10 +28,6 @@ std::string l1_day_of_name(const std::string& path) {
   return d;
 }
 
-std::string l2_day_path(const std::string& root, const std::string& probe, const std::string& yyyymmdd) {
-  return root + "/" + probe + "/l2/fgm/" + yyyymmdd.substr(0, 4) + "/" + probe + "_l2_fgm_" + yyyymmdd + "_v01.cdf";
-}
-
 Result<std::string> write_l2_day(const L2DayArgs& a) {
   const std::string probe = probe_from_l1_name(a.l1), day = l1_day_of_name(a.l1);
   if (probe.empty() || day.empty())

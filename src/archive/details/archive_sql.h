@@ -38,6 +38,9 @@ CREATE INDEX IF NOT EXISTS frames_spans ON frames(dataset, t0, t_end, rate, n);
 CREATE TABLE IF NOT EXISTS gaps(
   dataset INTEGER NOT NULL, after_sequence INTEGER NOT NULL, next_sequence INTEGER NOT NULL, t REAL NOT NULL);
 CREATE INDEX IF NOT EXISTS gaps_by_time ON gaps(dataset, t);
+CREATE TABLE IF NOT EXISTS fit_stats(
+  probe TEXT NOT NULL, t REAL NOT NULL, a REAL NOT NULL, sigma REAL NOT NULL, npoints INTEGER NOT NULL,
+  PRIMARY KEY(probe, t)) WITHOUT ROWID;
 )sql";
 
 inline double wall_now() {
