@@ -5,7 +5,9 @@ here, in the mission's layout, and fgmcal's CDF output is read back here
 value for value (bit for bit) beside JCDF.
 
 Writer: zVariables, encoding 6 (little-endian) or 1 (big-endian), values
-split over several VVRs (or GZIP CVVRs), optionally the whole file GZIP (CCR).
+split over several VVRs (or GZIP CVVRs), optionally the whole file GZIP (CCR);
+CDF 3, 2.6 or 2.5 (magic 0000FFFF, CDR release 5, otherwise the 2.6 layout),
+row- or column-major, and a variable may name another compression in its CPR.
 Reader: v3, zVariables, VVR/CVVR/nested VXR, whole-file GZIP, both encodings,
 global and variable attributes.
 """
@@ -29,9 +31,14 @@ def _name(s, n=256):
 class Writer:
     """Builds a whole file in memory: write(path)."""
 
-    def __init__(self, big_endian=False, cvvr_level=0, whole_file_gzip=False, block_records=1000, version=3):
-        """version 2: a CDF 2.6 file (4-byte offsets and sizes, 64-byte names; CDF.md s.1)."""
-        self.v = version
+    def __init__(self, big_endian=False, cvvr_level=0, whole_file_gzip=False, block_records=1000, version=3,
+                 row_major=True):
+        """version 2: a CDF 2.6 file (4-byte offsets and sizes, 64-byte names; CDF.md s.1); 2.5: the same
+        records behind the pre-2.6 magic 0000FFFF with CDR release 5 (as NASA's library wrote until 2.6).
+        row_major False: CDR flags bit 0 clear; the records given to var() are then in column-major order."""
+        self.v = 2 if version in (2, 2.5) else 3
+        self.v25 = version == 2.5
+        self.row_major = row_major
         self.O = "q" if version == 3 else "i"  # offset fields
         self.H = 12 if version == 3 else 8     # record header
         self.N = 256 if version == 3 else 64   # name length
@@ -43,8 +50,11 @@ class Writer:
         self.gattrs = []  # (name, [str])
         self.vattrs = {}  # attr -> [(var index, type, values)]
 
-    def var(self, name, typ, dims, records, record_varying=True):
-        self.vars.append(dict(name=name, type=typ, dims=list(dims), records=records, rv=record_varying))
+    def var(self, name, typ, dims, records, record_varying=True, cpr_type=None):
+        """cpr_type: this variable compressed by that CPR cType (1 RLE, 2 HUFF, ...); its values stay in
+        plain VVRs, since a reader that does not decode the type has to refuse it from the CPR alone."""
+        self.vars.append(dict(name=name, type=typ, dims=list(dims), records=records, rv=record_varying,
+                              cpr=cpr_type))
         return len(self.vars) - 1
 
     def gattr(self, name, text):
@@ -67,11 +77,13 @@ class Writer:
         return struct.pack(">" + fmt.replace("O", self.O), *vals)
 
     def build(self):
-        magic = b"\xcd\xf3\x00\x01" if self.v == 3 else b"\xcd\xf2\x60\x02"
+        magic = b"\xcd\xf3\x00\x01" if self.v == 3 else b"\x00\x00\xff\xff" if self.v25 else b"\xcd\xf2\x60\x02"
         out = bytearray(magic + b"\x00\x00\xff\xff")
         gdr_size = self.H + (4 * 8 + 4 * 5 + 8 + 12 if self.v == 3 else 4 * 4 + 4 * 5 + 4 + 12)
         cdr_size = self.H + (8 if self.v == 3 else 4) + 36 + 256
-        cdr = self._p("Oiiiiiiiii", 8 + cdr_size, self.v, 9 if self.v == 3 else 6, 1 if self.big else 6, 3, 0, 0,
+        release = 9 if self.v == 3 else 5 if self.v25 else 6
+        flags = 3 if self.row_major else 2  # bit 1 single-file; bit 0 row-major
+        cdr = self._p("Oiiiiiiiii", 8 + cdr_size, self.v, release, 1 if self.big else 6, flags, 0, 0,
                       0, 2, -1) + _name("test")
         out += self._rec(1, cdr)
         gdr_at = len(out)
@@ -104,9 +116,10 @@ class Writer:
                 out += self._rec(6, body)
             vxr_at = nxt
             cpr_at = -1
-            if self.level:
+            if self.level or v["cpr"] is not None:
                 cpr_at = len(out)
-                out += self._rec(11, struct.pack(">iiii", 5, 0, 1, self.level))
+                ctype = 5 if v["cpr"] is None else v["cpr"]
+                out += self._rec(11, struct.pack(">iiii", ctype, 0, 1, self.level if ctype == 5 else 0))
             layout.append((vxr_at, cpr_at))
         vdr0 = len(out)
         fixed = len(self._p("OiiOOiiiiiiiOi", *([0] * 14))) + self.H + self.N + 4
@@ -114,7 +127,7 @@ class Writer:
         for i, v in enumerate(self.vars):
             at = len(out)
             nxt = at + sizes[i] if i + 1 < len(self.vars) else 0
-            flags = (1 if v["rv"] else 0) | (4 if self.level else 0)
+            flags = (1 if v["rv"] else 0) | (4 if self.level or v["cpr"] is not None else 0)
             nelem = len(v["records"][0][0]) if v["type"] == 51 and v["records"] else 1
             body = self._p("OiiOOiiiiiiiOi", nxt, v["type"], len(v["records"]) - 1, layout[i][0], layout[i][0],
                                flags, 0, 0, -1, -1, nelem, i, layout[i][1], 0)

@@ -304,7 +304,7 @@ def write_state(path, probe, segments, ecl_segments=None, correction=None,
                 spinras=None, spindec=None, spinras_correction=None, spindec_correction=None,
                 fgm_corr=None, ecl_fgm_corr=None, delta_phi_vars=True, ecl=True,
                 virtual_epochs=False, types=None, omit=(), bad=None, corr_time_name=None,
-                big_endian=False, cvvr_level=0, block_records=1000, date=None):
+                big_endian=False, cvvr_level=0, block_records=1000, date=None, row_major=True, extra_vars=()):
     """Writes one state CDF; returns path.
 
     segments        list of segment dicts (keys t1 and SEG_FIELDS), file order
@@ -317,12 +317,17 @@ def write_state(path, probe, segments, ecl_segments=None, correction=None,
     types           {suffix: CDF type code} e.g. {"spin_segflags": CDF_INT2}
     omit            suffixes (after "P_") not written
     bad             see the module docstring
+    row_major       False: a column-major file (CDR flags bit 0 clear; every variable above has at most one
+                    dimension, where the two orders agree)
+    extra_vars      (name, type, dims, records, cdf_py.Writer.var keyword arguments) written after the rest,
+                    e.g. a variable a reader cannot decode beside the ones it needs
     """
     P = "th" + probe
     types = dict(types or {})
     omit = set(omit)
     ctime = corr_time_name or (P + "_spin_corr_time")
-    w = cdf_py.Writer(big_endian=big_endian, cvvr_level=cvvr_level, block_records=block_records)
+    w = cdf_py.Writer(big_endian=big_endian, cvvr_level=cvvr_level, block_records=block_records,
+                      row_major=row_major)
     day = date or (segments[0]["t1"] if segments else 0.0)
     import time as _time
     ymd = _time.strftime("%Y%m%d", _time.gmtime(math.floor(day / 86400.0) * 86400.0))
@@ -448,6 +453,8 @@ def write_state(path, probe, segments, ecl_segments=None, correction=None,
             w.vattr("FUNCT", e, CDF_CHAR, "comp_themis_epoch")
             w.vattr("COMPONENT_0", e, CDF_CHAR, base + "_epoch0")
             w.vattr("COMPONENT_1", e, CDF_CHAR, base + "_time")
+    for name, code, dims, records, opts in extra_vars:
+        w.var(name, code, dims, records, **opts)
     d = os.path.dirname(path)
     if d:
         os.makedirs(d, exist_ok=True)
