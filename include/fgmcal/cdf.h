@@ -1,13 +1,17 @@
-// CdfFile: a reader of NASA's Common Data Format (CDF v3, and v2.6/2.7), as
-// the CDF Internal Format Description lays it out (../shared/spec/CDF.md s.1, 5).
+// CdfFile: a reader of NASA's Common Data Format (CDF v3, and v2.5/2.6/2.7;
+// 2.5, magic 0000FFFF, has 2.6's records and is read as 2.6), as the CDF
+// Internal Format Description lays it out (../shared/spec/CDF.md s.1, 5).
 //
 // What it reads: zVariables and rVariables, row-major (and column-major for
 // variables with at most one varying dimension, where the two agree), values
 // split over any number of VVRs, nested VXR trees, GZIP-compressed variables
 // (CVVR) and whole-file GZIP (CCR), big- and little-endian value encodings,
 // sparse records (pad or previous), global and variable attributes.
-// Not read: RLE/Huffman compression, VAX/DEC encodings, column-major arrays
-// of 2+ varying dimensions: each is a clear error naming the file.
+// Not read: VAX/DEC encodings, CDFs before 2.5, multi-file CDFs: open()
+// refuses the file. A variable compressed other than by GZIP (RLE, Huffman)
+// or column-major with 2+ varying dimensions: open() lists it, read() of it
+// is an error naming the file and the variable, its file's other variables
+// read normally.
 //
 // Bounded by the file: every offset, count and size is checked against the
 // bytes before use, record chains are cut at a fixed number of links, and a
@@ -147,7 +151,7 @@ class CdfFile {
   static Result<CdfFile> parse(std::vector<uint8_t> bytes, std::string name);
 
   const std::string& name() const { return name_; }
-  int version() const { return version_; }  // 2 or 3
+  int version() const { return version_; }  // 2 (2.5 to 2.7) or 3
   bool big_endian() const { return big_endian_; }
   bool row_major() const { return row_major_; }
   bool compressed_file() const { return compressed_file_; }

@@ -1,4 +1,4 @@
-# cdf: NASA's Common Data Format, read (v2.6+, v3, GZIP) and written (v3),
+# cdf: NASA's Common Data Format, read (v2.5+, v3, GZIP) and written (v3),
 # with CDF_TIME_TT2000 (CDF.md). Knows nothing of THEMIS: the L1 and L2
 # layouts are io's.
 find_package(ZLIB REQUIRED)

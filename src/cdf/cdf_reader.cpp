@@ -90,6 +90,7 @@ Result<CdfFile> CdfFile::parse_owned(std::vector<uint8_t, UninitAllocator<uint8_
 // The steps of decode(), each on the (possibly inflated) file bytes.
 struct CdfFile::Layout {
   CdfFile& f;
+  bool pre26 = false;  // magic 0000FFFF
   bool v3() const { return f.version_ == 3; }
   Status error(const std::string& what) const { return Status::parse_error(f.name_ + ": " + what); }
 
@@ -129,7 +130,12 @@ struct CdfFile::Layout {
     } else if (m1 == 0xCDF26002u) {
       f.version_ = 2;
     } else if (m1 == 0x0000FFFFu) {
-      return error("a CDF older than 2.6 (magic 0000FFFF): not supported");
+      // Before 2.6 (CDF.md s.1 "Magic"). 2.5 has the records of 2.6 for all
+      // this reader decodes (as cdflib reads it), so it is read as 2.6; the
+      // CDR's release tells 2.5 from older, which cdr() refuses: their VDR
+      // holds 128 more bytes before NumElems (cdflib's _read_vdr2).
+      f.version_ = 2;
+      pre26 = true;
     } else {
       char hex[16];
       std::snprintf(hex, sizeof hex, "%08X", m1);
@@ -145,11 +151,13 @@ struct CdfFile::Layout {
     if (!c.ok()) return error("CDR: " + c.why());
     if (c.type() != details::kCdr) return error("no CDR at byte 8 (record type " + std::to_string(c.type()) + ")");
     *gdr = c.off();
-    c.i32();  // version
-    c.i32();  // release
+    const int32_t version = c.i32(), release = c.i32();
     const int32_t enc = c.i32();
     const int32_t flags = c.i32();
     if (!c.ok()) return error("CDR: " + c.why());
+    if (pre26 && (version != 2 || release < 5))
+      return error("a CDF " + std::to_string(version) + "." + std::to_string(release) +
+                   " (magic 0000FFFF, before 2.5): not supported");
     const auto big = encoding_is_big(enc);
     if (!big) return error("encoding " + std::to_string(enc) + " (VAX/DEC or unknown) not supported");
     f.big_endian_ = *big;
@@ -195,8 +203,8 @@ struct CdfFile::Layout {
     if (v->num_elems <= 0 || (v->num_elems != 1 && v->type != 51 && v->type != 52))
       return error(v->name + ": " + std::to_string(v->num_elems) + " elements per value");
     if (v->records < 0) return error(v->name + ": MaxRec below -1");
-    if (!f.row_major_ && v->dims.size() > 1)
-      return error(v->name + ": column-major with " + std::to_string(v->dims.size()) + " varying dimensions");
+    // Column-major with 2+ varying dimensions is refused by read(), so the
+    // file's other variables stay readable.
     return Status::ok();
   }
 

@@ -209,6 +209,12 @@ int64_t Values::as_int64(size_t k) const {
 
 Result<Values> CdfFile::read(const Variable& v) const {
   const std::string where = name_ + ": " + v.name;
+  // Column-major values of 2+ varying dimensions would need a transpose to
+  // the row-major Values promise; refused here, not at open, so that one such
+  // variable leaves the rest of its file readable (as the CPR check below).
+  if (!row_major_ && v.dims.size() > 1)
+    return Status::parse_error(where + ": column-major with " + std::to_string(v.dims.size()) +
+                               " varying dimensions: not supported");
   const bool v3 = version_ == 3;
   RecordCursor c(bytes_, v.vdr, v3);
   c.off();
