@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -164,6 +165,65 @@ TEST(CdfReader, EveryFlippedByteGivesAValueOrAnError) {
     }
   }
   EXPECT_GT(errors, bytes.size() / 10);
+}
+
+// issue 37: a variable the reader cannot decode made open() fail for the
+// whole file; now open() lists it and read() of that one variable fails.
+TEST(CdfReader, AColumnMajorArrayOfTwoVaryingDimensionsIsRefusedWhenRead) {
+  const std::string p = temp_path("colmajor.cdf");
+  const double bv[6] = {1.5, -2.0, 3.25, 4.0, 5.5, -6.0};
+  const int32_t mv[12] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
+  {
+    auto w = CdfWriter::create(p, {});
+    ASSERT_TRUE(w.is_ok());
+    CdfWriter& cw = *w.value();
+    const int b = cw.add_variable("B", Type::kDouble, {3});
+    const int m = cw.add_variable("M", Type::kInt4, {2, 3});
+    cw.variable_attribute("UNITS", m, CdfWriter::text("counts"));
+    ASSERT_TRUE(cw.append(b, bv, 2).is_ok());
+    ASSERT_TRUE(cw.append(m, mv, 2).is_ok());
+    ASSERT_TRUE(cw.close().is_ok());
+  }
+  std::vector<uint8_t> bytes = slurp(p);
+  std::remove(p.c_str());
+  ASSERT_EQ(bytes[43], 3);  // v3 CDR Flags (record at 8, field at 32, big-endian): row-major, single-file
+  bytes[43] = 2;            // column-major: B's one dimension reads the same, M's two cannot
+  auto f = CdfFile::parse(bytes, "cm.cdf");
+  ASSERT_TRUE(f.is_ok()) << f.status().message();
+  EXPECT_FALSE(f.value().row_major());
+  const Variable* m = f.value().find("M");
+  ASSERT_NE(m, nullptr);
+  EXPECT_EQ(m->dims, (std::vector<int32_t>{2, 3}));
+  EXPECT_EQ(m->records, 2);
+  EXPECT_EQ(f.value().var_attr(*m, "UNITS")->text(), "counts");
+  auto mr = f.value().read(*m);
+  ASSERT_FALSE(mr.is_ok());
+  EXPECT_EQ(mr.status().message(), "cm.cdf: M: column-major with 2 varying dimensions: not supported");
+  auto br = f.value().read(*f.value().find("B"));
+  ASSERT_TRUE(br.is_ok()) << br.status().message();
+  ASSERT_EQ(br.value().elements(), 6u);
+  for (size_t k = 0; k < 6; ++k) EXPECT_EQ(br.value().as_double(k), bv[k]);
+}
+
+TEST(CdfReader, AVariableCompressedOtherThanByGzipIsRefusedWhenRead) {
+  const std::string p = write_sample("rle.cdf", 6, 100);
+  std::vector<uint8_t> bytes = slurp(p);
+  std::remove(p.c_str());
+  // The first CPR (v3: size 28, type 11): GZIP (5) -> RLE (1).
+  const uint8_t cpr[12] = {0, 0, 0, 0, 0, 0, 0, 28, 0, 0, 0, 11};
+  auto at = std::search(bytes.begin(), bytes.end(), std::begin(cpr), std::end(cpr));
+  ASSERT_NE(at, bytes.end());
+  at[15] = 1;
+  auto f = CdfFile::parse(bytes, "rle.cdf");
+  ASSERT_TRUE(f.is_ok()) << f.status().message();
+  int refused = 0;
+  for (const Variable& v : f.value().variables()) {
+    auto r = f.value().read(v);
+    if (r.is_ok()) continue;
+    ++refused;
+    EXPECT_EQ(r.status().message(), "rle.cdf: " + v.name + ": compression type 1 not supported (only GZIP, 5)");
+  }
+  EXPECT_EQ(refused, 1);
 }
 
 TEST(Tt2000, MatchesTheDefinitionAcrossLeapSeconds) {

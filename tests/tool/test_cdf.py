@@ -92,15 +92,24 @@ def mission_rows(dt, times, counts, heds, hed_times):
     return rows
 
 
-def make_l1(path, data, **writer_opts):
+def make_l1(path, data, extra=(), hed_dims=(16,), **writer_opts):
+    """extra: (name, type, dims, records, Writer.var keyword arguments) written first, before the L1 variables."""
     w = cdf_py.Writer(**writer_opts)
+    for name, typ, dims, records, opts in extra:
+        w.var(name, typ, dims, records, **opts)
     for dt, (times, counts, heds, hed_times) in data.items():
         w.var(f"tha_{dt}", cdf_py.CDF_INT4, [3], counts)
         w.var(f"tha_{dt}_time", cdf_py.CDF_DOUBLE, [], [[t] for t in times])
-        w.var(f"tha_{dt}_hed", cdf_py.CDF_UINT1, [16], heds)
+        w.var(f"tha_{dt}_hed", cdf_py.CDF_UINT1, list(hed_dims), heds)
         w.var(f"tha_{dt}_hed_time", cdf_py.CDF_DOUBLE, [], [[t] for t in hed_times])
     w.gattr("Project", "THEMIS")
     w.write(path)
+
+
+# Variables fgmcal's reader cannot decode (issue 37): a column-major [2,3] array
+# (two varying dimensions) and a variable whose CPR names RLE.
+UNDECODABLE = (("tha_fgm_matrix", cdf_py.CDF_INT4, [2, 3], [[1, 4, 2, 5, 3, 6]] * 5, {}),
+               ("tha_fgm_rle", cdf_py.CDF_INT4, [3], [[0, 0, 0]] * 5, dict(cpr_type=1)))
 
 
 def tt2000(t):
@@ -266,11 +275,56 @@ class L1(unittest.TestCase):
         epochs = text.split("tha_fgh_epoch")[1].split("Variable ")[0]
         self.assertIn("2020-01-01T00:10:01.000000000", epochs)
 
+    def test_cdf_2_5_reads_exactly_as_2_6(self):
+        """issue 37: a CDF 2.5 file (magic 0000FFFF, CDR release 5) was refused ("a CDF older than 2.6"); its
+        records are 2.6's, so every output equals the v3 and the v2.6 file's, byte for byte."""
+        outs = {}
+        for name, opts in (("v3", {}), ("v26", dict(version=2, block_records=300)),
+                           ("v25", dict(version=2.5, block_records=300)),
+                           ("v25_be", dict(version=2.5, big_endian=True, block_records=64))):
+            path = os.path.join(self.dir, f"tha_l1_fgm_20200101_{name}_spedas.cdf")
+            make_l1(path, self.data, **opts)
+            if name == "v25":
+                with open(path, "rb") as f:
+                    head = f.read(8 + 20)
+                self.assertEqual(head[:8], b"\x00\x00\xff\xff\x00\x00\xff\xff")
+                self.assertEqual(struct.unpack(">ii", head[8 + 12:8 + 20]), (2, 5))  # CDR version, release
+            out = os.path.join(self.dir, f"v25_{name}.csv")
+            self.apply("--in", path, "--out", out, "--profile", "spedas")
+            outs[name] = [text(out.replace(".csv", f"_{dt}.csv")) for dt in ("fgl", "fgh", "fge")]
+        for name in ("v26", "v25", "v25_be"):
+            self.assertTrue(outs[name] == outs["v3"], name)  # (assertEqual's diff of large texts takes minutes)
+        # The times are the written ones, exactly.
+        _, got = read_out(os.path.join(self.dir, "v25_v25_fgh.csv"))
+        self.assertEqual([float(g[0]) for g in got], self.data["fgh"][0])
+
+    def test_a_variable_it_cannot_decode_stops_only_what_needs_it(self):
+        """issue 37: a column-major variable with two varying dimensions made the whole file unreadable at open.
+        Now it is refused when read, naming it, and the file's other variables read normally."""
+        ref_out = os.path.join(self.dir, "undec_ref.csv")
+        self.apply("--in", self.l1, "--out", ref_out, "--profile", "spedas")
+        want = [text(ref_out.replace(".csv", f"_{dt}.csv")) for dt in ("fgl", "fgh", "fge")]
+        for name, opts in (("v3", {}), ("v26", dict(version=2)), ("v25", dict(version=2.5))):
+            path = os.path.join(self.dir, f"tha_l1_fgm_20200101_undec_{name}.cdf")
+            make_l1(path, self.data, extra=UNDECODABLE, row_major=False, **opts)
+            out = os.path.join(self.dir, f"undec_{name}.csv")
+            self.apply("--in", path, "--out", out, "--profile", "spedas")
+            got = [text(out.replace(".csv", f"_{dt}.csv")) for dt in ("fgl", "fgh", "fge")]
+            self.assertTrue(got == want, name)
+        # A variable the L1 layout needs: its read fails, naming the file, the variable and why.
+        path = os.path.join(self.dir, "tha_l1_fgm_20200101_cmhed.cdf")
+        make_l1(path, self.data, hed_dims=(2, 8), row_major=False)
+        p = self.apply("--in", path, "--datatype", "fgh", "--out", os.path.join(self.dir, "cmhed.csv"), ok=False)
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn(path + ": tha_fgh_hed: column-major with 2 varying dimensions: not supported", p.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "cmhed.csv")))
+
     def test_the_tests_own_writer_is_read_by_jcdf_in_every_variant(self):
         """cdf_py makes the L1 files: JCDF, an independent reader, must read them as meant."""
         times = self.data["fgh"][0]
         for name, opts in (("v3", {}), ("v3_be_cvvr", dict(big_endian=True, cvvr_level=6, block_records=37)),
-                           ("v26_whole", dict(version=2, whole_file_gzip=True))):
+                           ("v26_whole", dict(version=2, whole_file_gzip=True)), ("v25", dict(version=2.5)),
+                           ("v25_column_major", dict(version=2.5, row_major=False, extra=UNDECODABLE))):
             path = os.path.join(self.dir, f"tha_l1_fgm_jcdf_{name}.cdf")
             make_l1(path, self.data, **opts)
             p = subprocess.run(["java", "-cp", JCDF, "uk.ac.bristol.star.cdf.util.CdfList", "-data", path],
@@ -382,6 +436,41 @@ class StateAttitude(unittest.TestCase):
                 "--attitude", bad)
         self.assertNotEqual(p.returncode, 0)
         self.assertIn(bad + ": th?_spindec: missing", p.stderr)
+        tmp.cleanup()
+
+
+class UndecodableInState(unittest.TestCase):
+    def test_a_state_cdf_with_a_variable_it_cannot_decode_serves_its_model_and_attitude(self):
+        """issue 37: the spin model and the attitude of a column-major state file with an extra [2,3] array and
+        an RLE variable equal those of the plain file (only the variables they need are read)."""
+        import state_cdf
+        tmp = tempfile.TemporaryDirectory(prefix="fgmcal-stateundec-")
+        t0 = T0 - 600.0
+        syn = state_cdf.synth_segments(t0, t0 + 3600.0, period=3.0, seed=11)
+        att = [(t0 + 60.0 * k, 40.0 + 0.05 * k, 63.0 - 0.02 * k) for k in range(62)]
+        kw = dict(spinras=[(t, ra) for t, ra, _ in att], spindec=[(t, d) for t, _, d in att])
+        plain = state_cdf.write_state(os.path.join(tmp.name, "p", "tha_l1_state_20200101.cdf"), "a", syn.segments,
+                                      **kw)
+        odd = state_cdf.write_state(os.path.join(tmp.name, "u", "tha_l1_state_20200101.cdf"), "a", syn.segments,
+                                    row_major=False, extra_vars=UNDECODABLE, **kw)
+        cal = os.path.join(tmp.name, "tha_fgmcal.txt")
+        with open(cal, "w") as f:
+            f.write(CAL)
+        raw = os.path.join(tmp.name, "raw.csv")
+        with open(raw, "w") as f:
+            f.write("time,b1,b2,b3,datatype,rate_hz\n")
+            f.write("".join(f"{T0 + i / 4.0!r},{1000 + i},{-2000 + 3 * i},{500 - i},fgl,4\n" for i in range(400)))
+        outs = []
+        for state in (plain, odd):
+            p = run("spin-model", "--state", state, "--at", str(t0 + 100.5), str(t0 + 1800.25), str(t0 + 3000.0))
+            self.assertEqual(p.returncode, 0, p.stderr)
+            o = os.path.join(tmp.name, f"o{len(outs)}.csv")
+            q = run("apply", "--cal", cal, "--in", raw, "--out", o, "--state", state, "--attitude", state,
+                    "--coordinates", "dsl,gse")
+            self.assertEqual(q.returncode, 0, q.stderr)
+            outs.append((p.stdout, text(o)))
+        self.assertEqual(outs[0], outs[1])
+        self.assertEqual(len(outs[0][0].splitlines()), 4)
         tmp.cleanup()
 
 
@@ -497,6 +586,17 @@ class BadFiles(unittest.TestCase):
         with open(path, "wb") as f:
             f.write(b)
         self.expect_error(path, "compression type 1 not supported")
+
+    def test_a_cdf_before_2_5_is_refused_at_open(self):
+        """Magic 0000FFFF with CDR release 4: 2.4's VDR is not 2.6's, so the file is refused, naming the version."""
+        path = os.path.join(self.dir, "tha_l1_fgm_v24.cdf")
+        make_l1(path, self.data, version=2.5)
+        b = bytearray(open(path, "rb").read())
+        self.assertEqual(struct.unpack(">ii", b[8 + 12:8 + 20]), (2, 5))
+        b[8 + 16:8 + 20] = struct.pack(">i", 4)
+        with open(path, "wb") as f:
+            f.write(b)
+        self.expect_error(path, path + ": a CDF 2.4 (magic 0000FFFF, before 2.5): not supported")
 
     def test_unsupported_encoding(self):
         path = os.path.join(self.dir, "tha_l1_fgm_vax.cdf")
