@@ -33,9 +33,11 @@ void HapiServer::Impl::data(const httplib::Request& req, httplib::Response& res)
   const auto stop = parse_hapi_time(*stop_s);
   if (!stop) return send_status(res, kBadStop);
   if (*start >= *stop) return send_status(res, kStartNotBeforeStop);
-  const int64_t first_us = std::llround(ds->start * 1e6), end_us = std::llround(ds->stop * 1e6);
+  const double advertised = advertised_stop(*ds, wall_now());
+  const int64_t first_us = std::llround(ds->start * 1e6), end_us = std::llround(advertised * 1e6);
   if (*start < first_us || *stop > end_us) {
-    return send_status(res, kOutsideDates, "this dataset holds " + iso(ds->start) + " to " + iso(ds->stop));
+    return send_status(res, kOutsideDates,
+                       "this dataset's startDate and stopDate are " + iso(ds->start) + " and " + iso(advertised));
   }
   if (static_cast<double>(*stop - *start) > opts.max_request_s * 1e6) {
     return send_status(res, kTooMuch, "at most " + duration(opts.max_request_s) + " per request");

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "details/hapi_impl.h"
@@ -51,13 +52,18 @@ std::string HapiServer::Impl::parameters_json(const DatasetInfo& ds, const bool 
   return o + "]";
 }
 
+double HapiServer::Impl::advertised_stop(const DatasetInfo& ds, double now) {
+  if (now - ds.modified > kLiveWindow) return ds.stop;
+  return (std::floor(ds.stop / 86400.0) + 2.0) * 86400.0;
+}
+
 // The body of an info response without the braces: usable in info, in a
 // data header and inside catalog?depth=all.
 std::string HapiServer::Impl::info_fields(const DatasetInfo& ds, const bool want[kNumParams]) const {
   const double sample_stop = ds.stop, sample_start = std::max(ds.start, ds.stop - 600.0);
   std::string o;
   o += "\"startDate\": " + json_str(iso(ds.start)) + ",\n";
-  o += "\"stopDate\": " + json_str(iso(ds.stop)) + ",\n";
+  o += "\"stopDate\": " + json_str(iso(advertised_stop(ds, wall_now()))) + ",\n";
   o += "\"sampleStartDate\": " + json_str(iso(sample_start)) + ",\n";
   o += "\"sampleStopDate\": " + json_str(iso(sample_stop)) + ",\n";
   if (ds.rate > 0) o += "\"cadence\": " + json_str(duration(1.0 / ds.rate)) + ",\n";

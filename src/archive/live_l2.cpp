@@ -8,15 +8,14 @@
 #include <sstream>
 
 #include "details/archive_l2_day.h"
+#include "details/wall_clock.h"
 #include "fgmcal/archive.h"
 #include "fgmcal/iso_time.h"
 
 namespace fgmcal {
 namespace {
 
-double wall_now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
+using details::wall_now;
 
 std::string mark_path(const std::string& root) {
   return root + "/.fgm-archive-l2";

@@ -68,7 +68,7 @@ class HapiTest(at.ArchiveTestCase):
         deadline = time.time() + timeout
         while time.time() < deadline:
             st, _, b = self.a.get(f"/hapi/info?dataset={dataset}")
-            if st == 200 and json.loads(b)["stopDate"] >= stop_iso:
+            if st == 200 and json.loads(b)["sampleStopDate"] >= stop_iso:
                 return
             time.sleep(0.05)
         self.fail(f"{dataset} never reached {stop_iso}")
@@ -181,7 +181,10 @@ class HapiTest(at.ArchiveTestCase):
         self.assertEqual([d["id"] for d in cat["catalog"]], ["tha_fgh_dsl", "tha_fgh_ssl"])
         info = json.loads(a.get("/hapi/info?dataset=tha_fgh_ssl")[2])
         self.assertEqual(info["startDate"], at.iso_us(at.sample_us(T0, 128, 0)))
-        self.assertEqual(info["stopDate"], at.iso_us(round((T0 + 11) * 1e6)))  # last sample + 1/rate
+        self.assertEqual(info["sampleStopDate"], at.iso_us(round((T0 + 11) * 1e6)))  # last sample + 1/rate
+        # Still receiving frames: stopDate is the end of the UT day after the newest sample's.
+        live_stop = (math.floor((T0 + 11) / 86400) + 2) * 86400
+        self.assertEqual(info["stopDate"], at.iso_us(round(live_stop * 1e6)))
         self.assertEqual(info["cadence"], "PT0.0078125S")
         p = info["parameters"]
         self.assertEqual([x["name"] for x in p], ["Time", "B", "flags", "cal_version"])
@@ -215,6 +218,28 @@ class HapiTest(at.ArchiveTestCase):
         self.assertEqual(gzip.decompress(body), plain)
         self.assertLess(len(body), len(plain) / 2)
 
+    def test_a_growing_dataset_answers_up_to_now_and_a_quiet_one_only_to_its_newest_sample(self):
+        a = self.start(frames=self.standard_frames())
+        newest = at.iso_us(round((T0 + 11) * 1e6))
+        self.wait_stop("tha_fgh_ssl", newest)
+        # From inside the dataset to a minute past its newest sample: the data (HAPI 3.3 s.4.2, a future stopDate).
+        q = f"/hapi/data?dataset=tha_fgh_ssl&start={at.iso_us(round((T0 + 10) * 1e6))}" \
+            f"&stop={at.iso_us(round((T0 + 71) * 1e6))}"
+        st, _, body = a.get(q)
+        self.assertEqual(st, 200, body)
+        last = [f for f in self.sent if f.coordinates == 0][-1]
+        self.assertEqual([float(r[1]) for r in rows_csv(body)], list(last.bx))
+        # A dataset whose last frame came over an hour ago is not growing: stopDate is its newest sample.
+        self.assertEqual(a.stop(), 0)
+        with sqlite3.connect(a.db) as db:
+            db.execute("UPDATE datasets SET modified = modified - 7200")
+        b = self.archive(self.pub.endpoint, db=a.db, name="b")
+        info = json.loads(b.get("/hapi/info?dataset=tha_fgh_ssl")[2])
+        self.assertEqual((info["stopDate"], info["sampleStopDate"]), (newest, newest))
+        st, _, body = b.get(q)
+        self.assertEqual((st, json.loads(body)["status"]["code"]), (400, 1405))
+        self.assertIn(newest, json.loads(body)["status"]["message"])
+
     def test_error_codes_and_their_http_statuses(self):
         a = self.start(frames=self.standard_frames())
         self.wait_stop("tha_fgh_ssl", "2027")
@@ -234,7 +259,7 @@ class HapiTest(at.ArchiveTestCase):
             ("/hapi/data?dataset=tha_fgh_ssl&start=2027-01-15T08:00:01Z&stop=2027-01-15T08:00:01Z", 1404, 400),
             ("/hapi/data?dataset=tha_fgh_ssl&start=2027-01-15T08:00:02Z&stop=2027-01-15T08:00:01Z", 1404, 400),
             ("/hapi/data?dataset=tha_fgh_ssl&start=2027-01-15T07:00:00Z&stop=2027-01-15T08:00:02Z", 1405, 400),
-            ("/hapi/data?dataset=tha_fgh_ssl&start=2027-01-15T08:00:01Z&stop=2027-01-16Z", 1405, 400),
+            ("/hapi/data?dataset=tha_fgh_ssl&start=2027-01-15T08:00:01Z&stop=2027-01-17T00:00:00.001Z", 1405, 400),
             ("/hapi/data?dataset=thb_fgh_ssl&start=2027-01-15T08:00:01Z&stop=2027-01-15T08:00:02Z", 1406, 404),
             ("/hapi/info?dataset=nosuch", 1406, 404),
             ("/hapi/data?" + ok + "&parameters=Bx", 1407, 404),

@@ -37,7 +37,7 @@ class HttpLimits(at.ArchiveTestCase):
         deadline = time.time() + 20
         while time.time() < deadline:
             st, _, body = a.get("/hapi/info?id=tha_fgh_ssl")
-            if st == 200 and json.loads(body)["stopDate"] >= at.iso_us(int((T0 + frames - 0.01) * 1e6))[:19]:
+            if st == 200 and json.loads(body)["sampleStopDate"] >= at.iso_us(int((T0 + frames - 0.01) * 1e6))[:19]:
                 break
             time.sleep(0.1)
         self.pub = pub

@@ -49,7 +49,7 @@ class IngestTest(at.ArchiveTestCase):
             stop = at.iso_us(round((t0 + 4.0) * 1e6))
             while time.time() - sent_at < 3:
                 inf = self.info(a, "tha_fgl_ssl")
-                if inf and inf["stopDate"] >= stop:
+                if inf and inf["sampleStopDate"] >= stop:
                     break
                 time.sleep(0.02)
             lat.append(time.time() - sent_at)
@@ -128,11 +128,11 @@ class IngestTest(at.ArchiveTestCase):
         while time.time() < deadline:
             inf = self.info(a, "tha_fgl_ssl")
             if inf and inf["startDate"] >= at.iso_us(round((newest_end - 86400 - 4) * 1e6)) and \
-                    inf["stopDate"] == at.iso_us(round(newest_end * 1e6)):
+                    inf["sampleStopDate"] == at.iso_us(round(newest_end * 1e6)):
                 break
             time.sleep(0.1)
         self.assertIsNotNone(inf)
-        self.assertEqual(inf["stopDate"], at.iso_us(round(newest_end * 1e6)))
+        self.assertEqual(inf["sampleStopDate"], at.iso_us(round(newest_end * 1e6)))
         # a frame is deleted once it ends more than a day before the newest sample
         self.assertEqual(inf["startDate"], at.iso_us(round((newest_end - 86400 - 4) * 1e6)), inf)
         self.assertEqual(a.stop(), 0)
@@ -184,7 +184,7 @@ class IngestTest(at.ArchiveTestCase):
         deadline = time.time() + 20
         while time.time() < deadline:
             inf = self.info(a, "tha_fgh_ssl")
-            if inf and inf["stopDate"] >= at.iso_us(round(end * 1e6)):
+            if inf and inf["sampleStopDate"] >= at.iso_us(round(end * 1e6)):
                 break
             time.sleep(0.1)
         q = f"/hapi/data?dataset=tha_fgh_ssl&start={at.iso_us(round(T0 * 1e6))}&stop={at.iso_us(round(end * 1e6))}"

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <string>
 
+#include "details/wall_clock.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal::details {
@@ -42,10 +43,6 @@ CREATE TABLE IF NOT EXISTS fit_stats(
   probe TEXT NOT NULL, t REAL NOT NULL, a REAL NOT NULL, sigma REAL NOT NULL, npoints INTEGER NOT NULL,
   PRIMARY KEY(probe, t)) WITHOUT ROWID;
 )sql";
-
-inline double wall_now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
 
 inline Status sql_error(sqlite3* db, const std::string& path, const char* what) {
   return Status::io_error(path + ": " + what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));

@@ -16,6 +16,7 @@
 
 #include "details/hapi_protocol.h"
 #include "details/http_server.h"
+#include "details/wall_clock.h"
 #include "fgmcal/archive.h"
 #include "fgmcal/hapi.h"
 
@@ -36,6 +37,16 @@ struct HapiServer::Impl {
   // The body of an info response without the braces: usable in info, in a
   // data header and inside catalog?depth=all.
   std::string info_fields(const DatasetInfo& ds, const bool want[kNumParams]) const;
+  // The stopDate advertised for `ds` at wall-clock time `now` (HAPI 3.3 s.4.2,
+  // after the error table: a frequently updated dataset may set stopDate in
+  // the future). A dataset that received frames in the last kLiveWindow s is
+  // still growing: the end of the UT day after its newest sample's, so a
+  // client asking up to its "now" (telemetry latency, clock skew) gets data,
+  // not 1405, and startDate..stopDate stays a request of the dataset's span
+  // plus at most two days (replayed years-old telemetry is growing too). Any
+  // other: just after its newest sample.
+  static constexpr double kLiveWindow = 3600.0;
+  static double advertised_stop(const DatasetInfo& ds, double now);
 
   Result<std::vector<DatasetInfo>> datasets() const;
 
