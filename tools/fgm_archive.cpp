@@ -137,6 +137,7 @@ struct ArchiveArgs {
   std::vector<std::string> files;  // import
   std::string import_db;
   std::string server_key, client_key;  // CURVE (curve_client.h)
+  std::string l2_tree;
 };
 
 CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
@@ -163,6 +164,9 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
   app.add_option("--http-idle-timeout", a.idle_timeout, "Seconds an idle keep-alive connection is kept")
       ->check(CLI::Range(1, 3600));
   app.add_option("--contact", a.contact, "Contact shown by /hapi/about");
+  app.add_option("--l2-tree", a.l2_tree,
+                 "The daily L2 tree ROOT (ROOT/thP/l2/fgm/YYYY/thP_l2_fgm_YYYYMMDD_v01.cdf): written live and served "
+                 "read-only at /themis/");
   app.add_option("--server-key", a.server_key, "CURVE: the daemon's public key file (PREFIX.pub); with --client-key")
       ->check(CLI::ExistingFile);
   app.add_option("--client-key", a.client_key,
@@ -222,6 +226,7 @@ int main(int argc, char** argv) {
   ho.contact = a.contact;
   ho.max_request_s = a.max_request_days * 86400.0;
   ho.dygraphs_dir = a.dygraphs;
+  ho.tree_root = a.l2_tree;
   ho.threads = a.http_threads;
   ho.max_connections = a.max_connections;
   ho.max_per_peer = a.max_per_peer;

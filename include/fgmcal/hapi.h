@@ -1,7 +1,8 @@
 // HAPI 3.3 (Heliophysics Application Programmer's Interface,
 // hapi-server/data-specification, hapi-3.3.0/HAPI-data-access-spec-3.3.0.md)
 // over an fgm-archive database: about, capabilities, catalog, info and data
-// under /hapi, and the live quicklook page at /.
+// under /hapi, the live quicklook page at /, and (tree_root) the daily L2
+// tree read-only at /themis/ for SPEDAS's downloaders.
 //
 // Times on the wire are integers of microseconds since 1970 (UTC, no leap
 // seconds, as the mission's unix times): every outgoing time is
@@ -61,6 +62,7 @@ struct HapiOptions {
   std::string contact = "the operator of this fgm-archive (set --contact)";
   double max_request_s = 31 * 86400.0;                          // longer requests answer 1408
   std::string dygraphs_dir = "/usr/share/javascript/dygraphs";  // Debian's libjs-dygraphs
+  std::string tree_root;                                        // served read-only at /themis/ (empty: not served)
   int threads = 32;  // data request threads; each streaming response holds one while it writes
   // The HTTP front end's limits (details/http_server.h): a connection costs
   // no thread until its whole request has arrived.

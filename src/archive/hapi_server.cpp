@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "details/hapi_impl.h"
+#include "details/tree_files.h"
 #include "quicklook_page.h"
 
 namespace fgmcal {
@@ -30,6 +31,9 @@ void HapiServer::Impl::route(const httplib::Request& req, httplib::Response& res
   if (p == "/hapi/info") return info(req, res);
   if (p == "/hapi/data") return data(req, res);
   if (p.rfind("/hapi/", 0) == 0) return send_status(res, kUserError, "no such endpoint");  // section 4.1
+  // The daily L2 tree, read-only, for SPEDAS's downloaders (details/tree_files.h).
+  if (!opts.tree_root.empty() && (p == "/themis" || p.rfind("/themis/", 0) == 0))
+    return serve_tree(opts.tree_root, req, res);
   if (p == "/" || p == "/index.html") return res.set_content(kQuicklookPage, "text/html; charset=utf-8");
   if (p == "/dygraph.min.js" && !dygraph_js.empty()) return res.set_content(dygraph_js, "application/javascript");
   if (p == "/dygraph.min.css" && !dygraph_css.empty()) return res.set_content(dygraph_css, "text/css");
@@ -85,9 +89,11 @@ Status HapiServer::start(const std::string& address, int port) {
   limits.header_timeout_ms = 1000 * std::max(1, m.opts.header_timeout_s);
   limits.idle_timeout_ms = 1000 * std::max(1, m.opts.idle_timeout_s);
   limits.log = m.opts.log;
-  // Data streams go to their own pool: metadata is never queued behind them.
-  m.http =
-      std::make_unique<HttpServer>(limits, handler, [](const httplib::Request& r) { return r.path == "/hapi/data"; });
+  // Data streams and the tree's files (downloads of up to hundreds of MB) go
+  // to their own pool: metadata is never queued behind them.
+  m.http = std::make_unique<HttpServer>(limits, handler, [](const httplib::Request& r) {
+    return r.path == "/hapi/data" || r.path.rfind("/themis/", 0) == 0;
+  });
   if (Status st = m.http->start(address, port); !st.is_ok()) return st;
   m.port = m.http->port();
   return Status::ok();
