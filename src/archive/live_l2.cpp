@@ -95,7 +95,12 @@ Status LiveL2Writer::poll() {
   if (!changes.is_ok()) return changes.status();
   const double now = wall_now();
   for (const ArchiveChange& c : changes.value()) {
-    Day& d = days_[{c.probe, c.day}];
+    auto [at, fresh_day] = days_.try_emplace({c.probe, c.day});
+    Day& d = at->second;
+    // A day forgotten once its file was whole (write_due) that gets late
+    // frames waits for the grace like any ended day, not written at once.
+    const auto nw = newest_.find(c.probe);
+    if (fresh_day && nw != newest_.end() && c.day < nw->second) d.last_write = now;
     if (!d.dirty) d.first_row = c.first_row;
     d.dirty = true;
     d.last_change = now;

@@ -130,6 +130,9 @@ class LiveL2Test(at.ArchiveTestCase):
         self.assertEqual(v[b + "_time"], list(want), b)
         self.assertEqual(v[b + "_epoch"], [tt2000(t) for t in want], b)
         for c, name in enumerate(("ssl", "dsl", "gse", "gsm")):
+            if f"{b}_{name}" not in v:  # no frame of the probe in that system: no variable
+                self.assertFalse([f for f in self.feed.frames if f[0] == probe and f[2] == c], (b, name))
+                continue
             got = vectors(v[f"{b}_{name}"])
             for (t, r), g in zip(want.items(), got):
                 exp = r.get(c, (math.nan,) * 3)
@@ -186,20 +189,29 @@ class LiveL2Test(at.ArchiveTestCase):
         self.assertRegex(a.text(), r"L2 tha: wrote .*tha_l2_fgm_20190320_v01\.cdf \(fgl \d+, fgh 256, fge 8 samples")
         self.assertRegex(a.text(), r"stopped: .*, (\d+) L2 files written \(0 failed, tha last at 20\d\d-")
 
-    def test_late_frames_rewrite_their_past_day_only(self):
-        self.start_archive()
-        self.feed.frame("tha", 0, DAY0 + 100.0, 4.0, 16, seq=1)
-        self.feed.frame("tha", 0, DAY1 + 100.0, 4.0, 16, seq=2)
+    def test_an_ended_day_is_rewritten_a_grace_after_late_frames_the_current_one_each_interval(self):
+        a = self.archive(self.inp, "--l2-tree", self.tree, "--l2-interval", "8", "--l2-grace", "2")
+        self.feed.pub.wait_subscriber()
+        # SSL only: one row a frame, so no file is caught between the rows of one raw frame.
+        self.feed.frame("tha", 0, DAY0 + 100.0, 4.0, 16, systems=(0,), seq=1)
         p0, p1 = path_of(self.tree, "tha", DAY0), path_of(self.tree, "tha", DAY1)
-        self.wait_file(p0, "tha_fgl_time", 16)
+        self.wait_file(p0, "tha_fgl_time", 16)  # a day's first frames: written at once
+        self.feed.frame("tha", 0, DAY1 + 100.0, 4.0, 16, systems=(0,), seq=2)
         self.wait_file(p1, "tha_fgl_time", 16)
-        time.sleep(1.5)  # both written and clean
-        m1 = os.stat(p1).st_mtime_ns
-        self.feed.frame("tha", 0, DAY0 + 50.0, 4.0, 16, seq=3)  # late, for the past day
-        v0 = self.wait_file(p0, "tha_fgl_time", 32)
-        self.check_type(v0, "tha", "fgl", 0, DAY0)
+        first1 = time.time()
+        m0, m1 = os.stat(p0).st_mtime_ns, os.stat(p1).st_mtime_ns
+        self.feed.frame("tha", 0, DAY0 + 50.0, 4.0, 16, systems=(0,), seq=3)  # late, for the day that has ended
+        self.feed.frame("tha", 0, DAY1 + 104.0, 4.0, 16, systems=(0,), seq=4)  # more of the current day
         time.sleep(1.5)
-        self.assertEqual(os.stat(p1).st_mtime_ns, m1, "the current day had nothing new: not rewritten")
+        self.assertEqual(os.stat(p0).st_mtime_ns, m0, "an ended day waits a grace (2 s) after its last frame")
+        v0 = self.wait_file(p0, "tha_fgl_time", 32, timeout=5)  # the grace, not the interval (8 s)
+        self.check_type(v0, "tha", "fgl", 0, DAY0)
+        time.sleep(1.0)
+        self.assertEqual(os.stat(p1).st_mtime_ns, m1, "the current day waits for its interval")
+        v1 = self.wait_file(p1, "tha_fgl_time", 32, timeout=10)
+        self.assertGreaterEqual(time.time() - first1, 7.0, "rewritten an interval after its last write")
+        self.check_type(v1, "tha", "fgl", 0, DAY1)
+        self.assertEqual(a.stop(), 0)
 
     def test_a_reader_never_sees_half_a_file_while_the_current_day_is_rewritten(self):
         self.start_archive()
@@ -252,7 +264,7 @@ class LiveL2Test(at.ArchiveTestCase):
             f.write("in the way\n")
         a = self.start_archive()
         self.feed.frame("tha", 0, DAY0 + 5.0, 4.0, 16, seq=0)
-        self.feed.frame("thb", 0, DAY0 + 5.0, 4.0, 16, seq=0)
+        self.feed.frame("thb", 0, DAY0 + 5.0, 4.0, 16, systems=(0,), seq=0)  # one row: the mark must keep it
         pa = path_of(self.tree, "tha", DAY0)
         self.wait_file(pa, "tha_fgl_time", 16)
         deadline = time.time() + 10
