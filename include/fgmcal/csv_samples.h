@@ -28,7 +28,6 @@
 #include <vector>
 
 #include "fgmcal/cal_math.h"
-#include "fgmcal/helper_thread.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -92,8 +91,8 @@ class CsvSampleReader {
 
   // Appends up to `max` samples to `out`. Returns the number appended (0 at
   // end of input; fewer than `max` is not the end) or the first row error
-  // (then nothing is appended). Large reads are parsed in two halves on two
-  // threads (HelperThread).
+  // (then nothing is appended). Large reads are parsed in two halves at
+  // once (ThreadPool::shared()).
   Result<size_t> read(std::vector<CsvSample>& out, size_t max);
 
   // The next sample of `type` with all its counts (not missing) after the
@@ -135,7 +134,6 @@ class CsvSampleReader {
   size_t block_at_ = 0, block_end_ = 0;  // the bytes of block_ not yet taken as lines
   bool eof_ = false;
   std::vector<Line> lines_;
-  std::unique_ptr<HelperThread> helper_;  // made at the first read large enough to split
 };
 
 }  // namespace fgmcal

@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "details/hapi_impl.h"
-#include "fgmcal/helper_thread.h"
 #include "fgmcal/shortest_double.h"
+#include "fgmcal/thread_pool.h"
 
 namespace fgmcal {
 namespace {
@@ -19,8 +19,7 @@ constexpr size_t kFlushBytes = size_t{1} << 18;
 constexpr size_t kMaxRowBytes = HapiTimeFormatter::kLength + 3 * (kMaxDoubleChars + 1) + 2 * 24;
 
 // A sample's CSV row (time, then the parameters asked for) at p; returns its end.
-char* csv_row(char* p, const char* time, const double* b, uint32_t flags, uint64_t cal_version,
-              const DataRequest& rq) {
+char* csv_row(char* p, const char* time, const double* b, uint32_t flags, uint64_t cal_version, const DataRequest& rq) {
   std::memcpy(p, time, HapiTimeFormatter::kLength);
   p += HapiTimeFormatter::kLength;
   if (rq.want[kB]) {
@@ -59,7 +58,7 @@ class CsvBlocks {
   bool write(httplib::DataSink& sink) {
     const size_t n = samples_.size(), mid = n / 2;
     size_t len[2] = {0, 0};
-    helper_.run([&] { len[0] = format(0, mid, text_[0]); }, [&] { len[1] = format(mid, n, text_[1]); });
+    ThreadPool::shared().run([&] { len[0] = format(0, mid, text_[0]); }, [&] { len[1] = format(mid, n, text_[1]); });
     samples_.clear();
     for (int k = 0; k < 2; ++k)
       if (len[k] > 0 && !sink.write(text_[k].data(), len[k])) return false;
@@ -88,7 +87,6 @@ class CsvBlocks {
   const DataRequest& rq_;
   std::vector<Sample> samples_;
   std::array<std::vector<char>, 2> text_;
-  HelperThread helper_;
 };
 
 // The same as a JSON array element (section 3.7.3), into `row` (replaced).
@@ -151,7 +149,7 @@ void HapiServer::Impl::stream_text(const DataRequest& rq, bool any, httplib::Dat
     for (; i < end && alive; ++i) {
       const int64_t us = sample_time_us(f.start_time, f.sample_rate, i);
       const double b[3] = {load_double(f.bx, i), load_double(f.by, i), load_double(f.bz, i)};
-      if (csv) {         // formatted by the block (its own time formatters)
+      if (csv) {                // formatted by the block (its own time formatters)
         if (used > 0) flush();  // the header first
         alive = alive && csv->add(us, b, f, sink);
         continue;

@@ -7,6 +7,7 @@
 
 #include "fgmcal/csv_samples.h"
 #include "fgmcal/line_fields.h"
+#include "fgmcal/thread_pool.h"
 
 namespace fgmcal {
 
@@ -165,8 +166,7 @@ Result<size_t> CsvSampleReader::read_text(std::vector<CsvSample>& out, size_t ma
   };
   Status first, second;
   if (n >= kSplitRows) {
-    if (!helper_) helper_ = std::make_unique<HelperThread>();
-    helper_->run([&] { parse(0, n / 2, &first); }, [&] { parse(n / 2, n, &second); });
+    ThreadPool::shared().run([&] { parse(0, n / 2, &first); }, [&] { parse(n / 2, n, &second); });
   } else {
     parse(0, n, &first);
   }

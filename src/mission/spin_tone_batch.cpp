@@ -3,11 +3,11 @@
 // interpolation between them; the batches of thm_cal_fgm.pro.
 #include <algorithm>
 #include <cmath>
-#include <thread>
 #include <vector>
 
 #include "details/idl_stats.h"
 #include "fgmcal/spin_tone.h"
+#include "fgmcal/thread_pool.h"
 
 namespace fgmcal {
 namespace {
@@ -17,45 +17,32 @@ using details::interpolate;
 using details::mean_of;
 
 // The chunk fits are independent and are most of the removal's cost: they
-// are split over the machine's cores (at most 4). Each chunk's result is
-// written by one thread into its own slot, so the output does not depend on
-// the number of threads. A thread that cannot start leaves its share to the
-// caller.
+// are split over the process's threads (ThreadPool::shared(), at most 4 at
+// once). Each chunk's result is written by one piece into its own slot, so the
+// output does not depend on the number of threads. A piece that runs out of
+// memory is fitted again by the caller.
 template <typename Fn>
 void fit_chunks_in_parallel(long n, const Fn& fit_range) {
-  const unsigned hw = std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
-  const long per = (n + static_cast<long>(hw) - 1) / static_cast<long>(hw);
-  if (hw == 1 || n < 64) {
+  ThreadPool& pool = ThreadPool::shared();
+  const long parts = static_cast<long>(pool.width());
+  if (parts == 1 || n < 64) {
     fit_range(0, n);
     return;
   }
-  struct Share {
-    long c0, c1;
-    bool done = false;
-  };
-  std::vector<Share> shares;
-  for (unsigned w = 1; w < hw; ++w) {
+  const long per = (n + parts - 1) / parts;
+  std::vector<char> done(static_cast<size_t>(parts), 0);
+  pool.parallel_for(static_cast<size_t>(parts), [&](size_t w) {
     const long c0 = std::min(n, per * static_cast<long>(w)), c1 = std::min(n, c0 + per);
-    if (c0 < c1) shares.push_back(Share{c0, c1});
-  }
-  std::vector<std::thread> pool;
-  pool.reserve(shares.size());
-  for (Share& sh : shares) {
     try {
-      pool.emplace_back([&fit_range, &sh] {
-        try {
-          fit_range(sh.c0, sh.c1);
-          sh.done = true;
-        } catch (...) {  // bad_alloc: the caller fits this share again
-        }
-      });
-    } catch (...) {  // std::system_error: no thread; the caller fits it
+      if (c0 < c1) fit_range(c0, c1);
+      done[w] = 1;
+    } catch (...) {  // bad_alloc: fitted again below
     }
+  });
+  for (long w = 0; w < parts; ++w) {
+    const long c0 = std::min(n, per * w), c1 = std::min(n, c0 + per);
+    if (!done[static_cast<size_t>(w)] && c0 < c1) fit_range(c0, c1);
   }
-  fit_range(0, std::min(n, per));
-  for (std::thread& t : pool) t.join();
-  for (const Share& sh : shares)
-    if (!sh.done) fit_range(sh.c0, sh.c1);
 }
 
 // The chunk length of the batch: trunc(2.5 / sp), sp the first step of a

@@ -12,9 +12,9 @@
 #include "collected_series.h"
 #include "fgmcal/async_writer.h"
 #include "fgmcal/calibrated_csv.h"
-#include "fgmcal/helper_thread.h"
 #include "fgmcal/offline_products.h"
 #include "fgmcal/spin_model.h"
+#include "fgmcal/thread_pool.h"
 
 namespace fgmcal {
 namespace {
@@ -211,7 +211,7 @@ CalibratedRow row_of(const CsvBatch& b, size_t i, CalibratedCsvColumns cols) {
 // row); the text of the rows is independent, so it is formatted in two halves
 // on two threads, each into its own part of the batch's text buffer.
 Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProducts* products, AsyncWriter* writer,
-                   HelperThread& helper) {
+                   ThreadPool& pool) {
   if (products) {
     for (size_t i = 0; i < n; ++i) {
       b.out_rows[i] = row_of(b, i, cols);
@@ -229,7 +229,7 @@ Status write_batch(CsvBatch& b, size_t n, CalibratedCsvColumns cols, OfflineProd
   };
   const size_t mid = n / 2;
   size_t first = 0, second = 0;
-  helper.run([&] { first = format(0, mid); }, [&] { second = format(mid, n); });
+  pool.run([&] { first = format(0, mid); }, [&] { second = format(mid, n); });
   return writer->write(text.data(), first, text.data() + mid * kMaxCalibratedRowChars, second);
 }
 
@@ -254,7 +254,6 @@ struct CsvRun {
   CalibratedCsvColumns cols;
   std::array<std::unique_ptr<SpinToneLive>, 3> lives;
   Calibrator calib;
-  HelperThread helper;
   std::unique_ptr<AsyncWriter> writer;  // with an output, when the rows are written as they come
   std::unique_ptr<CsvBatch> batch = std::make_unique<CsvBatch>();
   CsvApplyStats st;
@@ -278,7 +277,7 @@ struct CsvRun {
         spin->collect(b.rows[i].params.type, b.t[i], b.x[i], b.y[i], b.z[i], b.flags[i], b.cal_time[i], b.phase[i]);
     } else {
       if (opts.spin_tone == SpinToneMode::kLive) live_spin_tone(cal, lives, b, n, st);
-      if (Status w = write_batch(b, n, cols, products, writer.get(), helper); !w.is_ok()) return w;
+      if (Status w = write_batch(b, n, cols, products, writer.get(), ThreadPool::shared()); !w.is_ok()) return w;
     }
     st.samples += n;
     return Status::ok();

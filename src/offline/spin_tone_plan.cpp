@@ -3,13 +3,13 @@
 // written in input order (formatted on the machine's cores).
 #include <cerrno>
 #include <cstring>
-#include <thread>
 #include <vector>
 
 #include "collected_series.h"
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/csv_apply.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/thread_pool.h"
 
 namespace fgmcal {
 
@@ -70,17 +70,17 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts
   for (const auto& s : series_)
     for (uint8_t m : s->tone_mask) stats->spin_tone_corrected += m;
   // Formatting the numbers is most of the cost here: slices of rows are
-  // formatted on the machine's cores (at most 4) into their own buffers and
-  // written in order. The products take rows in order (the spin fits): then one.
-  const size_t workers = products ? 1 : std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
+  // formatted at once on the process's threads (ThreadPool::shared()) into
+  // their own buffers and written in order. The products take rows in order
+  // (the spin fits): then one.
+  ThreadPool& pool = ThreadPool::shared();
+  const size_t workers = products ? 1 : pool.width();
   constexpr size_t kSlice = 32768;
   std::vector<std::vector<char>> text(workers, std::vector<char>(out ? kSlice * kMaxCalibratedRowChars : 0));
   std::vector<size_t> bytes(workers);
   std::vector<Status> status(workers, Status::ok());
   std::array<size_t, 3> at{};  // next row of each series
   for (size_t r0 = 0; r0 < order_.size(); r0 += workers * kSlice) {
-    std::vector<std::thread> pool;
-    std::vector<bool> threaded(workers, false);
     std::array<size_t, 3> pos = at;
     std::vector<std::array<size_t, 3>> starts(workers);
     std::vector<std::pair<size_t, size_t>> range(workers);
@@ -95,17 +95,7 @@ Status SpinTonePlan::write(std::FILE* out, CsvApplyStats* stats, OfflineProducts
       status[w] = format_slice(range[w].first, range[w].second, starts[w], cols, products,
                                out ? text[w].data() : nullptr, &bytes[w]);
     };
-    for (size_t w = 1; w < workers; ++w) {
-      try {
-        pool.emplace_back([&, w] { format(w); });
-        threaded[w] = true;
-      } catch (...) {  // no thread: formatted below
-      }
-    }
-    format(0);
-    for (std::thread& t : pool) t.join();
-    for (size_t w = 1; w < workers; ++w)
-      if (!threaded[w]) format(w);
+    pool.parallel_for(workers, format);
     for (size_t w = 0; w < workers; ++w) {
       if (!status[w].is_ok()) return status[w];
       if (out && std::fwrite(text[w].data(), 1, bytes[w], out) != bytes[w])
