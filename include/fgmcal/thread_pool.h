@@ -37,8 +37,16 @@ class ThreadPool {
   ThreadPool(const ThreadPool&) = delete;
   ThreadPool& operator=(const ThreadPool&) = delete;
 
-  // The process's pool: min(cores, 4) - 1 threads (none on one core).
+  // The process's pool: width_for(getenv("FGMCAL_THREADS"), the CPUs this
+  // process may run on) - 1 threads, started at the first call.
   static ThreadPool& shared();
+  // Pieces at once for a process allowed `cpus` CPUs (its affinity mask, which
+  // Slurm and taskset set, not the machine's count): FGMCAL_THREADS when it is
+  // an integer 1..64 (`fgmcal l2 --tree -j N` gives each day's process its
+  // share), else min(cpus, 4); at least 1.
+  static unsigned width_for(const char* env, unsigned cpus);
+  // The CPUs of this process's affinity mask (the machine's count if unknown).
+  static unsigned available_cpus();
   // Pieces that can run at once: the helper threads and the caller.
   unsigned width() const { return static_cast<unsigned>(threads_.size()) + 1; }
 

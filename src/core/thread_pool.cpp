@@ -1,6 +1,9 @@
 #include "fgmcal/thread_pool.h"
 
+#include <sched.h>
+
 #include <algorithm>
+#include <cstdlib>
 #include <system_error>
 
 namespace fgmcal {
@@ -25,10 +28,26 @@ ThreadPool::~ThreadPool() {
   for (std::thread& t : threads_) t.join();
 }
 
+unsigned ThreadPool::width_for(const char* env, unsigned cpus) {
+  if (env && *env) {
+    char* end = nullptr;
+    const long v = std::strtol(env, &end, 10);
+    if (*end == '\0' && v >= 1 && v <= 64) return static_cast<unsigned>(v);
+  }
+  return std::max(1u, std::min(4u, cpus));
+}
+
+unsigned ThreadPool::available_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return static_cast<unsigned>(std::max(1, CPU_COUNT(&set)));
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
 ThreadPool& ThreadPool::shared() {
   // Never destroyed: a thread of a static object's destructor could still
   // call it at exit, and the threads end with the process anyway.
-  static ThreadPool* pool = new ThreadPool(std::max(1u, std::min(4u, std::thread::hardware_concurrency())) - 1);
+  static ThreadPool* pool = new ThreadPool(width_for(std::getenv("FGMCAL_THREADS"), available_cpus()) - 1);
   return *pool;
 }
 

@@ -6,8 +6,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -16,6 +18,7 @@
 #include <set>
 
 #include "fgmcal/l2_day.h"
+#include "fgmcal/thread_pool.h"
 
 extern char** environ;
 
@@ -129,6 +132,47 @@ bool l2_day_up_to_date(const L2DayPlan& p) {
   return true;
 }
 
+namespace {
+
+// The day processes' environment: this one's, with each its share of the CPUs
+// (ThreadPool::width_for) unless FGMCAL_THREADS is set: -j processes of the
+// full width would each split work the others need.
+std::vector<std::string> child_environment(unsigned jobs) {
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, "FGMCAL_THREADS=", 15) != 0) env.emplace_back(*e);
+  const char* threads = std::getenv("FGMCAL_THREADS");
+  env.push_back(std::string("FGMCAL_THREADS=") +
+                (threads && *threads
+                     ? threads
+                     : std::to_string(std::clamp(ThreadPool::available_cpus() / std::max(1u, jobs), 1u, 4u))));
+  return env;
+}
+
+// Starts one day's process, its stderr into `log` (a mkstemp template, filled in).
+Result<pid_t> spawn_day(std::vector<std::string>& args, std::vector<char*>& env, char* log) {
+  const int fd = ::mkstemp(log);
+  if (fd < 0) return Status::io_error(std::string("/tmp: cannot create a log file: ") + std::strerror(errno));
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_adddup2(&fa, fd, 2);
+  std::vector<char*> argv;
+  for (std::string& s : args) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), env.data());
+  posix_spawn_file_actions_destroy(&fa);
+  ::close(fd);
+  if (rc != 0) {
+    std::remove(log);
+    return Status::io_error(args[0] + ": cannot start: " + std::strerror(rc));
+  }
+  return pid;
+}
+
+}  // namespace
+
 Result<L2TreeStats> run_l2_tree(const L2TreeArgs& a) {
   std::error_code ec;
   if (!fs::is_directory(a.tree, ec)) return Status::not_found(a.tree + ": not a directory (the L1 tree)");
@@ -171,6 +215,10 @@ Result<L2TreeStats> run_l2_tree(const L2TreeArgs& a) {
     progress(false);
     return true;
   };
+  std::vector<std::string> env_text = child_environment(a.jobs);
+  std::vector<char*> child_env;
+  for (std::string& e : env_text) child_env.push_back(e.data());
+  child_env.push_back(nullptr);
   for (const std::string& probe : a.probes) {
     for (int64_t day = a.from; day <= a.to; ++day) {
       L2DayPlan p = plan_l2_day(a.tree, a.out_tree, probe, day);
@@ -201,24 +249,10 @@ Result<L2TreeStats> run_l2_tree(const L2TreeArgs& a) {
       args.insert(args.end(), {"--state", join(p.state)});
       if (a.tables_from_tree && !p.spin_cal.empty()) args.insert(args.end(), {"--spin-harmonics", p.spin_cal});
       char log[] = "/tmp/fgmcal-l2-XXXXXX";
-      const int fd = ::mkstemp(log);
-      if (fd < 0) return Status::io_error(std::string("/tmp: cannot create a log file: ") + std::strerror(errno));
-      posix_spawn_file_actions_t fa;
-      posix_spawn_file_actions_init(&fa);
-      posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-      posix_spawn_file_actions_adddup2(&fa, fd, 2);
-      std::vector<char*> argv;
-      for (std::string& s : args) argv.push_back(s.data());
-      argv.push_back(nullptr);
-      pid_t pid = 0;
-      const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-      posix_spawn_file_actions_destroy(&fa);
-      ::close(fd);
-      if (rc != 0) {
-        std::remove(log);
-        return Status::io_error(args[0] + ": cannot start: " + std::strerror(rc));
-      }
-      running.emplace(pid, Child{std::move(p), log});
+      auto pid = spawn_day(args, child_env, log);
+      if (!pid.is_ok()) return pid.status();
+      const pid_t pid_value = pid.value();
+      running.emplace(pid_value, Child{std::move(p), log});
       while (reap(false)) {
       }
       progress(false);

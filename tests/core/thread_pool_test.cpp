@@ -93,5 +93,18 @@ TEST(ThreadPool, TheSharedPoolIsOneAndStartsItsThreadsOnce) {
   EXPECT_EQ(process_threads(), before);
 }
 
+TEST(ThreadPool, TheWidthIsTheEnvironmentsWhenValidElseTheAllowedCpusUpToFour) {
+  EXPECT_EQ(ThreadPool::width_for(nullptr, 2), 2u);
+  EXPECT_EQ(ThreadPool::width_for(nullptr, 1), 1u);
+  EXPECT_EQ(ThreadPool::width_for(nullptr, 0), 1u);
+  EXPECT_EQ(ThreadPool::width_for(nullptr, 64), 4u);
+  EXPECT_EQ(ThreadPool::width_for("1", 8), 1u);
+  EXPECT_EQ(ThreadPool::width_for("6", 2), 6u);
+  for (const char* bad : {"", "0", "-3", "65", "2x", "x"}) EXPECT_EQ(ThreadPool::width_for(bad, 3), 3u) << bad;
+  const unsigned cpus = ThreadPool::available_cpus();
+  EXPECT_GE(cpus, 1u);
+  EXPECT_LE(cpus, std::max(1u, std::thread::hardware_concurrency()));
+}
+
 }  // namespace
 }  // namespace fgmcal
