@@ -7,8 +7,10 @@
 # CMakeLists, writes both down and adds the `fgmcal_layer_check` step to ALL:
 # cmake/check_layers.py fails the build when a file of a target includes a
 # header owned by a target it does not link (for a public header: does not
-# link PUBLIC), when a header in include/fgmcal/ has no owner or two, or when
-# one is used by no target but its owner (then it belongs beside the sources).
+# link PUBLIC), or a third-party header (<zmq.hpp>, <sqlite3.h>, ...) of a
+# package it does not link (PUBLIC), when a header in include/fgmcal/ has no
+# owner or two, or when one is used by no target but its owner (then it
+# belongs beside the sources).
 
 # fgmcal_layer(TARGET [HEADERS h...] [GENERATED h...])
 function(fgmcal_layer target)
@@ -18,17 +20,24 @@ function(fgmcal_layer target)
   set_property(TARGET ${target} PROPERTY FGMCAL_GENERATED_HEADERS "${L_GENERATED}")
 endfunction()
 
+# What `target` links (prop LINK_LIBRARIES) or links PUBLIC (INTERFACE_LINK_LIBRARIES):
+# our targets by their real names, third-party packages as target_link_libraries
+# names them (SQLite::SQLite3, cppzmq): check_layers.py maps those to the headers
+# they allow. A package's imported target is visible only in the folder that found
+# it, so it is recorded by name, not looked up.
 function(_fgmcal_layer_deps out target prop)
   get_target_property(libs ${target} ${prop})
   set(deps "")
   if(libs)
     foreach(l IN LISTS libs)
-      if(l MATCHES "^\\$<" OR NOT TARGET ${l})
-        continue()  # $<LINK_ONLY:...> (a private dependency) or a plain library
+      if(l MATCHES "^\\$<" OR l MATCHES "^-")
+        continue()  # $<LINK_ONLY:...> (a private dependency) or a linker flag
       endif()
-      get_target_property(real ${l} ALIASED_TARGET)
-      if(real)
-        set(l ${real})
+      if(TARGET ${l})
+        get_target_property(real ${l} ALIASED_TARGET)
+        if(real)
+          set(l ${real})
+        endif()
       endif()
       list(APPEND deps ${l})
     endforeach()

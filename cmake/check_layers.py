@@ -9,16 +9,50 @@ file:line and the reason, when
     link (directly or through PUBLIC links of what it links);
   - a public header includes one its owner does not link PUBLIC (its users
     could not compile it);
+  - a file includes a third-party header (#include <zmq.hpp>, <sqlite3.h>,
+    <spdlog/...>: THIRD_PARTY below) of a package its target does not link,
+    or, in a public header, does not link PUBLIC (so core, linking Eigen
+    only, includes no ZeroMQ, spdlog or SQLite);
   - a header in include/fgmcal/ is owned by no target or by two, or is used by
     no target but its owner (then it belongs beside its owner's sources).
 Private headers (quoted includes found beside the including file or in its
-target's folder) are followed as part of the including target.
+target's folder) are followed as part of the including target. System and
+standard headers (<vector>, <unistd.h>) are not checked.
 """
 import os
 import re
 import sys
 
-INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"')
+INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^">]+)[">]')
+
+# The third-party headers, by name or by prefix ("dir/"), and the link items
+# (as target_link_libraries names them) any one of which lets a target include
+# them. One table: a new package adds its line here.
+THIRD_PARTY = [
+    (("zmq.h",), ("cppzmq", "cppzmq-static", "libzmq", "libzmq-static")),
+    (("zmq.hpp", "zmq_addon.hpp"), ("cppzmq", "cppzmq-static")),
+    (("spdlog/",), ("spdlog::spdlog", "spdlog::spdlog_header_only")),
+    (("fmt/",), ("fmt::fmt", "fmt::fmt-header-only", "spdlog::spdlog", "spdlog::spdlog_header_only")),
+    (("sqlite3.h", "sqlite3ext.h"), ("SQLite::SQLite3",)),
+    (("httplib.h",), ("PkgConfig::HTTPLIB", "httplib::httplib")),
+    (("google/protobuf/",), ("protobuf::libprotobuf", "protobuf::libprotobuf-lite")),
+    (("CLI/",), ("CLI11::CLI11",)),
+    (("toml++/",), ("tomlplusplus::tomlplusplus",)),
+    (("Eigen/", "unsupported/Eigen/"), ("Eigen3::Eigen",)),
+    (("zlib.h", "zconf.h"), ("ZLIB::ZLIB",)),
+    (("systemd/",), ("PkgConfig::SYSTEMD",)),
+    (("gtest/", "gmock/"), ("GTest::gtest", "GTest::gtest_main", "GTest::gmock", "GTest::gmock_main",
+                            "GTest::GTest", "GTest::Main")),
+    (("benchmark/",), ("benchmark::benchmark", "benchmark::benchmark_main")),
+]
+
+
+def package_of(inc):
+    """The link items that allow `inc`, or None for a header not in THIRD_PARTY."""
+    for names, items in THIRD_PARTY:
+        if any(inc == n or (n.endswith("/") and inc.startswith(n)) for n in names):
+            return items
+    return None
 
 
 def read_spec(path):
@@ -54,7 +88,7 @@ def includes(path):
         for n, line in enumerate(f, 1):
             m = INCLUDE.match(line)
             if m:
-                yield n, m.group(1)
+                yield n, m.group(1) == "<", m.group(2)
 
 
 def main():
@@ -87,7 +121,7 @@ def main():
                 continue
             done.add(path)
             rel = os.path.relpath(path, os.path.dirname(include_dir.rstrip("/")) + "/..")
-            for n, inc in includes(path):
+            for n, angled, inc in includes(path):
                 if inc.startswith("fgmcal/"):
                     h = inc[len("fgmcal/"):]
                     o = owner.get(h)
@@ -110,11 +144,25 @@ def main():
                         errors.append(f"{rel}:{n}: {t} includes {inc} of {o}, which it does not link"
                                       + (" PUBLIC" if public else ""))
                 else:
-                    for base in (os.path.dirname(path), d["dir"]):
+                    local = None
+                    for base in ((os.path.dirname(path), d["dir"]) if not angled else ()):
                         cand = os.path.normpath(os.path.join(base, inc))
                         if os.path.isfile(cand):
-                            files.append((cand, public))
+                            local = cand
                             break
+                    if local:
+                        files.append((local, public))
+                        continue
+                    items = package_of(inc)
+                    if items is None:
+                        continue  # a system or standard header
+                    if public and not sees_public & set(items):
+                        errors.append(f"{rel}:{n}: public header includes <{inc}>, but {t} does not link "
+                                      f"{' or '.join(items[:2])} PUBLIC (its users could not compile it; "
+                                      f"hide it in the sources: CONTRIBUTING.md)")
+                    elif not public and not sees & set(items):
+                        errors.append(f"{rel}:{n}: {t} includes <{inc}>, but does not link "
+                                      f"{' or '.join(items[:2])} (the layers point down: CONTRIBUTING.md)")
 
     # Used beyond its owner: directly, or through a public header that is.
     used = {h: bool(users[h] - {owner[h]}) for h in owner}
