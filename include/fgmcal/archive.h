@@ -13,8 +13,6 @@
 // any threads or processes, may read while one writer writes (WAL).
 #pragma once
 
-#include <sqlite3.h>
-
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -22,6 +20,11 @@
 #include <vector>
 
 #include "fgmcal/status.h"
+
+// SQLite's handles, opaque here: SQLite is the archive's inside (linked
+// PRIVATE), its users neither include nor link it.
+struct sqlite3;
+struct sqlite3_stmt;
 
 namespace themis::fgm::v1 {
 class SslFrame;

@@ -16,6 +16,6 @@ add_library(fgmcal::archive ALIAS fgmcal_archive)
 # floating-point exceptions, and every value is the same.
 set_source_files_properties(hapi_time.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(fgmcal_archive PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(fgmcal_archive PUBLIC fgmcal::core fgmcal::transport SQLite::SQLite3
-  PRIVATE fgmcal::proto fgmcal::io PkgConfig::HTTPLIB ZLIB::ZLIB fgmcal::options)
+target_link_libraries(fgmcal_archive PUBLIC fgmcal::core fgmcal::transport
+  PRIVATE fgmcal::proto fgmcal::io SQLite::SQLite3 PkgConfig::HTTPLIB ZLIB::ZLIB fgmcal::options)
 fgmcal_layer(fgmcal_archive HEADERS archive.h hapi.h archive_ingest.h live_l2.h)
