@@ -14,27 +14,9 @@
 #include <string>
 
 #include "fgmcal/probe.h"
+#include "fgmcal/reject.h"
 
 namespace fgmcal {
-
-enum class Reject : uint8_t {
-  kMalformed,       // payload is not a RawFrame
-  kTooManyParts,    // more than [topic, payload]
-  kUnknownProbe,    // probe not tha..the
-  kNoCal,           // no cal file loaded for the probe
-  kLengthMismatch,  // b1/b2/b3 differ in length
-  kEmpty,           // zero samples
-  kBadTime,         // start_time not finite
-  kBadRate,         // sample_rate negative/non-finite, or none derivable
-  kBadHeader,       // header present but not 16 bytes
-  kBadField,        // range > 15, mode/filter > 3, spin_period < 0 or non-finite
-  kOversized,       // more samples than a ring slot holds
-  // Not a reason: check_raw_frame's "acceptable". Last, so that it is also
-  // the number of reasons (kRejectReasons).
-  kAccepted
-};
-inline constexpr size_t kRejectReasons = static_cast<size_t>(Reject::kAccepted);
-const char* reject_name(Reject r);
 
 struct DaemonCounters {
   using C = std::atomic<uint64_t>;

@@ -14,7 +14,7 @@
 
 #include "fgm.pb.h"
 #include "fgmcal/cal_math.h"
-#include "fgmcal/daemon_counters.h"
+#include "fgmcal/reject.h"
 
 namespace fgmcal {
 
