@@ -51,7 +51,9 @@ add_executable(fgmcal_io_tests
   io/calibrated_csv_test.cpp
   io/components_toml_test.cpp
   io/csv_samples_test.cpp
-  io/recording_test.cpp)
+  io/recording_test.cpp
+  io/spin_harmonic_source_test.cpp
+  support/alloc_counter.cpp)
 target_link_libraries(fgmcal_io_tests PRIVATE fgmcal::io GTest::gtest_main fgmcal::options)
 target_compile_definitions(fgmcal_io_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fgmcal_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS io)

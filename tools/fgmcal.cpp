@@ -29,7 +29,7 @@
 #include "fgmcal/iso_time.h"
 #include "fgmcal/l1_fgm.h"
 #include "fgmcal/offline_products.h"
-#include "fgmcal/spin_harmonics.h"
+#include "fgmcal/spin_harmonic_source.h"
 #include "fgmcal/spin_model_table.h"
 #include "fgmcal/version.h"
 #include "fgmcal_cli.h"
@@ -110,7 +110,7 @@ int run_apply_recording(const ApplyArgs& a, const fgmcal::CalOptions& opts, cons
   if (harmonics) {
     r.spin_harmonics = a.spin_harmonics;
     if (!a.shadows.empty()) {
-      auto s = fgmcal::ShadowIntervals::load(a.shadows);
+      auto s = fgmcal::load_shadow_intervals(a.shadows);
       if (!s.is_ok()) return fail(s.status().message());
       shadows = std::make_unique<fgmcal::ShadowIntervals>(std::move(s.value()));
       r.shadows = shadows.get();

@@ -17,6 +17,7 @@
 #include "fgmcal/fgm_header.h"
 #include "fgmcal/l2_cdf.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/spin_harmonic_source.h"
 #include "fgmcal/spin_model.h"
 #include "fgmcal/status.h"
 
@@ -41,7 +42,7 @@ struct ApplyRun {
   bool quiet = false;  // no summary lines on stderr
 };
 
-// --spin-harmonics PATH and --shadows FILE (spin_harmonics.h), opened for a run.
+// --spin-harmonics PATH and --shadows FILE (spin_harmonic_source.h), opened for a run.
 struct SpinHarmonicInput {
   std::unique_ptr<SpinHarmonicSource> source;
   std::unique_ptr<ShadowIntervals> shadows;

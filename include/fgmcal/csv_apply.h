@@ -46,7 +46,7 @@ struct CsvApplyStats {
 // The spin-harmonic step of calibrate_csv (spin_harmonics.h): its tables, the
 // shadows (may be null) and the probe whose tables apply.
 struct SpinHarmonicStep {
-  SpinHarmonicSource* source = nullptr;
+  SpinHarmonicTables* source = nullptr;
   const ShadowIntervals* shadows = nullptr;
   size_t probe = 0;
 };

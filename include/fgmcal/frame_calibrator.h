@@ -89,7 +89,7 @@ class FrameCalibrator {
   // Turns the spin-harmonic removal on (source non-null) or off; the step
   // runs after the kernel and before the live spin tone. REQUIRES: source and
   // shadows outlive their use here (the owner swaps them between frames).
-  void set_spin_harmonics(SpinHarmonicSource* source, const ShadowIntervals* shadows) {
+  void set_spin_harmonics(SpinHarmonicTables* source, const ShadowIntervals* shadows) {
     harmonics_ = source;
     shadows_ = shadows;
   }
@@ -117,7 +117,7 @@ class FrameCalibrator {
   std::vector<std::unique_ptr<SpinToneLive>> tone_;  // [probe * 3 + type], kLive only
   std::vector<double> tone_x_, tone_y_;              // the live offsets of a frame (not published)
   std::string model_, profile_;
-  SpinHarmonicSource* harmonics_ = nullptr;
+  SpinHarmonicTables* harmonics_ = nullptr;
   const ShadowIntervals* shadows_ = nullptr;
   std::array<const SpinModel*, kNumProbes> models_{};
   std::array<ShadowIntervals, kNumProbes> model_shadows_{};

@@ -6,16 +6,18 @@
 //   B_ssl = Mfilt (Mcal (kr (raw + dac) - S(phi)) - Ocal),
 // which, Mcal and Mfilt being linear, is the kernel's output minus
 // Mfilt Mcal S(phi): the form applied here (apply_spin_harmonics).
-// Thread-safety: a SpinHarmonicTable is immutable; a SpinHarmonicSource is
-// used by one thread (it loads tables lazily).
+// Pure computation: the tables' files (which month's file, where, read when)
+// are io's SpinHarmonicSource (spin_harmonic_source.h), behind
+// SpinHarmonicTables.
+// Thread-safety: a SpinHarmonicTable is immutable; a SpinHarmonicTables is
+// used by one thread (io's loads tables lazily).
 #pragma once
 
 #include <array>
 #include <cstddef>
-#include <map>
-#include <memory>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "fgmcal/cal_file.h"
@@ -35,8 +37,8 @@ class SpinHarmonicTable {
     double degree;
     std::array<double, 3> offset;  // nT, sensor axes 1..3
   };
+  // `source` names the table in errors (source:line) and in source().
   static Result<SpinHarmonicTable> parse(std::string_view text, const std::string& source);
-  static Result<SpinHarmonicTable> load(const std::string& path);
   // S(phi) for phi in degrees: linear in DEGREE (IDL INTERPOL), no
   // wrap-around at 360: below the first or above the last row it is
   // extrapolated from the first two or the last two rows.
@@ -49,59 +51,25 @@ class SpinHarmonicTable {
   std::string source_;
 };
 
-// The mission's monthly file name: th<p>_<YYYYMM>01_<YYYYMM><last day>_avgdist.txt.
-std::string spin_harmonic_month_file(size_t probe, int year, int month);
-// th<p>_default_avgdist.txt
-std::string spin_harmonic_default_file(size_t probe);
-
-// Where the tables come from: one file for every probe and month, or a
-// directory of the mission's monthly files and default files (in the
-// directory itself or below it in th?/l1/fgm/0000/spin_cal/, the mission's
-// layout). A month's table is its monthly file, else the probe's default.
-class SpinHarmonicSource {
+// Where each probe's table for a time comes from: io's SpinHarmonicSource
+// (the mission's monthly files), or a test's. Used by one thread.
+class SpinHarmonicTables {
  public:
-  // REQUIRES: path names an existing file or directory.
-  explicit SpinHarmonicSource(std::string path);
-  // The table of `probe` for the UTC month of t, or an error naming the month
-  // and the files looked for (no monthly file and no default), or the bad
-  // table's file:line. Loads each file once and remembers each month's
-  // answer, a table or the miss: a month without a table costs a lookup a
-  // sample after its first, nothing allocated (the miss's Status is shared).
-  Result<const SpinHarmonicTable*> table_for(size_t probe, double t);
-  // Loads every table of the path now (each probe's monthly and default
-  // files): table_for does no I/O afterwards (the daemon's worker). Returns
-  // the first bad table's file:line.
-  Status preload();
-  const std::string& path() const { return path_; }
-
- private:
-  // A month's answer: its table, or null and why (the files looked for).
-  struct Month {
-    const SpinHarmonicTable* table = nullptr;
-    Status missing;
-  };
-  Result<const SpinHarmonicTable*> load_once(const std::string& file);
-  // Looks for the month's file, then the default; an error only for a bad table.
-  Result<Month> find_month(size_t probe, int year, int month);
-  static Result<const SpinHarmonicTable*> answer(const Month& m);
-  std::string path_;
-  bool is_dir_ = false;
-  std::shared_ptr<const SpinHarmonicTable> single_;
-  std::map<std::string, std::shared_ptr<const SpinHarmonicTable>> files_;  // by path; null: not there
-  std::map<std::pair<size_t, int>, Month> months_;                         // (probe, year*12+month-1)
-  bool preloaded_ = false;
-  // The month of the last answer (in months_, whose nodes stay put): [last_lo_, last_hi_) unix s.
-  size_t last_probe_ = 0;
-  double last_lo_ = 0.0, last_hi_ = 0.0;
-  const Month* last_ = nullptr;
+  virtual ~SpinHarmonicTables() = default;
+  // The table of `probe` for the UTC month of t, or why there is none (a
+  // Status naming the month), or a bad table's error. The table stays valid
+  // while this object lives.
+  virtual Result<const SpinHarmonicTable*> table_for(size_t probe, double t) = 0;
 };
 
 // Shadow intervals (start <= t < stop, unix s) in which the step is not
-// applied: CSV `start,stop`, a header line allowed, sorted on load.
+// applied: CSV `start,stop`, a header line allowed, sorted on load (io's
+// load_shadow_intervals reads the file).
 class ShadowIntervals {
  public:
   ShadowIntervals() = default;  // none
-  static Result<ShadowIntervals> load(const std::string& path);
+  // `source` names the text in errors (source:line).
+  static Result<ShadowIntervals> parse(std::string_view text, const std::string& source);
   // The spin model's eclipses (SpinModel::shadows), [start, end] in time order.
   static ShadowIntervals from_spans(std::vector<std::pair<double, double>> spans) {
     ShadowIntervals s;

@@ -27,7 +27,7 @@ Status open_spin_harmonics(const std::string& tables, const std::string& shadows
                                     "pass --probe");
   h->source = std::make_unique<SpinHarmonicSource>(tables);
   if (!shadows.empty()) {
-    auto s = ShadowIntervals::load(shadows);
+    auto s = load_shadow_intervals(shadows);
     if (!s.is_ok()) return s.status();
     h->shadows = std::make_unique<ShadowIntervals>(std::move(s.value()));
   }

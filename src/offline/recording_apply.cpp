@@ -17,6 +17,7 @@
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/sequence_tracker.h"
+#include "fgmcal/spin_harmonic_source.h"
 #include "fgmcal/spin_tone.h"
 #include "fgmcal/state_cdf.h"
 

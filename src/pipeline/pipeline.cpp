@@ -96,7 +96,7 @@ struct Pipeline::Impl {
       auto h = std::make_shared<details::HarmonicsInService>(path);
       if (Status st = h->source.preload(); !st.is_ok()) return st;
       if (!shadows.empty()) {
-        auto sh = ShadowIntervals::load(shadows);
+        auto sh = load_shadow_intervals(shadows);
         if (!sh.is_ok()) return sh.status();
         h->shadows = std::move(sh.value());
       }

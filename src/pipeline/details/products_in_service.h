@@ -8,7 +8,7 @@
 
 #include "details/reload_watcher.h"
 #include "fgmcal/coordinates.h"
-#include "fgmcal/spin_harmonics.h"
+#include "fgmcal/spin_harmonic_source.h"
 #include "fgmcal/state_cdf.h"
 
 namespace fgmcal::details {
