@@ -1,6 +1,7 @@
 # offline: the pipelines of `fgmcal apply` over whole inputs (CSV, and with
 # the daemon's layers recordings), the series they collect for the batch
 # steps, and those steps run once for both inputs.
+find_package(Threads REQUIRED)
 add_library(fgmcal_offline csv_apply.cpp csv_input.cpp dac_stream.cpp spin_tone_plan.cpp collected_series.cpp
   offline_products.cpp apply_report.cpp apply_output.cpp apply_run.cpp spin_model_table.cpp l2_day.cpp l2_tree.cpp)
 add_library(fgmcal::offline ALIAS fgmcal_offline)
