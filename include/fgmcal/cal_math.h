@@ -126,6 +126,13 @@ struct SampleParams {
   double spin_period = 0.0;  // > 0 overrides the cal record's
 };
 
+// Returns true iff a and b are one acquisition state: the kernel treats
+// their samples alike (one run of rows; one spin-harmonic matrix per record).
+inline bool same_state(const SampleParams& a, const SampleParams& b) {
+  return a.type == b.type && a.rate_hz == b.rate_hz && a.range[0] == b.range[0] && a.range[1] == b.range[1] &&
+         a.range[2] == b.range[2] && a.mode == b.mode && a.filter == b.filter && a.spin_period == b.spin_period;
+}
+
 constexpr double kFixedKr = 25000.0 / 8388608.0;  // 25000 / 2^23
 
 // kr = 50000 / 2^(16+range) nT per count.

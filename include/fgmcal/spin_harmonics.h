@@ -22,6 +22,7 @@
 
 #include "fgmcal/cal_file.h"
 #include "fgmcal/cal_math.h"
+#include "fgmcal/phase_reference.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -97,5 +98,38 @@ inline void apply_spin_harmonics(const HarmonicMatrix& m, const std::array<doubl
   *by -= m.m[3] * s[0] + m.m[4] * s[1] + m.m[5] * s[2];
   *bz -= m.m[6] * s[0] + m.m[7] * s[1] + m.m[8] * s[2];
 }
+
+// The step for one sample at a time, the one both the daemon's frames
+// (FrameCalibrator) and `fgmcal apply`'s rows (calibrate_csv) run: no phase,
+// in a shadow, no table for the month, or the table's S(phase) taken off
+// with the Mfilt Mcal of the sample's record and acquisition state (made
+// once per change of either). What a caller does with a missing table is its
+// own: the daemon publishes the sample uncorrected, `fgmcal apply` stops.
+// Thread-safety: one remover per thread. Allocation: none per sample.
+class SpinHarmonicRemover {
+ public:
+  enum class Outcome { kCorrected, kNoPhase, kShadow, kNoTable };
+  // REQUIRES: tables, cal (and shadows when given) outlive the remover.
+  SpinHarmonicRemover(SpinHarmonicTables& tables, size_t probe, const ShadowIntervals* shadows, const CalFile& cal,
+                      const CalOptions& opts)
+      : tables_(tables), probe_(probe), shadows_(shadows), cal_(cal), opts_(opts) {}
+  // b: the kernel's SSL nT at time t, corrected in place when kCorrected.
+  Outcome remove(double t, const PhaseReference& phase, const SampleParams& p, double* bx, double* by, double* bz);
+  // The first missing or bad table met (kNoTable), naming the month; ok if none.
+  const Status& table_error() const { return table_error_; }
+  // The frame flag of an outcome: kFlagSpinHarmonics, kFlagSpinHarmonicsSkipped (no phase, no table) or 0.
+  static uint32_t flag_of(Outcome o);
+
+ private:
+  SpinHarmonicTables& tables_;
+  const size_t probe_;
+  const ShadowIntervals* shadows_;
+  const CalFile& cal_;
+  const CalOptions& opts_;
+  size_t rec_ = static_cast<size_t>(-1);  // the record and state of m_ (none yet)
+  SampleParams params_{};
+  HarmonicMatrix m_{};
+  Status table_error_ = Status::ok();
+};
 
 }  // namespace fgmcal

@@ -106,6 +106,17 @@ class SpinToneLive {
   size_t process(DataType type, double start_time, double rate_hz, double spin_period, double record_time,
                  double next_change, std::span<double> x, std::span<double> y, std::span<double> off_x,
                  std::span<double> off_y);
+  // One sample at time t with its own spin period (0: the record's), in the
+  // interval of the record of `cal` in force at t: what frames served by the
+  // spin model and `fgmcal apply --spin-tone live`'s rows run (each sample its
+  // own period and record). Returns true iff the sample was corrected.
+  bool process_sample(DataType type, double t, double rate_hz, double spin_period, const CalFile& cal, double* x,
+                      double* y, double* off_x, double* off_y) {
+    const size_t rec = cal.select(t);
+    return process(type, t, rate_hz, spin_period > 0 ? spin_period : cal[rec].spin_period, cal[rec].time,
+                   cal.next_change(rec), std::span<double>(x, 1), std::span<double>(y, 1), std::span<double>(off_x, 1),
+                   std::span<double>(off_y, 1)) != 0;
+  }
   // A source restart: everything learnt is dropped.
   void reset();
 

@@ -98,14 +98,10 @@ size_t FrameCalibrator::tone_by_sample(SpinToneLive& live, const CalSnapshot& ca
   // As `fgmcal apply --spin-tone live --state` on rows: one sample at a time, its own period and record.
   const TimeAxis axis{info.start_time, info.params.rate_hz, {}};
   size_t corrected = 0;
-  for (size_t i = 0; i < ov.x.size(); ++i) {
-    const double t = axis.at(i);
-    const size_t rec = cal.file.select(t);
-    const double period = phases_[i].valid() ? phases_[i].period : cal.file[rec].spin_period;
-    corrected += live.process(info.params.type, t, info.params.rate_hz, period, cal.file[rec].time,
-                              cal.file.next_change(rec), ov.x.subspan(i, 1), ov.y.subspan(i, 1),
-                              std::span<double>(tone_x_.data() + i, 1), std::span<double>(tone_y_.data() + i, 1));
-  }
+  for (size_t i = 0; i < ov.x.size(); ++i)
+    corrected += live.process_sample(info.params.type, axis.at(i), info.params.rate_hz,
+                                     phases_[i].valid() ? phases_[i].period : 0.0, cal.file, &ov.x[i], &ov.y[i],
+                                     &tone_x_[i], &tone_y_[i]);
   return corrected;
 }
 
@@ -143,42 +139,25 @@ ApplyReport FrameCalibrator::calibrate_with_model(const SpinModel& model, const 
 uint32_t FrameCalibrator::remove_harmonics(const CalSnapshot& cal, const FrameInfo& info, const SslView& ov,
                                            Report* r) {
   const size_t n = ov.x.size();
-  if (r->phases.count == 1 && !r->phases.at(0).valid()) {
+  if (r->phases.count == 1 && !r->phases.at(0).valid()) {  // the whole frame: no phase
     r->harmonics_no_phase = n;
     return kFlagSpinHarmonicsSkipped;
   }
   const TimeAxis axis{info.start_time, info.params.rate_hz, {}};
   const ShadowIntervals* shadows = shadows_ ? shadows_ : models_[info.probe] ? &model_shadows_[info.probe] : nullptr;
+  SpinHarmonicRemover remover(*harmonics_, info.probe, shadows, cal.file, opts_);
+  using Outcome = SpinHarmonicRemover::Outcome;
   uint32_t flags = 0;
-  size_t rec = cal.file.size();  // the record of `m` (none yet)
-  HarmonicMatrix m{};
   for (size_t i = 0; i < n; ++i) {
-    const double t = axis.at(i);
-    if (!r->phases.at(i).valid()) {
-      ++r->harmonics_no_phase;
-      flags |= kFlagSpinHarmonicsSkipped;
-      continue;
-    }
-    if (shadows && shadows->contains(t)) {
-      ++r->harmonics_shadow;
-      continue;
-    }
-    auto table = harmonics_->table_for(info.probe, t);
-    if (!table.is_ok()) {
-      if (r->harmonics.is_ok()) r->harmonics = table.status();
-      ++r->harmonics_no_table;
-      flags |= kFlagSpinHarmonicsSkipped;
-      continue;
-    }
-    const auto s = table.value()->at(r->phases.at(i).degrees(t));
-    if (const size_t r_i = cal.file.select(t); r_i != rec) {  // once per record in the frame
-      rec = r_i;
-      m = harmonic_matrix(cal.file[rec], info.params, opts_);
-    }
-    apply_spin_harmonics(m, s, &ov.x[i], &ov.y[i], &ov.z[i]);
-    ++r->harmonics_corrected;
-    flags |= kFlagSpinHarmonics;
+    const Outcome o = remover.remove(axis.at(i), r->phases.at(i), info.params, &ov.x[i], &ov.y[i], &ov.z[i]);
+    flags |= SpinHarmonicRemover::flag_of(o);
+    // A month without a table: published uncorrected and counted (the daemon does not stop).
+    ++(o == Outcome::kCorrected ? r->harmonics_corrected
+       : o == Outcome::kNoPhase ? r->harmonics_no_phase
+       : o == Outcome::kShadow  ? r->harmonics_shadow
+                                : r->harmonics_no_table);
   }
+  if (r->harmonics.is_ok() && !remover.table_error().is_ok()) r->harmonics = remover.table_error();
   return flags;
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "fgmcal/calibrator.h"
 #include "fgmcal/interpol.h"
 #include "fgmcal/line_fields.h"
 
@@ -89,6 +90,38 @@ HarmonicMatrix harmonic_matrix(const CalRecord& rec, const SampleParams& p, cons
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) h.m[3 * r + c] = a(r, c);
   return h;
+}
+
+SpinHarmonicRemover::Outcome SpinHarmonicRemover::remove(double t, const PhaseReference& phase, const SampleParams& p,
+                                                         double* bx, double* by, double* bz) {
+  if (!phase.valid()) return Outcome::kNoPhase;
+  if (shadows_ && shadows_->contains(t)) return Outcome::kShadow;
+  auto table = tables_.table_for(probe_, t);
+  if (!table.is_ok()) {
+    if (table_error_.is_ok()) table_error_ = table.status();
+    return Outcome::kNoTable;
+  }
+  const auto s = table.value()->at(phase.degrees(t));
+  if (const size_t rec = cal_.select(t); rec != rec_ || !same_state(p, params_)) {
+    rec_ = rec;
+    params_ = p;
+    m_ = harmonic_matrix(cal_[rec], p, opts_);
+  }
+  apply_spin_harmonics(m_, s, bx, by, bz);
+  return Outcome::kCorrected;
+}
+
+uint32_t SpinHarmonicRemover::flag_of(Outcome o) {
+  switch (o) {
+    case Outcome::kCorrected:
+      return kFlagSpinHarmonics;
+    case Outcome::kNoPhase:
+    case Outcome::kNoTable:
+      return kFlagSpinHarmonicsSkipped;
+    case Outcome::kShadow:
+      break;
+  }
+  return 0;
 }
 
 }  // namespace fgmcal

@@ -23,11 +23,6 @@ namespace {
 // milliseconds (a cross-core wake-up is ~20 us), small enough for the cache.
 constexpr size_t kBatch = 16384;
 
-bool same_state(const SampleParams& a, const SampleParams& b) {
-  return a.type == b.type && a.rate_hz == b.rate_hz && a.range[0] == b.range[0] && a.range[1] == b.range[1] &&
-         a.range[2] == b.range[2] && a.mode == b.mode && a.filter == b.filter && a.spin_period == b.spin_period;
-}
-
 }  // namespace
 
 namespace {
@@ -141,37 +136,20 @@ void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n
 }
 
 // The mission's spin-harmonic removal, row by row (after kr, the DAC
-// correction and the cal matrix: its linear form, spin_harmonics.h).
+// correction and the cal matrix: its linear form, spin_harmonics.h). A month
+// without its table stops the run: the user asked for the correction.
 Status remove_harmonics(const CalFile& cal, const CalOptions& opts, const SpinHarmonicStep& h, CsvBatch& b, size_t n,
                         CsvApplyStats& st) {
-  size_t m_rec = cal.size();
-  SampleParams m_params;
-  HarmonicMatrix m{};
+  SpinHarmonicRemover remover(*h.source, h.probe, h.shadows, cal, opts);
+  using Outcome = SpinHarmonicRemover::Outcome;
   for (size_t i = 0; i < n; ++i) {
-    const CsvSample& r = b.rows[i];
-    if (r.missing) continue;
-    if (!b.phase[i].valid()) {
-      b.flags[i] |= kFlagSpinHarmonicsSkipped;
-      ++st.harmonics_no_phase;
-      continue;
-    }
-    if (h.shadows && h.shadows->contains(b.t[i])) {
-      ++st.harmonics_shadow;
-      continue;
-    }
-    auto table = h.source->table_for(h.probe, b.t[i]);
-    if (!table.is_ok()) return table.status();
-    const auto s = table.value()->at(b.phase[i].degrees(b.t[i]));
-    // Mfilt Mcal once per run of rows with the same record and acquisition state.
-    const size_t rec = cal.select(b.t[i]);
-    if (rec != m_rec || !same_state(r.params, m_params)) {
-      m_rec = rec;
-      m_params = r.params;
-      m = harmonic_matrix(cal[rec], r.params, opts);
-    }
-    apply_spin_harmonics(m, s, &b.x[i], &b.y[i], &b.z[i]);
-    b.flags[i] |= kFlagSpinHarmonics;
-    ++st.harmonics_corrected;
+    if (b.rows[i].missing) continue;
+    const Outcome o = remover.remove(b.t[i], b.phase[i], b.rows[i].params, &b.x[i], &b.y[i], &b.z[i]);
+    if (o == Outcome::kNoTable) return remover.table_error();
+    b.flags[i] |= SpinHarmonicRemover::flag_of(o);
+    ++(o == Outcome::kCorrected ? st.harmonics_corrected
+       : o == Outcome::kNoPhase ? st.harmonics_no_phase
+                                : st.harmonics_shadow);
   }
   return Status::ok();
 }
@@ -181,11 +159,8 @@ void live_spin_tone(const CalFile& cal, std::array<std::unique_ptr<SpinToneLive>
                     CsvApplyStats& st) {
   for (size_t i = 0; i < n; ++i) {
     const SampleParams& p = b.rows[i].params;
-    const size_t rec = cal.select(b.t[i]);
-    if (lives[static_cast<size_t>(p.type)]->process(
-            p.type, b.t[i], p.rate_hz, b.spin_period[i], cal[rec].time, cal.next_change(rec),
-            std::span<double>(b.x.data() + i, 1), std::span<double>(b.y.data() + i, 1),
-            std::span<double>(b.stx.data() + i, 1), std::span<double>(b.sty.data() + i, 1))) {
+    if (lives[static_cast<size_t>(p.type)]->process_sample(p.type, b.t[i], p.rate_hz, b.spin_period[i], cal, &b.x[i],
+                                                           &b.y[i], &b.stx[i], &b.sty[i])) {
       b.flags[i] |= kFlagSpinToneEstimated;
       ++st.spin_tone_corrected;
     }
