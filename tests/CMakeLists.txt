@@ -12,7 +12,7 @@ add_executable(fgmcal_core_tests
   core/sim_chain_test.cpp
   core/contracts_test.cpp
   core/names_test.cpp
-  core/thread_pool_test.cpp
+  core/thread_pool_test.cpp core/part_file_test.cpp
   core/async_writer_test.cpp
   core/host_port_test.cpp
   support/alloc_counter.cpp)

@@ -12,6 +12,7 @@
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/l2_cdf.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/part_file.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -45,9 +46,10 @@ class ApplyOutput {
 
  private:
   ApplyOutput() = default;
-  std::string path_, tmp_;
-  std::FILE* file_ = nullptr;
-  std::unique_ptr<char[]> buf_;
+  std::string path_;
+  std::FILE* file_ = nullptr;    // stdout or part_'s
+  PartFile part_;                // a CSV file
+  std::unique_ptr<char[]> buf_;  // stdout's buffer
   std::unique_ptr<L2CdfWriter> cdf_;
   L2CdfWriter* shared_ = nullptr;
 };

@@ -24,6 +24,7 @@
 
 #include "fgmcal/calibrated_csv.h"
 #include "fgmcal/coordinates.h"
+#include "fgmcal/part_file.h"
 #include "fgmcal/spin_fit.h"
 #include "fgmcal/spin_fit_cdf.h"
 #include "fgmcal/status.h"
@@ -85,7 +86,7 @@ class OfflineProducts {
   struct Series {
     std::string name, path;
     SpinFitter fitter;
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> out{nullptr, std::fclose};
+    PartFile out;                           // a CSV file
     std::unique_ptr<SpinFitCdfWriter> cdf;  // instead of `out` for a *.cdf path
     SpinFitCdfWriter* shared = nullptr;     // ProductOptions::shared_fits
   };

@@ -8,7 +8,7 @@ add_library(fgmcal_core
   async_writer.cpp
   cal_file.cpp
   shortest_double.cpp
-  thread_pool.cpp
+  thread_pool.cpp part_file.cpp
   cal_math.cpp
   calibrator.cpp
   sim_chain.cpp
@@ -20,7 +20,7 @@ target_include_directories(fgmcal_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIV
 find_package(Threads REQUIRED)
 target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE fgmcal::options)
 fgmcal_layer(fgmcal_core HEADERS
-  async_writer.h cal_builder.h cal_file.h cal_math.h calibrator.h check.h exit_codes.h fgm_header.h thread_pool.h
+  async_writer.h cal_builder.h cal_file.h cal_math.h calibrator.h check.h exit_codes.h fgm_header.h thread_pool.h part_file.h
   line_fields.h
   shortest_double.h
   sample_views.h

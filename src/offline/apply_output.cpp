@@ -32,25 +32,21 @@ Result<std::unique_ptr<ApplyOutput>> ApplyOutput::open(const ApplyOutputArgs& a)
     o->cdf_ = std::move(w.value());
     return o;
   }
-  if (a.path == "-") {
-    o->file_ = stdout;
-  } else {
-    o->tmp_ = a.path + ".part";
-    o->file_ = std::fopen(o->tmp_.c_str(), "wb");
-    if (!o->file_) return Status::io_error(o->tmp_ + ": cannot open for writing: " + std::strerror(errno));
-  }
   constexpr size_t kBuf = 1 << 20;
+  if (a.path != "-") {
+    auto p = PartFile::open(a.path, kBuf);
+    if (!p.is_ok()) return p.status();
+    o->part_ = std::move(p.value());
+    o->file_ = o->part_.file();
+    return o;
+  }
+  o->file_ = stdout;
   o->buf_ = std::make_unique<char[]>(kBuf);
   std::setvbuf(o->file_, o->buf_.get(), _IOFBF, kBuf);
   return o;
 }
 
-ApplyOutput::~ApplyOutput() {
-  if (file_ && file_ != stdout) {
-    std::fclose(file_);
-    std::remove(tmp_.c_str());
-  }
-}
+ApplyOutput::~ApplyOutput() = default;  // part_ not committed: removed
 
 void ApplyOutput::attach(OfflineProducts& p) {
   L2CdfWriter* w = shared_ ? shared_ : cdf_.get();
@@ -70,24 +66,18 @@ Status ApplyOutput::finish(Status run) {
     cdf_.reset();  // without close() the writer removes its partial file
     return run;
   }
-  const bool flushed = std::fflush(file_) == 0;
   if (file_ == stdout) {
+    const bool flushed = std::fflush(file_) == 0;
     file_ = nullptr;
     if (run.is_ok() && !flushed) return Status::io_error(std::string("stdout: write failed: ") + std::strerror(errno));
     return run;
   }
-  const bool closed = std::fclose(file_) == 0;
   file_ = nullptr;
-  if (run.is_ok() && (!flushed || !closed)) run = Status::io_error(tmp_ + ": write failed: " + std::strerror(errno));
   if (!run.is_ok()) {
-    std::remove(tmp_.c_str());
+    part_.abandon();
     return run;
   }
-  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
-    std::remove(tmp_.c_str());
-    return Status::io_error(path_ + ": cannot rename " + tmp_ + ": " + std::strerror(errno));
-  }
-  return run;
+  return part_.commit();
 }
 
 }  // namespace fgmcal

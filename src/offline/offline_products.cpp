@@ -83,11 +83,11 @@ Result<OfflineProducts::Series*> OfflineProducts::series(const std::string& name
     series_.push_back(std::move(s));
     return series_.back().get();
   }
-  const std::string tmp = s->path + ".part";
-  s->out.reset(std::fopen(tmp.c_str(), "wb"));
-  if (!s->out) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
-  if (std::fputs(spin_fit_csv_header(o_.gse, o_.gsm).c_str(), s->out.get()) < 0)
-    return Status::io_error(write_failed(tmp));
+  auto out = PartFile::open(s->path);
+  if (!out.is_ok()) return out.status();
+  s->out = std::move(out.value());
+  if (std::fputs(spin_fit_csv_header(o_.gse, o_.gsm).c_str(), s->out.file()) < 0)
+    return Status::io_error(write_failed(s->out.part()));
   series_.push_back(std::move(s));
   return series_.back().get();
 }
@@ -106,7 +106,7 @@ Status OfflineProducts::write_fit(Series& s, const SpinFit& f) {
   if (s.shared) return s.shared->row(r);
   if (s.cdf) return s.cdf->row(r);
   const size_t len = static_cast<size_t>(write_spin_fit_row(line, r) - line);
-  if (std::fwrite(line, 1, len, s.out.get()) != len) return Status::io_error(write_failed(s.path + ".part"));
+  if (std::fwrite(line, 1, len, s.out.file()) != len) return Status::io_error(write_failed(s.out.part()));
   return Status::ok();
 }
 
@@ -147,11 +147,7 @@ Status OfflineProducts::finish() {
       st_.files.push_back(s->path);
       continue;
     }
-    const std::string tmp = s->path + ".part";
-    if (std::fflush(s->out.get()) != 0 || std::ferror(s->out.get()) || std::fclose(s->out.release()) != 0)
-      return Status::io_error(write_failed(tmp));
-    if (std::rename(tmp.c_str(), s->path.c_str()) != 0)
-      return Status::io_error(s->path + ": cannot rename " + tmp + ": " + std::strerror(errno));
+    if (Status st = s->out.commit(); !st.is_ok()) return st;
     st_.files.push_back(s->path);
   }
   series_.clear();
@@ -160,13 +156,8 @@ Status OfflineProducts::finish() {
 
 void OfflineProducts::abandon() {
   for (auto& s : series_) {
-    s->out.reset();
-    if (s->shared) continue;
-    if (s->cdf) {
-      s->cdf.reset();  // removes its partial file
-      continue;
-    }
-    std::remove((s->path + ".part").c_str());
+    s->out.abandon();
+    s->cdf.reset();  // removes its partial file
   }
   series_.clear();
 }

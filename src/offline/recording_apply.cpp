@@ -14,6 +14,7 @@
 #include "fgmcal/frame_calibrator.h"
 #include "fgmcal/frame_products.h"
 #include "fgmcal/offline_products.h"
+#include "fgmcal/part_file.h"
 #include "fgmcal/raw_frame_check.h"
 #include "fgmcal/recording.h"
 #include "fgmcal/sequence_tracker.h"
@@ -238,27 +239,28 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
   if (exact) {
     if (Status st = solve_spin_tone(a, cals, models, series); !st.is_ok()) return st;
   }
-  // Written under a temporary name and renamed at the end: a failed run leaves no partial output.
-  const std::string tmp = a.out + ".part";
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> csv(nullptr, std::fclose);
+  // Written as <out>.part and renamed at the end (PartFile): a failed run leaves no partial output.
+  PartFile part;
   std::unique_ptr<RecordingWriter> rec;
   if (a.out_recording) {
-    auto w = RecordingWriter::create(tmp, RecordingKind::kSsl, false, profile_name(a.opts.profile));
+    part = PartFile::named(a.out);
+    auto w = RecordingWriter::create(part.part(), RecordingKind::kSsl, false, profile_name(a.opts.profile));
     if (!w.is_ok()) return w.status();
     rec = std::make_unique<RecordingWriter>(std::move(w.value()));
   } else {
-    csv.reset(std::fopen(tmp.c_str(), "wb"));
-    if (!csv) return Status::io_error(tmp + ": cannot open for writing: " + std::strerror(errno));
+    auto p = PartFile::open(a.out);
+    if (!p.is_ok()) return p.status();
+    part = std::move(p.value());
   }
+  const std::string& tmp = part.part();
   OfflineProducts products(a.products);
-  RowOutput out{csv.get(), exact, products.columns({.frame = true, .spin_tone = tone_columns}),
+  RowOutput out{part.file(), exact, products.columns({.frame = true, .spin_tone = tone_columns}),
                 a.products.any() ? &products : nullptr};
-  if (csv && std::fputs(calibrated_csv_header(out.cols).c_str(), csv.get()) < 0)
+  if (part.file() && std::fputs(calibrated_csv_header(out.cols).c_str(), part.file()) < 0)
     return Status::io_error(tmp + ": write failed: " + std::strerror(errno));
   const auto fail = [&](Status st) {
-    csv.reset();
     rec.reset();
-    std::remove(tmp.c_str());
+    part.abandon();
     products.abandon();
     return st;
   };
@@ -291,14 +293,10 @@ Status apply_recording(const RecordingApplyArgs& a, ProductStats* product_stats)
                        return Status::ok();
                      });
   if (!st.is_ok()) return fail(st);
-  if (csv && (std::fflush(csv.get()) != 0 || std::ferror(csv.get()) || std::fclose(csv.release()) != 0)) {
-    return fail(Status::io_error(tmp + ": write failed: " + std::strerror(errno)));
-  }
-  rec.reset();
+  rec.reset();  // closes the recording
   if (Status ps = products.finish(); !ps.is_ok()) return fail(ps);
   if (product_stats) *product_stats = products.stats();
-  if (std::rename(tmp.c_str(), a.out.c_str()) != 0)
-    return fail(Status::io_error(a.out + ": cannot rename " + tmp + ": " + std::strerror(errno)));
+  if (Status cs = part.commit(); !cs.is_ok()) return fail(cs);
   std::fprintf(stderr,
                "fgmcal apply: %llu frames, %llu samples calibrated from %s (spin tone %s: %llu samples corrected)\n",
                static_cast<unsigned long long>(frames), static_cast<unsigned long long>(samples), a.in.c_str(),
