@@ -138,6 +138,7 @@ struct ArchiveArgs {
   std::string contact = "the operator of this fgm-archive (set --contact)", dygraphs = "/usr/share/javascript/dygraphs";
   double keep_days = 0, max_request_days = 31;
   int http_threads = 32, max_connections = 1024, max_per_peer = 256, header_timeout = 10, idle_timeout = 5;
+  int write_timeout = 30, min_rate = 1024, max_stream = 3600;
   std::vector<std::string> files;  // import
   std::string import_db;
   std::string server_key, client_key;  // CURVE (curve_client.h)
@@ -168,6 +169,15 @@ CLI::App* add_flags(CLI::App& app, ArchiveArgs& a) {
       ->check(CLI::Range(1, 3600));
   app.add_option("--http-idle-timeout", a.idle_timeout, "Seconds an idle keep-alive connection is kept")
       ->check(CLI::Range(1, 3600));
+  app.add_option("--http-write-timeout", a.write_timeout,
+                 "Seconds a response may go without the client taking a byte (else the connection is closed)")
+      ->check(CLI::Range(1, 3600));
+  app.add_option("--http-min-rate", a.min_rate,
+                 "Bytes/s a client must read over each --http-write-timeout window (slower: closed; 0 = none)")
+      ->check(CLI::Range(0, 1 << 30));
+  app.add_option("--http-max-stream-seconds", a.max_stream,
+                 "Longest one response may take; a stream still running is cut (0 = none)")
+      ->check(CLI::Range(0, 7 * 86400));
   app.add_option("--contact", a.contact, "Contact shown by /hapi/about");
   app.add_option("--l2-tree", a.l2_tree,
                  "The daily L2 tree ROOT (ROOT/thP/l2/fgm/YYYY/thP_l2_fgm_YYYYMMDD_v01.cdf): written live and served "
@@ -273,6 +283,9 @@ int main(int argc, char** argv) {
   ho.max_per_peer = a.max_per_peer;
   ho.header_timeout_s = a.header_timeout;
   ho.idle_timeout_s = a.idle_timeout;
+  ho.write_timeout_s = a.write_timeout;
+  ho.min_rate = a.min_rate;
+  ho.max_stream_s = a.max_stream;
   ho.log = [](const std::string& m) { log(2, "%s", m.c_str()); };
   fgmcal::HapiServer hapi(ho);
   if (serve) {

@@ -70,6 +70,9 @@ struct HapiOptions {
   int max_per_peer = 256;      // open connections from one address; beyond: 503
   int header_timeout_s = 10;   // for a whole request header, from its first byte
   int idle_timeout_s = 5;      // an idle keep-alive connection is closed after this
+  int write_timeout_s = 30;    // a response that makes no progress this long is ended
+  int min_rate = 1024;         // bytes/s over each write_timeout_s window; slower: ended (0: none)
+  int max_stream_s = 3600;     // the longest one response may take (0: none)
   // Refusals (431, 503, timeouts) are logged here, at most once per 10 s.
   std::function<void(const std::string&)> log;
 };

@@ -8,7 +8,7 @@ set(FGMCAL_QUICKLOOK_FILE ${CMAKE_CURRENT_SOURCE_DIR}/web/quicklook.html)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FGMCAL_QUICKLOOK_FILE})
 file(READ ${FGMCAL_QUICKLOOK_FILE} FGMCAL_QUICKLOOK_HTML)
 configure_file(web/quicklook_page.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/quicklook_page.h @ONLY)
-add_library(fgmcal_archive archive_writer.cpp archive_reader.cpp hapi_time.cpp hapi_protocol.cpp hapi_metadata.cpp hapi_request.cpp hapi_data.cpp hapi_binary.cpp hapi_text.cpp hapi_server.cpp archive_ingest.cpp http_server.cpp http_response.cpp
+add_library(fgmcal_archive archive_writer.cpp archive_reader.cpp hapi_time.cpp hapi_protocol.cpp hapi_metadata.cpp hapi_request.cpp hapi_data.cpp hapi_binary.cpp hapi_text.cpp hapi_server.cpp archive_ingest.cpp http_server.cpp http_response.cpp http_parse.cpp http_write.cpp http_listen.cpp
   archive_l2_day.cpp live_l2.cpp tree_files.cpp tree_http.cpp)
 add_library(fgmcal::archive ALIAS fgmcal_archive)
 # The sample times' rounding (hapi_time.cpp) is vectorised only where GCC may

@@ -16,12 +16,15 @@ namespace fgmcal {
 void HapiServer::Impl::route(const httplib::Request& req, httplib::Response& res) {
   cors(res);
   const std::string& p = req.path;
-  // Section 3.1: a trailing slash is answered by a 301 to the path without it.
+  // Section 3.1: a trailing slash is answered by a 301 to the path without
+  // it, percent-encoded: no decoded byte of the request reaches the header
+  // (the raw query has no control character: the parser refuses them).
   if (p.size() > 1 && p.back() == '/' && p.rfind("/hapi", 0) == 0) {
-    std::string to = p.substr(0, p.size() - 1);
+    std::string to = details::percent_encode_path(p.substr(0, p.size() - 1));
     const size_t q = req.target.find('?');
     if (q != std::string::npos) to += req.target.substr(q);
-    res.set_redirect(to, 301);
+    res.status = 301;
+    res.set_header("Location", to);
     return;
   }
   if (p == "/hapi") return landing(res);
@@ -88,6 +91,9 @@ Status HapiServer::start(const std::string& address, int port) {
   limits.max_per_peer = static_cast<size_t>(std::max(1, m.opts.max_per_peer));
   limits.header_timeout_ms = 1000 * std::max(1, m.opts.header_timeout_s);
   limits.idle_timeout_ms = 1000 * std::max(1, m.opts.idle_timeout_s);
+  limits.write_timeout_s = std::max(1, m.opts.write_timeout_s);
+  limits.min_rate = static_cast<size_t>(std::max(0, m.opts.min_rate));
+  limits.max_stream_s = std::max(0, m.opts.max_stream_s);
   limits.log = m.opts.log;
   // Data streams and the tree's files (downloads of up to hundreds of MB) go
   // to their own pool: metadata is never queued behind them.

@@ -14,46 +14,6 @@
 namespace fgmcal::details {
 namespace {
 
-// Writes all of [p, p + n); false on an error or the write timeout (SO_SNDTIMEO).
-bool send_all(int fd, const char* p, size_t n) {
-  while (n > 0) {
-    const ssize_t w = ::send(fd, p, n, MSG_NOSIGNAL);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    p += w;
-    n -= static_cast<size_t>(w);
-  }
-  return true;
-}
-
-// Writes the pieces in order with as few calls as the kernel allows (one
-// for a chunk's size line, data and CRLF: three sends were three wake-ups
-// of the reader); false on an error or the write timeout.
-bool send_pieces(int fd, iovec* v, int n) {
-  while (n > 0) {
-    msghdr m{};
-    m.msg_iov = v;
-    m.msg_iovlen = static_cast<size_t>(n);
-    ssize_t w = ::sendmsg(fd, &m, MSG_NOSIGNAL);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    while (n > 0 && static_cast<size_t>(w) >= v->iov_len) {
-      w -= static_cast<ssize_t>(v->iov_len);
-      ++v;
-      --n;
-    }
-    if (n > 0) {
-      v->iov_base = static_cast<char*>(v->iov_base) + w;
-      v->iov_len -= static_cast<size_t>(w);
-    }
-  }
-  return true;
-}
-
 // RFC 9110 section 15's reason phrases for the statuses this server sends.
 const char* reason_for(int status) {
   switch (status) {
@@ -130,9 +90,17 @@ bool wants_gzip(const httplib::Request& req, const httplib::Response& res) {
          ct.rfind("application/javascript", 0) == 0;
 }
 
-std::string lower(std::string s) {
-  for (char& ch : s) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
-  return s;
+// Whether a header name or value, or the reason, could end the line it is on
+// (CR, LF) or stop a C reader of it (NUL): such a response is never sent.
+bool unsafe(const std::string& s) {
+  return s.find_first_of(std::string_view("\r\n\0", 3)) != std::string::npos;
+}
+
+bool headers_safe(const httplib::Response& res) {
+  if (unsafe(res.reason)) return false;
+  for (const auto& [k, v] : res.headers)
+    if (k.empty() || unsafe(k) || k.find_first_of(" \t:") != std::string::npos || unsafe(v)) return false;
+  return true;
 }
 
 // A sized provider's body, straight to the socket. The provider is called
@@ -140,13 +108,13 @@ std::string lower(std::string s) {
 // stream, not continue it). One that stops short of its length (an error
 // after the stream began) or would pass it fails the response: the
 // connection is closed, which is how the client learns the body is incomplete.
-bool send_sized(int fd, httplib::Response& res) {
+bool send_sized(HttpOut& o, httplib::Response& res) {
   const size_t length = res.content_length_;
   size_t sent = 0;
   bool ok = true;
   httplib::DataSink sink;
   sink.write = [&](const char* d, size_t n) {
-    ok = ok && n <= length - sent && send_all(fd, d, n);
+    ok = ok && n <= length - sent && out_all(o, d, n);
     if (ok) sent += n;
     return ok;
   };
@@ -157,56 +125,46 @@ bool send_sized(int fd, httplib::Response& res) {
   return res.content_provider_success_;
 }
 
-}  // namespace
-
-int parse_request(const std::string& in, HttpHead* head) {
-  const size_t end = in.find("\r\n\r\n");
-  if (end == std::string::npos) return 0;
-  httplib::Request& r = head->req;
-  const size_t line_end = in.find("\r\n");
-  const std::string line = in.substr(0, line_end);
-  const size_t s1 = line.find(' '), s2 = line.rfind(' ');
-  if (s1 == std::string::npos || s2 <= s1) return -1;
-  r.method = line.substr(0, s1);
-  r.target = line.substr(s1 + 1, s2 - s1 - 1);
-  r.version = line.substr(s2 + 1);
-  if (r.version != "HTTP/1.1" && r.version != "HTTP/1.0") return -1;
-  if (r.target.empty() || r.target[0] != '/') return -1;
-  size_t content_length = 0;
-  head->keep_alive = r.version == "HTTP/1.1";
-  for (size_t at = line_end + 2; at < end;) {
-    const size_t e = in.find("\r\n", at);
-    const std::string h = in.substr(at, e - at);
-    at = e + 2;
-    const size_t colon = h.find(':');
-    if (colon == std::string::npos || colon == 0) return -1;
-    std::string key = h.substr(0, colon), val = h.substr(colon + 1);
-    const size_t a = val.find_first_not_of(" \t"), b = val.find_last_not_of(" \t");
-    val = a == std::string::npos ? std::string() : val.substr(a, b - a + 1);
-    const std::string k = lower(key);
-    if (k == "content-length") {
-      char* stop = nullptr;
-      const unsigned long long n = std::strtoull(val.c_str(), &stop, 10);
-      if (!stop || *stop != '\0' || val.empty()) return -1;
-      if (n > 65536) return -2;
-      content_length = static_cast<size_t>(n);
-    } else if (k == "transfer-encoding") {
-      return -2;  // HAPI takes no request body
-    } else if (k == "connection") {
-      const std::string v = lower(val);
-      if (v.find("close") != std::string::npos) head->keep_alive = false;
-      if (v.find("keep-alive") != std::string::npos) head->keep_alive = true;
-    }
-    r.headers.emplace(std::move(key), std::move(val));
+// The body after the head: sized, whole, chunked or until the close; false
+// on an error or a write limit passed.
+bool write_body(HttpOut& o, httplib::Response& res, bool no_body, bool gz, bool until_close) {
+  const bool provided = static_cast<bool>(res.content_provider_);
+  const bool chunked = provided && res.is_chunked_content_provider_;
+  const bool send_chunked = chunked || gz;
+  bool ok = true;
+  if (no_body) return true;
+  if (!send_chunked && provided) return send_sized(o, res);
+  if (!send_chunked) return out_all(o, res.body.data(), res.body.size());
+  const auto chunk = [&](const char* d, size_t n) {
+    if (!ok || n == 0) return ok;
+    if (until_close) return ok = out_all(o, d, n);
+    char size_line[32];
+    const int len = std::snprintf(size_line, sizeof size_line, "%zx\r\n", n);
+    char crlf[2] = {'\r', '\n'};
+    iovec v[3] = {{size_line, static_cast<size_t>(len)}, {const_cast<char*>(d), n}, {crlf, 2}};
+    ok = out_pieces(o, v, 3);
+    return ok;
+  };
+  GzipOut zip(chunk);
+  const auto body = [&](const char* d, size_t n) { return gz ? zip.write(d, n, false) : chunk(d, n); };
+  if (chunked) {
+    bool done = false;
+    httplib::DataSink sink;
+    sink.write = [&](const char* d, size_t n) { return ok && body(d, n); };
+    sink.done = [&] { done = true; };
+    sink.is_writable = [&] { return ok; };
+    for (size_t offset = 0; ok && !done; ++offset)
+      if (!res.content_provider_(offset, 0, sink)) ok = false;
+  } else {
+    ok = body(res.body.data(), res.body.size());
   }
-  if (in.size() < end + 4 + content_length) return 0;
-  r.body = in.substr(end + 4, content_length);
-  head->consumed = end + 4 + content_length;
-  const size_t q = r.target.find('?');
-  r.path = httplib::detail::decode_url(r.target.substr(0, q), false);
-  if (q != std::string::npos) httplib::detail::parse_query_text(r.target.substr(q + 1), r.params);
-  return 1;
+  if (ok && gz) ok = zip.write(nullptr, 0, true);
+  if (ok && !until_close) ok = out_all(o, "0\r\n\r\n", 5);
+  res.content_provider_success_ = ok;
+  return ok;
 }
+
+}  // namespace
 
 void send_canned(int fd, int status, const char* reason, const std::string& extra_headers) {
   const std::string body = std::to_string(status) + " " + reason + "\n";
@@ -226,6 +184,15 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
   res.status = 200;
   handler(req, res);
   counters.requests.fetch_add(1, std::memory_order_relaxed);
+  if (!headers_safe(res)) {  // a bug of ours; the owner logs the count
+    counters.unsafe_headers.fetch_add(1, std::memory_order_relaxed);
+    res = httplib::Response();
+    res.status = 500;
+    res.set_content("500 Internal Server Error\n", "text/plain");
+  }
+  // RFC 9112 section 6.1: never chunked to HTTP/1.0; its bodies of unknown
+  // length end at the close instead.
+  const bool http10 = req.version == "HTTP/1.0";
   const bool head_only = req.method == "HEAD";
   // A provider is chunked, or sized (set_content_provider with a length:
   // its body is written as it comes, in one call, and must come to that length).
@@ -240,47 +207,30 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
   if (gz) out += "Content-Encoding: gzip\r\nVary: Accept-Encoding\r\n";
   // A gzip'ed body's length is known only at its end: chunked too. A HEAD
   // request is told what its GET would be sent as (RFC 9110 section 9.3.2).
-  const bool send_chunked = (chunked || gz) && !head_only;
-  if (chunked || gz)
+  const bool until_close = (chunked || gz) && http10;
+  if (until_close)
+    head.keep_alive = false;
+  else if (chunked || gz)
     out += "Transfer-Encoding: chunked\r\n";
   else if (has_body && !chunked && !res.has_header("Content-Length"))
     out += "Content-Length: " + std::to_string(provided ? res.content_length_ : res.body.size()) + "\r\n";
   out += head.keep_alive ? "Connection: keep-alive\r\n\r\n" : "Connection: close\r\n\r\n";
-  timeval tv{limits.write_timeout_s, 0};
-  (void)::setsockopt(c.fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
-  bool ok = send_all(c.fd, out.data(), out.size());
-  if (!ok || head_only || !has_body) return ok && head.keep_alive;
-  if (!send_chunked && provided) return send_sized(c.fd, res) && head.keep_alive;
-  if (!send_chunked) return send_all(c.fd, res.body.data(), res.body.size()) && head.keep_alive;
-  const auto chunk = [&](const char* d, size_t n) {
-    if (!ok || n == 0) return ok;
-    char size_line[32];
-    const int len = std::snprintf(size_line, sizeof size_line, "%zx\r\n", n);
-    char crlf[2] = {'\r', '\n'};
-    iovec v[3] = {{size_line, static_cast<size_t>(len)}, {const_cast<char*>(d), n}, {crlf, 2}};
-    ok = send_pieces(c.fd, v, 3);
-    return ok;
-  };
-  GzipOut zip(chunk);
-  const auto body = [&](const char* d, size_t n) { return gz ? zip.write(d, n, false) : chunk(d, n); };
-  if (chunked) {
-    bool done = false;
-    httplib::DataSink sink;
-    sink.write = [&](const char* d, size_t n) { return ok && body(d, n); };
-    sink.done = [&] { done = true; };
-    sink.is_writable = [&] { return ok; };
-    for (size_t offset = 0; ok && !done; ++offset)
-      if (!res.content_provider_(offset, 0, sink)) ok = false;
-  } else {
-    ok = body(res.body.data(), res.body.size());
+  // An in-memory response is put together whole and written by the I/O
+  // thread when the socket cannot take it at once; a stream is written here.
+  c.pace.begin(HttpClock::now());
+  c.out.clear();
+  c.out_at = 0;
+  HttpOut o{c.fd, provided ? nullptr : &c.out, &limits, &c.pace};
+  bool ok = out_all(o, out.data(), out.size()) && write_body(o, res, head_only || !has_body, gz, until_close);
+  if (!provided && ok) ok = flush_out(c, limits) >= 0;
+  if (!ok) {
+    counters.write_limits.fetch_add(1, std::memory_order_relaxed);
+    c.out.clear();
   }
-  if (ok && gz) ok = zip.write(nullptr, 0, true);
-  if (ok) ok = send_all(c.fd, "0\r\n\r\n", 5);
-  res.content_provider_success_ = ok;
   return ok && head.keep_alive;
 }
 
-TaskPool::TaskPool(size_t n, int nice) {
+TaskPool::TaskPool(size_t n, int nice, size_t max_queued) : max_queued_(max_queued) {
   for (size_t i = 0; i < n; ++i) {
     threads_.emplace_back([this, nice] {
       if (nice) (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice);
@@ -303,12 +253,14 @@ TaskPool::~TaskPool() {
   shutdown();
 }
 
-void TaskPool::post(std::function<void()> task) {
+bool TaskPool::post(std::function<void()> task) {
   {
     std::lock_guard lk(mu_);
+    if (tasks_.size() >= max_queued_) return false;
     tasks_.push_back(std::move(task));
   }
   cv_.notify_one();
+  return true;
 }
 
 void TaskPool::shutdown() {

@@ -2,9 +2,7 @@
 // and the hand-off of whole requests to the pools.
 #include "details/http_server.h"
 
-#include <arpa/inet.h>
 #include <fcntl.h>
-#include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -29,7 +27,11 @@ struct HttpServer::Impl {
   std::function<bool(const httplib::Request&)> heavy;
   HttpCounters* counters = nullptr;
   int listen_fd = -1;
-  int wake[2] = {-1, -1};  // workers hand connections back through here
+  // Held for the moment the descriptors run out (EMFILE): closed to accept
+  // one connection and answer it 503, then taken again.
+  int reserve_fd = -1;
+  HttpClock::time_point accept_paused_until{};  // after EMFILE: the listening socket is not polled
+  int wake[2] = {-1, -1};                       // workers hand connections back through here
   std::thread io;
   std::atomic<bool> stop{false};
   std::unique_ptr<TaskPool> data_pool, meta_pool;
@@ -45,7 +47,7 @@ struct HttpServer::Impl {
     ::close(c->fd);
     std::lock_guard lk(mu);
     --open;
-    if (--per_peer[c->peer] == 0) per_peer.erase(c->peer);
+    if (--per_peer[c->peer_key] == 0) per_peer.erase(c->peer_key);
   }
 
   void give_back(std::unique_ptr<HttpConn> c, bool keep) {
@@ -53,10 +55,14 @@ struct HttpServer::Impl {
       std::lock_guard lk(mu);
       busy.erase(c->fd);
     }
-    if (!keep) return close_conn(std::move(c));
-    c->idle = c->in.empty();
-    c->deadline =
-        HttpClock::now() + std::chrono::milliseconds(c->idle ? limits.idle_timeout_ms : limits.header_timeout_ms);
+    if (c->writing()) {  // the rest of an in-memory response: the I/O thread's
+      c->close_after = !keep || (c->eof && c->in.empty());
+      c->deadline = c->pace.progress + std::chrono::seconds(limits.write_timeout_s);
+    } else if (!keep || (c->eof && c->in.empty())) {
+      return close_conn(std::move(c));
+    } else {
+      rearm(*c);
+    }
     {
       std::lock_guard lk(mu);
       returned.push_back(std::move(c));
@@ -65,19 +71,23 @@ struct HttpServer::Impl {
     (void)::write(wake[1], &b, 1);
   }
 
+  // A connection ready for its next request.
+  void rearm(HttpConn& c) {
+    c.idle = c.in.empty();
+    c.deadline =
+        HttpClock::now() + std::chrono::milliseconds(c.idle ? limits.idle_timeout_ms : limits.header_timeout_ms);
+  }
+
   void dispatch(std::unique_ptr<HttpConn> c, HttpHead head) {
     c->in.erase(0, head.consumed);
     {
       std::lock_guard lk(mu);
       busy.insert(c->fd);
     }
-    // The worker blocks on writes (with the write timeout), not the I/O thread.
-    const int fl = ::fcntl(c->fd, F_GETFL);
-    (void)::fcntl(c->fd, F_SETFL, fl & ~O_NONBLOCK);
     TaskPool& pool = heavy(head.req) ? *data_pool : *meta_pool;
     auto* raw = c.release();
     auto h = std::make_shared<HttpHead>(std::move(head));
-    pool.post([this, raw, h] {
+    const bool queued = pool.post([this, raw, h] {
       std::unique_ptr<HttpConn> conn(raw);
       bool keep = false;
       try {
@@ -85,9 +95,18 @@ struct HttpServer::Impl {
       } catch (...) {  // bad_alloc: this connection fails, the server does not
         keep = false;
       }
-      if (keep) (void)::fcntl(conn->fd, F_SETFL, ::fcntl(conn->fd, F_GETFL) | O_NONBLOCK);
       give_back(std::move(conn), keep && !stop.load());
     });
+    if (queued) return;
+    // A pool's queue is full: told at once, not left waiting without bound.
+    counters->queue_full.fetch_add(1, std::memory_order_relaxed);
+    std::unique_ptr<HttpConn> back(raw);
+    send_canned(back->fd, 503, "Service Unavailable", "Retry-After: " + std::to_string(limits.retry_after_s) + "\r\n");
+    {
+      std::lock_guard lk(mu);
+      busy.erase(back->fd);
+    }
+    close_conn(std::move(back));
   }
 
   void accept_all() {
@@ -95,27 +114,22 @@ struct HttpServer::Impl {
       sockaddr_storage sa{};
       socklen_t len = sizeof sa;
       const int fd = ::accept4(listen_fd, reinterpret_cast<sockaddr*>(&sa), &len, SOCK_NONBLOCK | SOCK_CLOEXEC);
-      if (fd < 0) return;  // EAGAIN: none left (or EMFILE: tried again at the next wake-up)
-      char ip[INET6_ADDRSTRLEN] = "?";
-      int port = 0;
-      if (sa.ss_family == AF_INET) {
-        const auto* a = reinterpret_cast<const sockaddr_in*>(&sa);
-        ::inet_ntop(AF_INET, &a->sin_addr, ip, sizeof ip);
-        port = ntohs(a->sin_port);
-      } else if (sa.ss_family == AF_INET6) {
-        const auto* a = reinterpret_cast<const sockaddr_in6*>(&sa);
-        ::inet_ntop(AF_INET6, &a->sin6_addr, ip, sizeof ip);
-        port = ntohs(a->sin6_port);
+      if (fd < 0) {
+        if (errno == EMFILE || errno == ENFILE) out_of_descriptors();
+        return;  // EAGAIN: none left
       }
+      int port = 0;
+      std::string key;
+      const std::string ip = peer_address(sa, &port, &key);
       bool full = false;
       {
         std::lock_guard lk(mu);
-        full = open >= limits.max_connections || per_peer[ip] >= limits.max_per_peer;
+        full = open >= limits.max_connections || per_peer[key] >= limits.max_per_peer;
         if (!full) {
           ++open;
-          ++per_peer[ip];
-        } else if (per_peer[ip] == 0) {
-          per_peer.erase(ip);
+          ++per_peer[key];
+        } else if (per_peer[key] == 0) {
+          per_peer.erase(key);
         }
       }
       if (full) {
@@ -129,6 +143,7 @@ struct HttpServer::Impl {
       auto c = std::make_unique<HttpConn>();
       c->fd = fd;
       c->peer = ip;
+      c->peer_key = key;
       c->peer_port = port;
       c->deadline = HttpClock::now() + std::chrono::milliseconds(limits.header_timeout_ms);
       c->idle = false;  // a new connection is expected to send its request
@@ -136,7 +151,52 @@ struct HttpServer::Impl {
     }
   }
 
-  // Reads what is there; returns false when the connection is done with.
+  // Out of descriptors, the listening socket stays readable: polled as it
+  // is, the loop would spin. One waiting client is told 503 through the
+  // reserved descriptor, and accepting pauses for a moment.
+  void out_of_descriptors() {
+    counters->refused_capacity.fetch_add(1, std::memory_order_relaxed);
+    if (reserve_fd >= 0) {
+      ::close(reserve_fd);
+      const int fd = ::accept4(listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
+      if (fd >= 0) {
+        send_canned(fd, 503, "Service Unavailable", "Retry-After: " + std::to_string(limits.retry_after_s) + "\r\n");
+        ::close(fd);
+      }
+      reserve_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+    }
+    accept_paused_until = HttpClock::now() + std::chrono::milliseconds(100);
+  }
+
+  // An in-memory response's rest, as the socket takes it; then the
+  // connection waits for its next request (or closes).
+  void write_some(std::list<std::unique_ptr<HttpConn>>::iterator it) {
+    HttpConn& c = **it;
+    const int r = flush_out(c, limits);
+    if (r == 0) {
+      c.deadline = c.pace.progress + std::chrono::seconds(limits.write_timeout_s);
+      return;
+    }
+    if (r < 0) counters->write_limits.fetch_add(1, std::memory_order_relaxed);
+    if (r < 0 || c.close_after) {
+      close_conn(std::move(*it));
+      reading.erase(it);
+      return;
+    }
+    rearm(c);
+    // Pipelined requests behind it are looked at now.
+    std::unique_ptr<HttpConn> own = std::move(*it);
+    reading.erase(it);
+    {
+      std::lock_guard lk(mu);
+      returned.push_back(std::move(own));
+    }
+    const char b = 1;
+    (void)::write(wake[1], &b, 1);
+  }
+
+  // Reads what is there; returns false when the connection is done with
+  // (an error). At the client's EOF it sets `eof` and returns true.
   bool read_some(HttpConn& c) {
     char buf[8192];
     while (true) {
@@ -150,7 +210,10 @@ struct HttpServer::Impl {
         if (c.in.size() > limits.max_header_bytes + 65536 + 4) return true;  // judged by the caller
         continue;
       }
-      if (n == 0) return false;
+      if (n == 0) {
+        c.eof = true;
+        return true;
+      }
       return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
     }
   }
@@ -167,6 +230,11 @@ struct HttpServer::Impl {
   // A connection with new bytes: dispatched, refused, or left waiting.
   // Returns true iff it leaves the reading list.
   bool examine(std::unique_ptr<HttpConn>& c) {
+    if (request_line_state(c->in) == -3) {
+      counters->bad_requests.fetch_add(1, std::memory_order_relaxed);
+      refuse(*c, 414, "URI Too Long");
+      return false;
+    }
     const size_t header_end = c->in.find("\r\n\r\n");
     if ((header_end == std::string::npos && c->in.size() > limits.max_header_bytes) ||
         (header_end != std::string::npos && header_end + 4 > limits.max_header_bytes)) {
@@ -182,45 +250,53 @@ struct HttpServer::Impl {
     }
     if (r == 0) return false;
     counters->bad_requests.fetch_add(1, std::memory_order_relaxed);
-    if (r == -2)
+    if (r == -3)
+      refuse(*c, 414, "URI Too Long");
+    else if (r == -2)
       refuse(*c, 413, "Content Too Large");
     else
       refuse(*c, 400, "Bad Request");
     return false;
   }
 
-  // At most every 10 s, a line saying what was refused since the last one.
-  void report(HttpClock::time_point now) {
-    if (!limits.log || now - last_report < std::chrono::seconds(10)) return;
-    const uint64_t v[4] = {counters->refused_capacity.load(), counters->header_too_large.load(),
-                           counters->header_timeouts.load(), counters->bad_requests.load()};
-    if (std::equal(v, v + 4, reported)) return;
-    last_report = now;
-    limits.log("http: since the last report " + std::to_string(v[0] - reported[0]) +
-               " connections refused at capacity (503), " + std::to_string(v[1] - reported[1]) +
-               " headers too large (431), " + std::to_string(v[2] - reported[2]) + " header timeouts, " +
-               std::to_string(v[3] - reported[3]) + " malformed requests (400/413)");
-    std::copy(v, v + 4, reported);
+  HttpReport reported;  // I/O thread
+
+  // Connections back from the workers: what a client pipelined behind the
+  // request just answered is already here and is looked at now, not when
+  // (if ever) more bytes arrive.
+  void take_returned() {
+    std::vector<std::unique_ptr<HttpConn>> back;
+    {
+      std::lock_guard lk(mu);
+      back.swap(returned);
+    }
+    for (auto& c : back) {
+      if (c->writing()) {
+        reading.push_back(std::move(c));
+        continue;
+      }
+      if (!c->in.empty() && examine(c)) continue;
+      if (c->eof)
+        close_conn(std::move(c));  // an incomplete request, then EOF
+      else
+        reading.push_back(std::move(c));
+    }
   }
-  HttpClock::time_point last_report = HttpClock::now() - std::chrono::hours(1);
-  uint64_t reported[4] = {0, 0, 0, 0};
 
   void run() {
     std::vector<pollfd> fds;
     std::vector<std::list<std::unique_ptr<HttpConn>>::iterator> at;
     while (!stop.load()) {
-      {
-        std::lock_guard lk(mu);
-        for (auto& c : returned) reading.push_back(std::move(c));
-        returned.clear();
-      }
+      take_returned();
       // Deadlines: a header too slow, an idle keep-alive connection.
       const auto now = HttpClock::now();
-      report(now);
+      report_refusals(*counters, reported, limits.log, now);
       auto next = now + std::chrono::seconds(1);
       for (auto it = reading.begin(); it != reading.end();) {
         if ((*it)->deadline <= now) {
-          if (!(*it)->draining)
+          if ((*it)->writing())
+            counters->write_limits.fetch_add(1, std::memory_order_relaxed);
+          else if (!(*it)->draining)
             ((*it)->idle ? counters->idle_closed : counters->header_timeouts).fetch_add(1, std::memory_order_relaxed);
           close_conn(std::move(*it));
           it = reading.erase(it);
@@ -229,10 +305,12 @@ struct HttpServer::Impl {
         next = std::min(next, (*it)->deadline);
         ++it;
       }
-      fds.assign({{wake[0], POLLIN, 0}, {listen_fd, POLLIN, 0}});
+      const bool paused = accept_paused_until > now;
+      if (paused) next = std::min(next, accept_paused_until);
+      fds.assign({{wake[0], POLLIN, 0}, {listen_fd, static_cast<short>(paused ? 0 : POLLIN), 0}});
       at.clear();
       for (auto it = reading.begin(); it != reading.end(); ++it) {
-        fds.push_back({(*it)->fd, POLLIN, 0});
+        fds.push_back({(*it)->fd, static_cast<short>((*it)->writing() ? POLLOUT : POLLIN), 0});
         at.push_back(it);
       }
       const auto wait_ms = std::chrono::duration_cast<std::chrono::milliseconds>(next - now).count() + 1;
@@ -245,16 +323,22 @@ struct HttpServer::Impl {
       for (size_t i = 2; i < fds.size(); ++i) {
         if (!fds[i].revents) continue;
         auto it = at[i - 2];
+        if ((*it)->writing()) {
+          write_some(it);
+          continue;
+        }
         const bool alive = read_some(**it);
         if ((*it)->draining) (*it)->in.clear();
-        if (!alive) {
-          close_conn(std::move(*it));
+        if (alive && !(*it)->draining && examine(*it)) {
           reading.erase(it);
           continue;
         }
-        if (!(*it)->draining && examine(*it)) reading.erase(it);
+        if (!alive || (*it)->eof) {  // an EOF socket stays readable: never polled again
+          close_conn(std::move(*it));
+          reading.erase(it);
+        }
       }
-      if (fds[1].revents) accept_all();
+      if (fds[1].revents & POLLIN) accept_all();
     }
   }
 };
@@ -273,33 +357,12 @@ HttpServer::~HttpServer() {
 
 Status HttpServer::start(const std::string& address, int port) {
   Impl& m = *impl_;
-  addrinfo hints{};
-  hints.ai_family = AF_UNSPEC;
-  hints.ai_socktype = SOCK_STREAM;
-  hints.ai_flags = AI_PASSIVE | AI_NUMERICHOST;
-  addrinfo* res = nullptr;
-  if (::getaddrinfo(address.c_str(), std::to_string(port).c_str(), &hints, &res) != 0 || !res)
-    return Status::invalid_argument("hapi: '" + address + "' is not a numeric address");
-  m.listen_fd = ::socket(res->ai_family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  const int one = 1;
-  (void)::setsockopt(m.listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  const bool bound =
-      m.listen_fd >= 0 && ::bind(m.listen_fd, res->ai_addr, res->ai_addrlen) == 0 && ::listen(m.listen_fd, 1024) == 0;
-  ::freeaddrinfo(res);
-  if (!bound) {
-    const std::string why = std::strerror(errno);
-    if (m.listen_fd >= 0) ::close(m.listen_fd);
-    m.listen_fd = -1;
-    return Status::unavailable("hapi: cannot bind " + address + ":" + std::to_string(port) + ": " + why);
-  }
-  sockaddr_storage sa{};
-  socklen_t len = sizeof sa;
-  ::getsockname(m.listen_fd, reinterpret_cast<sockaddr*>(&sa), &len);
-  port_ = ntohs(sa.ss_family == AF_INET6 ? reinterpret_cast<sockaddr_in6*>(&sa)->sin6_port
-                                         : reinterpret_cast<sockaddr_in*>(&sa)->sin_port);
+  if (Status st = bind_listener(address, port, &m.listen_fd, &port_); !st.is_ok()) return st;
   if (::pipe2(m.wake, O_NONBLOCK | O_CLOEXEC) != 0) return Status::unavailable("hapi: pipe2 failed");
-  m.data_pool = std::make_unique<TaskPool>(std::max<size_t>(1, m.limits.data_threads), 10);
-  m.meta_pool = std::make_unique<TaskPool>(std::max<size_t>(1, m.limits.metadata_threads), 0);
+  m.reserve_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  cap_connections(m.limits);
+  m.data_pool = std::make_unique<TaskPool>(std::max<size_t>(1, m.limits.data_threads), 10, m.limits.max_queued);
+  m.meta_pool = std::make_unique<TaskPool>(std::max<size_t>(1, m.limits.metadata_threads), 0, m.limits.max_queued);
   m.io = std::thread([&m] { m.run(); });
   return Status::ok();
 }
@@ -323,9 +386,9 @@ void HttpServer::stop() {
   m.reading.clear();
   for (auto& c : m.returned) ::close(c->fd);
   m.returned.clear();
-  for (int fd : {m.listen_fd, m.wake[0], m.wake[1]})
+  for (int fd : {m.listen_fd, m.wake[0], m.wake[1], m.reserve_fd})
     if (fd >= 0) ::close(fd);
-  m.listen_fd = m.wake[0] = m.wake[1] = -1;
+  m.listen_fd = m.wake[0] = m.wake[1] = m.reserve_fd = -1;
 }
 
 }  // namespace fgmcal::details

@@ -71,13 +71,13 @@ class FramePublisher:
 
 
 class Archive:
-    def __init__(self, tmp, inp, *extra, db=None, name="a"):
+    def __init__(self, tmp, inp, *extra, db=None, name="a", preexec_fn=None):
         self.db = db or os.path.join(tmp, f"{name}.db")
         self.log_path = os.path.join(tmp, f"{name}.log")
         self.log = open(self.log_path, "a")
         self.proc = subprocess.Popen(
             [fgmtest.binary("fgm-archive"), "--input", inp, "--db", self.db, "--http", "127.0.0.1:0",
-             "--log-level", "info", *extra], stdout=self.log, stderr=subprocess.STDOUT)
+             "--log-level", "info", *extra], stdout=self.log, stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
         deadline = time.time() + 10
         self.port = None
         while time.time() < deadline and self.port is None:

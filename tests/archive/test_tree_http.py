@@ -292,7 +292,7 @@ class TreeRefusals(TreeTest):
                "/themis/%2E%2E%2Fsecret.cdf", "/themis/tha/%2e%2e/%2e%2e/secret.cdf", "/themis/.%2e/secret.cdf",
                "/themis/..%2fsecret.cdf", "/themis/%2e%2e%2f%2e%2e%2fsecret.cdf", "/themis/%252e%252e/secret.cdf",
                "/themis/tha/l2/fgm/2008/link_out.cdf", "/themis/tha/l2/fgm/escape/secret.cdf",
-               "/themis/tha/l2/fgm/escape/", YEAR_DIR + CDF_NAME + "%00", YEAR_DIR + "%00" + CDF_NAME,
+               "/themis/tha/l2/fgm/escape/",
                "/themis/tha%5c..%5c..%5csecret.cdf", "/themis/tha\\..\\..\\secret.cdf", "/themis//tha/l2/fgm/2008/",
                YEAR_DIR + "/" + CDF_NAME, YEAR_DIR + "tha_l2_fgm_20080103_v01.cdf.part", YEAR_DIR + ".hidden.cdf",
                YEAR_DIR + "./" + CDF_NAME, YEAR_DIR + CDF_NAME + "/", YEAR_DIR + "%zz", "/themis/nothing/",
@@ -300,6 +300,11 @@ class TreeRefusals(TreeTest):
         for path in bad:
             st, _, body = a.get(path)
             self.assertEqual(st, 404, path)
+            self.assertNotIn(b"SECRET", body, path)
+        # A decoded NUL (or CR, LF) is refused before any route (issue 38).
+        for path in (YEAR_DIR + CDF_NAME + "%00", YEAR_DIR + "%00" + CDF_NAME):
+            st, _, body = a.get(path)
+            self.assertEqual(st, 400, path)
             self.assertNotIn(b"SECRET", body, path)
         # The same names without the trick are served: the refusals are the trick's.
         self.assertEqual(a.get(YEAR_DIR + CDF_NAME)[0], 200)
@@ -311,11 +316,16 @@ class TreeRefusals(TreeTest):
         self.assertEqual((st, h.get("location")), (301, YEAR_DIR))
         st, h, _ = a.get("/themis")
         self.assertEqual((st, h.get("location")), (301, "/themis/"))
-        # A name holding CR LF cannot split the header: only its encoding goes out.
+        # A name holding CR LF cannot split the header: a decoded CR or LF is
+        # refused before any route (issue 38), so no Location is built from it.
         os.makedirs(os.path.join(self.root, "bad\r\nX-Injected: 1"))
         st, h, _ = a.get("/themis/bad%0D%0AX-Injected:%201")
-        self.assertEqual((st, h.get("location")), (301, "/themis/bad%0D%0AX-Injected%3A%201/"))
+        self.assertEqual((st, h.get("location")), (400, None))
         self.assertNotIn("x-injected", h)
+        # Other bytes a path may hold are encoded in the Location.
+        os.makedirs(os.path.join(self.root, 'odd "name"'))
+        st, h, _ = a.get("/themis/odd%20%22name%22")
+        self.assertEqual((st, h.get("location")), (301, "/themis/odd%20%22name%22/"))
 
     def test_not_served_without_the_flag(self):
         a = self.start(tree=False)

@@ -37,7 +37,10 @@ struct HttpLimits {
   int idle_timeout_ms = 5000;
   size_t max_connections = 1024;
   size_t max_per_peer = 256;
-  int write_timeout_s = 30;
+  int write_timeout_s = 30;  // a response that makes no progress this long is ended
+  size_t min_rate = 0;       // bytes/s over each write_timeout_s window (0: none)
+  int max_stream_s = 0;      // the longest a response may take (0: none)
+  size_t max_queued = 256;   // requests waiting for each pool; beyond: 503
   int retry_after_s = 2;
   size_t data_threads = 32;
   size_t metadata_threads = 4;
@@ -46,7 +49,7 @@ struct HttpLimits {
 
 struct HttpCounters {
   std::atomic<uint64_t> requests{0}, refused_capacity{0}, header_too_large{0}, header_timeouts{0}, idle_closed{0},
-      bad_requests{0};
+      bad_requests{0}, unsafe_headers{0}, write_limits{0}, queue_full{0};
 };
 
 class HttpServer {
