@@ -11,6 +11,18 @@
 #include "details/http_conn.h"
 
 namespace fgmcal::details {
+namespace {
+
+// A response cut at a write limit is reset, not closed: what the kernel
+// still holds for the client (megabytes on loopback) would otherwise go on
+// trickling out, and the client would not learn of the cut until it had read it all.
+bool cut(int fd) {
+  const linger now{1, 0};
+  (void)::setsockopt(fd, SOL_SOCKET, SO_LINGER, &now, sizeof now);
+  return false;
+}
+
+}  // namespace
 
 bool pace_ok(HttpPace& p, const HttpLimits& limits, HttpClock::time_point now) {
   if (limits.max_stream_s > 0 && now - p.start >= std::chrono::seconds(limits.max_stream_s)) return false;
@@ -39,7 +51,7 @@ bool out_pieces(HttpOut& o, iovec* v, int n) {
       if (errno == EINTR) continue;
       if (errno != EAGAIN && errno != EWOULDBLOCK) return false;
       const auto now = HttpClock::now();
-      if (!pace_ok(*o.pace, *o.limits, now)) return false;
+      if (!pace_ok(*o.pace, *o.limits, now)) return cut(o.fd);
       // Woken at least once a second to look at the limits again.
       const auto left = o.pace->progress + std::chrono::seconds(o.limits->write_timeout_s) - now;
       const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(left).count() + 1;
@@ -73,7 +85,7 @@ int flush_out(HttpConn& c, const HttpLimits& limits) {
     if (w < 0) {
       if (errno == EINTR) continue;
       if (errno != EAGAIN && errno != EWOULDBLOCK) return -1;
-      return pace_ok(c.pace, limits, HttpClock::now()) ? 0 : -1;
+      return pace_ok(c.pace, limits, HttpClock::now()) ? 0 : (cut(c.fd), -1);
     }
     c.out_at += static_cast<size_t>(w);
     c.pace.progress = HttpClock::now();

@@ -3,7 +3,10 @@
 sockets on 127.0.0.1: response splitting through a decoded CR/LF/NUL,
 pipelined requests, lax framing (request smuggling), a request followed by a
 half-close, HTTP/1.0 and chunked bodies, the Host rules, absolute-form
-targets, a long request line, and running out of descriptors.
+targets, a long request line, slow readers against the write limits
+(metadata and the live page answered behind 8 slow readers of the page's
+script and 32 of a day's CSV; a stalled, a slow and a long stream cut), and
+running out of descriptors.
 
 usage: FGMCAL_BUILD=build/release test_http_attacks.py [TestClass.test_name]
 """
@@ -13,6 +16,7 @@ import os
 import resource
 import socket
 import sys
+import threading
 import time
 import unittest
 
@@ -27,9 +31,12 @@ def raw(port, data, timeout=5, shut=False):
     (or `timeout` passes: then what came so far)."""
     s = socket.create_connection(("127.0.0.1", port))
     s.settimeout(timeout)
-    s.sendall(data)
-    if shut:
-        s.shutdown(socket.SHUT_WR)
+    try:  # a server refusing at once (503) may have closed already
+        s.sendall(data)
+        if shut:
+            s.shutdown(socket.SHUT_WR)
+    except OSError:
+        pass
     got = b""
     try:
         while True:
@@ -190,6 +197,93 @@ class HttpAttacks(at.ArchiveTestCase):
             self.assertIn("id", json.loads(split_responses(got)[0][2]))
         got = raw(a.port, b"GET /hapi/about?" + b"a" * 17000 + b" HTTP/1.1\r\nHost: x\r\n\r\n")
         self.assert_status(got, 414, "a 17 KiB request line")
+
+    def slow_reader(self, port, path, stop, rate=130, extra=b""):
+        """A client reading `path` at about `rate` bytes/s through a small receive window; returns the thread
+        and a list that gets what it read, then None when the server closed."""
+        got = []
+
+        def run():
+            s = socket.socket()
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1024)
+            s.connect(("127.0.0.1", port))
+            s.settimeout(0.5)
+            s.sendall(b"GET " + path + b" HTTP/1.1\r\nHost: x\r\n" + extra + b"\r\n")
+            try:
+                while not stop.is_set():
+                    b = s.recv(max(1, rate // 10))
+                    if not b:
+                        got.append(None)
+                        break
+                    got.append(len(b))
+                    stop.wait(0.1)
+            except OSError:
+                got.append(None)
+            s.close()
+        t = threading.Thread(target=run)
+        t.start()
+        return t, got
+
+    def test_slow_readers_leave_metadata_and_the_live_page_answered(self):
+        a = self.start(frames=1500)
+        info = json.loads(a.get("/hapi/info?id=tha_fgh_ssl")[2])
+        day = f"/hapi/data?id=tha_fgh_ssl&time.min={info['startDate']}&time.max={info['stopDate']}".encode()
+        stop = threading.Event()
+        readers = [self.slow_reader(a.port, b"/dygraph.min.js", stop) for _ in range(8)]
+        readers += [self.slow_reader(a.port, day, stop) for _ in range(32)]
+        try:
+            time.sleep(1.5)
+            for _ in range(3):
+                for path in ("/hapi/catalog", "/", "/hapi/info?id=tha_fgh_ssl"):
+                    t = time.time()
+                    st, _, _ = a.get(path)
+                    self.assertEqual(st, 200, path)
+                    self.assertLess(time.time() - t, 1.0, path)
+                time.sleep(0.3)
+        finally:
+            stop.set()
+            for t, _ in readers:
+                t.join()
+
+    def test_write_limits_end_a_stalled_a_slow_and_a_long_response(self):
+        # A day big enough not to fit in loopback's socket buffers (some MB).
+        a = self.start("--http-threads", "2", "--http-write-timeout", "2", "--http-min-rate", "5000",
+                       "--http-max-stream-seconds", "6", frames=1500)
+        info = json.loads(a.get("/hapi/info?id=tha_fgh_ssl")[2])
+        day = f"/hapi/data?id=tha_fgh_ssl&time.min={info['startDate']}&time.max={info['stopDate']}".encode()
+        stop = threading.Event()
+        # Two readers that take nothing hold both data threads only until the write timeout.
+        stalled = [self.slow_reader(a.port, day, stop, rate=0) for _ in range(2)]
+        t = time.time()
+        try:
+            time.sleep(0.5)
+            st, _, _ = a.get(day.decode())
+            self.assertEqual(st, 200)
+            self.assertLess(time.time() - t, 8.0, "the stalled readers held the data threads")
+            # A reader at 1 kB/s, under --http-min-rate, is cut after a window or two.
+            slow = self.slow_reader(a.port, day, stop, rate=1000)
+            t = time.time()
+            while slow[1][-1:] != [None] and time.time() - t < 10:
+                time.sleep(0.1)
+            self.assertEqual(slow[1][-1:], [None], f"a reader under the minimum rate was not cut: {sum(filter(None, slow[1]))} B")
+            self.assertLess(time.time() - t, 7.0)
+            # A reader above it is cut at --http-max-stream-seconds, long before the day is through.
+            steady = self.slow_reader(a.port, day, stop, rate=50000)
+            t = time.time()
+            while steady[1][-1:] != [None] and time.time() - t < 15:
+                time.sleep(0.1)
+            self.assertEqual(steady[1][-1:], [None], "a stream ran past --http-max-stream-seconds")
+            self.assertGreater(time.time() - t, 4.0)
+            self.assertLess(time.time() - t, 9.0)
+        finally:
+            stop.set()
+            for th, _ in stalled:
+                th.join()
+        self.assertEqual(a.get("/hapi/catalog")[0], 200)
+        deadline = time.time() + 15
+        while time.time() < deadline and "responses ended at a write limit" not in a.text():
+            time.sleep(0.2)
+        self.assertRegex(a.text(), r" [1-9]\d* responses ended at a write limit")
 
     def cpu_seconds(self, pid):
         with open(f"/proc/{pid}/stat") as f:
