@@ -1,6 +1,7 @@
 // HttpServer's sized bodies (set_content_provider with a length) on a real
 // loopback socket, read by a bare client: the announced length, the body as
-// written, and a body that stops short or runs over ending the connection.
+// written, and a body that stops short or runs over ending the connection;
+// readers taking nothing of an in-memory response holding no worker.
 #include "details/http_server.h"
 
 #include <arpa/inet.h>
