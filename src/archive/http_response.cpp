@@ -221,7 +221,9 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
   c.out.clear();
   c.out_at = 0;
   HttpOut o{c.fd, provided ? nullptr : &c.out, &limits, &c.pace};
+  if (provided) stream_mode(c.fd, true);
   bool ok = out_all(o, out.data(), out.size()) && write_body(o, res, head_only || !has_body, gz, until_close);
+  if (provided) stream_mode(c.fd, false);
   if (!provided && ok) ok = flush_out(c, limits) >= 0;
   if (!ok) {
     counters.write_limits.fetch_add(1, std::memory_order_relaxed);

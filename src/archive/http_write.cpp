@@ -1,8 +1,9 @@
-// HttpServer's writes (details/http_conn.h): non-blocking sends under poll
-// with the write limits, for a stream in its worker and for an in-memory
-// response in the I/O thread. SO_SNDTIMEO was restarted by every byte
-// copied, so a reader taking a byte at a time held a worker for ever.
-#include <poll.h>
+// HttpServer's writes (details/http_conn.h) under the write limits: a
+// stream's in its worker, an in-memory response's rest in the I/O thread
+// (non-blocking). SO_SNDTIMEO alone was restarted by every byte copied, so a
+// reader taking a byte at a time held a worker for ever: here it only wakes
+// the worker to look at the limits, which count from the response's start.
+#include <fcntl.h>
 #include <sys/socket.h>
 
 #include <algorithm>
@@ -46,21 +47,19 @@ bool out_pieces(HttpOut& o, iovec* v, int n) {
     msghdr m{};
     m.msg_iov = v;
     m.msg_iovlen = static_cast<size_t>(n);
-    ssize_t w = ::sendmsg(o.fd, &m, MSG_NOSIGNAL | MSG_DONTWAIT);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      if (errno != EAGAIN && errno != EWOULDBLOCK) return false;
-      const auto now = HttpClock::now();
-      if (!pace_ok(*o.pace, *o.limits, now)) return cut(o.fd);
-      // Woken at least once a second to look at the limits again.
-      const auto left = o.pace->progress + std::chrono::seconds(o.limits->write_timeout_s) - now;
-      const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(left).count() + 1;
-      pollfd p{o.fd, POLLOUT, 0};
-      (void)::poll(&p, 1, static_cast<int>(std::clamp<int64_t>(ms, 1, 1000)));
-      continue;
+    // A blocking send, woken by SO_SNDTIMEO at least once a second to look
+    // at the limits (stream_mode): the kernel's own wait, as fast as a raw copy.
+    ssize_t w = ::sendmsg(o.fd, &m, MSG_NOSIGNAL);
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0 && errno != EAGAIN && errno != EWOULDBLOCK) return false;
+    if (w > 0) {
+      o.pace->progress = HttpClock::now();
+      o.pace->window_bytes += static_cast<uint64_t>(w);
     }
-    o.pace->progress = HttpClock::now();
-    o.pace->window_bytes += static_cast<uint64_t>(w);
+    // A fast reader is held to the longest stream too: the stream's snapshot
+    // keeps the database's WAL from being checkpointed while it runs.
+    if (!pace_ok(*o.pace, *o.limits, HttpClock::now())) return cut(o.fd);
+    if (w < 0) continue;
     while (n > 0 && static_cast<size_t>(w) >= v->iov_len) {
       w -= static_cast<ssize_t>(v->iov_len);
       ++v;
@@ -72,6 +71,13 @@ bool out_pieces(HttpOut& o, iovec* v, int n) {
     }
   }
   return true;
+}
+
+void stream_mode(int fd, bool on) {
+  const int fl = ::fcntl(fd, F_GETFL);
+  (void)::fcntl(fd, F_SETFL, on ? fl & ~O_NONBLOCK : fl | O_NONBLOCK);
+  timeval tv{on ? 1 : 0, 0};
+  (void)::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
 }
 
 bool out_all(HttpOut& o, const char* p, size_t n) {

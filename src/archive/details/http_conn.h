@@ -74,6 +74,9 @@ struct HttpOut {
 // error or a write limit passed.
 bool out_pieces(HttpOut& o, iovec* v, int n);
 bool out_all(HttpOut& o, const char* p, size_t n);
+// A stream's socket blocking with a 1 s send timeout (on), or back to the
+// I/O thread's non-blocking (off).
+void stream_mode(int fd, bool on);
 
 // Writes what the socket takes of c.out now. Returns 1 when all is written,
 // 0 while some remains, -1 on an error or a write limit passed.
