@@ -23,7 +23,7 @@ fuzz_one() {
   echo $? >"$logs/$t.rc"
   rm -rf "$work"
 }
-targets=(raw_frame cal_file csv recording cdf)
+targets=(raw_frame cal_file csv recording cdf http_request)
 for t in "${targets[@]}"; do
   while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || true; done
   fuzz_one "$t" &

@@ -1,5 +1,5 @@
 # libFuzzer targets (clang). Configure with the `fuzz` preset; run with tools/fuzz.sh.
-foreach(t raw_frame cal_file csv recording cdf)
+foreach(t raw_frame cal_file csv recording cdf http_request)
   add_executable(fuzz_${t} fuzz_${t}.cpp)
   target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined -g)
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -9,3 +9,7 @@ target_link_libraries(fuzz_cal_file PRIVATE fgmcal::core)
 target_link_libraries(fuzz_csv PRIVATE fgmcal::io)
 target_link_libraries(fuzz_recording PRIVATE fgmcal::io)
 target_link_libraries(fuzz_cdf PRIVATE fgmcal::io)
+# The request parser is private to the archive (details/http_conn.h).
+pkg_check_modules(FUZZ_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+target_include_directories(fuzz_http_request PRIVATE ${PROJECT_SOURCE_DIR}/src/archive)
+target_link_libraries(fuzz_http_request PRIVATE fgmcal::archive PkgConfig::FUZZ_HTTPLIB)

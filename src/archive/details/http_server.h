@@ -13,7 +13,14 @@
 // handler (cpp-httplib's Request/Response types, so the endpoints are
 // unchanged) and writes the response itself: the status line carries the
 // Response's reason when set (HAPI's "HAPI 1201 ..."), which cpp-httplib's
-// own server drops. Keep-alive connections go back to the I/O thread.
+// own server drops. Keep-alive connections go back to the I/O thread, and
+// so does the rest of an in-memory response the socket cannot take at once
+// (a slow reader of the live page holds no worker); a stream is written by
+// its worker under the write limits (http_write.cpp). Requests are parsed
+// strictly (http_parse.cpp, issue 38: no request smuggling, no CR/LF/NUL
+// reaching a header), pipelined ones answered in order, and each pool's
+// queue is bounded (503). libmicrohttpd was not taken: MHD_queue_response
+// writes its own reason phrase, and HAPI's status belongs in it.
 // Each refusal is counted; the owner logs them (rate-limited).
 // Thread-safety: start/stop from one owner thread; counters from any thread.
 #pragma once
