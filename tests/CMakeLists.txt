@@ -159,7 +159,7 @@ if(FGMCAL_BUILD_DAEMON)
   # fgm-archive: the archive, its HAPI server and the live page.
   pkg_check_modules(TEST_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
   add_executable(fgmcal_archive_tests archive/hapi_time_test.cpp archive/archive_reader_test.cpp
-    archive/http_server_test.cpp archive/tree_http_test.cpp)
+    archive/http_server_test.cpp archive/http_limits_test.cpp archive/tree_http_test.cpp)
   target_include_directories(fgmcal_archive_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/archive)
   target_link_libraries(fgmcal_archive_tests PRIVATE fgmcal::archive fgmcal::proto PkgConfig::TEST_HTTPLIB
     GTest::gtest_main fgmcal::options)

@@ -1,0 +1,119 @@
+// HttpServer's limits that a real client cannot easily reach through
+// fgm-archive (issue 38): a pool's full queue answered 503 at once, and
+// accept's EMFILE answered 503 through the reserved descriptor, without
+// spinning.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "details/http_server.h"
+
+namespace fgmcal::details {
+namespace {
+
+int connect_to(int port, int fd = -1) {
+  if (fd < 0) fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  timeval tv{5, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+std::string ask(int fd, const std::string& path) {
+  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+  (void)::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
+  std::string got;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) got.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return got;
+}
+
+double cpu_seconds() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+}
+
+TEST(HttpLimits, AFullQueueIsAnswered503AtOnce) {
+  HttpLimits limits;
+  limits.metadata_threads = 1;
+  limits.max_queued = 1;
+  const auto handler = [](const httplib::Request&, httplib::Response& res) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    res.set_content("ok", "text/plain");
+  };
+  HttpServer server(limits, handler, [](const httplib::Request&) { return false; });
+  ASSERT_TRUE(server.start("127.0.0.1", 0).is_ok());
+  // One running, one queued: the third is refused.
+  std::vector<std::thread> first;
+  std::string answers[2];
+  for (int i = 0; i < 2; ++i) {
+    first.emplace_back([&, i] { answers[i] = ask(connect_to(server.port()), "/"); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string third = ask(connect_to(server.port()), "/");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  EXPECT_EQ(third.rfind("HTTP/1.1 503 ", 0), 0u) << third;
+  EXPECT_NE(third.find("Retry-After: 2\r\n"), std::string::npos);
+  for (auto& t : first) t.join();
+  for (const auto& a : answers) EXPECT_EQ(a.rfind("HTTP/1.1 200 ", 0), 0u) << a;
+  EXPECT_EQ(server.counters().queue_full.load(), 1u);
+  server.stop();
+}
+
+TEST(HttpLimits, OutOfDescriptorsAClientIsAnswered503AndNothingSpins) {
+  HttpServer server(
+      HttpLimits{}, [](const httplib::Request&, httplib::Response& res) { res.set_content("ok", "text/plain"); },
+      [](const httplib::Request&) { return false; });
+  ASSERT_TRUE(server.start("127.0.0.1", 0).is_ok());
+  const int client = ::socket(AF_INET, SOCK_STREAM, 0);  // made before the descriptors run out
+  rlimit old{};
+  ::getrlimit(RLIMIT_NOFILE, &old);
+  rlimit low = old;
+  low.rlim_cur = 256;
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &low), 0);
+  std::vector<int> filler;
+  for (int fd; (fd = ::dup(0)) >= 0;) filler.push_back(fd);
+  const int fd = connect_to(server.port(), client);
+  ASSERT_GE(fd, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const double c0 = cpu_seconds();
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const double used = cpu_seconds() - c0;
+  std::string got;
+  char buf[1024];
+  ssize_t n;
+  while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) got.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  for (int f : filler) ::close(f);
+  ::setrlimit(RLIMIT_NOFILE, &old);
+  EXPECT_EQ(got.rfind("HTTP/1.1 503 ", 0), 0u) << got;
+  EXPECT_LT(used, 0.3) << "the I/O thread spins on EMFILE";
+  // With descriptors back, clients are served again.
+  const std::string again = ask(connect_to(server.port()), "/");
+  EXPECT_EQ(again.rfind("HTTP/1.1 200 ", 0), 0u) << again;
+  server.stop();
+}
+
+}  // namespace
+}  // namespace fgmcal::details
