@@ -1,7 +1,7 @@
 // HttpServer's limits that a real client cannot easily reach through
 // fgm-archive (issue 38): a pool's full queue answered 503 at once, and
 // accept's EMFILE answered 503 through the reserved descriptor, without
-// spinning.
+// spinning; the per-peer key of an IPv6 address (its /64).
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "details/http_conn.h"
 #include "details/http_server.h"
 
 namespace fgmcal::details {
@@ -113,6 +114,28 @@ TEST(HttpLimits, OutOfDescriptorsAClientIsAnswered503AndNothingSpins) {
   const std::string again = ask(connect_to(server.port()), "/");
   EXPECT_EQ(again.rfind("HTTP/1.1 200 ", 0), 0u) << again;
   server.stop();
+}
+
+// The per-peer limit counts an IPv6 host's whole /64 as one peer (a host is
+// usually given one), an IPv4 or v4-mapped address as itself.
+TEST(HttpLimits, PeersAreCountedPerAddressOrPerIpv6Slash64) {
+  const auto key = [](int family, const char* text) {
+    sockaddr_storage sa{};
+    sa.ss_family = static_cast<sa_family_t>(family);
+    if (family == AF_INET6)
+      ::inet_pton(AF_INET6, text, &reinterpret_cast<sockaddr_in6*>(&sa)->sin6_addr);
+    else
+      ::inet_pton(AF_INET, text, &reinterpret_cast<sockaddr_in*>(&sa)->sin_addr);
+    int port = 0;
+    std::string k;
+    const std::string ip = peer_address(sa, &port, &k);
+    return ip + " " + k;
+  };
+  EXPECT_EQ(key(AF_INET6, "2001:db8:1:2:aaaa::1"), "2001:db8:1:2:aaaa::1 2001:db8:1:2::/64");
+  EXPECT_EQ(key(AF_INET6, "2001:db8:1:2:ffff:1:2:3"), "2001:db8:1:2:ffff:1:2:3 2001:db8:1:2::/64");
+  EXPECT_EQ(key(AF_INET6, "2001:db8:1:3::1"), "2001:db8:1:3::1 2001:db8:1:3::/64");
+  EXPECT_EQ(key(AF_INET6, "::ffff:192.0.2.7"), "::ffff:192.0.2.7 ::ffff:192.0.2.7");
+  EXPECT_EQ(key(AF_INET, "192.0.2.7"), "192.0.2.7 192.0.2.7");
 }
 
 }  // namespace
