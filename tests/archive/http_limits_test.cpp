@@ -1,7 +1,7 @@
 // HttpServer's limits that a real client cannot easily reach through
 // fgm-archive (issue 38): a pool's full queue answered 503 at once, and
 // accept's EMFILE answered 503 through the reserved descriptor, without
-// spinning; the per-peer key of an IPv6 address (its /64).
+// spinning; a header with CR, LF or NUL never sent; the per-peer key of an IPv6 address (its /64).
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
@@ -136,6 +136,29 @@ TEST(HttpLimits, PeersAreCountedPerAddressOrPerIpv6Slash64) {
   EXPECT_EQ(key(AF_INET6, "2001:db8:1:3::1"), "2001:db8:1:3::1 2001:db8:1:3::/64");
   EXPECT_EQ(key(AF_INET6, "::ffff:192.0.2.7"), "::ffff:192.0.2.7 ::ffff:192.0.2.7");
   EXPECT_EQ(key(AF_INET, "192.0.2.7"), "192.0.2.7 192.0.2.7");
+}
+
+// A handler's header (or reason) holding CR, LF or NUL is never sent: the
+// response becomes a 500, counted, whatever the handler meant.
+TEST(HttpLimits, AHeaderWithCrLfOrNulIsA500NeverSent) {
+  const auto handler = [](const httplib::Request& req, httplib::Response& res) {
+    res.set_content("meant", "text/plain");
+    if (req.path == "/crlf") res.headers.emplace("Location", "/x\r\nSet-Cookie: pwn=1");
+    if (req.path == "/nul") res.headers.emplace("Location", std::string("/x\0\r\nSet-Cookie: pwn=1", 22));
+    if (req.path == "/name") res.headers.emplace("X-A\r\nSet-Cookie", "pwn=1");
+    if (req.path == "/reason") res.reason = "OK\r\nSet-Cookie: pwn=1";
+  };
+  HttpServer server(HttpLimits{}, handler, [](const httplib::Request&) { return false; });
+  ASSERT_TRUE(server.start("127.0.0.1", 0).is_ok());
+  for (const char* path : {"/crlf", "/nul", "/name", "/reason"}) {
+    const std::string got = ask(connect_to(server.port()), path);
+    EXPECT_EQ(got.rfind("HTTP/1.1 500 ", 0), 0u) << path << ": " << got;
+    EXPECT_EQ(got.find("pwn"), std::string::npos) << path;
+    EXPECT_EQ(got.find("meant"), std::string::npos) << path;
+  }
+  EXPECT_EQ(ask(connect_to(server.port()), "/fine").rfind("HTTP/1.1 200 ", 0), 0u);
+  EXPECT_EQ(server.counters().unsafe_headers.load(), 4u);
+  server.stop();
 }
 
 }  // namespace
