@@ -294,9 +294,10 @@ struct HttpServer::Impl {
       auto next = now + std::chrono::seconds(1);
       for (auto it = reading.begin(); it != reading.end();) {
         if ((*it)->deadline <= now) {
-          if ((*it)->writing())
+          if ((*it)->writing()) {
             counters->write_limits.fetch_add(1, std::memory_order_relaxed);
-          else if (!(*it)->draining)
+            reset_on_close((*it)->fd);
+          } else if (!(*it)->draining)
             ((*it)->idle ? counters->idle_closed : counters->header_timeouts).fetch_add(1, std::memory_order_relaxed);
           close_conn(std::move(*it));
           it = reading.erase(it);

@@ -14,16 +14,17 @@
 namespace fgmcal::details {
 namespace {
 
-// A response cut at a write limit is reset, not closed: what the kernel
-// still holds for the client (megabytes on loopback) would otherwise go on
-// trickling out, and the client would not learn of the cut until it had read it all.
 bool cut(int fd) {
-  const linger now{1, 0};
-  (void)::setsockopt(fd, SOL_SOCKET, SO_LINGER, &now, sizeof now);
+  reset_on_close(fd);
   return false;
 }
 
 }  // namespace
+
+void reset_on_close(int fd) {
+  const linger now{1, 0};
+  (void)::setsockopt(fd, SOL_SOCKET, SO_LINGER, &now, sizeof now);
+}
 
 bool pace_ok(HttpPace& p, const HttpLimits& limits, HttpClock::time_point now) {
   if (limits.max_stream_s > 0 && now - p.start >= std::chrono::seconds(limits.max_stream_s)) return false;

@@ -74,6 +74,11 @@ struct HttpOut {
 // error or a write limit passed.
 bool out_pieces(HttpOut& o, iovec* v, int n);
 bool out_all(HttpOut& o, const char* p, size_t n);
+// A response cut at a write limit is reset, not closed: what the kernel
+// still holds for the client (megabytes on loopback) would otherwise go on
+// trickling out, and the client would not learn of the cut until it had read it all.
+void reset_on_close(int fd);
+
 // A stream's socket blocking with a 1 s send timeout (on), or back to the
 // I/O thread's non-blocking (off).
 void stream_mode(int fd, bool on);
