@@ -13,7 +13,14 @@
 // handler (cpp-httplib's Request/Response types, so the endpoints are
 // unchanged) and writes the response itself: the status line carries the
 // Response's reason when set (HAPI's "HAPI 1201 ..."), which cpp-httplib's
-// own server drops. Keep-alive connections go back to the I/O thread.
+// own server drops. Keep-alive connections go back to the I/O thread, and
+// so does the rest of an in-memory response the socket cannot take at once
+// (a slow reader of the live page holds no worker); a stream is written by
+// its worker under the write limits (http_write.cpp). Requests are parsed
+// strictly (http_parse.cpp, issue 38: no request smuggling, no CR/LF/NUL
+// reaching a header), pipelined ones answered in order, and each pool's
+// queue is bounded (503). libmicrohttpd was not taken: MHD_queue_response
+// writes its own reason phrase, and HAPI's status belongs in it.
 // Each refusal is counted; the owner logs them (rate-limited).
 // Thread-safety: start/stop from one owner thread; counters from any thread.
 #pragma once
@@ -37,7 +44,10 @@ struct HttpLimits {
   int idle_timeout_ms = 5000;
   size_t max_connections = 1024;
   size_t max_per_peer = 256;
-  int write_timeout_s = 30;
+  int write_timeout_s = 30;  // a response that makes no progress this long is ended
+  size_t min_rate = 0;       // bytes/s over each write_timeout_s window (0: none)
+  int max_stream_s = 0;      // the longest a response may take (0: none)
+  size_t max_queued = 256;   // requests waiting for each pool; beyond: 503
   int retry_after_s = 2;
   size_t data_threads = 32;
   size_t metadata_threads = 4;
@@ -46,7 +56,7 @@ struct HttpLimits {
 
 struct HttpCounters {
   std::atomic<uint64_t> requests{0}, refused_capacity{0}, header_too_large{0}, header_timeouts{0}, idle_closed{0},
-      bad_requests{0};
+      bad_requests{0}, unsafe_headers{0}, write_limits{0}, queue_full{0};
 };
 
 class HttpServer {
