@@ -13,6 +13,7 @@ add_executable(fgmcal_core_tests
   core/contracts_test.cpp
   core/names_test.cpp
   core/thread_pool_test.cpp
+  core/reload_watcher_test.cpp
   core/async_writer_test.cpp
   core/host_port_test.cpp
   support/alloc_counter.cpp)

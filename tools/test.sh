@@ -29,9 +29,9 @@ ctest --preset asan -j "$JOBS" -LE soak
 
 stage "tsan build"
 cmake --preset tsan -DFGMCAL_WERROR=ON >/dev/null
-cmake --build --preset tsan -j "$JOBS" --target fgmcal_pipeline_tests fgmcald fgmcal fgm-sim fgm-sub fgm-record fgm-replay fgm-proxy fgm-archive fgmcal_proto_py
+cmake --build --preset tsan -j "$JOBS" --target fgmcal_core_tests fgmcal_pipeline_tests fgmcald fgmcal fgm-sim fgm-sub fgm-record fgm-replay fgm-proxy fgm-archive fgmcal_proto_py
 stage "tsan tests: ring buffer, pipeline, daemon end-to-end"
-ctest --preset tsan -j "$JOBS" -R "SpscRing|CalWatcher|DaemonConfig|daemon\\."
+ctest --preset tsan -j "$JOBS" -R "SpscRing|CalWatcher|ReloadWatcher|DaemonConfig|daemon\\."
 
 stage "fuzz: each libFuzzer target for ${FUZZ_SECONDS:-32}s"
 bash tools/fuzz.sh

@@ -7,20 +7,19 @@
 // (one Z85 key a line, '#' comments), so a key allowed to subscribe cannot
 // publish. A client whose key is in its socket's list is accepted, any other
 // refused and counted. Without a handler libzmq would accept every CURVE client.
-// Lists are re-read when they change (mtime, size or inode). A list replaced
-// by a rename (a new inode) or that only adds keys takes effect at once; one
-// written in place that loses keys takes effect once it has stayed the same
-// for kListSettle (200 ms), so the empty file that `echo KEY > list` or an
-// editor leaves for a moment cuts nobody; until then handshakes are judged
-// by the list in force. A malformed line
-// is skipped, logged with file:line and counted, the rest takes effect, so
-// a revocation written together with a typo still revokes; a list
-// that disappears or cannot be read keeps the last one (logged and counted
-// once per state: deleting the file does not revoke).
-// Thread-safety: one ZapHandler thread; start/stop from the owner.
+// Lists are re-read when they change, by the one reload mechanism
+// (ReloadWatcher, reload_watcher.h, on its own thread, and polled before
+// each handshake): a list replaced by a rename (a new inode) takes effect
+// at once; one written in place (adding or removing keys) once it has
+// stayed the same for kListSettle (200 ms), so the empty file that
+// `echo KEY > list` or an editor leaves for a moment cuts nobody; until then
+// handshakes are judged by the list in force (a Registry, registry.h).
+// A malformed line is skipped, logged with file:line and counted, the rest
+// takes effect, so a revocation written together with a typo still revokes;
+// a list that disappears or cannot be read keeps the last one (logged and
+// counted once per change: deleting the file does not revoke).
+// Thread-safety: one ZapHandler thread and its watcher's; start/stop from the owner.
 #pragma once
-
-#include <sys/types.h>
 
 #include <atomic>
 #include <chrono>
@@ -32,6 +31,8 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "fgmcal/registry.h"
+#include "fgmcal/reload_watcher.h"
 #include "fgmcal/status.h"
 
 namespace fgmcal {
@@ -39,7 +40,7 @@ namespace fgmcal {
 // The ZAP domains of fgmcald's two CURVE server sockets.
 inline constexpr const char* kZapDomainInput = "fgmcald-input";
 inline constexpr const char* kZapDomainOutput = "fgmcald-output";
-// How long a list written in place must stay unchanged before it is applied.
+// How long a changed list must stay unchanged before it is applied (the watcher's stability window).
 inline constexpr std::chrono::milliseconds kListSettle{200};
 
 struct CurveKeyPair {
@@ -87,25 +88,19 @@ class ZapHandler {
   // Loads every list strictly (a malformed line stops start-up) and binds the ZAP endpoint.
   Status start();
   void stop();
-  // Advances each time `domain`'s list loses a key (lists are also re-read
-  // every 250 ms without a handshake): the owner of that socket then cuts
+  // Advances each time `domain`'s list loses a key (taken by the watcher,
+  // without waiting for a handshake): the owner of that socket then cuts
   // its open connections. nullptr for an unknown domain. Any thread.
   const std::atomic<uint64_t>* revocations(const std::string& domain) const;
 
  private:
   struct List {
     std::string domain, file;
-    std::set<std::string> allowed;
-    std::string stamp;    // mtime, size, inode of the version in force
-    ino_t inode = 0;      // of the version in force
-    std::string pending;  // stamp of an in-place change settling ("" = none)
-    std::chrono::steady_clock::time_point pending_since;
-    std::string state;  // the last problem logged ("" = none)
-    std::shared_ptr<std::atomic<uint64_t>> revoked = std::make_shared<std::atomic<uint64_t>>(0);
+    Registry<const std::set<std::string>> allowed;  // set by the watcher, read by the handler
+    std::atomic<uint64_t> revoked{0};
   };
   void run();
-  void refresh(List& l);
-  void note(List& l, const std::string& state, const std::string& message);
+  Result<std::string> reload(List& l);
 
   zmq::context_t& ctx_;
   Counters counters_;
@@ -113,8 +108,10 @@ class ZapHandler {
   zmq::socket_t sock_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
-  // Owned by the handler thread once started.
-  std::vector<List> lists_;
+  // Fixed at construction (their addresses are the watcher's and the owners').
+  std::vector<std::unique_ptr<List>> lists_;
+  // Polls every 100 ms (50 while a change settles); declared last, stopped first.
+  ReloadWatcher watcher_{100, kListSettle};
 };
 
 }  // namespace fgmcal

@@ -5,7 +5,6 @@ add_library(fgmcal_pipeline
   daemon_flags.cpp
   pipeline.cpp
   receiver.cpp
-  reload_watcher.cpp
   worker.cpp
   worker_products.cpp)
 add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)

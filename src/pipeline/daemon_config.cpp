@@ -54,7 +54,7 @@ dac_table = ""                      # DAC tables file; "" = built in (deploy/dac
 spin_harmonics = ""                 # spin-harmonic tables: one file, or the mission's monthly files' directory; "" = off
 shadows = ""                        # start,stop intervals (unix s) left without the spin-harmonic removal
 averaging_mode = 2                  # header filter mode of on-board averaged data
-reload_poll_ms = 100                # cal-file change detection period
+reload_poll_ms = 100                # watched files: poll period and stability window
 
 [ring]
 slots = 64                          # frames queued between receiver and worker

@@ -1,5 +1,5 @@
 // Pipeline: owns the sockets' context, the Handoff between the Receiver
-// (receiver.cpp) and the Worker (worker.cpp), the cal watcher and the threads.
+// (receiver.cpp) and the Worker (worker.cpp), the reload watcher and the threads.
 #include "fgmcal/pipeline.h"
 
 #include <pthread.h>
@@ -10,10 +10,10 @@
 
 #include "cal_registry.h"
 #include "details/products_in_service.h"
-#include "details/reload_watcher.h"
 #include "fgmcal/attitude_file.h"
 #include "fgmcal/curve_auth.h"
 #include "fgmcal/dac_correction.h"
+#include "fgmcal/reload_watcher.h"
 #include "fgmcal/zmq_transport.h"
 #include "receiver.h"
 #include "worker.h"
@@ -27,20 +27,38 @@ struct Pipeline::Impl {
         handoff(p.cfg_.ring_slots, p.cfg_.max_samples),
         receiver(p.cfg_, p.counters_, handoff, log),
         worker(p.cfg_, p.counters_, handoff, registry, attitude, harmonics, spin_models, dac_table, log),
-        watcher(p.cfg_.cal_dir, p.cfg_.reload_poll_ms, registry, p.counters_, [this](bool err, const std::string& m) {
+        // The stability window is one poll period (calibration.reload_poll_ms), for every file.
+        watcher(p.cfg_.reload_poll_ms, std::chrono::milliseconds(p.cfg_.reload_poll_ms)) {}
+
+  // Every watched file of the daemon on the one watcher (one thread): the cal
+  // files, then attitude.file, calibration.spin_harmonics, spin_model.file.
+  // Returns the error that stops start-up (a table set or a spin model asked
+  // for that cannot be read: the output would not be the one asked for).
+  Status watch_files(const DaemonConfig& cfg, DaemonCounters& counters, size_t* cal_loaded) {
+    CalWatchOptions opts;
+    opts.bz_drift_probe_e_only = cfg.cal.bz_drift_probe_e_only;
+    *cal_loaded = watch_cal_files(
+        watcher, cfg.cal_dir, registry, counters,
+        [this](bool err, const std::string& m) {
           if (err)
             log->error("cal: {}", m);
           else
             log->info("cal: {}", m);
-        }) {
-    if (!p.cfg_.attitude_file.empty()) att_watcher = attitude_watcher(p.cfg_, p.counters_);
-    if (!p.cfg_.spin_harmonics.empty()) harm_watcher = harmonics_watcher(p.cfg_, p.counters_);
-    if (!p.cfg_.spin_model_file.empty()) model_watcher = spin_model_watcher(p.cfg_, p.counters_);
+        },
+        opts);
+    // A missing or bad attitude file is logged; frames get no GSE/GSM until one loads.
+    if (!cfg.attitude_file.empty()) (void)watch_attitude(cfg, counters);
+    if (!cfg.spin_harmonics.empty() && !watch_harmonics(cfg, counters))
+      return Status::invalid_argument("calibration.spin_harmonics: the tables cannot be read (see the log)");
+    if (!cfg.spin_model_file.empty() && !watch_spin_model(cfg, counters))
+      return Status::invalid_argument("spin_model.file: the spin model cannot be read (see the log)");
+    watcher.start();
+    return Status::ok();
   }
 
   // spin_model.file, every state file read at once so the worker does no I/O;
   // re-read on change: a bad file keeps the previous model.
-  std::unique_ptr<details::ReloadWatcher> spin_model_watcher(const DaemonConfig& cfg, DaemonCounters& counters) {
+  bool watch_spin_model(const DaemonConfig& cfg, DaemonCounters& counters) {
     const std::string path = cfg.spin_model_file;
     auto load = [this, path, &counters, version = uint64_t{0}]() mutable -> Result<std::string> {
       auto m = load_spin_models({path}, SpinModelOptions{});
@@ -54,14 +72,14 @@ struct Pipeline::Impl {
     };
     auto report = counted("spin model", counters.spin_model_reloads_ok, counters.spin_model_reloads_failed,
                           [this] { return spin_models.get() != nullptr; });
-    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
+    return watcher.add(path, load, report);
   }
 
   // The one reporting rule of the watched files beside the cal files: a
   // reload (the first load is not one) counted in `ok` or `failed`, each
   // logged; a failed one leaves the version in service (CONFIG.md).
-  details::ReloadWatcher::Report counted(const char* what, DaemonCounters::C& ok, DaemonCounters::C& failed,
-                                         std::function<bool()> in_service) {
+  ReloadWatcher::Report counted(const char* what, DaemonCounters::C& ok, DaemonCounters::C& failed,
+                                std::function<bool()> in_service) {
     return [this, what, &ok, &failed, in_service](bool good, bool initial, const std::string& m) {
       if (!initial) (good ? ok : failed).fetch_add(1, std::memory_order_relaxed);
       if (good) {
@@ -73,7 +91,7 @@ struct Pipeline::Impl {
   }
 
   // attitude.file, re-read on change: a bad file keeps the previous one.
-  std::unique_ptr<details::ReloadWatcher> attitude_watcher(const DaemonConfig& cfg, DaemonCounters& counters) {
+  bool watch_attitude(const DaemonConfig& cfg, DaemonCounters& counters) {
     const std::string path = cfg.attitude_file;
     auto load = [this, path, &counters, version = uint64_t{0}]() mutable -> Result<std::string> {
       auto a = load_attitude_file(path);
@@ -85,12 +103,12 @@ struct Pipeline::Impl {
     };
     auto report = counted("attitude", counters.attitude_reloads_ok, counters.attitude_reloads_failed,
                           [this] { return attitude.get() != nullptr; });
-    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
+    return watcher.add(path, load, report);
   }
 
   // calibration.spin_harmonics (and .shadows), every table read at once so the
   // worker does no I/O; re-read on change: a bad table keeps the previous set.
-  std::unique_ptr<details::ReloadWatcher> harmonics_watcher(const DaemonConfig& cfg, DaemonCounters& counters) {
+  bool watch_harmonics(const DaemonConfig& cfg, DaemonCounters& counters) {
     const std::string path = cfg.spin_harmonics, shadows = cfg.shadows;
     auto load = [this, path, shadows, &counters, version = uint64_t{0}]() mutable -> Result<std::string> {
       auto h = std::make_shared<details::HarmonicsInService>(path);
@@ -106,7 +124,7 @@ struct Pipeline::Impl {
     };
     auto report = counted("spin harmonics", counters.harmonics_reloads_ok, counters.harmonics_reloads_failed,
                           [this] { return harmonics.get() != nullptr; });
-    return std::make_unique<details::ReloadWatcher>(path, cfg.reload_poll_ms, load, report);
+    return watcher.add(path, load, report);
   }
 
   // A thread body that lets no exception out: it is logged, and the
@@ -186,10 +204,7 @@ struct Pipeline::Impl {
   details::Handoff handoff;
   details::Receiver receiver;
   details::Worker worker;
-  CalWatcher watcher;
-  std::unique_ptr<details::ReloadWatcher> att_watcher;    // with attitude.file
-  std::unique_ptr<details::ReloadWatcher> harm_watcher;   // with calibration.spin_harmonics
-  std::unique_ptr<details::ReloadWatcher> model_watcher;  // with spin_model.file
+  ReloadWatcher watcher;  // every watched file (watch_files); declared after what its loads write
   std::thread rx_thread, worker_thread;
 };
 
@@ -271,25 +286,7 @@ Status Pipeline::start() {
     if (const auto* g = impl_->zap->revocations(kZapDomainInput)) impl_->receiver.on_revocation(g, make_input);
     if (const auto* g = impl_->zap->revocations(kZapDomainOutput)) impl_->worker.on_revocation(g, make_output);
   }
-  impl_->watcher.set_bz_drift_probe_e_only(cfg_.cal.bz_drift_probe_e_only);
-  cal_loaded_ = impl_->watcher.initial_load();
-  impl_->watcher.start();
-  if (impl_->att_watcher) {
-    (void)impl_->att_watcher->initial_load();  // a missing or bad file is logged; frames get no GSE/GSM until one loads
-    impl_->att_watcher->start();
-  }
-  if (impl_->harm_watcher) {
-    // Unlike the attitude, a table set that cannot be read stops start-up: the output would not be the one asked for.
-    if (!impl_->harm_watcher->initial_load())
-      return Status::invalid_argument("calibration.spin_harmonics: the tables cannot be read (see the log)");
-    impl_->harm_watcher->start();
-  }
-  if (impl_->model_watcher) {
-    // As the tables: a model asked for that cannot be read stops start-up.
-    if (!impl_->model_watcher->initial_load())
-      return Status::invalid_argument("spin_model.file: the spin model cannot be read (see the log)");
-    impl_->model_watcher->start();
-  }
+  if (Status st = impl_->watch_files(cfg_, counters_, &cal_loaded_); !st.is_ok()) return st;
   return impl_->start_threads();
 }
 
@@ -306,8 +303,6 @@ void Pipeline::wait() {
   if (impl_->rx_thread.joinable()) impl_->rx_thread.join();
   if (impl_->worker_thread.joinable()) impl_->worker_thread.join();
   impl_->watcher.stop();
-  if (impl_->att_watcher) impl_->att_watcher->stop();
-  if (impl_->harm_watcher) impl_->harm_watcher->stop();
   impl_->receiver.close();
   impl_->worker.close();  // linger flushes queued frames to subscribers
   if (impl_->zap) impl_->zap->stop();

@@ -125,7 +125,8 @@ void Worker::run() {
     // a frame is calibrated entirely with the snapshot taken here.
     const uint64_t gen = registry_.generation();
     if (gen != seen_generation_) {
-      for (size_t p = 0; p < kNumProbes; ++p) snaps_[p] = registry_.get(p);
+      const auto files = registry_.get();
+      for (size_t p = 0; p < kNumProbes; ++p) snaps_[p] = files ? files->probe[p] : nullptr;
       seen_generation_ = gen;
     }
     if (cfg_.null_forwarder) {

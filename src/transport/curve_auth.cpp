@@ -141,21 +141,12 @@ Result<std::set<std::string>> load_allowed_keys(const std::string& path) {
   return std::move(l.value().keys);
 }
 
-namespace {
-
-std::string file_stamp(const struct stat& st) {
-  return std::to_string(st.st_mtim.tv_sec) + "." + std::to_string(st.st_mtim.tv_nsec) + "/" +
-         std::to_string(st.st_size) + "/" + std::to_string(st.st_ino);
-}
-
-}  // namespace
-
 ZapHandler::ZapHandler(zmq::context_t& ctx, std::vector<Domain> lists, Counters counters, LogFn log)
     : ctx_(ctx), counters_(counters), log_(std::move(log)) {
   for (Domain& d : lists) {
-    List l;
-    l.domain = std::move(d.domain);
-    l.file = std::move(d.file);
+    auto l = std::make_unique<List>();
+    l->domain = std::move(d.domain);
+    l->file = std::move(d.file);
     lists_.push_back(std::move(l));
   }
 }
@@ -165,17 +156,27 @@ ZapHandler::~ZapHandler() {
 }
 
 Status ZapHandler::start() {
-  for (List& l : lists_) {
-    struct stat st {};
-    if (::stat(l.file.c_str(), &st) == 0) {
-      l.stamp = file_stamp(st);
-      l.inode = st.st_ino;
-    }
+  for (auto& lp : lists_) {
+    List& l = *lp;
+    // The signature first, then the strict load: a change in between is seen.
+    watcher_.add(
+        l.file, [this, &l] { return reload(l); },
+        [this, &l](bool ok, bool, const std::string& m) {
+          if (!ok) counters_.list_errors.fetch_add(1, std::memory_order_relaxed);
+          if (!log_) return;
+          if (ok) return log_(m);
+          const auto cur = l.allowed.get();
+          struct stat st {};
+          log_(m + ": keeping the last list of " + std::to_string(cur ? cur->size() : 0) + " keys" +
+               (::stat(l.file.c_str(), &st) != 0 ? " (deleting the file does not revoke)" : ""));
+        },
+        false);
     auto keys = load_allowed_keys(l.file);
     if (!keys.is_ok()) return keys.status();
-    l.allowed = std::move(keys.value());
+    l.allowed.set(std::make_shared<const std::set<std::string>>(std::move(keys.value())));
   }
   try {
+    watcher_.start();  // (std::system_error without a thread to be had)
     sock_ = zmq::socket_t(ctx_, zmq::socket_type::rep);
     sock_.set(zmq::sockopt::linger, 0);
     sock_.bind("inproc://zeromq.zap.01");  // the ZAP endpoint libzmq asks
@@ -193,94 +194,51 @@ Status ZapHandler::start() {
 }
 
 const std::atomic<uint64_t>* ZapHandler::revocations(const std::string& domain) const {
-  for (const List& l : lists_)
-    if (l.domain == domain) return l.revoked.get();
+  for (const auto& l : lists_)
+    if (l->domain == domain) return &l->revoked;
   return nullptr;
 }
 
 void ZapHandler::stop() {
+  watcher_.stop();
   stop_.store(true);
   if (thread_.joinable()) thread_.join();
   if (sock_) sock_.close();
 }
 
-void ZapHandler::note(List& l, const std::string& state, const std::string& message) {
-  if (l.state == state) return;  // once per state, not per handshake
-  l.state = state;
-  counters_.list_errors.fetch_add(1, std::memory_order_relaxed);
-  if (log_) log_(message);
-}
-
-void ZapHandler::refresh(List& l) {
+// The watcher's load: called once per change that has stayed the same for
+// kListSettle. A missing or unreadable list keeps the one in force.
+Result<std::string> ZapHandler::reload(List& l) {
   struct stat st {};
-  if (::stat(l.file.c_str(), &st) != 0) {
-    note(l, "missing",
-         l.file + ": cannot stat (" + std::strerror(errno) + "): keeping the last list of " +
-             std::to_string(l.allowed.size()) + " keys (deleting the file does not revoke)");
-    return;
-  }
-  const std::string stamp = file_stamp(st);
-  if (stamp == l.stamp) {
-    l.pending.clear();  // written back as it was: nothing to apply
-    return;
-  }
+  if (::stat(l.file.c_str(), &st) != 0)
+    return Status::io_error(l.file + ": cannot stat (" + std::strerror(errno) + ")");
   auto list = read_key_list(l.file);
-  if (!list.is_ok()) {  // retried at the next handshake
-    note(l, "unreadable " + stamp,
-         list.status().message() + ": keeping the last list of " + std::to_string(l.allowed.size()) + " keys");
-    return;
-  }
+  if (!list.is_ok()) return list.status();
+  const auto old = l.allowed.get();
   size_t removed = 0;
-  for (const std::string& k : l.allowed) removed += list.value().keys.count(k) == 0;
-  // A list written in place (the same inode: `echo KEY > list` truncates
-  // first, an editor may too) that loses keys is applied once it has stayed
-  // the same for kListSettle, so a passing state (empty, half written) cuts
-  // nobody; until then handshakes are judged by the list in force. One that
-  // only adds keys, or one replaced by a rename (a new inode: complete by
-  // construction), is applied at once.
-  if (removed && st.st_ino == l.inode) {
-    const auto now = std::chrono::steady_clock::now();
-    if (stamp != l.pending) {
-      l.pending = stamp;
-      l.pending_since = now;
-      return;
-    }
-    if (now - l.pending_since < kListSettle) return;
-  }
-  l.allowed = std::move(list.value().keys);
-  l.stamp = stamp;
-  l.inode = st.st_ino;
-  l.pending.clear();
+  if (old)
+    for (const std::string& k : *old) removed += list.value().keys.count(k) == 0;
+  auto keys = std::make_shared<const std::set<std::string>>(std::move(list.value().keys));
+  const size_t n = keys->size();
+  l.allowed.set(std::move(keys));
   if (removed) {
-    // Release: the socket's owner reads the new generation and cuts its connections.
-    l.revoked->fetch_add(1, std::memory_order_release);
+    // release: the socket's owner reads the new generation and cuts its
+    // connections; the handshakes that follow see the new list (set above).
+    l.revoked.fetch_add(1, std::memory_order_release);
     if (log_)
       log_(l.file + ": " + std::to_string(removed) + " keys removed: cutting the open connections of " + l.domain);
   }
-  l.state.clear();
   for (const std::string& e : list.value().errors) {
     counters_.list_errors.fetch_add(1, std::memory_order_relaxed);
     if (log_) log_(e + ": line skipped");
   }
-  if (log_) {
-    log_(l.file + ": key list reloaded: " + std::to_string(l.allowed.size()) + " keys" +
-         (list.value().errors.empty() ? "" : ", " + std::to_string(list.value().errors.size()) + " bad lines skipped"));
-  }
+  const size_t bad = list.value().errors.size();
+  return l.file + ": key list reloaded: " + std::to_string(n) + " keys" +
+         (bad == 0 ? "" : ", " + std::to_string(bad) + " bad lines skipped");
 }
 
 void ZapHandler::run() {
-  auto next_refresh = std::chrono::steady_clock::now();
   while (!stop_.load()) {
-    // Revocations are noticed without waiting for a handshake.
-    if (std::chrono::steady_clock::now() >= next_refresh) {
-      bool settling = false;
-      for (List& l : lists_) {
-        refresh(l);
-        settling = settling || !l.pending.empty();
-      }
-      // A change settling is looked at again soon, to apply it on time.
-      next_refresh = std::chrono::steady_clock::now() + std::chrono::milliseconds(settling ? 50 : 250);
-    }
     zmq::pollitem_t it{sock_.handle(), 0, ZMQ_POLLIN, 0};
     if (zmq::poll(&it, 1, std::chrono::milliseconds(100)) == 0) continue;
     std::vector<zmq::message_t> req;
@@ -294,17 +252,20 @@ void ZapHandler::run() {
     // Request: version, request id, domain, address, identity, mechanism, credentials...
     const std::string domain = req.size() > 2 ? req[2].to_string() : "";
     List* list = nullptr;
-    for (List& l : lists_)
-      if (l.domain == domain) list = &l;
+    for (auto& l : lists_)
+      if (l->domain == domain) list = l.get();
     bool ok = false;
     std::string why = "unknown client key";
     if (!list) {
       why = "no allow-list for this socket";
     } else if (req.size() >= 7 && req[5].to_string() == "CURVE" && req[6].size() == 32) {
-      refresh(*list);
+      // A list replaced by a rename judges this handshake already (an in-place
+      // change waits for kListSettle).
+      watcher_.poll_once();
       char z85[41];
       zmq_z85_encode(z85, req[6].data<uint8_t>(), 32);
-      ok = list->allowed.count(z85) > 0;
+      const auto allowed = list->allowed.get();  // the list in force
+      ok = allowed && allowed->count(z85) > 0;
     } else {
       why = "CURVE required";
     }

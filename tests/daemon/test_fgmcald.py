@@ -193,6 +193,32 @@ class DaemonTest(ft.DaemonTestCase):
         self.assertIn("keeping version 2 in service", d.text())
         self.assertIn("deleted", d.text())
 
+    def test_a_cal_file_written_slowly_in_place_is_taken_only_once_complete(self):
+        # Each state a slow writer passes through is a valid cal file (whole lines), so only the
+        # stability window (calibration.reload_poll_ms, here 300 ms) keeps it from being taken.
+        path = os.path.join(self.cal_dir, "tha_fgmcal.txt")
+        rec = "2020-01-0{}T00:00:00Z {} 0 0 0 0 -1 0 -1 0 -1 0 0 3.0\n"
+        ft.write_cal(path, [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
+        with open(os.path.join(self.cal_dir, "thb_fgmcal.txt"), "w") as fh:
+            fh.write("not a cal file\n")
+        cfg = os.path.join(self.tmp, "slow.toml")
+        with open(cfg, "w") as f:
+            f.write("[calibration]\nreload_poll_ms = 300\n")
+        d = self.daemon("--config", cfg, "--stats-interval", "0.1")
+        with open(path, "w") as fh:  # in place: truncated, then a line every 60 ms
+            for k in range(1, 6):
+                fh.write(rec.format(k, 10 * k))
+                fh.flush()
+                time.sleep(0.06)
+        c = d.wait_counter("reloads_ok", 1, timeout=5)
+        time.sleep(0.8)
+        c = d.counters()
+        self.assertEqual((c["reloads_ok"], c["reloads_failed"], c["tha_cal_version"]), (1, 0, 2), d.text()[-2000:])
+        self.assertIn("version 2 in service, 5 records", d.text())
+        # A bad file at start-up is logged, not a reload (docs/CONFIG.md "Reload").
+        self.assertEqual(c["thb_reloads_failed"], 0)
+        self.assertIn("thb_fgmcal.txt", d.text())
+
     def test_bad_input_is_counted_and_good_frames_flow(self):
         ft.write_cal(os.path.join(self.cal_dir, "tha_fgmcal.txt"), [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
         d = self.daemon("--max-samples", "1000")

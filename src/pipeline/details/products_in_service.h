@@ -1,13 +1,13 @@
-// What the worker takes from the reload watchers besides the cal files: the
+// What the worker takes from the pipeline's reload watcher besides the cal files: the
 // attitude (GSE/GSM), the spin model and the spin-harmonic tables with their shadows. Each
-// version is built whole by a watcher and handed over through a Registry; the
+// version is built whole by the watcher and handed over through a Registry; the
 // worker is then its only user (the tables' source keeps a month memo).
 #pragma once
 
 #include <optional>
 
-#include "details/reload_watcher.h"
 #include "fgmcal/coordinates.h"
+#include "fgmcal/registry.h"
 #include "fgmcal/spin_harmonic_source.h"
 #include "fgmcal/state_cdf.h"
 
