@@ -195,7 +195,8 @@ class DaemonTest(ft.DaemonTestCase):
 
     def test_a_cal_file_written_slowly_in_place_is_taken_only_once_complete(self):
         # Each state a slow writer passes through is a valid cal file (whole lines), so only the
-        # stability window (calibration.reload_poll_ms, here 300 ms) keeps it from being taken.
+        # stability window (calibration.reload_poll_ms, here 600 ms) keeps it from being taken: each
+        # state stands for 400 ms, longer than the 300 ms between polls while a change is pending.
         path = os.path.join(self.cal_dir, "tha_fgmcal.txt")
         rec = "2020-01-0{}T00:00:00Z {} 0 0 0 0 -1 0 -1 0 -1 0 0 3.0\n"
         ft.write_cal(path, [("2020-01-01T00:00:00Z", (0, 0, 0), None, 3.0, "")])
@@ -203,15 +204,15 @@ class DaemonTest(ft.DaemonTestCase):
             fh.write("not a cal file\n")
         cfg = os.path.join(self.tmp, "slow.toml")
         with open(cfg, "w") as f:
-            f.write("[calibration]\nreload_poll_ms = 300\n")
+            f.write("[calibration]\nreload_poll_ms = 600\n")
         d = self.daemon("--config", cfg, "--stats-interval", "0.1")
-        with open(path, "w") as fh:  # in place: truncated, then a line every 60 ms
+        with open(path, "w") as fh:  # in place: truncated, then a line every 400 ms
             for k in range(1, 6):
                 fh.write(rec.format(k, 10 * k))
                 fh.flush()
-                time.sleep(0.06)
+                time.sleep(0.4)
         c = d.wait_counter("reloads_ok", 1, timeout=5)
-        time.sleep(0.8)
+        time.sleep(1.5)
         c = d.counters()
         self.assertEqual((c["reloads_ok"], c["reloads_failed"], c["tha_cal_version"]), (1, 0, 2), d.text()[-2000:])
         self.assertIn("version 2 in service, 5 records", d.text())
