@@ -101,6 +101,21 @@ TEST_F(CalWatcherTest, BadEmptyIncompleteAndDeletedFilesKeepTheOldVersion) {
   EXPECT_EQ(in_service(1)->file[0].offset[0], 6.0);
 }
 
+TEST_F(CalWatcherTest, ABadFileAtStartUpIsLoggedNotCountedAsAReload) {
+  write("thc", "2020-01-01T00:00:00Z 1 2 3\n");
+  ReloadWatcher w(10, std::chrono::milliseconds(0));
+  EXPECT_EQ(watch(w), 0u);
+  ASSERT_EQ(errors_.size(), 1u);
+  EXPECT_NE(errors_[0].find("thc_fgmcal.txt"), std::string::npos) << errors_[0];
+  // reloads_failed: re-reads after start-up that failed (docs/CONFIG.md "Reload").
+  EXPECT_EQ(counters_.reloads_failed.load(), 0u);
+  EXPECT_EQ(counters_.reloads_failed_per_probe[2].load(), 0u);
+  write("thc", rec(1));
+  w.poll_once();
+  EXPECT_EQ(in_service(2)->version, 1u);
+  EXPECT_EQ(counters_.reloads_ok.load(), 1u);
+}
+
 TEST_F(CalWatcherTest, ThreadPicksUpANewProbeWithinASecond) {
   ReloadWatcher w(10, std::chrono::milliseconds(0));
   EXPECT_EQ(watch(w), 0u);
