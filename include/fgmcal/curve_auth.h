@@ -9,9 +9,10 @@
 // refused and counted. Without a handler libzmq would accept every CURVE client.
 // Lists are re-read when they change, by the one reload mechanism
 // (ReloadWatcher, reload_watcher.h, on its own thread, and polled before
-// each handshake): a list replaced by a rename (a new inode) takes effect
-// at once; one written in place (adding or removing keys) once it has
-// stayed the same for kListSettle (200 ms), so the empty file that
+// each handshake): a list replaced by a rename (a new inode), or one that
+// only adds keys (a handshake's key not in force is looked for in the file
+// as it is), takes effect at once; one written in place that loses keys once
+// it has stayed the same for kListSettle (200 ms), so the empty file that
 // `echo KEY > list` or an editor leaves for a moment cuts nobody; until then
 // handshakes are judged by the list in force (a Registry, registry.h).
 // A malformed line is skipped, logged with file:line and counted, the rest
@@ -101,6 +102,7 @@ class ZapHandler {
   };
   void run();
   Result<std::string> reload(List& l);
+  bool added_at_once(const List& l, const std::string& key) const;
 
   zmq::context_t& ctx_;
   Counters counters_;

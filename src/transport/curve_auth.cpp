@@ -237,6 +237,19 @@ Result<std::string> ZapHandler::reload(List& l) {
          (bad == 0 ? "" : ", " + std::to_string(bad) + " bad lines skipped");
 }
 
+// A key not in the list in force is looked for in the file as it is now: a
+// change that only adds keys admits them at once (a new client does not wait
+// for kListSettle; nothing is cut by it), one that also loses keys waits for
+// the watcher. The list in force is the watcher's to replace.
+bool ZapHandler::added_at_once(const List& l, const std::string& key) const {
+  const auto now = read_key_list(l.file);
+  if (!now.is_ok() || now.value().keys.count(key) == 0) return false;
+  if (const auto cur = l.allowed.get())
+    for (const std::string& k : *cur)
+      if (now.value().keys.count(k) == 0) return false;
+  return true;
+}
+
 void ZapHandler::run() {
   while (!stop_.load()) {
     zmq::pollitem_t it{sock_.handle(), 0, ZMQ_POLLIN, 0};
@@ -265,7 +278,7 @@ void ZapHandler::run() {
       char z85[41];
       zmq_z85_encode(z85, req[6].data<uint8_t>(), 32);
       const auto allowed = list->allowed.get();  // the list in force
-      ok = allowed && allowed->count(z85) > 0;
+      ok = (allowed && allowed->count(z85) > 0) || added_at_once(*list, z85);
     } else {
       why = "CURVE required";
     }
