@@ -108,7 +108,8 @@ if(FGMCAL_BUILD_DAEMON)
   target_compile_definitions(fgmcal_pipeline_tests PRIVATE FGMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(fgmcal_pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
 
-  add_executable(fgmcal_frames_tests frames/raw_frame_decode_test.cpp frames/accept_frame_test.cpp)
+  add_executable(fgmcal_frames_tests frames/raw_frame_decode_test.cpp frames/accept_frame_test.cpp
+    frames/frame_products_test.cpp)
   target_link_libraries(fgmcal_frames_tests PRIVATE fgmcal::frames GTest::gtest_main fgmcal::options)
   gtest_discover_tests(fgmcal_frames_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS frames)
 

@@ -26,11 +26,57 @@ namespace fgmcal {
 
 using Vec3 = std::array<double, 3>;
 
-// B_dsl = Rz(phi) B_ssl. The daemon's DSL frames and `fgmcal apply
-// --coordinates dsl` both call this, so the two agree bit for bit.
+// sin and cos of a despin phase, within 3e-16 of libm's (worst over
+// |phi| < 1e6, the products' tests): libm's pair costs ~25 ns (a rounding
+// mode saved and restored each call), the despin's largest part. A
+// Cody-Waite reduction by pi/2 (k pi/2 exact for |k| < 2^20: pi/2's head
+// has 33 bits, its tail's error is k * 1e-27), then fdlibm's kernel
+// polynomials on [-pi/4, pi/4] (< 1 ulp each) and the quadrant chosen
+// without a branch, so a loop of it vectorises; the same bits whether
+// vectorised or not (-ffp-contract=off, no reassociation). Beyond 1e6 rad (a
+// pulse 5 days before the sample at a 3 s spin) and for NaN: libm.
+struct SinCos {
+  double sin, cos;
+};
+inline constexpr double kFastSinCosLimit = 1.0e6;  // |phi| / (pi / 2) < 2^20
+// REQUIRES: |phi| < kFastSinCosLimit (else spin_sincos).
+inline SinCos spin_sincos_fast(double phi) {
+  constexpr double kTwoOverPi = 6.36619772367581382433e-01;
+  constexpr double kPio2Hi = 1.57079632673412561417e+00;  // 33 bits: k * kPio2Hi is exact
+  constexpr double kPio2Lo = 6.07710050650619224932e-11;  // pi/2 - kPio2Hi
+  constexpr double kRound = 0x1.8p52;                     // adding it rounds to an integer (ulp 1)
+  const double k = (phi * kTwoOverPi + kRound) - kRound;  // the nearest integer to phi / (pi / 2)
+  const double r = (phi - k * kPio2Hi) - k * kPio2Lo;
+  const double z = r * r, w = z * z;
+  // fdlibm __kernel_sin and __kernel_cos (musl's arrangement), |r| <= pi/4.
+  const double sr = 8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * 2.75573137070700676789e-06) +
+                    z * w * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10);
+  const double s = r + z * r * (-1.66666666666666324348e-01 + z * sr);
+  const double cr =
+      z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * 2.48015872894767294178e-05)) +
+      w * w * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11));
+  const double hz = 0.5 * z, one_minus_hz = 1.0 - hz;
+  const double c = one_minus_hz + (((1.0 - one_minus_hz) - hz) + z * cr);
+  // The quadrant: k - 4 round(k / 4) in {-2, ..., 2} (k / 4 is exact), chosen by
+  // comparisons and negations, which vectorise (SSE2 has no such bit casts).
+  const double q = k - 4.0 * ((k * 0.25 + kRound) - kRound);
+  const bool odd = q == 1.0 || q == -1.0;
+  const double sv = odd ? c : s, cv = odd ? s : c;
+  return {q < -0.5 || q > 1.5 ? -sv : sv, q > 0.5 || q < -1.5 ? -cv : cv};
+}
+inline SinCos spin_sincos(double phi) {
+  if (!(std::fabs(phi) < kFastSinCosLimit)) return {std::sin(phi), std::cos(phi)};
+  return spin_sincos_fast(phi);
+}
+
+// B_dsl = Rz(phi) B_ssl, given phi's sin and cos.
+inline Vec3 rotate_z(const SinCos& sc, double x, double y, double z) {
+  return {sc.cos * x - sc.sin * y, sc.sin * x + sc.cos * y, z};
+}
+// B_dsl = Rz(phi) B_ssl. The daemon's DSL frames (despin_frame) and `fgmcal
+// apply --coordinates dsl` both come here, so the two agree bit for bit.
 inline Vec3 ssl_to_dsl(double phi, double x, double y, double z) {
-  const double c = std::cos(phi), s = std::sin(phi);
-  return {c * x - s * y, s * x + c * y, z};
+  return rotate_z(spin_sincos(phi), x, y, z);
 }
 
 // The spin axis attitude over time: rows (time, ra, dec), strictly

@@ -1,6 +1,7 @@
 #include "fgmcal/frame_products.h"
 
 #include <cmath>
+#include <numbers>
 
 #include "fgmcal/calibrator.h"
 
@@ -42,17 +43,57 @@ double frame_sample_time(const pb::SslFrame& f, int i) {
   return TimeAxis{f.start_time(), f.sample_rate(), {}}.at(static_cast<size_t>(i));
 }
 
+namespace {
+
+// The sample time of frame_sample_time; the index as an int (the same double)
+// converts in a vector register.
+double sample_time(double start, double rate, size_t i) {
+  return start + static_cast<double>(static_cast<int>(i)) / rate;
+}
+
+// B_dsl of n samples with one pulse reference, radians() written out, in a
+// loop without a branch that the compiler vectorises (the arrays do not
+// overlap: __restrict, six being more than it checks at run time).
+// REQUIRES: every phase within spin_sincos_fast's range.
+void despin_pulse(size_t n, double start, double rate, double w, double pulse, const double* __restrict bx,
+                  const double* __restrict by, const double* __restrict bz, double* __restrict x, double* __restrict y,
+                  double* __restrict z) {
+  for (size_t i = 0; i < n; ++i) {
+    const Vec3 v = rotate_z(spin_sincos_fast(w * (sample_time(start, rate, i) - pulse)), bx[i], by[i], bz[i]);
+    x[i] = v[0];
+    y[i] = v[1];
+    z[i] = v[2];
+  }
+}
+
+}  // namespace
+
 void despin_frame(const pb::SslFrame& ssl, const FramePhases& phases, pb::SslFrame* dsl) {
   copy_metadata(ssl, pb::DSL, dsl);
   dsl->set_spin_period(phases.at(0).period);
   dsl->set_sun_pulse_time(phases.at(0).pulse);
+  const size_t n = static_cast<size_t>(ssl.bx_size());
+  const double *bx = ssl.bx().data(), *by = ssl.by().data(), *bz = ssl.bz().data();
   double* x = dsl->mutable_bx()->mutable_data();
   double* y = dsl->mutable_by()->mutable_data();
   double* z = dsl->mutable_bz()->mutable_data();
-  for (int i = 0; i < ssl.bx_size(); ++i) {
-    // The convention (phi = 0 at the sun pulse) is coordinates.h's, shared with `fgmcal apply`.
-    const Vec3 v = ssl_to_dsl(phases.at(static_cast<size_t>(i)).radians(frame_sample_time(ssl, i)), ssl.bx(i),
-                              ssl.by(i), ssl.bz(i));
+  const double start = ssl.start_time(), rate = ssl.sample_rate();
+  // Each sample is ssl_to_dsl(ref.radians(t), ...) (coordinates.h, what `fgmcal apply` calls): the
+  // same operations, so the same bits.
+  const PhaseReference& ref = phases.at(0);
+  if (n > 0 && phases.count == 1 && !ref.from_spin_model()) {
+    // The phase grows with i (times and their rounding are monotonic): if both ends are within
+    // spin_sincos_fast's range, every sample is.
+    const double w = 2.0 * std::numbers::pi / ref.period;
+    const auto phi = [&](size_t i) { return w * (sample_time(start, rate, i) - ref.pulse); };
+    if (std::fabs(phi(0)) < kFastSinCosLimit && std::fabs(phi(n - 1)) < kFastSinCosLimit) {
+      despin_pulse(n, start, rate, w, ref.pulse, bx, by, bz, x, y, z);
+      return;
+    }
+  }
+  // The spin model's phases (one a sample), or a phase beyond the fast range.
+  for (size_t i = 0; i < n; ++i) {
+    const Vec3 v = ssl_to_dsl(phases.at(i).radians(sample_time(start, rate, i)), bx[i], by[i], bz[i]);
     x[i] = v[0];
     y[i] = v[1];
     z[i] = v[2];

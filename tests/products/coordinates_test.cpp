@@ -1,9 +1,14 @@
 #include "fgmcal/coordinates.h"
-#include "fgmcal/phase_reference.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+
+#include "fgmcal/phase_reference.h"
 
 namespace fgmcal {
 namespace {
@@ -103,6 +108,32 @@ TEST(Coordinates, DipoleEpochsInterpolateAndTheYearIsClamped) {
   // Constant through a UT day.
   const GeoFrame g1 = geo_frame(1600000000.0), g2 = geo_frame(1600000000.0 + 10);
   EXPECT_NE(g1.gsm_cos, g2.gsm_cos);  // gst moves
+}
+
+TEST(Coordinates, FastSinCosIsWithinItsBoundOfLibm) {
+  // Phases a despin meets (a pulse up to a few spins back, the model's [0, 2 pi)), quadrant
+  // edges, and up to the fast range's end; libm beyond it and for NaN.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> small(-50.0, 50.0), large(-kFastSinCosLimit, kFastSinCosLimit);
+  double worst = 0.0;
+  const auto check = [&](double phi) {
+    const SinCos f = spin_sincos(phi);
+    worst = std::max({worst, std::fabs(f.sin - std::sin(phi)), std::fabs(f.cos - std::cos(phi))});
+  };
+  for (int i = 0; i < 1000000; ++i) check(i % 2 ? small(rng) : large(rng));
+  for (int k = -64; k <= 64; ++k)
+    for (double e : {-1e-9, -1e-16, 0.0, 1e-16, 1e-9}) check(k * std::numbers::pi / 4 + e);
+  for (double phi : {0.0, -0.0, 1e-300, kFastSinCosLimit * (1 - 1e-16), -kFastSinCosLimit * (1 - 1e-16)}) check(phi);
+  std::printf("spin_sincos: worst |fast - libm| %.3g\n", worst);
+  EXPECT_LE(worst, 3e-16);
+  EXPECT_EQ(spin_sincos(kFastSinCosLimit).sin, std::sin(kFastSinCosLimit));
+  EXPECT_EQ(spin_sincos(1e9).cos, std::cos(1e9));
+  EXPECT_TRUE(std::isnan(spin_sincos(std::numeric_limits<double>::quiet_NaN()).sin));
+  const SinCos q = spin_sincos(std::numbers::pi / 2);  // the quadrants: sin and cos swap and change sign
+  EXPECT_EQ(q.sin, 1.0);
+  EXPECT_NEAR(q.cos, 0.0, 1e-16);
+  EXPECT_NEAR(spin_sincos(-std::numbers::pi).cos, -1.0, 1e-16);
+  EXPECT_NEAR(spin_sincos(-std::numbers::pi / 2).sin, -1.0, 1e-16);
 }
 
 TEST(Coordinates, TheGridInterpolationIsWithinItsBoundAndTheSameForEveryCaller) {
