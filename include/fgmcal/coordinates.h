@@ -102,6 +102,9 @@ class Attitude {
   // linearly from the first two or last two rows outside the span).
   // Returns {ra, dec} in degrees.
   std::array<double, 2> at(double t) const;
+  // The rows' times around t, where at() has its kinks: the last <= t and
+  // the first > t (-inf, +inf past the ends).
+  std::array<double, 2> knots_around(double t) const;
   // Returns true iff t lies within [first row, last row].
   bool covers(double t) const { return t >= rows_.front().time && t <= rows_.back().time; }
   double first_time() const { return rows_.front().time; }
@@ -144,36 +147,76 @@ struct GeoTransform {
 GeoTransform geo_transform(const Attitude& att, double t);
 GeoTransform geo_transform(const Attitude& att, double t, double dipole_day);  // as geo_frame's
 
-// The transform at a sample time: evaluated exactly (geo_transform) on a grid
-// of kGeoGridSeconds and interpolated linearly in between. The geometry turns
-// at most with the Earth (7.3e-5 rad/s), so the interpolation departs from
-// the exact value by at most (7.3e-5 * 0.125)^2 / 8 = 1.0e-11 of |B| (2.6e-7
-// nT at 25000 nT), and it spares the ~15 trigonometric evaluations a sample
-// would cost. The grid is fixed in unix time, so every caller (the daemon,
-// `fgmcal apply`) gets the same value bit for bit. A cell that ends at a UT
-// midnight takes its end node with the day before's dipole (the node's limit
-// from inside the cell): SPEDAS's dipole is one value per UT day, and no cell
-// interpolates across its step.
-inline constexpr double kGeoGridSeconds = 0.125;  // a power of two: the grid times are exact
+// The transform at a sample time, interpolated between exact evaluations
+// (geo_transform), which cost ~1.5 us each. Pieces: the cells of a grid of
+// kGeoPieceSeconds in unix time, cut at the attitude's rows (its linear
+// interpolation has a kink there). Each piece [lo, hi) lies within one UT
+// day (86400 s is a multiple of 64 s), so no piece interpolates across the
+// dipole's step at midnight (and every node takes lo's day: hi may be the
+// next midnight). In a piece each of the 11 numbers (the DSL axes in GSE, the
+// GSM cos and sin) is the cubic through its exact values at the 4 Chebyshev
+// nodes of [lo, hi), in Newton form on the nodes' times as evaluated (a
+// node's time rounds by up to 1.2e-7 s: taken as exact, 7.3e-5 rad/s * 1.2e-7
+// s = 9e-12 of |B|). The accuracy argument: the geometry turns at most with
+// the Earth (the dipole with GST, w = 7.3e-5 rad/s; the sun and the spin axis
+// far slower), so each number's fourth derivative is of order w^4 and the
+// cubic departs from it by at most w^4 L^4 / (4! 2^3 2^4) = (7.3e-5 * 64)^4 /
+// 3072 = 1.5e-13 of |B| (L = 64 s). Measured over whole days, midnights and
+// attitude rows included: at most 3.1e-13 of |B|, about the exact formula's
+// own rounding noise (its day number ~4e4 carries 7e-12 days: 1e-13 rad;
+// Coordinates.TheGeoInterpolationIsWithinItsBoundOverWholeDays); the bound is
+// 1e-11. A piece shorter than kGeoShortPiece is linear between its ends (the
+// error (w L)^2 / 8 < 1e-15). The pieces and their cubics depend only on
+// absolute times and the attitude, not on where a frame starts, so every
+// caller (the daemon, `fgmcal apply`, one sample or a frame) gets the same
+// bits.
+inline constexpr double kGeoPieceSeconds = 64.0;      // a power of two: t / 64 and the cells are exact
+inline constexpr double kGeoShortPiece = 1.0 / 1024;  // shorter: linear (the nodes would be too close)
 
 struct GeoVectors {
   Vec3 gse, gsm;
 };
 
-// Memoises the two grid nodes around the last time asked. Thread-safety: one
-// per thread. Allocation: none.
+// Where GeoInterpolator::frame writes: x, y, z of GSE and of GSM; either
+// triple may be null (not wanted).
+struct GeoOutput {
+  double *gse_x = nullptr, *gse_y = nullptr, *gse_z = nullptr;
+  double *gsm_x = nullptr, *gsm_y = nullptr, *gsm_z = nullptr;
+};
+
+// Memoises the piece of the last time asked. Thread-safety: one per thread.
+// Allocation: none.
 class GeoInterpolator {
  public:
+  // GSE and GSM of b_dsl at t; NaN for |t| >= 1e11 (no calendar).
   GeoVectors at(const Attitude& att, double t, const Vec3& b_dsl);
-  // The attitude changed (a reload): the nodes are computed again.
+  // The same for n samples at start + i / rate (TimeAxis::at), bit for bit
+  // what at() gives each, in loops the compiler vectorises. REQUIRES: n < 2^31.
+  void frame(const Attitude& att, double start, double rate, size_t n, const double* bx, const double* by,
+             const double* bz, const GeoOutput& out);
+  // The attitude changed (a reload: the new one may live at the old address).
   void invalidate() { have_ = false; }
 
  private:
+  static constexpr size_t kNumbers = 11;  // axes[k][r] at 3k + r, then gsm cos, gsm sin
+  // A piece's cubics in Newton form in u = t - mid:
+  // p(u) = f0 + (u - x0)(d1 + (u - x1)(d2 + (u - x2) d3)).
+  struct Piece {
+    double mid = 0.0;
+    std::array<double, 3> x{};
+    std::array<std::array<double, kNumbers>, 4> d{};  // f0, d1, d2, d3 of each number
+  };
+  static GeoVectors eval(const Piece& p, double t, const Vec3& b);
+  template <bool kGse, bool kGsm>
+  static void run(const Piece& p, double start, double rate, size_t from, size_t to, const double* bx, const double* by,
+                  const double* bz, double* ex, double* ey, double* ez, double* mx, double* my, double* mz);
+  bool holds(const Attitude& att, double t) const { return have_ && &att == att_ && t >= lo_ && t < hi_; }
+  void build(const Attitude& att, double t);
+
   const Attitude* att_ = nullptr;
-  double t0_ = 0.0;
   bool have_ = false;
-  bool b_before_midnight_ = false;  // b_ is a midnight's left limit, not the next cell's start
-  GeoTransform a_, b_;
+  double lo_ = 0.0, hi_ = 0.0;
+  Piece p_;
 };
 
 // GSE and GSM of b_dsl at t (the same values as a GeoInterpolator's).

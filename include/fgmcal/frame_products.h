@@ -23,9 +23,12 @@ void despin_frame(const themis::fgm::v1::SslFrame& ssl, const FramePhases& phase
 double frame_sample_time(const themis::fgm::v1::SslFrame& f, int i);
 
 // `dsl` (a despun frame) in GSE and GSM with the spin axis of `att` at each
-// sample; either output may be null. REQUIRES: dsl.coordinates() == DSL.
-void geo_frames(const themis::fgm::v1::SslFrame& dsl, const Attitude& att, themis::fgm::v1::SslFrame* gse,
-                themis::fgm::v1::SslFrame* gsm);
+// sample; either output may be null. `geo` keeps its piece from frame to
+// frame (an exact geometry costs ~1.5 us; a piece is up to 64 s): one per
+// probe, invalidated when the attitude is replaced. REQUIRES:
+// dsl.coordinates() == DSL.
+void geo_frames(const themis::fgm::v1::SslFrame& dsl, const Attitude& att, GeoInterpolator& geo,
+                themis::fgm::v1::SslFrame* gse, themis::fgm::v1::SslFrame* gsm);
 
 // Returns true iff every sample of the frame lies within the attitude's span
 // (frames outside get no GSE/GSM in the daemon).

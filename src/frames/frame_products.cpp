@@ -105,23 +105,24 @@ bool attitude_covers(const pb::SslFrame& f, const Attitude& att) {
   return n > 0 && att.covers(frame_sample_time(f, 0)) && att.covers(frame_sample_time(f, n - 1));
 }
 
-void geo_frames(const pb::SslFrame& dsl, const Attitude& att, pb::SslFrame* gse, pb::SslFrame* gsm) {
-  if (gse) copy_metadata(dsl, pb::GSE, gse);
-  if (gsm) copy_metadata(dsl, pb::GSM, gsm);
-  GeoInterpolator geo;
-  for (int i = 0; i < dsl.bx_size(); ++i) {
-    const GeoVectors g = geo.at(att, frame_sample_time(dsl, i), Vec3{dsl.bx(i), dsl.by(i), dsl.bz(i)});
-    if (gse) {
-      gse->set_bx(i, g.gse[0]);
-      gse->set_by(i, g.gse[1]);
-      gse->set_bz(i, g.gse[2]);
-    }
-    if (gsm) {
-      gsm->set_bx(i, g.gsm[0]);
-      gsm->set_by(i, g.gsm[1]);
-      gsm->set_bz(i, g.gsm[2]);
-    }
+void geo_frames(const pb::SslFrame& dsl, const Attitude& att, GeoInterpolator& geo, pb::SslFrame* gse,
+                pb::SslFrame* gsm) {
+  GeoOutput o;
+  if (gse) {
+    copy_metadata(dsl, pb::GSE, gse);
+    o.gse_x = gse->mutable_bx()->mutable_data();
+    o.gse_y = gse->mutable_by()->mutable_data();
+    o.gse_z = gse->mutable_bz()->mutable_data();
   }
+  if (gsm) {
+    copy_metadata(dsl, pb::GSM, gsm);
+    o.gsm_x = gsm->mutable_bx()->mutable_data();
+    o.gsm_y = gsm->mutable_by()->mutable_data();
+    o.gsm_z = gsm->mutable_bz()->mutable_data();
+  }
+  // The samples' times are frame_sample_time's (TimeAxis::at), as `fgmcal apply` gives them to at().
+  geo.frame(att, dsl.start_time(), dsl.sample_rate(), static_cast<size_t>(dsl.bx_size()), dsl.bx().data(),
+            dsl.by().data(), dsl.bz().data(), o);
 }
 
 void spin_fit_message(const SpinFit& fit, const char* probe, pb::DataType type, uint64_t cal_version,

@@ -113,6 +113,7 @@ class Worker {
   std::array<std::string, kNumProbes> dsl_topics_, gse_topics_, gsm_topics_, fgs_topics_;
   std::shared_ptr<const Attitude> attitude_;  // refreshed when attitude_reg_'s generation moves
   uint64_t seen_attitude_generation_ = 0;
+  std::array<GeoInterpolator, kNumProbes> geo_{};  // each probe's piece of the geometry (coordinates.h)
   std::shared_ptr<HarmonicsInService> harmonics_;  // in calibrator_; refreshed when harmonics_reg_'s moves
   uint64_t seen_harmonics_generation_ = 0;
   void refresh_harmonics();

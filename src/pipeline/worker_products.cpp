@@ -25,6 +25,7 @@ void Worker::publish_products(const FrameSlot& s, const FramePhases& phases) {
   if (gen != seen_attitude_generation_) {
     attitude_ = attitude_reg_.get();
     seen_attitude_generation_ = gen;
+    for (GeoInterpolator& g : geo_) g.invalidate();  // the new attitude may live at the old one's address
   }
   if (phase && geo) publish_geo(s);
   if (cfg_.output_spin_fits) publish_spin_fits(s, phases);
@@ -40,7 +41,8 @@ void Worker::publish_geo(const FrameSlot& s) {
     counters_.geo_outside_attitude.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  geo_frames(dsl_out_, *attitude_, cfg_.output_gse ? &gse_out_ : nullptr, cfg_.output_gsm ? &gsm_out_ : nullptr);
+  geo_frames(dsl_out_, *attitude_, geo_[s.probe], cfg_.output_gse ? &gse_out_ : nullptr,
+             cfg_.output_gsm ? &gsm_out_ : nullptr);
   if (cfg_.output_gse && send(s, gse_topics_[s.probe].c_str(), gse_out_, false))
     counters_.gse_frames_out_per_probe[s.probe].fetch_add(1, std::memory_order_relaxed);
   if (cfg_.output_gsm && send(s, gsm_topics_[s.probe].c_str(), gsm_out_, false))

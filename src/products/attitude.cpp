@@ -3,6 +3,8 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <iterator>
+#include <limits>
 #include <sstream>
 
 #include "fgmcal/coordinates.h"
@@ -108,6 +110,12 @@ std::array<double, 2> Attitude::at(double t) const {
   const Row& a = rows_[s];
   const Row& b = rows_[s + 1];
   return {interpol_linear(t, a.time, b.time, a.ra, b.ra), interpol_linear(t, a.time, b.time, a.dec, b.dec)};
+}
+
+std::array<double, 2> Attitude::knots_around(double t) const {
+  const auto after = std::upper_bound(rows_.begin(), rows_.end(), t, [](double u, const Row& r) { return u < r.time; });
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  return {after == rows_.begin() ? -kInf : std::prev(after)->time, after == rows_.end() ? kInf : after->time};
 }
 
 }  // namespace fgmcal

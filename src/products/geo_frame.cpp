@@ -150,37 +150,4 @@ GeoTransform geo_transform(const Attitude& att, double t, double dipole_day) {
   return x;
 }
 
-GeoVectors GeoInterpolator::at(const Attitude& att, double t, const Vec3& b) {
-  // Scaling by the power of two 1 / kGeoGridSeconds is exact: the same as dividing.
-  const double t0 = std::floor(t * (1.0 / kGeoGridSeconds)) * kGeoGridSeconds;
-  if (!have_ || &att != att_ || t0 != t0_) {
-    // The next cell shares a node with this one (the same value: geo_transform is a function of t),
-    // unless that node was the left limit at a midnight.
-    const bool next = have_ && &att == att_ && t0 == t0_ + kGeoGridSeconds && !b_before_midnight_;
-    a_ = next ? b_ : geo_transform(att, t0);
-    const double t1 = t0 + kGeoGridSeconds;
-    b_before_midnight_ = std::floor(t1 / 86400.0) != std::floor(t0 / 86400.0);
-    b_ = geo_transform(att, t1, b_before_midnight_ ? t0 : t1);
-    att_ = &att;
-    t0_ = t0;
-    have_ = true;
-  }
-  const double w = (t - t0) * (1.0 / kGeoGridSeconds);
-  Vec3 gse{};
-  for (size_t k = 0; k < 3; ++k) {
-    for (size_t r = 0; r < 3; ++r) {
-      const double axis = a_.axes[k][r] + w * (b_.axes[k][r] - a_.axes[k][r]);
-      gse[r] += b[k] * axis;
-    }
-  }
-  const double c = a_.gsm_cos + w * (b_.gsm_cos - a_.gsm_cos);
-  const double s = a_.gsm_sin + w * (b_.gsm_sin - a_.gsm_sin);
-  return {gse, {gse[0], c * gse[1] + s * gse[2], -s * gse[1] + c * gse[2]}};
-}
-
-GeoVectors dsl_to_geo(const Attitude& att, double t, const Vec3& b_dsl) {
-  GeoInterpolator g;
-  return g.at(att, t, b_dsl);
-}
-
 }  // namespace fgmcal

@@ -1,7 +1,8 @@
-// The daemon's DSL frames (frame_products.h) against the per-sample function
-// `fgmcal apply` calls on rows (coordinates.h), bit for bit, and against
-// libm's sin and cos within 1e-11 of |B|: one pulse for a 1024-sample frame,
-// and the spin model's phase per sample.
+// The daemon's product frames (frame_products.h) against the per-sample
+// functions `fgmcal apply` calls on rows (coordinates.h), bit for bit, and
+// against the exact formulas (libm's sin and cos; the exact geometry) within
+// 1e-11 of |B|: one pulse for a 1024-sample frame, and the spin model's
+// phase per sample.
 #include "fgmcal/frame_products.h"
 
 #include <gtest/gtest.h>
@@ -69,6 +70,35 @@ TEST(FrameProducts, DespinIsThePerSampleFunctionAndWithinItsBoundOfLibm) {
   worst = std::max(worst, despin_worst(f, FramePhases{refs.data(), refs.size()}));
   std::printf("despin_frame: worst departure from libm's sin and cos %.3g nT at 25000 nT\n", worst);
   EXPECT_LE(worst, 1e-11 * 25000.0);
+}
+
+TEST(FrameProducts, GeoFramesAreThePerSampleFunctionAcrossPiecesAndMidnight) {
+  // 8 s frames of 1024 samples across a UT midnight and a 64-s piece's end; one interpolator
+  // kept from frame to frame (the daemon's), rows through at() (`fgmcal apply`'s).
+  const double midnight = 1577836800.0;  // 2020-01-01
+  auto att = Attitude::from_rows(
+      {{midnight - 100.0, 40.0, 63.0}, {midnight - 20.3, 40.02, 62.99}, {midnight + 100.0, 40.05, 62.97}}, "att");
+  ASSERT_TRUE(att.is_ok());
+  GeoInterpolator live, rows;
+  for (double start = midnight - 40.0; start < midnight + 40.0; start += 8.0) {
+    pb::SslFrame dsl = ssl_frame(start, 128.0, 1024), gse, gsm;
+    dsl.set_coordinates(pb::DSL);
+    geo_frames(dsl, att.value(), live, &gse, &gsm);
+    ASSERT_EQ(gse.coordinates(), pb::GSE);
+    ASSERT_EQ(gsm.bx_size(), 1024);
+    pb::SslFrame only_gsm;
+    geo_frames(dsl, att.value(), live, nullptr, &only_gsm);
+    for (int i = 0; i < dsl.bx_size(); ++i) {
+      const GeoVectors g = rows.at(att.value(), frame_sample_time(dsl, i), {dsl.bx(i), dsl.by(i), dsl.bz(i)});
+      ASSERT_EQ(gse.bx(i), g.gse[0]);
+      ASSERT_EQ(gse.by(i), g.gse[1]);
+      ASSERT_EQ(gse.bz(i), g.gse[2]);
+      ASSERT_EQ(gsm.bx(i), g.gsm[0]);
+      ASSERT_EQ(gsm.by(i), g.gsm[1]);
+      ASSERT_EQ(gsm.bz(i), g.gsm[2]);
+      ASSERT_EQ(only_gsm.bz(i), g.gsm[2]);
+    }
+  }
 }
 
 }  // namespace

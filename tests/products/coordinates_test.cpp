@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include "fgmcal/phase_reference.h"
 
@@ -136,29 +137,103 @@ TEST(Coordinates, FastSinCosIsWithinItsBoundOfLibm) {
   EXPECT_NEAR(spin_sincos(-std::numbers::pi / 2).sin, -1.0, 1e-16);
 }
 
-TEST(Coordinates, TheGridInterpolationIsWithinItsBoundAndTheSameForEveryCaller) {
-  auto a = Attitude::parse("time,spinras,spindec\n1600000000,10,60\n1600000060,10.02,59.99\n", "a.csv");
+TEST(Attitude, KnotsAroundAreTheRowsEitherSide) {
+  auto a = Attitude::parse("time,spinras,spindec\n100,10,60\n160,10,60\n220,10,60\n", "a.csv");
   ASSERT_TRUE(a.is_ok());
-  const Vec3 b{20000.0, -15000.0, 5000.0};  // |B| 25500 nT
-  GeoInterpolator geo;
-  double worst = 0.0;
-  for (int i = 0; i < 128 * 20; ++i) {
-    const double t = 1600000003.0 + i / 128.0;
-    const GeoVectors g = geo.at(a.value(), t, b);
-    // The exact transform at t, as the mission evaluates it per sample.
-    const GeoTransform x = geo_transform(a.value(), t);
-    for (int r = 0; r < 3; ++r) {
-      const double exact = b[0] * x.axes[0][r] + b[1] * x.axes[1][r] + b[2] * x.axes[2][r];
-      worst = std::max(worst, std::fabs(g.gse[r] - exact));
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(a.value().knots_around(50.0), (std::array<double, 2>{-inf, 100.0}));
+  EXPECT_EQ(a.value().knots_around(100.0), (std::array<double, 2>{100.0, 160.0}));
+  EXPECT_EQ(a.value().knots_around(159.9), (std::array<double, 2>{100.0, 160.0}));
+  EXPECT_EQ(a.value().knots_around(220.0), (std::array<double, 2>{220.0, inf}));
+}
+
+// An attitude of rows a minute apart from t0 - 60 s at an odd offset, a kink at every row (the
+// spin axis precesses and wobbles), one row 0.2 ms after a 64-s grid line (a piece too short
+// for a cubic); the exact transform against the interpolation of it.
+struct GeoCase {
+  Attitude att;
+  double short_piece = 0.0;  // a grid line 0.2 ms before a row
+  explicit GeoCase(double t0, double seconds) {
+    std::vector<Attitude::Row> rows;
+    for (int k = 0; k * 60.0 < seconds + 180.0; ++k)
+      rows.push_back({t0 - 60.0 + 17.3 + 60.0 * k, 40.0 + 0.02 * k + 0.01 * std::sin(k), 63.0 - 0.01 * k});
+    size_t j = rows.size() / 2;
+    const auto next_line = [&](size_t i) { return std::ceil(rows[i].time / kGeoPieceSeconds) * kGeoPieceSeconds; };
+    while (!(next_line(j) + 1e-3 < rows[j + 1].time)) ++j;
+    short_piece = next_line(j);
+    rows.insert(rows.begin() + static_cast<std::ptrdiff_t>(j + 1), {short_piece + 2e-4, rows[j].ra, rows[j].dec});
+    att = Attitude::from_rows(rows, "case").value();
+  }
+  // The worst departure of GSE and GSM from the exact per-sample formula, of |B| (b unit vectors).
+  double worst(GeoInterpolator& geo, double t) const {
+    const GeoTransform x = geo_transform(att, t);
+    double w = 0.0;
+    for (size_t k = 0; k < 3; ++k) {
+      Vec3 b{};
+      b[k] = 1.0;
+      const GeoVectors g = geo.at(att, t, b);
+      const Vec3& e = x.axes[k];
+      const Vec3 m{e[0], x.gsm_cos * e[1] + x.gsm_sin * e[2], -x.gsm_sin * e[1] + x.gsm_cos * e[2]};
+      for (size_t r = 0; r < 3; ++r) w = std::max({w, std::fabs(g.gse[r] - e[r]), std::fabs(g.gsm[r] - m[r])});
     }
-    const GeoVectors once = dsl_to_geo(a.value(), t, b);
-    for (int r = 0; r < 3; ++r) {
-      EXPECT_EQ(once.gse[r], g.gse[r]);
-      EXPECT_EQ(once.gsm[r], g.gsm[r]);
+    return w;
+  }
+};
+
+TEST(Coordinates, TheGeoInterpolationIsWithinItsBoundOverWholeDays) {
+  // Whole UT days (a solstice, an equinox, a leap day, the last of a year), each from 10 s
+  // before its midnight to 10 s after the next: every 0.37 s, and at 128 Hz over the last and
+  // first seconds around both midnights and around attitude rows. Bound: 1e-11 of |B|.
+  double worst = 0.0;
+  for (double day : {1592697600.0, 1600560000.0, 1204243200.0, 1609372800.0}) {  // 2020-06-21, 2020-09-20,
+    const GeoCase c(day - 10.0, 86420.0);                                        // 2008-02-29, 2020-12-31
+    GeoInterpolator geo;
+    for (double t = day - 10.0; t < day + 86410.0; t += 0.37) worst = std::max(worst, c.worst(geo, t));
+    for (double mid : {day, day + 86400.0})
+      for (int i = -128; i < 128; ++i) worst = std::max(worst, c.worst(geo, mid + i / 128.0));
+    for (int i = -128; i < 128; ++i) worst = std::max(worst, c.worst(geo, c.short_piece + i / 128.0));
+    for (int i = 0; i < 10; ++i) worst = std::max(worst, c.worst(geo, c.short_piece + i * 2e-5));
+    for (int k = 0; k < 40; ++k) {
+      const double knot = day - 70.0 + 17.3 + 60.0 * k;
+      for (int i = -128; i < 128; ++i) worst = std::max(worst, c.worst(geo, knot + i / 128.0));
     }
   }
-  EXPECT_LT(worst, 3e-7);  // nT at 25500 nT
-  EXPECT_GT(worst, 0.0);   // it is an interpolation
+  std::printf("GeoInterpolator: worst departure from the exact transform %.3g of |B|\n", worst);
+  EXPECT_LE(worst, 1e-11);
+  EXPECT_GT(worst, 0.0);  // it is an interpolation
+}
+
+TEST(Coordinates, TheGeoInterpolationIsTheSameForEveryCaller) {
+  // One interpolator along the samples, a fresh one per sample (a spin fit's), and frames cut
+  // anywhere (the daemon's) give the same bits: the pieces are absolute.
+  const GeoCase c(1600000000.0, 400.0);
+  const Vec3 b{20000.0, -15000.0, 5000.0};
+  const double rate = 128.0, start = 1600000003.0;
+  const size_t n = 128 * 300;
+  std::vector<double> bx(n, b[0]), by(n, b[1]), bz(n, b[2]), out(6 * n);
+  const GeoOutput o{&out[0], &out[n], &out[2 * n], &out[3 * n], &out[4 * n], &out[5 * n]};
+  GeoInterpolator framed;
+  for (size_t i = 0, len = 1; i < n; i += len, len = len * 7 % 1500 + 1) {
+    const size_t m = std::min(len, n - i);
+    const double t0 = start + static_cast<double>(i) / rate;  // the frame's own start: its samples' times
+    for (size_t k = 0; k < m; ++k) ASSERT_EQ(t0 + static_cast<double>(k) / rate, t0 + k / rate);
+    framed.frame(c.att, t0, rate, m, &bx[i], &by[i], &bz[i],
+                 {o.gse_x + i, o.gse_y + i, o.gse_z + i, o.gsm_x + i, o.gsm_y + i, o.gsm_z + i});
+    GeoInterpolator along;
+    for (size_t k = 0; k < m; ++k) {
+      const double t = t0 + static_cast<double>(k) / rate;
+      const GeoVectors g = along.at(c.att, t, b), once = dsl_to_geo(c.att, t, b);
+      for (size_t r = 0; r < 3; ++r) {
+        ASSERT_EQ(g.gse[r], once.gse[r]) << t;
+        ASSERT_EQ(g.gsm[r], once.gsm[r]) << t;
+        ASSERT_EQ(out[r * n + i + k], g.gse[r]) << t;
+        ASSERT_EQ(out[(3 + r) * n + i + k], g.gsm[r]) << t;
+      }
+    }
+  }
+  // Beyond the calendar: NaN, in a frame too.
+  framed.frame(c.att, 2e11, rate, 4, bx.data(), by.data(), bz.data(), o);
+  EXPECT_TRUE(std::isnan(out[0]) && std::isnan(out[3 * n + 3]));
 }
 
 }  // namespace
