@@ -48,9 +48,22 @@ inline constexpr double kMaxGapSeconds = 3600.0;
 // a, bx, by, bz, sigma where npoints is 0, and for a, bx, by where npoints <= 5.
 // REQUIRES: t, x, z of size n; T > 0.
 SpinFit fit_spin(const double* t, const double* x, const double* z, size_t n, double p, double period, double tag);
-// The same with the caller's scratch (no allocation where keep.capacity() >= n).
+// fit_spin's working arrays: the indices kept, the sin and cos of each
+// sample's phase.
+struct SpinFitScratch {
+  explicit SpinFitScratch(size_t n = 0) {
+    keep.reserve(n);
+    cos.reserve(n);
+    sin.reserve(n);
+  }
+  std::vector<size_t> keep;
+  std::vector<double> cos, sin;
+};
+// The same with the caller's scratch (no allocation where its capacity >= n).
+// REQUIRES: t non-decreasing (the ends bound the phases: spin_sincos_fast's
+// range is checked there).
 SpinFit fit_spin(const double* t, const double* x, const double* z, size_t n, double p, double period, double tag,
-                 std::vector<size_t>& keep);
+                 SpinFitScratch& scratch);
 
 class SpinFitter {
  public:
@@ -84,7 +97,7 @@ class SpinFitter {
   void emit_gap(double from, double to, double period, Emit& emit);
 
   std::vector<double> t_, x_, z_;
-  std::vector<size_t> keep_;
+  SpinFitScratch scratch_;
   size_t n_ = 0;
   bool overflow_ = false;
   bool collecting_ = false;  // a spin is in progress

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "fgmcal/cal_math.h"
+#include "fgmcal/coordinates.h"
 
 namespace fgmcal {
 namespace {
@@ -59,15 +60,37 @@ bool solve3(std::array<std::array<double, 4>, 3> m, std::array<double, 3>* out) 
   return true;
 }
 
+// The sin and cos of every sample's phase w (t - p), kept or not, in a loop
+// without a branch that vectorises (spin_sincos_fast: within 1.1e-16 of
+// libm's, coordinates.h); t non-decreasing, so if the ends are within its
+// range every phase is (else spin_sincos: libm beyond).
+void phases(const double* __restrict t, size_t n, double p, double w, double* __restrict c, double* __restrict s) {
+  const auto in = [&](size_t i) { return std::fabs(w * (t[i] - p)) < kFastSinCosLimit; };
+  if (in(0) && in(n - 1)) {
+    for (size_t i = 0; i < n; ++i) {
+      const SinCos sc = spin_sincos_fast(w * (t[i] - p));
+      c[i] = sc.cos;
+      s[i] = sc.sin;
+    }
+    return;
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const SinCos sc = spin_sincos(w * (t[i] - p));
+    c[i] = sc.cos;
+    s[i] = sc.sin;
+  }
+}
+
 }  // namespace
 
 SpinFit fit_spin(const double* t, const double* x, const double* z, size_t n, double p, double period, double tag) {
-  std::vector<size_t> keep(n);
-  return fit_spin(t, x, z, n, p, period, tag, keep);
+  SpinFitScratch scratch(n);
+  return fit_spin(t, x, z, n, p, period, tag, scratch);
 }
 
 SpinFit fit_spin(const double* t, const double* x, const double* z, size_t n, double p, double period, double tag,
-                 std::vector<size_t>& keep) {
+                 SpinFitScratch& scratch) {
+  std::vector<size_t>& keep = scratch.keep;
   SpinFit f;
   f.time = tag;
   f.spin_start = p;
@@ -97,11 +120,13 @@ SpinFit fit_spin(const double* t, const double* x, const double* z, size_t n, do
   f.bz = zs / static_cast<double>(kept);
   if (kept <= kSpinFitMinPoints) return f;
   const double w = 2.0 * std::numbers::pi / period;
+  scratch.cos.resize(n);  // REQUIRES: capacity >= n, as keep's
+  scratch.sin.resize(n);
+  phases(t, n, p, w, scratch.cos.data(), scratch.sin.data());
   double sc = 0, ss = 0, scs = 0, scc = 0, sss = 0, sx = 0, scx = 0, ssx = 0;
   for (size_t i = 0; i < kept; ++i) {
     const size_t k = keep[i];
-    const double wt = w * (t[k] - p);
-    const double c = std::cos(wt), sn = std::sin(wt);
+    const double c = scratch.cos[k], sn = scratch.sin[k];
     sc += c;
     ss += sn;
     scs += sn * c;
@@ -121,9 +146,7 @@ SpinFit fit_spin(const double* t, const double* x, const double* z, size_t n, do
 }
 
 SpinFitter::SpinFitter(size_t max_samples_per_spin)
-    : t_(max_samples_per_spin), x_(max_samples_per_spin), z_(max_samples_per_spin) {
-  keep_.reserve(max_samples_per_spin);
-}
+    : t_(max_samples_per_spin), x_(max_samples_per_spin), z_(max_samples_per_spin), scratch_(max_samples_per_spin) {}
 
 void SpinFitter::reset() {
   n_ = 0;
@@ -181,7 +204,7 @@ void SpinFitter::add(double t, double x, double z) {
 SpinFit SpinFitter::finish(double next_pulse) {
   const double tag = (p_ + next_pulse) / 2.0;
   if (overflow_) return fit_spin(nullptr, nullptr, nullptr, 0, p_, period_, tag);
-  return fit_spin(t_.data(), x_.data(), z_.data(), n_, p_, period_, tag, keep_);
+  return fit_spin(t_.data(), x_.data(), z_.data(), n_, p_, period_, tag, scratch_);
 }
 
 }  // namespace fgmcal
