@@ -5,6 +5,9 @@ target_include_directories(fgmcal_kernel_bench PRIVATE ${PROJECT_SOURCE_DIR}/src
 add_executable(fgmcal_cdf_bench cdf_bench.cpp)
 target_link_libraries(fgmcal_cdf_bench PRIVATE fgmcal::cdf benchmark::benchmark fgmcal::options)
 if(FGMCAL_BUILD_DAEMON)
+  # The products' computation per sample (issue 37): despin, GSE/GSM, spin fits.
+  add_executable(fgmcal_products_bench products_bench.cpp)
+  target_link_libraries(fgmcal_products_bench PRIVATE fgmcal::frames benchmark::benchmark fgmcal::options)
   add_executable(fgm-bench fgm_bench.cpp)
   target_link_libraries(fgm-bench PRIVATE fgmcal::core fgmcal::proto cppzmq CLI11::CLI11 fgmcal::options)
   # The fair baseline of issue 10: SUB -> PUB of messages of the calibrated size, nothing else.
