@@ -12,6 +12,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 #include <zmq.hpp>
@@ -46,7 +48,7 @@ int main(int argc, char** argv) {
                "spin fits) are made; their messages (topics with a '/') are received and counted apart");
   app.add_flag("--spinning", spinning,
                "A 30 nT field spinning in the spin plane (3 s) with a 2 nT offset on a continuous time axis: "
-               "the live spin-tone estimate fits every chunk");
+               "the live spin-tone estimate fits every chunk, every spin is fitted");
   app.add_flag("--perigee", perigee,
                "Counts of a 3500 nT field crossing the DAC threshold (default: a small field far below it)");
   FGMCAL_CLI_PARSE(app, argc, argv);
@@ -107,8 +109,23 @@ int main(int argc, char** argv) {
     }
     return f.SerializeAsString();
   };
+  // Spinning: the time axis stays continuous (the spin fits, the live spin-tone estimate and the
+  // GSE/GSM pieces see every frame's own time), so each frame sent is a pre-serialised one of the
+  // same spin phase with its start_time rewritten in place: 192 of them (192 frames are a whole
+  // number of 3 s spins at 128, 1024 and 4096 samples) and where each one's start_time lies.
+  const size_t templates = spinning ? 192 : 64;
+  std::vector<size_t> time_at;
   if (!latency) {  // pre-serialise so the sender measures the daemon, not protobuf here
-    for (size_t i = 0; i < std::min<size_t>(total, 64); ++i) payloads.push_back(make(i));
+    for (size_t i = 0; i < std::min<size_t>(total, templates); ++i) {
+      payloads.push_back(make(i));
+      if (!spinning) continue;
+      char field[9] = {0x21};  // start_time: field 4, a fixed64
+      const double t = f.start_time();
+      std::memcpy(field + 1, &t, 8);
+      const size_t at = payloads.back().find(std::string_view(field, 9));
+      if (at == std::string::npos) return 2;
+      time_at.push_back(at + 1);
+    }
   }
   std::atomic<size_t> received{0};
   std::atomic<uint64_t> samples_out{0}, product_messages{0};
@@ -148,7 +165,11 @@ int main(int argc, char** argv) {
         std::this_thread::yield();
       pub.send(zmq::buffer(p), zmq::send_flags::none);
     } else {
-      const std::string& p = payloads[i % payloads.size()];
+      std::string& p = payloads[i % payloads.size()];
+      if (spinning) {  // the time make(i) gives (zmq copies the payload at send)
+        const double t = 1.7e9 + static_cast<double>(i) * static_cast<double>(samples) / 128.0;
+        std::memcpy(p.data() + time_at[i % payloads.size()], &t, 8);
+      }
       sent[i] = Clock::now();
       while (!pub.send(zmq::buffer(kProbes[i % static_cast<size_t>(probes)], 3),
                        zmq::send_flags::sndmore | zmq::send_flags::dontwait))
