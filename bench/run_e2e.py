@@ -15,6 +15,9 @@ usage: bench/run_e2e.py [BUILD_DIR] [--profiles]   (default build/release)
   --products: only the products' cost: SSL only against ssl+dsl+gse+gsm and spin fits (throughput and
               process CPU per sample, every product message received; and "all, ssl read": every product
               made and published while the client subscribes to the SSL frames only)
+     --base DIR: with --products, also DIR/daemon/fgmcald (another build, e.g. the previous commit's),
+              interleaved with this build's in every repetition (this build's fgm-bench for both)
+     --runs N:  with --products, N repetitions (default 3), the median of each cell
   --bare:     only fgmcald against the bare forwarder (bench/bare_forwarder.cpp): throughput, process
               CPU per sample, latency p50 at 200 frames/s, idle CPU and wake-ups
 """
@@ -30,7 +33,13 @@ import time
 
 TMPS = []  # temporary directories, removed at exit
 
-ARGS = [a for a in sys.argv[1:] if not a.startswith("--")]
+def option(name, default=None):
+    """The value after `name` on the command line (default: absent)."""
+    return sys.argv[sys.argv.index(name) + 1] if name in sys.argv[:-1] else default
+
+
+ARGS = [a for i, a in enumerate(sys.argv[1:], 1)
+        if not a.startswith("--") and sys.argv[i - 1] not in ("--base", "--runs")]
 BUILD = ARGS[0] if ARGS else "build/release"
 REC = "2020-01-01T00:00:00Z 3.61 11.00 5.35 0.08291 -0.0032 -0.99635 -0.00041 -1 0.00116 -0.99654 -0.00292 -0.08448 3.0\n"
 
@@ -192,7 +201,8 @@ def products(tmp):
     """fgmcald with every product on (coordinates ssl, dsl, gse, gsm; spin fits;
     an attitude file) against SSL only, on the same spinning frames with a
     phase reference: throughput and the daemon's CPU per sample, ipc,
-    interleaved, median of three."""
+    interleaved, the median of --runs (3); with --base, another build's
+    daemon in the same repetitions."""
     att = f"{tmp}/att.csv"
     with open(att, "w") as f:
         f.write("time,spinras,spindec\n")
@@ -216,28 +226,32 @@ def products(tmp):
             with open(path, "w") as f:
                 f.write(text)
             args[name] = ["--config", path]
+    base_dir, reps = option("--base"), int(option("--runs", "3"))
+    daemons = {"": BUILD} if not base_dir else {"base ": base_dir, "this ": BUILD}
     print(f"{'products':<10}{'size':>6}" + "".join(f"{k:>26}" for k in variants) + "   (M samples/s, ns CPU/sample; "
           "ratios to ssl)")
     for n, frames in ((128, 20000), (1024, 4000)):
-        runs = {k: [] for k in variants}
-        for _ in range(3):  # interleaved, median of three
-            for name in variants:
-                only_ssl = ["--subscribe", "th"] if name == "all, ssl read" else []
-                runs[name].append(run_cpu_case(tmp, ["--mode", "throughput", "--samples", str(n), "--frames",
-                                                     str(frames), "--spinning", "--sun-pulse", "--probes", "1",
-                                                     *only_ssl], args[name], frames, n))
-        med = {k: sorted(v)[1] for k, v in runs.items()}
-        base = med["ssl"]
-        cells = "".join(f"{m[0] / 1e6:>6.2f} {m[1]:>6.1f} ({m[0] / base[0]:.2f} {m[1] / base[1]:.2f})"
-                        for m in med.values())
-        print(f"{'':<10}{n:>6}  {cells}", flush=True)
+        runs = {d: {k: [] for k in variants} for d in daemons}
+        for _ in range(reps):  # interleaved, the median
+            for d, build in daemons.items():
+                for name in variants:
+                    only_ssl = ["--subscribe", "th"] if name == "all, ssl read" else []
+                    runs[d][name].append(run_cpu_case(tmp, ["--mode", "throughput", "--samples", str(n), "--frames",
+                                                            str(frames), "--spinning", "--sun-pulse", "--probes", "1",
+                                                            *only_ssl], args[name], frames, n, build))
+        for d in daemons:
+            med = {k: sorted(v)[len(v) // 2] for k, v in runs[d].items()}
+            base = med["ssl"]
+            cells = "".join(f"{m[0] / 1e6:>6.2f} {m[1]:>6.1f} ({m[0] / base[0]:.2f} {m[1] / base[1]:.2f})"
+                            for m in med.values())
+            print(f"{d:<10}{n:>6}  {cells}", flush=True)
 
 
-def run_cpu_case(tmp, bench_args, daemon_args, frames, n):
-    """(samples/s, daemon CPU ns per sample) of one fgmcald run."""
+def run_cpu_case(tmp, bench_args, daemon_args, frames, n, daemon_build=None):
+    """(samples/s, daemon CPU ns per sample) of one fgmcald run (daemon_build's fgmcald, default BUILD's)."""
     tag = f"cpu_{int(time.time() * 1e6)}"
     inp, out = endpoints("ipc", tmp, tag)
-    d = subprocess.Popen([f"{BUILD}/daemon/fgmcald", "--input", inp, "--input-bind", "--output", out, "--cal-dir",
+    d = subprocess.Popen([f"{daemon_build or BUILD}/daemon/fgmcald", "--input", inp, "--input-bind", "--output", out, "--cal-dir",
                           f"{tmp}/cal", "--log-level", "warn", "--max-samples", "8192", "--stats-interval", "60",
                           *daemon_args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(0.4)
