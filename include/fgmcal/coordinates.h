@@ -148,22 +148,23 @@ GeoTransform geo_transform(const Attitude& att, double t);
 GeoTransform geo_transform(const Attitude& att, double t, double dipole_day);  // as geo_frame's
 
 // The transform at a sample time, interpolated between exact evaluations
-// (geo_transform), which cost ~1.5 us each. Pieces: the cells of a grid of
-// kGeoPieceSeconds in unix time, cut at the attitude's rows (its linear
-// interpolation has a kink there). Each piece [lo, hi) lies within one UT
-// day (86400 s is a multiple of 64 s), so no piece interpolates across the
-// dipole's step at midnight (and every node takes lo's day: hi may be the
-// next midnight). In a piece each of the 11 numbers (the DSL axes in GSE, the
-// GSM cos and sin) is the cubic through its exact values at the 4 Chebyshev
-// nodes of [lo, hi), in Newton form on the nodes' times as evaluated (a
-// node's time rounds by up to 1.2e-7 s: taken as exact, 7.3e-5 rad/s * 1.2e-7
-// s = 9e-12 of |B|). The accuracy argument: the geometry turns at most with
-// the Earth (the dipole with GST, w = 7.3e-5 rad/s; the sun and the spin axis
-// far slower), so each number's fourth derivative is of order w^4 and the
-// cubic departs from it by at most w^4 L^4 / (4! 2^3 2^4) = (7.3e-5 * 64)^4 /
-// 3072 = 1.5e-13 of |B| (L = 64 s). Measured over whole days, midnights and
-// attitude rows included: at most 3.1e-13 of |B|, about the exact formula's
-// own rounding noise (its day number ~4e4 carries 7e-12 days: 1e-13 rad;
+// (geo_transform, ~0.35 us each: bench/products_bench.cpp). Pieces: the cells
+// of a grid of kGeoPieceSeconds in unix time, cut at the attitude's rows (its
+// linear interpolation has a kink there). Each piece [lo, hi) lies within one
+// UT day (86400 s is a multiple of 64 s), so no piece interpolates across the
+// dipole's step at midnight (and every node takes lo's day: hi may be the next
+// midnight). In a piece each of the 11 numbers (the DSL axes in GSE, the GSM
+// cos and sin) is the cubic through its exact values at the 4 Chebyshev nodes
+// of [lo, hi), in Newton form on the nodes' times as evaluated (a node's time
+// rounds by up to 1.2e-7 s: taken as exact, 7.3e-5 rad/s * 1.2e-7 s = 9e-12 of
+// |B|). The accuracy argument: the geometry turns at most with the Earth (the
+// dipole with GST, w = 7.3e-5 rad/s; the sun and the spin axis far slower), so
+// each number's fourth derivative is of order w^4 and the cubic departs from
+// it by at most w^4 L^4 / (4! 2^3 2^4) = (7.3e-5 * 64)^4 / 3072 = 1.5e-13 of
+// |B| (L = 64 s). Measured over whole days, midnights and attitude rows
+// included: at most 3.1e-13 of |B|, about the exact formula's own rounding
+// noise (its day number, ~4.4e4, rounds to 7e-12 days: ~1e-13 rad of GST and
+// of the sun's longitude;
 // Coordinates.TheGeoInterpolationIsWithinItsBoundOverWholeDays); the bound is
 // 1e-11. A piece shorter than kGeoShortPiece is linear between its ends (the
 // error (w L)^2 / 8 < 1e-15). The pieces and their cubics depend only on

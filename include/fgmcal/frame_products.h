@@ -24,7 +24,7 @@ double frame_sample_time(const themis::fgm::v1::SslFrame& f, int i);
 
 // `dsl` (a despun frame) in GSE and GSM with the spin axis of `att` at each
 // sample; either output may be null. `geo` keeps its piece from frame to
-// frame (an exact geometry costs ~1.5 us; a piece is up to 64 s): one per
+// frame (an exact geometry costs ~0.35 us; a piece is up to 64 s): one per
 // probe, invalidated when the attitude is replaced. REQUIRES:
 // dsl.coordinates() == DSL.
 void geo_frames(const themis::fgm::v1::SslFrame& dsl, const Attitude& att, GeoInterpolator& geo,
