@@ -201,8 +201,9 @@ def products(tmp):
     """fgmcald with every product on (coordinates ssl, dsl, gse, gsm; spin fits;
     an attitude file) against SSL only, on the same spinning frames with a
     phase reference: throughput and the daemon's CPU per sample, ipc,
-    interleaved, the median of --runs (3); with --base, another build's
-    daemon in the same repetitions."""
+    interleaved, the median of --runs (3), the ratios the medians of each
+    repetition's own; with --base, another build's daemon in the same
+    repetitions."""
     att = f"{tmp}/att.csv"
     with open(att, "w") as f:
         f.write("time,spinras,spindec\n")
@@ -240,10 +241,16 @@ def products(tmp):
                                                             str(frames), "--spinning", "--sun-pulse", "--probes", "1",
                                                             *only_ssl], args[name], frames, n, build))
         for d in daemons:
-            med = {k: sorted(v)[len(v) // 2] for k, v in runs[d].items()}
-            base = med["ssl"]
-            cells = "".join(f"{m[0] / 1e6:>6.2f} {m[1]:>6.1f} ({m[0] / base[0]:.2f} {m[1] / base[1]:.2f})"
-                            for m in med.values())
+            # Each cell: the medians; the ratios are the medians of each repetition's ratios to its own
+            # SSL-only run (run next to it: the machine's load moves less between the two).
+            def mid(v):
+                return sorted(v)[len(v) // 2]
+            ssl = runs[d]["ssl"]
+            cells = ""
+            for v in runs[d].values():
+                rate = mid([a[0] / b[0] if b[0] else 0.0 for a, b in zip(v, ssl)])
+                cpu = mid([a[1] / b[1] for a, b in zip(v, ssl)])
+                cells += f"{mid([a[0] for a in v]) / 1e6:>6.2f} {mid([a[1] for a in v]):>6.1f} ({rate:.2f} {cpu:.2f})"
             print(f"{d:<10}{n:>6}  {cells}", flush=True)
 
 
