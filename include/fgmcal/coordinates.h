@@ -26,11 +26,57 @@ namespace fgmcal {
 
 using Vec3 = std::array<double, 3>;
 
-// B_dsl = Rz(phi) B_ssl. The daemon's DSL frames and `fgmcal apply
-// --coordinates dsl` both call this, so the two agree bit for bit.
+// sin and cos of a despin phase, within 3e-16 of libm's (worst over
+// |phi| < 1e6, the products' tests): libm's pair costs ~25 ns (a rounding
+// mode saved and restored each call), the despin's largest part. A
+// Cody-Waite reduction by pi/2 (k pi/2 exact for |k| < 2^20: pi/2's head
+// has 33 bits, its tail's error is k * 1e-27), then fdlibm's kernel
+// polynomials on [-pi/4, pi/4] (< 1 ulp each) and the quadrant chosen
+// without a branch, so a loop of it vectorises; the same bits whether
+// vectorised or not (-ffp-contract=off, no reassociation). Beyond 1e6 rad (a
+// pulse 5 days before the sample at a 3 s spin) and for NaN: libm.
+struct SinCos {
+  double sin, cos;
+};
+inline constexpr double kFastSinCosLimit = 1.0e6;  // |phi| / (pi / 2) < 2^20
+// REQUIRES: |phi| < kFastSinCosLimit (else spin_sincos).
+inline SinCos spin_sincos_fast(double phi) {
+  constexpr double kTwoOverPi = 6.36619772367581382433e-01;
+  constexpr double kPio2Hi = 1.57079632673412561417e+00;  // 33 bits: k * kPio2Hi is exact
+  constexpr double kPio2Lo = 6.07710050650619224932e-11;  // pi/2 - kPio2Hi
+  constexpr double kRound = 0x1.8p52;                     // adding it rounds to an integer (ulp 1)
+  const double k = (phi * kTwoOverPi + kRound) - kRound;  // the nearest integer to phi / (pi / 2)
+  const double r = (phi - k * kPio2Hi) - k * kPio2Lo;
+  const double z = r * r, w = z * z;
+  // fdlibm __kernel_sin and __kernel_cos (musl's arrangement), |r| <= pi/4.
+  const double sr = 8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * 2.75573137070700676789e-06) +
+                    z * w * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10);
+  const double s = r + z * r * (-1.66666666666666324348e-01 + z * sr);
+  const double cr =
+      z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * 2.48015872894767294178e-05)) +
+      w * w * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11));
+  const double hz = 0.5 * z, one_minus_hz = 1.0 - hz;
+  const double c = one_minus_hz + (((1.0 - one_minus_hz) - hz) + z * cr);
+  // The quadrant: k - 4 round(k / 4) in {-2, ..., 2} (k / 4 is exact), chosen by
+  // comparisons and negations, which vectorise (SSE2 has no such bit casts).
+  const double q = k - 4.0 * ((k * 0.25 + kRound) - kRound);
+  const bool odd = q == 1.0 || q == -1.0;
+  const double sv = odd ? c : s, cv = odd ? s : c;
+  return {q < -0.5 || q > 1.5 ? -sv : sv, q > 0.5 || q < -1.5 ? -cv : cv};
+}
+inline SinCos spin_sincos(double phi) {
+  if (!(std::fabs(phi) < kFastSinCosLimit)) return {std::sin(phi), std::cos(phi)};
+  return spin_sincos_fast(phi);
+}
+
+// B_dsl = Rz(phi) B_ssl, given phi's sin and cos.
+inline Vec3 rotate_z(const SinCos& sc, double x, double y, double z) {
+  return {sc.cos * x - sc.sin * y, sc.sin * x + sc.cos * y, z};
+}
+// B_dsl = Rz(phi) B_ssl. The daemon's DSL frames (despin_frame) and `fgmcal
+// apply --coordinates dsl` both come here, so the two agree bit for bit.
 inline Vec3 ssl_to_dsl(double phi, double x, double y, double z) {
-  const double c = std::cos(phi), s = std::sin(phi);
-  return {c * x - s * y, s * x + c * y, z};
+  return rotate_z(spin_sincos(phi), x, y, z);
 }
 
 // The spin axis attitude over time: rows (time, ra, dec), strictly
@@ -56,6 +102,9 @@ class Attitude {
   // linearly from the first two or last two rows outside the span).
   // Returns {ra, dec} in degrees.
   std::array<double, 2> at(double t) const;
+  // The rows' times around t, where at() has its kinks: the last <= t and
+  // the first > t (-inf, +inf past the ends).
+  std::array<double, 2> knots_around(double t) const;
   // Returns true iff t lies within [first row, last row].
   bool covers(double t) const { return t >= rows_.front().time && t <= rows_.back().time; }
   double first_time() const { return rows_.front().time; }
@@ -98,36 +147,77 @@ struct GeoTransform {
 GeoTransform geo_transform(const Attitude& att, double t);
 GeoTransform geo_transform(const Attitude& att, double t, double dipole_day);  // as geo_frame's
 
-// The transform at a sample time: evaluated exactly (geo_transform) on a grid
-// of kGeoGridSeconds and interpolated linearly in between. The geometry turns
-// at most with the Earth (7.3e-5 rad/s), so the interpolation departs from
-// the exact value by at most (7.3e-5 * 0.125)^2 / 8 = 1.0e-11 of |B| (2.6e-7
-// nT at 25000 nT), and it spares the ~15 trigonometric evaluations a sample
-// would cost. The grid is fixed in unix time, so every caller (the daemon,
-// `fgmcal apply`) gets the same value bit for bit. A cell that ends at a UT
-// midnight takes its end node with the day before's dipole (the node's limit
-// from inside the cell): SPEDAS's dipole is one value per UT day, and no cell
-// interpolates across its step.
-inline constexpr double kGeoGridSeconds = 0.125;  // a power of two: the grid times are exact
+// The transform at a sample time, interpolated between exact evaluations
+// (geo_transform, ~0.35 us each: bench/products_bench.cpp). Pieces: the cells
+// of a grid of kGeoPieceSeconds in unix time, cut at the attitude's rows (its
+// linear interpolation has a kink there). Each piece [lo, hi) lies within one
+// UT day (86400 s is a multiple of 64 s), so no piece interpolates across the
+// dipole's step at midnight (and every node takes lo's day: hi may be the next
+// midnight). In a piece each of the 11 numbers (the DSL axes in GSE, the GSM
+// cos and sin) is the cubic through its exact values at the 4 Chebyshev nodes
+// of [lo, hi), in Newton form on the nodes' times as evaluated (a node's time
+// rounds by up to 1.2e-7 s: taken as exact, 7.3e-5 rad/s * 1.2e-7 s = 9e-12 of
+// |B|). The accuracy argument: the geometry turns at most with the Earth (the
+// dipole with GST, w = 7.3e-5 rad/s; the sun and the spin axis far slower), so
+// each number's fourth derivative is of order w^4 and the cubic departs from
+// it by at most w^4 L^4 / (4! 2^3 2^4) = (7.3e-5 * 64)^4 / 3072 = 1.5e-13 of
+// |B| (L = 64 s). Measured over whole days, midnights and attitude rows
+// included: at most 3.1e-13 of |B|, about the exact formula's own rounding
+// noise (its day number, ~4.4e4, rounds to 7e-12 days: ~1e-13 rad of GST and
+// of the sun's longitude;
+// Coordinates.TheGeoInterpolationIsWithinItsBoundOverWholeDays); the bound is
+// 1e-11. A piece shorter than kGeoShortPiece is linear between its ends (the
+// error (w L)^2 / 8 < 1e-15). The pieces and their cubics depend only on
+// absolute times and the attitude, not on where a frame starts, so every
+// caller (the daemon, `fgmcal apply`, one sample or a frame) gets the same
+// bits.
+inline constexpr double kGeoPieceSeconds = 64.0;      // a power of two: t / 64 and the cells are exact
+inline constexpr double kGeoShortPiece = 1.0 / 1024;  // shorter: linear (the nodes would be too close)
 
 struct GeoVectors {
   Vec3 gse, gsm;
 };
 
-// Memoises the two grid nodes around the last time asked. Thread-safety: one
-// per thread. Allocation: none.
+// Where GeoInterpolator::frame writes: x, y, z of GSE and of GSM; either
+// triple may be null (not wanted).
+struct GeoOutput {
+  double *gse_x = nullptr, *gse_y = nullptr, *gse_z = nullptr;
+  double *gsm_x = nullptr, *gsm_y = nullptr, *gsm_z = nullptr;
+};
+
+// Memoises the piece of the last time asked. Thread-safety: one per thread.
+// Allocation: none.
 class GeoInterpolator {
  public:
+  // GSE and GSM of b_dsl at t; NaN for |t| >= 1e11 (no calendar).
   GeoVectors at(const Attitude& att, double t, const Vec3& b_dsl);
-  // The attitude changed (a reload): the nodes are computed again.
+  // The same for n samples at start + i / rate (TimeAxis::at), bit for bit
+  // what at() gives each, in loops the compiler vectorises. REQUIRES: n < 2^31.
+  void frame(const Attitude& att, double start, double rate, size_t n, const double* bx, const double* by,
+             const double* bz, const GeoOutput& out);
+  // The attitude changed (a reload: the new one may live at the old address).
   void invalidate() { have_ = false; }
 
  private:
+  static constexpr size_t kNumbers = 11;  // axes[k][r] at 3k + r, then gsm cos, gsm sin
+  // A piece's cubics in Newton form in u = t - mid:
+  // p(u) = f0 + (u - x0)(d1 + (u - x1)(d2 + (u - x2) d3)).
+  struct Piece {
+    double mid = 0.0;
+    std::array<double, 3> x{};
+    std::array<std::array<double, kNumbers>, 4> d{};  // f0, d1, d2, d3 of each number
+  };
+  static GeoVectors eval(const Piece& p, double t, const Vec3& b);
+  template <bool kGse, bool kGsm>
+  static void run(const Piece& p, double start, double rate, size_t from, size_t to, const double* bx, const double* by,
+                  const double* bz, double* ex, double* ey, double* ez, double* mx, double* my, double* mz);
+  bool holds(const Attitude& att, double t) const { return have_ && &att == att_ && t >= lo_ && t < hi_; }
+  void build(const Attitude& att, double t);
+
   const Attitude* att_ = nullptr;
-  double t0_ = 0.0;
   bool have_ = false;
-  bool b_before_midnight_ = false;  // b_ is a midnight's left limit, not the next cell's start
-  GeoTransform a_, b_;
+  double lo_ = 0.0, hi_ = 0.0;
+  Piece p_;
 };
 
 // GSE and GSM of b_dsl at t (the same values as a GeoInterpolator's).
