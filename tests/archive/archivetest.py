@@ -115,6 +115,17 @@ class Archive:
             time.sleep(0.05)
         return False
 
+    def wait_sample_stop(self, dataset, t, timeout=20):
+        """Waits until info's sampleStopDate reaches unix time t (to the second): the frames up to t are stored."""
+        import json
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            st, _, body = self.get(f"/hapi/info?id={dataset}")
+            if st == 200 and json.loads(body)["sampleStopDate"] >= iso_us(int(t * 1e6))[:19]:
+                return True
+            time.sleep(0.1)
+        return False
+
     def stop(self, sig=signal.SIGTERM, timeout=20):
         if self.proc.poll() is None:
             self.proc.send_signal(sig)

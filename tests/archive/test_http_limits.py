@@ -34,12 +34,7 @@ class HttpLimits(at.ArchiveTestCase):
         pub.wait_subscriber()
         for k in range(frames):
             pub.send(at.ssl_frame(seq=k, t0=T0 + k))
-        deadline = time.time() + 20
-        while time.time() < deadline:
-            st, _, body = a.get("/hapi/info?id=tha_fgh_ssl")
-            if st == 200 and json.loads(body)["sampleStopDate"] >= at.iso_us(int((T0 + frames - 0.01) * 1e6))[:19]:
-                break
-            time.sleep(0.1)
+        a.wait_sample_stop("tha_fgh_ssl", T0 + frames - 0.01)
         self.pub = pub
         return a
 
