@@ -17,23 +17,13 @@
 
 #include "details/http_conn.h"
 #include "details/http_server.h"
+#include "loopback.h"
 
 namespace fgmcal::details {
 namespace {
 
 int connect_to(int port, int fd = -1) {
-  if (fd < 0) fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  timeval tv{5, 0};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
+  return fgmcal::test_support::connect_loopback(port, 5, fd);
 }
 
 std::string ask(int fd, const std::string& path) {

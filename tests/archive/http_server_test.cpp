@@ -15,22 +15,15 @@
 #include <string>
 #include <vector>
 
+#include "loopback.h"
+
 namespace fgmcal::details {
 namespace {
 
 // What the server sent for `path` until it closed the connection (or 10 s).
 std::string fetch_until_close(int port, const std::string& path) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  timeval tv{10, 0};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return "connect failed";
-  }
+  const int fd = fgmcal::test_support::connect_loopback(port, 10);
+  if (fd < 0) return "connect failed";
   const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
   (void)::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
   std::string got;
