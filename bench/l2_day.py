@@ -8,8 +8,9 @@ state file of the day, through
   l2 no-tone the same with --spin-tone off
 
 best of R wall times each, interleaved, and the ratio l2 / ssl-only from the
-same run; then a tree of D copies of the day (D days) with -j 1 and -j 2, and
-the rate ratio. Prints a table.
+same run; then a tree of D copies of the day (D days) with -j 1 (the day's
+process using every CPU, as a user runs it), -j 1 with FGMCAL_THREADS=1 (one
+core a day) and -j 2, and -j 2's rate over each. Prints two tables.
 
 usage: bench/l2_day.py [--build build/release] [--reps R] [--days D]
 """
@@ -56,9 +57,9 @@ def l1_day(path, day0):
     w.write(path)
 
 
-def timed(cmd):
+def timed(cmd, env=None):
     t = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True)
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
     return time.perf_counter() - t
 
 
@@ -102,19 +103,30 @@ def main():
         for k in range(1, a.days):
             day = time.strftime("%Y%m%d", time.gmtime(DAY0 + 86400.0 * k))
             shutil.copy(l1, l1.replace("20080310", day))
-        tree_t = {}
-        for j in (1, 2):
-            out = os.path.join(d, f"tree{j}")
-            last = time.strftime("%Y-%m-%d", time.gmtime(DAY0 + 86400.0 * (a.days - 1)))
-            tree_t[j] = timed([fgmcal, "l2", "--tree", tree, "--out-tree", out, "--probes", "a", "--from",
-                               "2008-03-10", "--to", last, "-j", str(j)])
+        # -j 1 as a user runs it (the day's process has every CPU: FGMCAL_THREADS unset),
+        # -j 1 with one thread per day (what a day costs on one core), and -j 2; best of R,
+        # interleaved.
+        tree_t = {"1": float("inf"), "1, one thread": float("inf"), "2": float("inf")}
+        last = time.strftime("%Y-%m-%d", time.gmtime(DAY0 + 86400.0 * (a.days - 1)))
+        for _ in range(a.reps):
+            for k in tree_t:
+                out = os.path.join(d, "tree")
+                shutil.rmtree(out, ignore_errors=True)
+                env = {k2: v for k2, v in os.environ.items() if k2 != "FGMCAL_THREADS"}
+                if "one thread" in k:
+                    env["FGMCAL_THREADS"] = "1"
+                tree_t[k] = min(tree_t[k], timed([fgmcal, "l2", "--tree", tree, "--out-tree", out, "--probes", "a",
+                                                  "--from", "2008-03-10", "--to", last, "-j", k[0]], env))
     samples = 4 * 86400 + 128 * 7200
     print(f"one L1 day: FGL 4 Hz 24 h + FGH 128 Hz 2 h = {samples} samples; best of {a.reps}, interleaved")
     print(f"{'run':32s} {'s':>8s} {'M samples/s':>12s} {'/ ssl-only':>11s}")
     for k in runs:
         base = best["ssl-only, --spin-tone off" if "off" in k else "ssl-only CDF (apply)"]
         print(f"{k:32s} {best[k]:8.3f} {samples / best[k] / 1e6:12.3f} {best[k] / base:11.2f}")
-    print(f"tree of {a.days} days: -j 1 {tree_t[1]:.2f} s, -j 2 {tree_t[2]:.2f} s: rate ratio {tree_t[1] / tree_t[2]:.2f}")
+    print(f"tree of {a.days} days, best of {a.reps}, interleaved")
+    print(f"{'run':32s} {'s':>8s} {'s/day':>8s} {'-j 2 rate / this':>17s}")
+    for k, t in tree_t.items():
+        print(f"{'-j ' + k:32s} {t:8.2f} {t / a.days:8.3f} {t / tree_t['2']:17.2f}")
 
 
 if __name__ == "__main__":

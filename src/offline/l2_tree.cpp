@@ -134,13 +134,29 @@ bool l2_day_up_to_date(const L2DayPlan& p) {
 
 namespace {
 
+// glibc (2.35 and later) madvises its heap and mmap'd chunks for transparent huge
+// pages with this tunable, which it reads only at exec. A day's process touches
+// about 300 MB once; in 4 KiB pages that is 75,000 faults and a third of its time
+// in the kernel (measured: docs/PERFORMANCE.md, issue 36 step 6). Kept off when
+// the caller set glibc.malloc.hugetlb itself.
+constexpr const char* kTunables = "GLIBC_TUNABLES=";
+constexpr const char* kHugePages = "glibc.malloc.hugetlb=1";
+
+std::string with_huge_pages(const char* tunables) {
+  if (!tunables || !*tunables) return std::string(kTunables) + kHugePages;
+  if (std::strstr(tunables, "glibc.malloc.hugetlb=")) return std::string(kTunables) + tunables;
+  return std::string(kTunables) + tunables + ":" + kHugePages;
+}
+
 // The day processes' environment: this one's, with each its share of the CPUs
 // (ThreadPool::width_for) unless FGMCAL_THREADS is set: -j processes of the
-// full width would each split work the others need.
+// full width would each split work the others need; and huge pages (above).
 std::vector<std::string> child_environment(unsigned jobs) {
   std::vector<std::string> env;
   for (char** e = environ; *e; ++e)
-    if (std::strncmp(*e, "FGMCAL_THREADS=", 15) != 0) env.emplace_back(*e);
+    if (std::strncmp(*e, "FGMCAL_THREADS=", 15) != 0 && std::strncmp(*e, kTunables, 15) != 0)
+      env.emplace_back(*e);
+  env.push_back(with_huge_pages(std::getenv("GLIBC_TUNABLES")));
   const char* threads = std::getenv("FGMCAL_THREADS");
   env.push_back(std::string("FGMCAL_THREADS=") +
                 (threads && *threads

@@ -16,6 +16,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 
 FGMCAL = sys.argv[1] if len(sys.argv) > 1 else "build/release/src/fgmcal"
@@ -253,6 +254,45 @@ class L2Tree(unittest.TestCase):
                 "2020-01-02")
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertIn("0 written, 2 up to date, 0 failed, 2 without L1", p.stderr)
+
+    def test_each_days_process_gets_its_cpu_share_and_huge_pages_in_its_environment(self):
+        # The day's process is caught while it waits on its cal file, a FIFO here, and its
+        # environment read from /proc; then the cal text is written and the day completes.
+        d = tempfile.mkdtemp(dir=self.tmp.name)
+        tree, _, _ = make_tree(d)
+        cal = os.path.join(tree, "tha", "l1", "fgm", "0000", "tha_fgmcal.txt")
+        os.remove(cal)
+        os.mkfifo(cal)
+        env = dict(os.environ, GLIBC_TUNABLES="glibc.malloc.arena_max=3")
+        env.pop("FGMCAL_THREADS", None)
+        p = subprocess.Popen([FGMCAL, "l2", "--tree", tree, "--out-tree", os.path.join(d, "out"), "--probes", "a",
+                              "--from", "2020-01-02", "--to", "2020-01-02", "-j", "2"], env=env,
+                             stderr=subprocess.PIPE, text=True)
+        child_env = None
+        deadline = time.monotonic() + 60
+        while child_env is None and time.monotonic() < deadline and p.poll() is None:
+            for pid in os.listdir("/proc"):
+                try:
+                    with open(f"/proc/{pid}/cmdline", "rb") as f:
+                        argv = f.read().split(b"\0")
+                    if b"--in" in argv and int(pid) != p.pid:
+                        with open(f"/proc/{pid}/environ", "rb") as f:
+                            child_env = f.read()
+                except (OSError, ValueError):
+                    continue
+            time.sleep(0.01)
+        with open(cal, "w") as f:  # lets the day go on, seen or not
+            f.write(test_cdf.CAL)
+        _, err = p.communicate(timeout=120)
+        self.assertEqual(p.returncode, 0, err)
+        self.assertIn("1 written", err)
+        self.assertIsNotNone(child_env, "no day process seen")
+        share = min(max(len(os.sched_getaffinity(0)) // 2, 1), 4)
+        self.assertIn(b"\0FGMCAL_THREADS=%d\0" % share, child_env)
+        # glibc parses its tunables in place, writing a NUL over each ':', so the
+        # process's own view of its environment shows the two as separate strings.
+        self.assertIn(b"\0GLIBC_TUNABLES=glibc.malloc.arena_max=3\0glibc.malloc.hugetlb=1\0", child_env)
+        self.assertEqual(child_env.count(b"GLIBC_TUNABLES="), 1)
 
 
 if __name__ == "__main__":
