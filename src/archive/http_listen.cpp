@@ -1,9 +1,10 @@
 // HttpServer's listening socket, its connection limit against the
-// descriptor limit, how a peer is counted, and the report of refusals
+// descriptor limit, how a peer is counted (and whether it reset), and the report of refusals
 // (details/http_conn.h).
 #include <arpa/inet.h>
 #include <netdb.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -15,6 +16,11 @@
 #include "details/http_conn.h"
 
 namespace fgmcal::details {
+
+bool peer_reset(int fd) {
+  pollfd p{fd, POLLIN | POLLRDHUP, 0};
+  return ::poll(&p, 1, 0) == 1 && (p.revents & (POLLERR | POLLHUP)) != 0;
+}
 
 Status bind_listener(const std::string& address, int port, int* fd, int* bound_port) {
   addrinfo hints{};
@@ -90,18 +96,19 @@ std::string peer_address(const sockaddr_storage& sa, int* port, std::string* lim
 void report_refusals(const HttpCounters& c, HttpReport& r, const std::function<void(const std::string&)>& log,
                      HttpClock::time_point now) {
   if (!log || now - r.last < std::chrono::seconds(10)) return;
-  const uint64_t v[7] = {c.refused_capacity.load(), c.header_too_large.load(), c.header_timeouts.load(),
+  const uint64_t v[8] = {c.refused_capacity.load(), c.header_too_large.load(), c.header_timeouts.load(),
                          c.bad_requests.load(),     c.unsafe_headers.load(),   c.write_limits.load(),
-                         c.queue_full.load()};
-  if (std::equal(v, v + 7, r.seen)) return;
+                         c.queue_full.load(),       c.abandoned.load()};
+  if (std::equal(v, v + 8, r.seen)) return;
   r.last = now;
   log("http: since the last report " + std::to_string(v[0] - r.seen[0]) + " connections refused at capacity (503), " +
       std::to_string(v[1] - r.seen[1]) + " headers too large (431), " + std::to_string(v[2] - r.seen[2]) +
       " header timeouts, " + std::to_string(v[3] - r.seen[3]) + " malformed requests (400/413/414), " +
       std::to_string(v[4] - r.seen[4]) + " responses with CR, LF or NUL in a header (500, a bug), " +
       std::to_string(v[5] - r.seen[5]) + " responses ended at a write limit, " + std::to_string(v[6] - r.seen[6]) +
-      " requests refused with a full queue (503)");
-  std::copy(v, v + 7, r.seen);
+      " requests refused with a full queue (503), " + std::to_string(v[7] - r.seen[7]) +
+      " requests not run (their client reset the connection while they waited)");
+  std::copy(v, v + 8, r.seen);
 }
 
 }  // namespace fgmcal::details

@@ -14,43 +14,6 @@
 namespace fgmcal::details {
 namespace {
 
-// RFC 9110 section 15's reason phrases for the statuses this server sends.
-const char* reason_for(int status) {
-  switch (status) {
-    case 200:
-      return "OK";
-    case 204:
-      return "No Content";
-    case 206:
-      return "Partial Content";
-    case 301:
-      return "Moved Permanently";
-    case 302:
-      return "Found";
-    case 304:
-      return "Not Modified";
-    case 400:
-      return "Bad Request";
-    case 404:
-      return "Not Found";
-    case 405:
-      return "Method Not Allowed";
-    case 412:
-      return "Precondition Failed";
-    case 413:
-      return "Content Too Large";
-    case 416:
-      return "Range Not Satisfiable";
-    case 431:
-      return "Request Header Fields Too Large";
-    case 500:
-      return "Internal Server Error";
-    case 503:
-      return "Service Unavailable";
-    default:
-      return "Status";
-  }
-}
 
 // A gzip stream (RFC 1952) written through `out` as it is produced, for a
 // client that accepts it (what cpp-httplib's server did for text bodies).
@@ -166,6 +129,46 @@ bool write_body(HttpOut& o, httplib::Response& res, bool no_body, bool gz, bool 
 
 }  // namespace
 
+// RFC 9110 section 15's reason phrases for the statuses this server sends.
+const char* reason_phrase(int status) {
+  switch (status) {
+    case 200:
+      return "OK";
+    case 204:
+      return "No Content";
+    case 206:
+      return "Partial Content";
+    case 301:
+      return "Moved Permanently";
+    case 302:
+      return "Found";
+    case 304:
+      return "Not Modified";
+    case 400:
+      return "Bad Request";
+    case 404:
+      return "Not Found";
+    case 405:
+      return "Method Not Allowed";
+    case 412:
+      return "Precondition Failed";
+    case 413:
+      return "Content Too Large";
+    case 414:
+      return "URI Too Long";
+    case 416:
+      return "Range Not Satisfiable";
+    case 431:
+      return "Request Header Fields Too Large";
+    case 500:
+      return "Internal Server Error";
+    case 503:
+      return "Service Unavailable";
+    default:
+      return "Status";
+  }
+}
+
 void send_canned(int fd, int status, const char* reason, const std::string& extra_headers) {
   const std::string body = std::to_string(status) + " " + reason + "\n";
   const std::string out =
@@ -173,6 +176,10 @@ void send_canned(int fd, int status, const char* reason, const std::string& extr
       "\r\nContent-Type: text/plain\r\nConnection: close\r\nContent-Length: " + std::to_string(body.size()) + "\r\n" +
       extra_headers + "\r\n" + body;
   (void)::send(fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+}
+
+void send_busy(int fd, int retry_after_s) {
+  send_canned(fd, 503, "Service Unavailable", "Retry-After: " + std::to_string(retry_after_s) + "\r\n");
 }
 
 bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, const HttpLimits& limits,
@@ -202,7 +209,7 @@ bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, con
   // A sized body goes as it is (its length is the one announced).
   const bool gz = has_body && !(provided && !chunked) && wants_gzip(req, res);
   std::string out = "HTTP/1.1 " + std::to_string(res.status) + " " +
-                    (res.reason.empty() ? std::string(reason_for(res.status)) : res.reason) + "\r\n";
+                    (res.reason.empty() ? std::string(reason_phrase(res.status)) : res.reason) + "\r\n";
   for (const auto& [k, v] : res.headers) out += k + ": " + v + "\r\n";
   if (gz) out += "Content-Encoding: gzip\r\nVary: Accept-Encoding\r\n";
   // A gzip'ed body's length is known only at its end: chunked too. A HEAD

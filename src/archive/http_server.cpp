@@ -89,6 +89,10 @@ struct HttpServer::Impl {
     auto h = std::make_shared<HttpHead>(std::move(head));
     const bool queued = pool.post([this, raw, h] {
       std::unique_ptr<HttpConn> conn(raw);
+      if (peer_reset(conn->fd)) {  // reset while it waited: nobody would read the answer
+        counters->abandoned.fetch_add(1, std::memory_order_relaxed);
+        return give_back(std::move(conn), false);
+      }
       bool keep = false;
       try {
         keep = answer(*conn, *h, handler, limits, *counters);
@@ -101,7 +105,7 @@ struct HttpServer::Impl {
     // A pool's queue is full: told at once, not left waiting without bound.
     counters->queue_full.fetch_add(1, std::memory_order_relaxed);
     std::unique_ptr<HttpConn> back(raw);
-    send_canned(back->fd, 503, "Service Unavailable", "Retry-After: " + std::to_string(limits.retry_after_s) + "\r\n");
+    send_busy(back->fd, limits.retry_after_s);
     {
       std::lock_guard lk(mu);
       busy.erase(back->fd);
@@ -134,7 +138,7 @@ struct HttpServer::Impl {
       }
       if (full) {
         counters->refused_capacity.fetch_add(1, std::memory_order_relaxed);
-        send_canned(fd, 503, "Service Unavailable", "Retry-After: " + std::to_string(limits.retry_after_s) + "\r\n");
+        send_busy(fd, limits.retry_after_s);
         ::close(fd);
         continue;
       }
@@ -160,7 +164,7 @@ struct HttpServer::Impl {
       ::close(reserve_fd);
       const int fd = ::accept4(listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
       if (fd >= 0) {
-        send_canned(fd, 503, "Service Unavailable", "Retry-After: " + std::to_string(limits.retry_after_s) + "\r\n");
+        send_busy(fd, limits.retry_after_s);
         ::close(fd);
       }
       reserve_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
@@ -219,8 +223,8 @@ struct HttpServer::Impl {
   }
 
   // Answers a refused request and lets the connection drain (HttpConn::draining).
-  void refuse(HttpConn& c, int status, const char* reason) {
-    send_canned(c.fd, status, reason, "");
+  void refuse(HttpConn& c, int status) {
+    send_canned(c.fd, status, reason_phrase(status), "");
     ::shutdown(c.fd, SHUT_WR);
     c.draining = true;
     c.in.clear();
@@ -232,14 +236,14 @@ struct HttpServer::Impl {
   bool examine(std::unique_ptr<HttpConn>& c) {
     if (request_line_state(c->in) == -3) {
       counters->bad_requests.fetch_add(1, std::memory_order_relaxed);
-      refuse(*c, 414, "URI Too Long");
+      refuse(*c, 414);
       return false;
     }
     const size_t header_end = c->in.find("\r\n\r\n");
     if ((header_end == std::string::npos && c->in.size() > limits.max_header_bytes) ||
         (header_end != std::string::npos && header_end + 4 > limits.max_header_bytes)) {
       counters->header_too_large.fetch_add(1, std::memory_order_relaxed);
-      refuse(*c, 431, "Request Header Fields Too Large");
+      refuse(*c, 431);
       return false;
     }
     HttpHead head;
@@ -250,12 +254,7 @@ struct HttpServer::Impl {
     }
     if (r == 0) return false;
     counters->bad_requests.fetch_add(1, std::memory_order_relaxed);
-    if (r == -3)
-      refuse(*c, 414, "URI Too Long");
-    else if (r == -2)
-      refuse(*c, 413, "Content Too Large");
-    else
-      refuse(*c, 400, "Bad Request");
+    refuse(*c, r == -3 ? 414 : r == -2 ? 413 : 400);
     return false;
   }
 

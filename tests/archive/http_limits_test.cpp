@@ -10,6 +10,7 @@
 #include <sys/time.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <string>
 #include <thread>
@@ -69,6 +70,50 @@ TEST(HttpLimits, AFullQueueIsAnswered503AtOnce) {
   for (auto& t : first) t.join();
   for (const auto& a : answers) EXPECT_EQ(a.rfind("HTTP/1.1 200 ", 0), 0u) << a;
   EXPECT_EQ(server.counters().queue_full.load(), 1u);
+  server.stop();
+}
+
+TEST(HttpLimits, ARequestWhoseClientResetWhileItWaitedIsNotRun) {
+  HttpLimits limits;
+  limits.metadata_threads = 1;
+  std::atomic<int> slow_runs{0}, gone_runs{0};
+  const auto handler = [&](const httplib::Request& req, httplib::Response& res) {
+    if (req.path == "/slow") {
+      ++slow_runs;
+      std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    } else {
+      ++gone_runs;
+    }
+    res.set_content("ok", "text/plain");
+  };
+  HttpServer server(limits, handler, [](const httplib::Request&) { return false; });
+  ASSERT_TRUE(server.start("127.0.0.1", 0).is_ok());
+  std::string slow;
+  std::thread first([&] { slow = ask(connect_to(server.port()), "/slow"); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the one thread is busy
+  // A request queued behind it, then the client resets (SO_LINGER 0: RST, not FIN).
+  const int gone = connect_to(server.port());
+  const std::string req = "GET /gone HTTP/1.1\r\nHost: x\r\n\r\n";
+  ASSERT_EQ(::send(gone, req.data(), req.size(), MSG_NOSIGNAL), static_cast<ssize_t>(req.size()));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const linger now{1, 0};
+  ::setsockopt(gone, SOL_SOCKET, SO_LINGER, &now, sizeof now);
+  ::close(gone);
+  // One that half-closed after its request is still answered (RFC 9112 9.6).
+  const int half = connect_to(server.port());
+  ASSERT_EQ(::send(half, req.data(), req.size(), MSG_NOSIGNAL), static_cast<ssize_t>(req.size()));
+  ::shutdown(half, SHUT_WR);
+  first.join();
+  std::string got;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::recv(half, buf, sizeof buf, 0)) > 0) got.append(buf, static_cast<size_t>(n));
+  ::close(half);
+  EXPECT_EQ(slow.rfind("HTTP/1.1 200 ", 0), 0u) << slow;
+  EXPECT_EQ(got.rfind("HTTP/1.1 200 ", 0), 0u) << got;
+  EXPECT_EQ(slow_runs.load(), 1);
+  EXPECT_EQ(gone_runs.load(), 1);  // the half-closed one only
+  EXPECT_EQ(server.counters().abandoned.load(), 1u);
   server.stop();
 }
 

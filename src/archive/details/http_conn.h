@@ -111,8 +111,18 @@ int request_line_state(const std::string& in);
 bool answer(HttpConn& c, HttpHead& head, const HttpServer::Handler& handler, const HttpLimits& limits,
             HttpCounters& counters);
 
+// RFC 9110 section 15's reason phrase for a status this server sends ("Status" for another).
+const char* reason_phrase(int status);
+
 // A canned response (431, 503, 400, 413) written without waiting; the caller closes.
 void send_canned(int fd, int status, const char* reason, const std::string& extra_headers);
+// The canned 503 with Retry-After.
+void send_busy(int fd, int retry_after_s);
+
+// Whether the client reset the connection (POLLERR, POLLHUP: both ways shut).
+// A client that only closed its side (FIN) cannot be told from one that
+// half-closed after its request, which is answered (RFC 9112 9.6): false.
+bool peer_reset(int fd);
 
 // The listening socket (port 0: any free one): its fd and the port bound.
 Status bind_listener(const std::string& address, int port, int* fd, int* bound_port);
@@ -127,7 +137,7 @@ std::string peer_address(const sockaddr_storage& sa, int* port, std::string* lim
 // What report_refusals last said.
 struct HttpReport {
   HttpClock::time_point last = HttpClock::now() - std::chrono::hours(1);
-  uint64_t seen[7] = {};
+  uint64_t seen[8] = {};
 };
 // At most every 10 s, a line through `log` saying what was refused since the last one.
 void report_refusals(const HttpCounters& c, HttpReport& r, const std::function<void(const std::string&)>& log,

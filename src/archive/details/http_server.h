@@ -56,7 +56,8 @@ struct HttpLimits {
 
 struct HttpCounters {
   std::atomic<uint64_t> requests{0}, refused_capacity{0}, header_too_large{0}, header_timeouts{0}, idle_closed{0},
-      bad_requests{0}, unsafe_headers{0}, write_limits{0}, queue_full{0};
+      bad_requests{0}, unsafe_headers{0}, write_limits{0}, queue_full{0},
+      abandoned{0};  // requests not run: their client reset the connection while they waited
 };
 
 class HttpServer {
