@@ -65,9 +65,13 @@ class Calibrator {
   // Calibrates in.size() samples with the acquisition state `p` at times
   // `t` into `out`. `cal_version` identifies the CalFile's content for the
   // cache (change it whenever `cal` is replaced).
-  // REQUIRES: !cal.empty(); out.size() >= in.size(); p.rate_hz > 0, finite.
+  // `records`, when not empty, gets each sample's record index (the one its
+  // Mcal and Ocal came from, NaN samples of a non-standard mode included), so
+  // a caller's per-sample flags and cal_time need no second CalFile::select.
+  // REQUIRES: !cal.empty(); out.size() >= in.size(); p.rate_hz > 0, finite;
+  // records.empty() || records.size() >= in.size().
   ApplyReport apply(const CalFile& cal, uint64_t cal_version, const SampleParams& p, const TimeAxis& t,
-                    const CountsView& in, const SslView& out);
+                    const CountsView& in, const SslView& out, std::span<uint32_t> records = {});
 
   // The scalar oracle: per sample, record selection, fold and a plain loop.
   static ApplyReport apply_reference(const CalFile& cal, const CalOptions& opts, const SampleParams& p,

@@ -1,5 +1,6 @@
 #include "fgmcal/calibrator.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -48,6 +49,24 @@ bool non_standard(const CalOptions& opts, const SampleParams& p) {
   return p.mode != 0 && !(opts.fge_ignores_mode && p.type == DataType::kFge);
 }
 
+// Calls fn(record, off, end) for each run [off, end) of samples of one record,
+// in order; the first is `first`.
+template <typename Fn>
+void for_each_record_run(const CalFile& cal, const TimeAxis& t, size_t n, size_t first, Fn&& fn) {
+  size_t off = 0;
+  while (off < n) {
+    const size_t rec = off == 0 ? first : cal.select(t.at(off));
+    // Searching from off + 1 guarantees progress even for unsorted times.
+    const size_t end = first_at_or_after(t, off + 1, n, cal.next_change(rec));
+    fn(rec, off, end);
+    off = end;
+  }
+}
+
+void note_records(std::span<uint32_t> records, size_t rec, size_t off, size_t end) {
+  if (!records.empty()) std::fill(records.begin() + off, records.begin() + end, static_cast<uint32_t>(rec));
+}
+
 void add_bz_drift(const CalFile& cal, size_t rec, const TimeAxis& t, size_t off, size_t n, const SslView& out) {
   for (size_t i = off; i < off + n; ++i) out.z[i] += cal.bz_correction(rec, t.at(i));
 }
@@ -86,8 +105,9 @@ const Affine3& Calibrator::lookup(const CalFile& cal, uint64_t version, size_t r
 }
 
 ApplyReport Calibrator::apply(const CalFile& cal, uint64_t version, const SampleParams& p, const TimeAxis& t,
-                              const CountsView& in, const SslView& out) {
+                              const CountsView& in, const SslView& out, std::span<uint32_t> records) {
   check_apply_contract(cal, p, in, out);
+  FGMCAL_DCHECK(records.empty() || records.size() >= in.size(), "records smaller than the input");
   ApplyReport rep;
   const size_t n = in.size();
   if (n == 0) return rep;
@@ -98,23 +118,22 @@ ApplyReport Calibrator::apply(const CalFile& cal, uint64_t version, const Sample
     rep.nan_samples = n;
     rep.records_used = 1;
     rep.flags |= kFlagNonStandardMode;
+    if (!records.empty())
+      for_each_record_run(cal, t, n, rep.first_record,
+                          [&](size_t rec, size_t off, size_t end) { note_records(records, rec, off, end); });
     return rep;
   }
   if (filter_applies(opts_, p)) rep.flags |= kFlagFilterCorrected;
-  size_t off = 0;
-  while (off < n) {
-    const size_t rec = off == 0 ? rep.first_record : cal.select(t.at(off));
-    // Searching from off + 1 guarantees progress even for unsorted times.
-    const size_t end = first_at_or_after(t, off + 1, n, cal.next_change(rec));
+  for_each_record_run(cal, t, n, rep.first_record, [&](size_t rec, size_t off, size_t end) {
     const size_t len = end - off;
     apply_affine(lookup(cal, version, rec, p), in.subview(off, len), out.subview(off, len));
     if (cal[rec].has_bz_drift) {
       add_bz_drift(cal, rec, t, off, len, out);
       rep.flags |= kFlagBzDrift;
     }
+    note_records(records, rec, off, end);
     ++rep.records_used;
-    off = end;
-  }
+  });
   if (rep.records_used > 1) rep.flags |= kFlagRecordChange;
   rep.bz_unavailable = blank_unusable_bz(cal, opts_, t, n, out);
   if (rep.bz_unavailable) rep.flags |= kFlagBzUnavailable;

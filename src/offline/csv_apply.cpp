@@ -34,7 +34,7 @@ struct CsvBatch {
   std::vector<int32_t> b1, b2, b3;
   std::vector<double> t, x, y, z, cal_time, spin_period, stx, sty;
   std::vector<PhaseReference> phase;  // each row's, built once in calibrate_runs
-  std::vector<uint32_t> flags, dac_flag;
+  std::vector<uint32_t> flags, dac_flag, record;
   std::vector<char> text[2];  // alternate batches: one is written while the next is formatted
   int current = 0;
   std::vector<CalibratedRow> out_rows;  // with products: the rows as they saw them
@@ -53,6 +53,7 @@ struct CsvBatch {
         phase(kBatch),
         flags(kBatch),
         dac_flag(kBatch),
+        record(kBatch),
         text{std::vector<char>(kBatch * kMaxCalibratedRowChars), std::vector<char>(kBatch * kMaxCalibratedRowChars)},
         out_rows(kBatch) {}
 };
@@ -110,10 +111,10 @@ void calibrate_runs(const CalFile& cal, Calibrator& calib, CsvBatch& b, size_t n
                   std::span<const int32_t>(b.b3.data() + off, len)};
     SslView sv{std::span<double>(b.x.data() + off, len), std::span<double>(b.y.data() + off, len),
                std::span<double>(b.z.data() + off, len)};
-    const ApplyReport rep = calib.apply(cal, 1, p, axis, cv, sv);
+    const ApplyReport rep = calib.apply(cal, 1, p, axis, cv, sv, std::span<uint32_t>(b.record.data() + off, len));
     for (size_t i = off; i < end; ++i) {
       b.flags[i] = (rep.flags & (kFlagNonStandardMode | kFlagFilterCorrected)) | b.dac_flag[i];
-      const size_t rec = cal.select(b.t[i]);
+      const size_t rec = b.record[i];
       b.cal_time[i] = cal[rec].time;
       // The spin period of the row's frame, as the daemon's: the row's own, else the record's.
       b.spin_period[i] = p.spin_period > 0 ? p.spin_period : cal[rec].spin_period;

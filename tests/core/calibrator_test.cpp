@@ -183,6 +183,27 @@ TEST(Calibrator, NonStandardModeGivesNanAndAFlag) {
   for (size_t i = 0; i < 10; ++i) EXPECT_TRUE(std::isnan(b.x[i]) && std::isnan(b.y[i]) && std::isnan(b.z[i]));
 }
 
+TEST(Calibrator, ReportsEachSamplesRecordInStandardAndNonStandardModes) {
+  // mixed_file's records start at 0 s, 10 s, 10.5 s and 60 s; samples at 4 Hz from 9.5 s:
+  // 9.5 9.75 | 10 10.25 | 10.5 ... 59.75 | 60 ...
+  const CalFile cal = mixed_file();
+  const size_t n = 204;
+  Buffers b(n);
+  SampleParams p;
+  p.rate_hz = 4;
+  std::vector<uint32_t> rec(n, 99);
+  for (uint8_t mode : {0, 1}) {
+    p.mode = mode;
+    std::fill(rec.begin(), rec.end(), 99u);
+    Calibrator c;
+    c.apply(cal, 1, p, TimeAxis{cal[0].time + 9.5, 4, {}}, b.in(), b.out(), rec);
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t want = i < 2 ? 0 : i < 4 ? 1 : i < 202 ? 2 : 3;
+      ASSERT_EQ(rec[i], want) << "mode " << int(mode) << " sample " << i;
+    }
+  }
+}
+
 TEST(Calibrator, CachesFoldsAndAllocatesNothingInSteadyState) {
   const CalFile cal = mixed_file();
   Buffers b(4096);
