@@ -1,13 +1,13 @@
 // A HAPI data response in binary (section 3.7.4): fixed-size records of the
 // time's characters, then doubles and int32s, little-endian (x86-64, as the
 // archive's blobs hold the doubles). Made a frame's span at a time, in
-// place, into chunks that a writer thread sends while the next are made.
+// place, into chunks that a writer thread (a lane kept between requests)
+// sends while the next are made.
 #include <algorithm>
 #include <cstring>
 #include <vector>
 
 #include "details/hapi_impl.h"
-#include "fgmcal/async_writer.h"
 
 namespace fgmcal {
 namespace {
@@ -22,7 +22,7 @@ namespace {
 // 1.04-1.06x for 512 KiB x 2-3, 0.94-1.04x for 768 KiB x 3, 1.20x for
 // 256 KiB x 12 (twice the hand-overs).
 constexpr size_t kChunkBytes = size_t{512} << 10;
-constexpr size_t kQueued = 4;
+constexpr size_t kQueued = kBinaryQueued;
 
 // Records made a block at a time, the times of the block first, then its
 // values (B and the tail in one loop), while the block stays in L1: 256 of
@@ -98,7 +98,7 @@ void HapiServer::Impl::stream_binary(const DataRequest& rq, const std::string& h
       [&sink](const char* p, size_t n) -> std::string {
         return sink.write(p, n) ? std::string() : std::string("the client stopped reading");
       },
-      kQueued);
+      binary_lanes.acquire());
   bool alive = true;
   if (!header.empty()) alive = writer.write(header.data(), header.size(), nullptr, 0).is_ok();
   const auto flush = [&] {

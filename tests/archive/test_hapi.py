@@ -338,6 +338,25 @@ class HapiTest(at.ArchiveTestCase):
         st, _, body = a.get("/hapi/data?id=tha_fgh_ssl&time.min=2027-01-15T08:00:01Z&time.max=2027-01-15T08:00:02Z")
         self.assertEqual(rows_csv(body), count("2027-01-15T08:00:01Z", "2027-01-15T08:00:02Z"))
 
+    def test_binary_streams_reuse_their_writer_thread(self):
+        # One writer thread (a lane) made at the first binary stream and kept: the
+        # second stream runs on the same threads, none started for it.
+        a = self.start(frames=self.standard_frames())
+        self.wait_stop("tha_fgh_ssl", "2027")
+        q = "/hapi/data?dataset=tha_fgh_ssl&start=2027-01-15T08:00:00Z&stop=2027-01-15T08:00:11Z&format=binary"
+
+        def tids():
+            return set(os.listdir(f"/proc/{a.proc.pid}/task"))
+
+        before = tids()
+        for _ in range(3):
+            self.assertEqual(a.get(q)[0], 200)
+        first = tids()
+        self.assertEqual(len(first - before), 1, (before, first))
+        for _ in range(5):
+            self.assertEqual(a.get(q)[0], 200)
+        self.assertEqual(tids(), first)
+
     def test_binary_is_sized_and_selects_what_csv_selects(self):
         a = self.start(frames=self.standard_frames())
         self.wait_stop("tha_fgh_ssl", "2027")
