@@ -113,13 +113,13 @@ void HapiServer::Impl::about(const httplib::Request& req, httplib::Response& res
          ", \"stop\": " + json_str(iso(d.stop)) + "}}";
   }
   o += "\n}\n";
-  res.set_header("Last-Modified", http_date(started));
+  res.set_header("Last-Modified", http_date(static_cast<int64_t>(started)));
   res.set_content(o, "application/json");
 }
 
 void HapiServer::Impl::capabilities(const httplib::Request& req, httplib::Response& res) {
   if (!only(req, {}, res)) return;
-  res.set_header("Last-Modified", http_date(started));
+  res.set_header("Last-Modified", http_date(static_cast<int64_t>(started)));
   res.set_content(std::string("{\n\"HAPI\": \"") + kHapiVersion + "\",\n\"status\": " + status_json(kOk) +
                       ",\n\"outputFormats\": [\"csv\", \"binary\", \"json\"],\n"
                       "\"catalogDepthOptions\": [\"dataset\", \"all\"]\n}\n",
@@ -146,7 +146,7 @@ void HapiServer::Impl::catalog(const httplib::Request& req, httplib::Response& r
     o += i + 1 < v.size() ? "},\n" : "}\n";
   }
   o += "]\n}\n";
-  res.set_header("Last-Modified", http_date(last_modified(v, started)));
+  res.set_header("Last-Modified", http_date(static_cast<int64_t>(last_modified(v, started))));
   res.set_content(o, "application/json");
 }
 
@@ -163,7 +163,7 @@ void HapiServer::Impl::info(const httplib::Request& req, httplib::Response& res)
   if (!ds) return send_status(res, kUnknownDataset);
   bool want[kNumParams] = {true, true, true, true};
   if (!parse_parameters(param(req, "parameters"), want, res)) return;
-  res.set_header("Last-Modified", http_date(ds->modified));
+  res.set_header("Last-Modified", http_date(static_cast<int64_t>(ds->modified)));
   res.set_content(std::string("{\n\"HAPI\": \"") + kHapiVersion + "\",\n\"status\": " + status_json(kOk) + ",\n" +
                       info_fields(*ds, want) + "\n}\n",
                   "application/json");

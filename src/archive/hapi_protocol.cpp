@@ -3,7 +3,6 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <ctime>
 #include <map>
 
 #include "fgmcal/shortest_double.h"
@@ -45,15 +44,6 @@ std::string duration(double s) {
   char b[64];
   auto r = std::to_chars(b, b + sizeof b, s);
   return "PT" + std::string(b, r.ptr) + "S";
-}
-
-std::string http_date(double unix_s) {
-  const std::time_t t = static_cast<std::time_t>(unix_s);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char b[64];
-  std::strftime(b, sizeof b, "%a, %d %b %Y %H:%M:%S GMT", &tm);
-  return b;
 }
 
 const char* probe_title(const std::string& probe) {

@@ -1,7 +1,8 @@
-// The RFC 9110 pieces of the tree at /themis/ (details/tree_files.h): HTTP
-// dates, byte ranges, entity-tag lists, and the path's percent-encoding and
-// the index's HTML escaping. Pure functions, no locale (strftime's and
-// strptime's day and month names follow it; HTTP's are always English).
+// The RFC 9110 pieces of the tree at /themis/ (details/tree_files.h): byte
+// ranges, entity-tag lists, the path's percent-encoding and the index's HTML
+// escaping; and the HTTP dates of both it and the HAPI server
+// (details/http_date.h). Pure functions, no locale (strftime's and strptime's
+// day and month names follow it; HTTP's are always English).
 #include <cstdio>
 #include <limits>
 

@@ -11,12 +11,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
 
+#include "fgmcal/iso_time.h"
 #include "fgmcal/l2_day.h"
 #include "fgmcal/thread_pool.h"
 
@@ -29,11 +29,9 @@ namespace fs = std::filesystem;
 
 // YYYYMMDD of a day (days since 1970-01-01, UTC).
 std::string yyyymmdd(int64_t day) {
-  const std::time_t t = static_cast<std::time_t>(day) * 86400;
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char s[16];
-  std::strftime(s, sizeof s, "%Y%m%d", &tm);
+  const CivilDate d = civil_from_days(day);
+  char s[48];  // room for any year gcc can imagine; a real one gives 8 characters
+  std::snprintf(s, sizeof s, "%04lld%02u%02u", d.year, d.month % 100u, d.day % 100u);
   return s;
 }
 

@@ -14,6 +14,7 @@
 #include <string>
 #include <string_view>
 
+#include "details/http_date.h"
 #include "fgmcal/archive.h"
 #include "fgmcal/hapi.h"
 
@@ -58,8 +59,6 @@ std::string iso(double unix_s);
 
 // ISO 8601 duration of `s` seconds, exact for a sample period (a power of two).
 std::string duration(double s);
-
-std::string http_date(double unix_s);
 
 const char* probe_title(const std::string& probe);
 

@@ -15,6 +15,8 @@
 #include <string>
 #include <string_view>
 
+#include "details/http_date.h"
+
 namespace fgmcal::details {
 
 // Answers a GET or HEAD of /themis or /themis/... from the tree at `root`:
@@ -22,13 +24,6 @@ namespace fgmcal::details {
 // decoding decides both the checks and the file). Nothing outside `root`,
 // no symlink, no dot-file and no .part file is ever listed or served (404).
 void serve_tree(const std::string& root, const httplib::Request& req, httplib::Response& res);
-
-// RFC 9110 section 5.6.7: `unix_s` as an IMF-fixdate (Sun, 06 Nov 1994 08:49:37 GMT).
-std::string http_date(int64_t unix_s);
-
-// An HTTP-date in any of the three forms a recipient must accept (IMF-fixdate,
-// RFC 850, asctime) as unix seconds; nullopt for anything else.
-std::optional<int64_t> parse_http_date(std::string_view text);
 
 struct ByteRange {
   uint64_t first = 0, last = 0;  // inclusive
