@@ -1,6 +1,5 @@
 #include "fgmcal/async_writer.h"
 
-#include <dirent.h>
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -14,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/process_threads.h"
 namespace fgmcal {
 namespace {
 
@@ -23,16 +23,7 @@ AsyncWriter::Sink file_sink(std::FILE* f) {
   };
 }
 
-// Threads of this process now (/proc/self/task).
-int process_threads() {
-  int n = 0;
-  DIR* d = opendir("/proc/self/task");
-  if (!d) return -1;
-  while (dirent* e = readdir(d))
-    if (e->d_name[0] != '.') ++n;
-  closedir(d);
-  return n;
-}
+using test_support::process_threads;
 
 AsyncWriter::Sink string_sink(std::string* out) {
   return [out](const char* p, size_t n) -> std::string {

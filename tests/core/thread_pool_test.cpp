@@ -1,6 +1,5 @@
 #include "fgmcal/thread_pool.h"
 
-#include <dirent.h>
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -9,19 +8,11 @@
 #include <thread>
 #include <vector>
 
+#include "../support/process_threads.h"
 namespace fgmcal {
 namespace {
 
-// Threads of this process now (/proc/self/task), independent of the pool.
-int process_threads() {
-  int n = 0;
-  DIR* d = opendir("/proc/self/task");
-  if (!d) return -1;
-  while (dirent* e = readdir(d))
-    if (e->d_name[0] != '.') ++n;
-  closedir(d);
-  return n;
-}
+using test_support::process_threads;
 
 TEST(ThreadPool, RunsEveryPieceOnceAndReturnsOnlyWhenAllAreDone) {
   ThreadPool pool(3);
