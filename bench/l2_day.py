@@ -67,7 +67,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default="build/release")
     ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--days", type=int, default=8)
+    ap.add_argument("--days", type=int, default=30)  # the 30 days
     a = ap.parse_args()
     fgmcal = os.path.join(a.build, "src", "fgmcal")
     with tempfile.TemporaryDirectory(prefix="fgmcal-bench-l2-") as d:
