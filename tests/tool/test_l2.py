@@ -275,7 +275,8 @@ class L2Tree(unittest.TestCase):
                 try:
                     with open(f"/proc/{pid}/cmdline", "rb") as f:
                         argv = f.read().split(b"\0")
-                    if b"--in" in argv and int(pid) != p.pid:
+                    # This test's day only: other tests running at once start `--in` processes too.
+                    if b"--in" in argv and tree.encode() in b" ".join(argv) and int(pid) != p.pid:
                         with open(f"/proc/{pid}/environ", "rb") as f:
                             child_env = f.read()
                 except (OSError, ValueError):
