@@ -1,8 +1,7 @@
 // A HAPI data response in binary (section 3.7.4): fixed-size records of the
 // time's characters, then doubles and int32s, little-endian (x86-64, as the
 // archive's blobs hold the doubles). Made a frame's span at a time, in
-// place, into chunks that a writer thread (a lane kept between requests)
-// sends while the next are made.
+// place, into a chunk that the request's own thread sends when it is full.
 #include <algorithm>
 #include <cstring>
 #include <vector>
@@ -12,17 +11,14 @@
 namespace fgmcal {
 namespace {
 
-// Chunks of 512 KiB, up to four queued for the writer while a fifth is
-// filled: the writer's sends are the response's critical path (as long as
-// the raw socket copy's), and a queue lets it go on while the maker shares
-// its core with the client. A chunk is half of this machine's per-core L2
-// (1 MiB), which a 1 MiB chunk fills along with the SQLite pages read for
-// it; measured in three interleaved runs of 36-40 rounds against the raw
-// copy, medians 1.15-1.16x for 1 MiB x 3, 0.99-1.08x for 512 KiB x 4 or x 6,
-// 1.04-1.06x for 512 KiB x 2-3, 0.94-1.04x for 768 KiB x 3, 1.20x for
-// 256 KiB x 12 (twice the hand-overs).
+// One chunk of 512 KiB, sent by the request's thread when full. A writer
+// thread sending queued chunks while the next were made (until 2026-12-24)
+// was slower on two cores: the maker, the writer and the client are then
+// three busy threads. 30 interleaved whole-day requests each, two servers on
+// one database: the writer thread's median 0.251-0.270 s against 0.219-0.228 s
+// sent in place (pair ratios 1.08-1.20). Sent in place, 256 KiB chunks were
+// slower (pair ratio 0.81 against 512) and 1 or 2 MiB no better (0.94, 1.08).
 constexpr size_t kChunkBytes = size_t{512} << 10;
-constexpr size_t kQueued = kBinaryQueued;
 
 // Records made a block at a time, the times of the block first, then its
 // values (B and the tail in one loop), while the block stays in L1: 256 of
@@ -90,23 +86,11 @@ void make_block(char* p, const StoredFrame& f, uint32_t i, uint32_t n, size_t re
 
 void HapiServer::Impl::stream_binary(const DataRequest& rq, const std::string& header, httplib::DataSink& sink) const {
   const size_t rec = binary_record_bytes(rq);
-  std::vector<char> chunks((kQueued + 1) * kChunkBytes);  // filled in turn
-  size_t next = 0;                                        // the chunk being filled
-  char* out = chunks.data();
+  std::vector<char> chunk(kChunkBytes);
   size_t used = 0;
-  AsyncWriter writer(
-      [&sink](const char* p, size_t n) -> std::string {
-        return sink.write(p, n) ? std::string() : std::string("the client stopped reading");
-      },
-      binary_lanes.acquire());
-  bool alive = true;
-  if (!header.empty()) alive = writer.write(header.data(), header.size(), nullptr, 0).is_ok();
+  bool alive = header.empty() || sink.write(header.data(), header.size());
   const auto flush = [&] {
-    if (used > 0 && alive) {
-      alive = writer.write(out, used, nullptr, 0).is_ok();
-      next = (next + 1) % (kQueued + 1);
-      out = chunks.data() + next * kChunkBytes;
-    }
+    if (used > 0 && alive) alive = sink.write(chunk.data(), used);
     used = 0;
   };
   HapiTimeFormatter tf;
@@ -119,7 +103,7 @@ void HapiServer::Impl::stream_binary(const DataRequest& rq, const std::string& h
         continue;
       }
       const auto n = static_cast<uint32_t>(std::min<size_t>({room, end - i, kBlockRecords}));
-      make_block(out + used, f, i, n, rec, rq, tail, tf);
+      make_block(chunk.data() + used, f, i, n, rec, rq, tail, tf);
       used += n * rec;
       i += n;
     }
@@ -128,7 +112,6 @@ void HapiServer::Impl::stream_binary(const DataRequest& rq, const std::string& h
   // An error after the stream began (section 3.7.5): what was made is sent,
   // and the response ends short of its length.
   flush();
-  alive = writer.finish().is_ok() && alive;
   if (s.is_ok() && alive) sink.done();
 }
 

@@ -8,6 +8,7 @@ import gzip
 import json
 import math
 import os
+import socket
 import sqlite3
 import struct
 import subprocess
@@ -338,9 +339,9 @@ class HapiTest(at.ArchiveTestCase):
         st, _, body = a.get("/hapi/data?id=tha_fgh_ssl&time.min=2027-01-15T08:00:01Z&time.max=2027-01-15T08:00:02Z")
         self.assertEqual(rows_csv(body), count("2027-01-15T08:00:01Z", "2027-01-15T08:00:02Z"))
 
-    def test_binary_streams_reuse_their_writer_thread(self):
-        # One writer thread (a lane) made at the first binary stream and kept: the
-        # second stream runs on the same threads, none started for it.
+    def test_a_binary_stream_runs_on_its_request_thread_alone(self):
+        # No thread is started for a request: caught mid-stream, with the client
+        # not reading, fgm-archive has the threads it had before the request.
         a = self.start(frames=self.standard_frames())
         self.wait_stop("tha_fgh_ssl", "2027")
         q = "/hapi/data?dataset=tha_fgh_ssl&start=2027-01-15T08:00:00Z&stop=2027-01-15T08:00:11Z&format=binary"
@@ -348,14 +349,17 @@ class HapiTest(at.ArchiveTestCase):
         def tids():
             return set(os.listdir(f"/proc/{a.proc.pid}/task"))
 
+        self.assertEqual(a.get(q)[0], 200)  # anything made once at the first request is made
         before = tids()
-        for _ in range(3):
-            self.assertEqual(a.get(q)[0], 200)
-        first = tids()
-        self.assertEqual(len(first - before), 1, (before, first))
-        for _ in range(5):
-            self.assertEqual(a.get(q)[0], 200)
-        self.assertEqual(tids(), first)
+        s = socket.socket()
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        s.connect(("127.0.0.1", a.port))
+        s.sendall(f"GET {q} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        self.assertTrue(s.recv(4096).startswith(b"HTTP/1.1 200"))
+        time.sleep(0.5)  # the stream now waits on a full socket
+        during = tids()
+        s.close()
+        self.assertEqual(during, before)
 
     def test_binary_is_sized_and_selects_what_csv_selects(self):
         a = self.start(frames=self.standard_frames())

@@ -13,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include "../support/process_threads.h"
 namespace fgmcal {
 namespace {
 
@@ -21,59 +20,6 @@ AsyncWriter::Sink file_sink(std::FILE* f) {
   return [f](const char* p, size_t n) -> std::string {
     return std::fwrite(p, 1, n, f) == n ? std::string() : std::string(std::strerror(errno));
   };
-}
-
-using test_support::process_threads;
-
-AsyncWriter::Sink string_sink(std::string* out) {
-  return [out](const char* p, size_t n) -> std::string {
-    out->append(p, n);
-    return {};
-  };
-}
-
-TEST(WriterLanes, WritersOneAfterAnotherReuseOneLaneAndStartNoThread) {
-  WriterLanes lanes(2);
-  const int before = process_threads();
-  for (int k = 0; k < 200; ++k) {
-    std::string got;
-    const std::string a = std::string(1, 'a').append(std::to_string(k));
-    const std::string b = std::string(1, 'b').append(std::to_string(k));
-    std::string want = a;
-    want.append(b).append(b).append(a);
-    {
-      AsyncWriter w(string_sink(&got), lanes.acquire());
-      ASSERT_TRUE(w.write(a.data(), a.size(), b.data(), b.size()).is_ok());
-      ASSERT_TRUE(w.write(b.data(), b.size(), nullptr, 0).is_ok());
-      ASSERT_TRUE(w.write(a.data(), a.size(), nullptr, 0).is_ok());
-    }  // every write is done when the writer is gone
-    ASSERT_EQ(got, want) << k;
-  }
-  EXPECT_EQ(lanes.size(), 1u);
-  EXPECT_EQ(process_threads(), before + 1);
-}
-
-TEST(WriterLanes, WritersAtOnceGetLanesOfTheirOwnAndAnErrorStaysWithItsWriter) {
-  WriterLanes lanes(1);
-  std::string got1, got2;
-  {
-    AsyncWriter failing([](const char*, size_t) -> std::string { return "boom"; }, lanes.acquire());
-    AsyncWriter good(string_sink(&got1), lanes.acquire());
-    ASSERT_TRUE(failing.write("x", 1, nullptr, 0).is_ok());
-    ASSERT_TRUE(good.write("y", 1, nullptr, 0).is_ok());
-    EXPECT_EQ(failing.finish().message(), "output: write failed: boom");
-    EXPECT_TRUE(good.finish().is_ok());
-  }
-  EXPECT_EQ(lanes.size(), 2u);
-  // Both lanes back: the next two writers take them, with no error carried over.
-  AsyncWriter w1(string_sink(&got2), lanes.acquire()), w2(string_sink(&got2), lanes.acquire());
-  EXPECT_TRUE(w1.write("z", 1, nullptr, 0).is_ok());
-  EXPECT_TRUE(w1.finish().is_ok());
-  EXPECT_TRUE(w2.write("w", 1, nullptr, 0).is_ok());
-  EXPECT_TRUE(w2.finish().is_ok());
-  EXPECT_EQ(lanes.size(), 2u);
-  EXPECT_EQ(got1, "y");
-  EXPECT_EQ(got2, "zw");
 }
 
 TEST(AsyncWriter, WritesEveryPieceInOrder) {

@@ -18,26 +18,18 @@
 #include "details/http_server.h"
 #include "details/wall_clock.h"
 #include "fgmcal/archive.h"
-#include "fgmcal/async_writer.h"
 #include "fgmcal/hapi.h"
 
 namespace fgmcal {
 
 using namespace details;  // NOLINT: the protocol's names are this server's vocabulary
 
-// Binary chunks queued for a stream's writer while the next is made (hapi_binary.cpp).
-inline constexpr size_t kBinaryQueued = 4;
-
 struct HapiServer::Impl {
   HapiOptions opts;
+  std::unique_ptr<HttpServer> http;
   int port = 0;
   std::string dygraph_js, dygraph_css;
   double started = 0;
-  // The binary streams' writer threads (hapi_binary.cpp's queue depth), kept
-  // between requests: as many as streams ever ran at once. Declared before
-  // `http`, so it outlives the server's workers that borrow from it.
-  mutable WriterLanes binary_lanes{kBinaryQueued};
-  std::unique_ptr<HttpServer> http;
 
   // The parameter list of an info response, for the wanted parameters.
   std::string parameters_json(const DatasetInfo& ds, const bool want[kNumParams]) const;
