@@ -11,6 +11,9 @@
    the client receives them (Python reading 1 MiB chunks and discarding them).
    Binary against a raw socket copy of the same bytes, fetched in turn
    (--pairs times): the best of each, and the median of the pairs' ratios.
+3. With --compare BUILD: that build's fgm-archive serves the same database,
+   and the two are asked in turn, --pairs rounds of binary and 3 of CSV: the
+   best and median of each and the median of the rounds' time ratios.
 
 Usage: /usr/bin/python3 bench/archive_hapi.py [BUILD] [--runs N] [--pairs N] [--compare BUILD]
 """
@@ -228,14 +231,16 @@ def main():
                 port2 = int(m.group(1))
                 break
             time.sleep(0.05)
-        for fmt in ("binary", "csv"):
-            best = {port: None, port2: None}
-            for _ in range(3):
-                for pt in (port, port2):
+        # Binary: --pairs rounds, the first server first in even rounds and second
+        # in odd ones (each meets the other's moments); CSV: 3 rounds.
+        for fmt, rounds in (("binary", a.pairs), ("csv", 3)):
+            times = {port: [], port2: []}
+            for k in range(rounds):
+                for pt in ((port, port2) if k % 2 == 0 else (port2, port)):
                     st, n, dt = fetch(pt, q + f"&format={fmt}")
                     assert st == 200, st
-                    best[pt] = dt if best[pt] is None or dt < best[pt] else best[pt]
-            ab.append((fmt, best[port], best[port2]))
+                    times[pt].append(dt)
+            ab.append((fmt, times[port], times[port2]))
         other.terminate()
         other.wait(30)
     p.terminate()
@@ -263,10 +268,12 @@ def main():
           f"**{med(ratios):.2f}x** | |")
     if ab:
         print()
-        print(f"| HAPI A/B on the same day, best of 3 interleaved | {a.build} s | {a.compare} s | A / B speed |")
-        print("|---|---:|---:|---:|")
+        print(f"| HAPI A/B on the same day, interleaved | rounds | A = {a.build}: best / median s "
+              f"| B = {a.compare}: best / median s | median of the rounds' A / B time |")
+        print("|---|---:|---:|---:|---:|")
         for fmt, ta, tb in ab:
-            print(f"| {fmt} | {ta:.2f} | {tb:.2f} | **{tb / ta:.2f}** |")
+            print(f"| {fmt} | {len(ta)} | {min(ta):.3f} / {med(ta):.3f} | {min(tb):.3f} / {med(tb):.3f} "
+                  f"| **{med([x / y for x, y in zip(ta, tb)]):.3f}** |")
 
 
 if __name__ == "__main__":
