@@ -28,3 +28,15 @@ target_compile_definitions(fgmcal_options INTERFACE $<$<CONFIG:Debug>:FGMCAL_DCH
 if(FGMCAL_SANITIZE)
   target_compile_definitions(fgmcal_options INTERFACE FGMCAL_DCHECKS=1)
 endif()
+
+# fgmcal_main_sources(files...): a program's main parses its flags with CLI11
+# (header-only in Debian's 2.1.2: each main compiles its own copy) and then
+# calls a library. Under a sanitizer, CLI11's code is most of such a file's
+# compile time (fgm_proxy.cpp under ASan: 14.5 s at -O1, 8.3 s at -O0) and
+# runs once per process, so those files are built at -O0 there; the libraries
+# and tests keep the preset's level. Release builds are untouched.
+function(fgmcal_main_sources)
+  if(FGMCAL_SANITIZE)
+    set_source_files_properties(${ARGN} DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} PROPERTIES COMPILE_OPTIONS -O0)
+  endif()
+endfunction()

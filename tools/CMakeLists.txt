@@ -4,6 +4,7 @@
 #
 # The offline tool `fgmcal`: CSV and (with the daemon layers) recordings.
 add_executable(fgmcal fgmcal.cpp fgmcal_l2.cpp)
+fgmcal_main_sources(fgmcal.cpp fgmcal_l2.cpp)
 # Where the tests, benches and demo have always found it.
 set_target_properties(fgmcal PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)
 target_link_libraries(fgmcal PRIVATE fgmcal::offline CLI11::CLI11 fgmcal::options)
@@ -37,3 +38,4 @@ install(TARGETS fgm-archive RUNTIME DESTINATION bin)
 foreach(t fgm-sim fgm-sub fgm-record fgm-replay fgm-proxy fgm-archive)
   fgmcal_layer(${t})
 endforeach()
+fgmcal_main_sources(fgm_sim.cpp fgm_sub.cpp fgm_record.cpp fgm_replay.cpp fgm_proxy.cpp fgm_archive.cpp)
