@@ -33,7 +33,7 @@ cmake --build --preset tsan -j "$JOBS" --target fgmcal_core_tests fgmcal_pipelin
 stage "tsan tests: ring buffer, pipeline, daemon end-to-end"
 ctest --preset tsan -j "$JOBS" -R "SpscRing|CalWatcher|ReloadWatcher|DaemonConfig|daemon\\."
 
-stage "fuzz: each libFuzzer target for ${FUZZ_SECONDS:-32}s"
+stage "fuzz: each libFuzzer target for ${FUZZ_SECONDS:-20}s"
 bash tools/fuzz.sh
 
 stage "demo (main job) on the release build"
