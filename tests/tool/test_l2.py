@@ -282,8 +282,20 @@ class L2Tree(unittest.TestCase):
                 except (OSError, ValueError):
                     continue
             time.sleep(0.01)
-        with open(cal, "w") as f:  # lets the day go on, seen or not
-            f.write(test_cdf.CAL)
+        # The cal text lets the day go on, seen or not. Opened without blocking, so a
+        # day that never reads its cal file fails this test instead of hanging it.
+        fd = -1
+        while fd < 0 and time.monotonic() < deadline and p.poll() is None:
+            try:
+                fd = os.open(cal, os.O_WRONLY | os.O_NONBLOCK)
+            except OSError:  # ENXIO: no reader yet
+                time.sleep(0.01)
+        if fd >= 0:
+            os.set_blocking(fd, True)
+            os.write(fd, test_cdf.CAL.encode())
+            os.close(fd)
+        else:
+            p.kill()
         _, err = p.communicate(timeout=120)
         self.assertEqual(p.returncode, 0, err)
         self.assertIn("1 written", err)
