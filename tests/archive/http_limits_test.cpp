@@ -28,14 +28,7 @@ int connect_to(int port, int fd = -1) {
 }
 
 std::string ask(int fd, const std::string& path) {
-  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
-  (void)::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
-  std::string got;
-  char buf[4096];
-  ssize_t n;
-  while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) got.append(buf, static_cast<size_t>(n));
-  ::close(fd);
-  return got;
+  return fgmcal::test_support::get_until_close(fd, path);
 }
 
 double cpu_seconds() {

@@ -24,14 +24,7 @@ namespace {
 std::string fetch_until_close(int port, const std::string& path) {
   const int fd = fgmcal::test_support::connect_loopback(port, 10);
   if (fd < 0) return "connect failed";
-  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
-  (void)::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
-  std::string got;
-  char buf[65536];
-  ssize_t n;
-  while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) got.append(buf, static_cast<size_t>(n));
-  ::close(fd);
-  return got;
+  return fgmcal::test_support::get_until_close(fd, path);
 }
 
 std::string body_of(const std::string& response) {
